@@ -1,0 +1,314 @@
+//! ik_solver stage (paper eq. 1–2).
+//!
+//! 1. Task selection (eq. 1): `ˢu = Ω ˢu_motion + (I − Ω) ˢu_force`, Ω from the motion twist.
+//! 2. The S-frame twist is expressed in G: `ᴳẋ = [ᴳR_S v; ᴳR_S ω]` (same point, the contact
+//!    point).
+//! 3. `q̇ = J⁺ ẋ` (eq. 2) for the contact point, by damped least squares
+//!    `q̇ = Jᵀ (J Jᵀ + λ² I)⁻¹ ẋ` whose damping rises only near singularities:
+//!    `λ² = λ_max² (1 − (σ_min/ε)²)` when the smallest singular value σ_min < ε, else 0.
+//! 4. For redundant arms (n > 6), a posture term in the null space:
+//!    `q̇ += (I − J⁺J) k (q_posture − q)`.
+//! 5. Joint position limits are never crossed: a joint that would pass `limit − margin` within
+//!    the look-ahead horizon is held to the velocity that just reaches it, and the task is
+//!    re-solved with the remaining joints.
+//! 6. Joint velocity limits by uniform scaling of the whole vector (its direction is kept).
+//!
+//! Allocation-free per step: all buffers are sized at construction.
+
+use cabwipe_interfaces::{ForceTwist, Header, JointState, JointVelocityCommand, MotionTwist, MAX_JOINTS};
+use cabwipe_kinematics::tool::ToolParams;
+use cabwipe_kinematics::{Chain, ChainWorkspace};
+use nalgebra::{DVector, Isometry3, Matrix6, Matrix6xX, Vector3, Vector6};
+use serde::Deserialize;
+
+/// Parameters (the manifest's `[ik_solver]` section).
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct IkParams {
+    /// Maximum damping λ_max.
+    #[serde(default = "default_damping")]
+    pub damping: f64,
+    /// Singular-value threshold ε below which damping starts.
+    #[serde(default = "default_threshold")]
+    pub singular_threshold: f64,
+    /// Null-space posture gain k (1/s); used only when n > 6.
+    #[serde(default = "default_posture_gain")]
+    pub posture_gain: f64,
+    /// Distance kept from the URDF position limits (rad or m).
+    #[serde(default = "default_margin")]
+    pub limit_margin: f64,
+    /// Look-ahead horizon for the position limits (s); covers the control period and the servo's
+    /// response.
+    #[serde(default = "default_horizon")]
+    pub limit_horizon: f64,
+    /// Fraction of the URDF velocity limits the solver may use.
+    #[serde(default = "default_velocity_scale")]
+    pub velocity_scale: f64,
+}
+
+fn default_damping() -> f64 {
+    0.05
+}
+fn default_threshold() -> f64 {
+    0.05
+}
+fn default_posture_gain() -> f64 {
+    0.5
+}
+fn default_margin() -> f64 {
+    0.05
+}
+fn default_horizon() -> f64 {
+    0.05
+}
+fn default_velocity_scale() -> f64 {
+    0.8
+}
+
+impl Default for IkParams {
+    fn default() -> Self {
+        IkParams {
+            damping: default_damping(),
+            singular_threshold: default_threshold(),
+            posture_gain: default_posture_gain(),
+            limit_margin: default_margin(),
+            limit_horizon: default_horizon(),
+            velocity_scale: default_velocity_scale(),
+        }
+    }
+}
+
+impl IkParams {
+    pub fn validate(&self) -> Result<(), (&'static str, String)> {
+        let nonneg = |name: &'static str, v: f64| {
+            if v >= 0.0 && v.is_finite() {
+                Ok(())
+            } else {
+                Err((name, format!("must be zero or positive, got {v}")))
+            }
+        };
+        nonneg("damping", self.damping)?;
+        nonneg("posture_gain", self.posture_gain)?;
+        nonneg("limit_margin", self.limit_margin)?;
+        if !(self.singular_threshold > 0.0 && self.singular_threshold.is_finite()) {
+            return Err(("singular_threshold", "must be positive".into()));
+        }
+        if !(self.limit_horizon > 0.0 && self.limit_horizon.is_finite()) {
+            return Err(("limit_horizon", "must be positive".into()));
+        }
+        if !(self.velocity_scale > 0.0 && self.velocity_scale <= 1.0) {
+            return Err(("velocity_scale", format!("must be in (0, 1], got {}", self.velocity_scale)));
+        }
+        Ok(())
+    }
+}
+
+/// Bits of [`JointVelocityCommand::limited`].
+pub const LIMITED_VELOCITY: u32 = 1;
+pub const LIMITED_POSITION: u32 = 2;
+
+/// The ik_solver stage.
+#[derive(Debug, Clone)]
+pub struct IkSolver {
+    chain: Chain,
+    ws: ChainWorkspace,
+    n_t_s: Isometry3<f64>,
+    p: IkParams,
+    posture: DVector<f64>,
+    lower: DVector<f64>,
+    upper: DVector<f64>,
+    vmax: DVector<f64>,
+    jac: Matrix6xX<f64>,
+    jac_free: Matrix6xX<f64>,
+    qdot: DVector<f64>,
+    z: DVector<f64>,
+    held: Vec<bool>,
+    seq: u64,
+    generation: u32,
+    /// Inputs rejected (non-finite values, wrong joint count).
+    pub rejected: u64,
+    /// λ² used in the last step (for diagnostics and tests).
+    pub last_damping_sq: f64,
+}
+
+impl IkSolver {
+    /// `posture` (chain order) is the null-space target for redundant arms.
+    pub fn new(chain: Chain, tool: &ToolParams, posture: &[f64], p: &IkParams, generation: u32) -> Result<Self, String> {
+        let n = chain.dof();
+        if n > MAX_JOINTS {
+            return Err(format!("the chain has {n} joints; messages carry at most {MAX_JOINTS}"));
+        }
+        if posture.len() != n {
+            return Err(format!("posture has {} values, the chain {n} joints", posture.len()));
+        }
+        let lower = DVector::from_iterator(n, chain.limits().map(|l| l.lower + p.limit_margin));
+        let upper = DVector::from_iterator(n, chain.limits().map(|l| l.upper - p.limit_margin));
+        let vmax = DVector::from_iterator(n, chain.limits().map(|l| l.velocity * p.velocity_scale));
+        Ok(IkSolver {
+            ws: chain.workspace(),
+            jac: chain.jacobian_buffer(),
+            jac_free: chain.jacobian_buffer(),
+            n_t_s: tool.n_t_s(),
+            chain,
+            p: p.clone(),
+            posture: DVector::from_column_slice(posture),
+            lower,
+            upper,
+            vmax,
+            qdot: DVector::zeros(n),
+            z: DVector::zeros(n),
+            held: vec![false; n],
+            seq: 0,
+            generation,
+            rejected: 0,
+            last_damping_sq: 0.0,
+        })
+    }
+
+    pub fn dof(&self) -> usize {
+        self.chain.dof()
+    }
+
+    /// Eq. 1: the selected S-frame twist.
+    pub fn select(motion: &MotionTwist, force: &ForceTwist) -> [f64; 6] {
+        let mut u = [0.0; 6];
+        for (i, ui) in u.iter_mut().enumerate() {
+            let w = motion.selection[i];
+            *ui = w * motion.twist[i] + (1.0 - w) * force.twist[i];
+        }
+        u
+    }
+
+    /// One step.
+    pub fn step(&mut self, js: &JointState, force: &ForceTwist, motion: &MotionTwist) -> Option<JointVelocityCommand> {
+        let n = self.dof();
+        let ok = js.count as usize == n
+            && js.position[..n].iter().all(|v| v.is_finite())
+            && force.twist.iter().chain(motion.twist.iter()).chain(motion.selection.iter()).all(|v| v.is_finite());
+        if !ok {
+            self.rejected += 1;
+            return None;
+        }
+        let q = &js.position[..n];
+        let u = Self::select(motion, force);
+        let t_gn = self.chain.forward(q, &mut self.ws)?;
+        let r_gs = (t_gn * self.n_t_s).rotation;
+        let v = r_gs * Vector3::new(u[0], u[1], u[2]);
+        let w = r_gs * Vector3::new(u[3], u[4], u[5]);
+        let xdot = Vector6::new(v.x, v.y, v.z, w.x, w.y, w.z);
+        self.chain.jacobian(&self.ws, &self.n_t_s.translation.vector, &mut self.jac)?;
+        let limited = self.solve(q, &xdot);
+        let mut out = JointVelocityCommand {
+            header: Header {
+                seq: self.seq,
+                source_seq: motion.header.source_seq.max(force.header.source_seq),
+                source_stamp_ns: motion.header.source_stamp_ns.max(force.header.source_stamp_ns),
+                generation: self.generation,
+                _reserved: 0,
+            },
+            joint_state_seq: js.header.seq,
+            force_twist_seq: force.header.seq,
+            motion_twist_seq: motion.header.seq,
+            count: n as u32,
+            limited,
+            ..Default::default()
+        };
+        out.velocity[..n].copy_from_slice(self.qdot.as_slice());
+        self.seq += 1;
+        Some(out)
+    }
+
+    /// Solves for `self.qdot` from `self.jac` and returns the `LIMITED_*` bits.
+    fn solve(&mut self, q: &[f64], xdot: &Vector6<f64>) -> u32 {
+        let n = self.dof();
+        self.held.iter_mut().for_each(|h| *h = false);
+        let mut flags = 0;
+        let h = self.p.limit_horizon;
+        for _ in 0..=n {
+            // Residual task after the held joints' contribution.
+            let mut x = *xdot;
+            self.jac_free.copy_from(&self.jac);
+            for i in 0..n {
+                if self.held[i] {
+                    x -= self.jac.column(i) * self.qdot[i];
+                    self.jac_free.column_mut(i).fill(0.0);
+                }
+            }
+            // A = J Jᵀ as a sum of column outer products: no temporary matrices.
+            let mut a = Matrix6::zeros();
+            for c in self.jac_free.column_iter() {
+                a.ger(1.0, &c, &c, 1.0);
+            }
+            let sigma_min_sq = a.symmetric_eigenvalues().min().max(0.0);
+            let eps_sq = self.p.singular_threshold * self.p.singular_threshold;
+            let lambda_sq = if sigma_min_sq < eps_sq { self.p.damping * self.p.damping * (1.0 - sigma_min_sq / eps_sq) } else { 0.0 };
+            self.last_damping_sq = lambda_sq;
+            let reg = a + Matrix6::identity() * lambda_sq.max(1e-12);
+            let chol = match reg.cholesky() {
+                Some(c) => c,
+                None => {
+                    self.qdot.fill(0.0);
+                    return flags | LIMITED_POSITION;
+                }
+            };
+            let y = chol.solve(&x);
+            // q̇_free = J_freeᵀ y
+            for i in 0..n {
+                if !self.held[i] {
+                    self.qdot[i] = self.jac_free.column(i).dot(&y);
+                }
+            }
+            if n > 6 && self.p.posture_gain > 0.0 {
+                for i in 0..n {
+                    self.z[i] = if self.held[i] { 0.0 } else { self.p.posture_gain * (self.posture[i] - q[i]) };
+                }
+                // (I − J⁺J) z = z − Jᵀ (JJᵀ + λ²I)⁻¹ J z
+                let jz: Vector6<f64> = &self.jac_free * &self.z;
+                let yz = chol.solve(&jz);
+                for i in 0..n {
+                    if !self.held[i] {
+                        self.qdot[i] += self.z[i] - self.jac_free.column(i).dot(&yz);
+                    }
+                }
+            }
+            // Position limits: hold any joint that would pass its margin within the horizon.
+            let mut changed = false;
+            for i in 0..n {
+                if self.held[i] {
+                    continue;
+                }
+                let next = q[i] + self.qdot[i] * h;
+                if next > self.upper[i] && self.qdot[i] > 0.0 {
+                    self.held[i] = true;
+                    self.qdot[i] = ((self.upper[i] - q[i]) / h).max(0.0);
+                    changed = true;
+                } else if next < self.lower[i] && self.qdot[i] < 0.0 {
+                    self.held[i] = true;
+                    self.qdot[i] = ((self.lower[i] - q[i]) / h).min(0.0);
+                    changed = true;
+                }
+            }
+            if changed {
+                flags |= LIMITED_POSITION;
+            } else {
+                break;
+            }
+        }
+        // Velocity limits: uniform scaling keeps the direction of q̇ (and so of the task motion).
+        let mut s: f64 = 1.0;
+        for i in 0..n {
+            let a = self.qdot[i].abs();
+            if a > self.vmax[i] {
+                s = s.min(self.vmax[i] / a);
+            }
+        }
+        if s < 1.0 {
+            self.qdot *= s;
+            flags |= LIMITED_VELOCITY;
+        }
+        flags
+    }
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,93 @@
+//! The tool mounted on the flange N: where the F/T sensor frame F and the contact frame S sit,
+//! and the tool's mass below the sensor. Shared by frame_transform, ik_solver and the sim.
+
+use nalgebra::{Isometry3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use serde::Deserialize;
+
+/// A pose given as translation and URDF-style fixed-axis roll/pitch/yaw.
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Default)]
+#[serde(deny_unknown_fields)]
+pub struct PoseParams {
+    #[serde(default)]
+    pub xyz: [f64; 3],
+    #[serde(default)]
+    pub rpy: [f64; 3],
+}
+
+impl PoseParams {
+    pub fn isometry(&self) -> Isometry3<f64> {
+        let [x, y, z] = self.xyz;
+        let [r, p, yaw] = self.rpy;
+        Isometry3::from_parts(
+            Translation3::new(x, y, z),
+            UnitQuaternion::from_rotation_matrix(&Rotation3::from_euler_angles(r, p, yaw)),
+        )
+    }
+    pub fn is_finite(&self) -> bool {
+        self.xyz.iter().chain(self.rpy.iter()).all(|v| v.is_finite())
+    }
+}
+
+/// Tool geometry and mass (the manifest's `[tool]` section).
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ToolParams {
+    /// Pose of the sensor frame F in the flange frame N.
+    pub sensor: PoseParams,
+    /// Pose of the contact frame S in N: its origin is the nominal contact point (the pad's face
+    /// centre under the working force), its z axis the tool axis pointing towards the surface.
+    pub contact: PoseParams,
+    /// Mass of everything below the sensor (kg).
+    #[serde(default)]
+    pub mass: f64,
+    /// Centre of mass of that part, in F (m).
+    #[serde(default)]
+    pub com: [f64; 3],
+}
+
+impl ToolParams {
+    pub fn n_t_f(&self) -> Isometry3<f64> {
+        self.sensor.isometry()
+    }
+    pub fn n_t_s(&self) -> Isometry3<f64> {
+        self.contact.isometry()
+    }
+    /// Weight of the tool as a wrench at F, in F, for the rotation of F in G and gravity in G.
+    pub fn weight_wrench_f(&self, r_gf: &UnitQuaternion<f64>, gravity_g: &Vector3<f64>) -> [f64; 6] {
+        let f = r_gf.inverse() * (gravity_g * self.mass);
+        let t = Vector3::from(self.com).cross(&f);
+        [f.x, f.y, f.z, t.x, t.y, t.z]
+    }
+    pub fn validate(&self) -> Result<(), (&'static str, String)> {
+        if !self.sensor.is_finite() {
+            return Err(("sensor", "must be finite".into()));
+        }
+        if !self.contact.is_finite() {
+            return Err(("contact", "must be finite".into()));
+        }
+        if !(self.mass >= 0.0 && self.mass.is_finite()) {
+            return Err(("mass", format!("must be zero or positive, got {}", self.mass)));
+        }
+        if !self.com.iter().all(|v| v.is_finite()) {
+            return Err(("com", "must be finite".into()));
+        }
+        Ok(())
+    }
+}
+
+/// The robot chain a manifest names (the `[robot]` section).
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct RobotParams {
+    /// URDF file, relative to the manifest.
+    pub urdf: std::path::PathBuf,
+    /// Base link (frame G).
+    pub base: String,
+    /// Tip link (flange frame N).
+    pub tip: String,
+    /// Initial joint positions (rad or m), chain order.
+    pub q0: Vec<f64>,
+    /// Null-space posture for redundant arms; defaults to `q0`.
+    #[serde(default)]
+    pub posture: Option<Vec<f64>>,
+}

@@ -1,0 +1,346 @@
+//! path_tracker stage (paper eq. 10–15) and the approach / retract phases around it.
+//!
+//! The pattern is a planar curve p(θ) in the plane P (origin and two orthonormal axes in G, from
+//! the manifest). Each contact state is handled as follows:
+//! 1. the contact point ᴳp_S is projected onto P: ᴾx (Sec. III);
+//! 2. θ̂ = argmin |ᴾx − p(θ)| by a *local* search around the previous θ̂ (eq. 12), and
+//!    p̂ = p(θ̂) (eq. 13);
+//! 3. ᴾẋ = K_D dp/dθ(θ̂) + K_P (p̂ − ᴾx) (eq. 14, with the correction pointing towards the path);
+//! 4. that planar velocity is lifted onto the tangent plane of the surface, spanned by S's x and
+//!    y axes, as the tangential velocity whose projection onto P is ᴾẋ (eq. 11);
+//! 5. it is normalised to the constant tangential speed C_v (eq. 15).
+//!
+//! The motion twist carries the task selection Ω for the ik_solver (eq. 1): during wiping
+//! Ω = diag(1, 1, 0, 0, 0, 1) — the normal force and the tilt are force-controlled. Before that,
+//! the approach advances along the tool axis at a set speed (all axes motion-controlled) until the
+//! normal force crosses a threshold, as in the paper; after the pattern, the tool retracts along
+//! its axis and stops.
+
+pub mod pattern;
+
+use cabwipe_interfaces::{
+    ContactState, Header, MotionTwist, TrackingStatus, CONTACT_FLAG_TARED, PHASE_ABORTED, PHASE_APPROACH, PHASE_DONE,
+    PHASE_RETRACT, PHASE_WIPING,
+};
+use nalgebra::{Matrix2, Quaternion, UnitQuaternion, Vector2, Vector3};
+use pattern::{Pattern, PatternParams};
+use serde::Deserialize;
+
+/// The plane P: origin and two axes in G (made orthonormal by Gram–Schmidt on validation).
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct PlaneParams {
+    pub origin: [f64; 3],
+    pub x_axis: [f64; 3],
+    pub y_axis: [f64; 3],
+}
+
+/// Parameters (the manifest's `[path_tracker]` section).
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct PathTrackerParams {
+    pub pattern: PatternParams,
+    pub plane: PlaneParams,
+    /// Tangential speed C_v (m/s), eq. 15.
+    pub cv: f64,
+    /// K_D of eq. 14 (dimensionless: dp/dθ is a unit vector).
+    #[serde(default = "one")]
+    pub kd: f64,
+    /// K_P of eq. 14 (1/s).
+    pub kp: f64,
+    /// Approach speed along the tool axis (m/s).
+    #[serde(default = "default_approach_speed")]
+    pub approach_speed: f64,
+    /// Contact is detected when the normal force f_z (S frame, negative = pressing) is at or
+    /// below this value (N) for `contact_samples` consecutive samples.
+    #[serde(default = "default_contact_force")]
+    pub contact_force: f64,
+    #[serde(default = "default_contact_samples")]
+    pub contact_samples: u32,
+    /// The approach gives up (phase `aborted`) after this travel without contact (m).
+    #[serde(default = "default_approach_max")]
+    pub approach_max_travel: f64,
+    /// Retract speed (m/s) and distance (m) along the tool axis after the pattern.
+    #[serde(default = "default_retract_speed")]
+    pub retract_speed: f64,
+    #[serde(default = "default_retract_distance")]
+    pub retract_distance: f64,
+    /// Half-width of the closest-point search window in arc length (m); by default a quarter of
+    /// the pattern's smallest feature, at most 1 cm.
+    #[serde(default)]
+    pub search_window: Option<f64>,
+    /// The pattern ends when θ̂ is within this arc length of its end (m).
+    #[serde(default = "default_end_tolerance")]
+    pub end_tolerance: f64,
+}
+
+fn one() -> f64 {
+    1.0
+}
+fn default_approach_speed() -> f64 {
+    0.01
+}
+fn default_contact_force() -> f64 {
+    -2.0
+}
+fn default_contact_samples() -> u32 {
+    3
+}
+fn default_approach_max() -> f64 {
+    0.3
+}
+fn default_retract_speed() -> f64 {
+    0.02
+}
+fn default_retract_distance() -> f64 {
+    0.03
+}
+fn default_end_tolerance() -> f64 {
+    1e-3
+}
+
+impl PathTrackerParams {
+    pub fn validate(&self) -> Result<(), (&'static str, String)> {
+        let pos = |name: &'static str, v: f64| {
+            if v > 0.0 && v.is_finite() {
+                Ok(())
+            } else {
+                Err((name, format!("must be positive, got {v}")))
+            }
+        };
+        pos("cv", self.cv)?;
+        pos("approach_speed", self.approach_speed)?;
+        pos("retract_speed", self.retract_speed)?;
+        pos("approach_max_travel", self.approach_max_travel)?;
+        pos("end_tolerance", self.end_tolerance)?;
+        if !(self.kp >= 0.0 && self.kp.is_finite()) {
+            return Err(("kp", format!("must be zero or positive, got {}", self.kp)));
+        }
+        if !(self.kd > 0.0 && self.kd.is_finite()) {
+            return Err(("kd", format!("must be positive, got {}", self.kd)));
+        }
+        if !(self.retract_distance >= 0.0 && self.retract_distance.is_finite()) {
+            return Err(("retract_distance", "must be zero or positive".into()));
+        }
+        if !(self.contact_force < 0.0 && self.contact_force.is_finite()) {
+            return Err(("contact_force", format!("must be negative (a pressing force), got {}", self.contact_force)));
+        }
+        if let Some(w) = self.search_window {
+            pos("search_window", w)?;
+        }
+        self.pattern.validate()?;
+        Plane::new(&self.plane).map_err(|e| ("plane", e))?;
+        Ok(())
+    }
+}
+
+/// The plane P with orthonormal axes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Plane {
+    pub origin: Vector3<f64>,
+    pub e1: Vector3<f64>,
+    pub e2: Vector3<f64>,
+}
+
+impl Plane {
+    pub fn new(p: &PlaneParams) -> Result<Plane, String> {
+        let o = Vector3::from(p.origin);
+        let a = Vector3::from(p.x_axis);
+        let b = Vector3::from(p.y_axis);
+        if !(o.iter().chain(a.iter()).chain(b.iter()).all(|v| v.is_finite())) {
+            return Err("origin and axes must be finite".into());
+        }
+        if a.norm() < 1e-9 || b.norm() < 1e-9 {
+            return Err("x_axis and y_axis must be non-zero".into());
+        }
+        let e1 = a.normalize();
+        let b2 = b - e1 * e1.dot(&b);
+        if b2.norm() < 1e-6 * b.norm() {
+            return Err("x_axis and y_axis are parallel".into());
+        }
+        Ok(Plane { origin: o, e1, e2: b2.normalize() })
+    }
+    /// ᴾx: coordinates in P of the projection of a G point.
+    pub fn project(&self, p: &Vector3<f64>) -> Vector2<f64> {
+        let d = p - self.origin;
+        Vector2::new(d.dot(&self.e1), d.dot(&self.e2))
+    }
+    pub fn normal(&self) -> Vector3<f64> {
+        self.e1.cross(&self.e2)
+    }
+    pub fn to_world(&self, x: &Vector2<f64>) -> Vector3<f64> {
+        self.origin + self.e1 * x.x + self.e2 * x.y
+    }
+}
+
+/// Eq. 11: the tangential velocity (S x, y components) whose projection onto P is `v_p`, with
+/// S's x and y axes `sx`, `sy` given in G. Near-degenerate cases (the tangent plane almost
+/// perpendicular to P) are damped instead of blowing up.
+pub fn lift_to_tangent_plane(plane: &Plane, sx: &Vector3<f64>, sy: &Vector3<f64>, v_p: &Vector2<f64>) -> Vector2<f64> {
+    let m = Matrix2::new(sx.dot(&plane.e1), sy.dot(&plane.e1), sx.dot(&plane.e2), sy.dot(&plane.e2));
+    let det = m.determinant();
+    if det.abs() > 0.1 {
+        if let Some(inv) = m.try_inverse() {
+            return inv * v_p;
+        }
+    }
+    // Damped least squares: Mᵀ (M Mᵀ + λ² I)⁻¹ v.
+    let a = m * m.transpose() + Matrix2::identity() * 0.01;
+    match a.try_inverse() {
+        Some(inv) => m.transpose() * (inv * v_p),
+        None => Vector2::zeros(),
+    }
+}
+
+/// The path_tracker stage.
+#[derive(Debug, Clone)]
+pub struct PathTracker {
+    p: PathTrackerParams,
+    pattern: Pattern,
+    plane: Plane,
+    window: f64,
+    phase: u32,
+    theta: f64,
+    contact_count: u32,
+    approach_start: Option<Vector3<f64>>,
+    retract_start: Option<Vector3<f64>>,
+    seq: u64,
+    generation: u32,
+    /// Inputs rejected (non-finite values).
+    pub rejected: u64,
+}
+
+/// Wiping selection Ω = diag(1, 1, 0, 0, 0, 1) of eq. 1.
+pub const WIPING_SELECTION: [f64; 6] = [1.0, 1.0, 0.0, 0.0, 0.0, 1.0];
+const ALL_MOTION: [f64; 6] = [1.0; 6];
+
+impl PathTracker {
+    /// Builds the tracker; the parameters must have passed [`PathTrackerParams::validate`].
+    pub fn new(p: &PathTrackerParams, generation: u32) -> Result<Self, String> {
+        let pattern = Pattern::build(&p.pattern)?;
+        let plane = Plane::new(&p.plane)?;
+        let window = p.search_window.unwrap_or((pattern.min_feature() / 4.0).min(0.01));
+        Ok(PathTracker {
+            p: p.clone(),
+            pattern,
+            plane,
+            window,
+            phase: PHASE_APPROACH,
+            theta: 0.0,
+            contact_count: 0,
+            approach_start: None,
+            retract_start: None,
+            seq: 0,
+            generation,
+            rejected: 0,
+        })
+    }
+
+    pub fn pattern(&self) -> &Pattern {
+        &self.pattern
+    }
+    pub fn plane(&self) -> &Plane {
+        &self.plane
+    }
+    pub fn phase(&self) -> u32 {
+        self.phase
+    }
+    pub fn theta(&self) -> f64 {
+        self.theta
+    }
+
+    /// One step on a contact state.
+    pub fn step(&mut self, c: &ContactState) -> Option<(MotionTwist, TrackingStatus)> {
+        let finite = c.wrench_s.iter().chain(c.position_g.iter()).chain(c.orientation_g.iter()).all(|v| v.is_finite());
+        if !finite {
+            self.rejected += 1;
+            return None;
+        }
+        let p_s = Vector3::from(c.position_g);
+        let [qx, qy, qz, qw] = c.orientation_g;
+        let r_gs = UnitQuaternion::from_quaternion(Quaternion::new(qw, qx, qy, qz));
+        let sx = r_gs * Vector3::x();
+        let sy = r_gs * Vector3::y();
+        let x = self.plane.project(&p_s);
+        let fz = c.wrench_s[2];
+        let tared = c.flags & CONTACT_FLAG_TARED != 0;
+
+        let mut twist = [0.0; 6];
+        let mut selection = ALL_MOTION;
+        let mut closest = self.pattern.point(self.theta);
+        match self.phase {
+            PHASE_APPROACH => {
+                let start = *self.approach_start.get_or_insert(p_s);
+                if tared && fz <= self.p.contact_force {
+                    self.contact_count += 1;
+                } else {
+                    self.contact_count = 0;
+                }
+                if self.contact_count >= self.p.contact_samples {
+                    self.phase = PHASE_WIPING;
+                    self.theta = self.pattern.closest_local(&x, 0.0, 0.0, self.window);
+                } else if (p_s - start).norm() > self.p.approach_max_travel {
+                    self.phase = PHASE_ABORTED;
+                } else if tared {
+                    // Advance along the tool axis; steer towards the pattern's start in P.
+                    let p0 = self.pattern.point(0.0);
+                    let mut v = (p0 - x) * self.p.kp.max(1.0);
+                    if v.norm() > self.p.approach_speed {
+                        v *= self.p.approach_speed / v.norm();
+                    }
+                    let ab = lift_to_tangent_plane(&self.plane, &sx, &sy, &v);
+                    twist = [ab.x, ab.y, self.p.approach_speed, 0.0, 0.0, 0.0];
+                }
+                // Not yet tared: hold still while the sensor bias is estimated.
+            }
+            _ => {}
+        }
+        if self.phase == PHASE_WIPING {
+            self.theta = self.pattern.closest_local(&x, self.theta, self.window, self.window);
+            let (p_hat, tangent) = self.pattern.eval(self.theta);
+            closest = p_hat;
+            if self.theta >= self.pattern.length() - self.p.end_tolerance {
+                self.phase = PHASE_RETRACT;
+            } else {
+                let v_p = tangent * self.p.kd + (p_hat - x) * self.p.kp;
+                let ab = lift_to_tangent_plane(&self.plane, &sx, &sy, &v_p);
+                let n = ab.norm();
+                let ab = if n > 1e-12 { ab * (self.p.cv / n) } else { Vector2::zeros() };
+                twist = [ab.x, ab.y, 0.0, 0.0, 0.0, 0.0];
+                selection = WIPING_SELECTION;
+            }
+        }
+        if self.phase == PHASE_RETRACT {
+            let start = *self.retract_start.get_or_insert(p_s);
+            if (p_s - start).norm() >= self.p.retract_distance {
+                self.phase = PHASE_DONE;
+            } else {
+                twist = [0.0, 0.0, -self.p.retract_speed, 0.0, 0.0, 0.0];
+            }
+        }
+        let header = Header {
+            seq: self.seq,
+            source_seq: c.header.source_seq,
+            source_stamp_ns: c.header.source_stamp_ns,
+            generation: self.generation,
+            _reserved: 0,
+        };
+        self.seq += 1;
+        let motion = MotionTwist { header, contact_seq: c.header.seq, twist, selection, phase: self.phase, _reserved: 0 };
+        let status = TrackingStatus {
+            header,
+            contact_seq: c.header.seq,
+            phase: self.phase,
+            _reserved: 0,
+            theta_hat: self.theta,
+            path_length: self.pattern.length(),
+            tracking_error: (x - closest).norm(),
+            projected: [x.x, x.y],
+            closest: [closest.x, closest.y],
+        };
+        Some((motion, status))
+    }
+}
+
+#[cfg(test)]
+mod tests;

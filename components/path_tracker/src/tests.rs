@@ -1,0 +1,216 @@
+use super::pattern::*;
+use super::*;
+use std::f64::consts::PI;
+
+fn raster(w: f64, h: f64, d: f64) -> PatternParams {
+    PatternParams::Raster { width: w, height: h, spacing: d }
+}
+
+fn check_unit_tangent_by_finite_differences(p: &Pattern) {
+    let l = p.length();
+    let h = 1e-6;
+    let mut t = h;
+    while t < l - h {
+        let (_, d) = p.eval(t);
+        let fd = (p.point(t + h) - p.point(t - h)) / (2.0 * h);
+        assert!((d.norm() - 1.0).abs() < 1e-9, "|dp/dθ| = {} at {t}", d.norm());
+        // Segment joints are C1, so the central difference agrees everywhere but exactly at a
+        // joint, where it may straddle two curvatures.
+        assert!((fd - d).norm() < 1e-4, "dp/dθ {d:?} vs fd {fd:?} at θ={t}");
+        t += l / 997.0;
+    }
+}
+
+#[test]
+fn raster_has_closed_form_length_and_unit_speed() {
+    for d in [0.015, 0.03, 0.06] {
+        let p = Pattern::build(&raster(0.2, 0.18, d)).unwrap();
+        let n = (0.18f64 / d + 1e-9).floor() + 1.0;
+        let expect = n * 0.2 + (n - 1.0) * PI * d / 2.0;
+        assert!((p.length() - expect).abs() < 1e-12, "d={d}: {} vs {expect}", p.length());
+        check_unit_tangent_by_finite_differences(&p);
+        // Lines are `d` apart, centred on the origin.
+        let (p0, t0) = p.eval(0.0);
+        assert!((p0 - Vector2::new(-0.1, -(n - 1.0) * d / 2.0)).norm() < 1e-12);
+        assert!((t0 - Vector2::new(1.0, 0.0)).norm() < 1e-12);
+        let (p1, _) = p.eval(0.2 + PI * d / 2.0);
+        assert!((p1 - Vector2::new(0.1, p0.y + d)).norm() < 1e-12);
+    }
+}
+
+#[test]
+fn spiral_length_matches_numerical_integration() {
+    let (pitch, r0, r1) = (0.03, 0.015, 0.1);
+    let p = Pattern::build(&PatternParams::Spiral { pitch, outer_radius: r1, inner_radius: Some(r0) }).unwrap();
+    // Trapezoid rule of ∫ √(r² + b²) dφ, independent of the closed form used by the crate.
+    let b = pitch / (2.0 * PI);
+    let (f0, f1) = (r0 / b, r1 / b);
+    let n = 200_000;
+    let mut s = 0.0;
+    for k in 0..n {
+        let a = f0 + (f1 - f0) * k as f64 / n as f64;
+        let c = f0 + (f1 - f0) * (k + 1) as f64 / n as f64;
+        s += 0.5 * ((b * a).hypot(b) + (b * c).hypot(b)) * (c - a);
+    }
+    assert!((p.length() - s).abs() < 1e-8, "{} vs {s}", p.length());
+    check_unit_tangent_by_finite_differences(&p);
+    assert!((p.point(0.0).norm() - r0).abs() < 1e-9);
+    assert!((p.point(p.length()).norm() - r1).abs() < 1e-9);
+}
+
+#[test]
+fn rounded_square_polyline() {
+    let r = 0.01;
+    let p = Pattern::build(&PatternParams::Polyline {
+        points: vec![[0.0, 0.0], [0.1, 0.0], [0.1, 0.1], [0.0, 0.1], [0.0, 0.02]],
+        corner_radius: r,
+    })
+    .unwrap();
+    // Three 90° corners each replace 2r of straight line by a quarter circle.
+    let expect = 0.1 + 0.1 + 0.1 + 0.08 - 3.0 * (2.0 * r - PI * r / 2.0);
+    assert!((p.length() - expect).abs() < 1e-12);
+    check_unit_tangent_by_finite_differences(&p);
+    let e = Pattern::build(&PatternParams::Polyline { points: vec![[0.0, 0.0], [0.1, 0.0], [0.1, 0.1]], corner_radius: 0.2 });
+    assert!(e.is_err());
+    let e = Pattern::build(&PatternParams::Polyline { points: vec![[0.0, 0.0], [0.1, 0.0], [0.1, 0.1]], corner_radius: 0.0 });
+    assert!(e.is_err(), "a sharp corner has no dp/dθ");
+}
+
+#[test]
+fn closest_point_search_never_jumps_to_the_neighbouring_line() {
+    let d = 0.03;
+    let p = Pattern::build(&raster(0.2, 0.12, d)).unwrap();
+    let y0 = p.point(0.0).y;
+    // On line 0 at x = 0 (θ = 0.1), then the tool drifts 0.6·d towards line 1: the global closest
+    // point is on line 1 (0.4·d away), but the local search must stay on line 0.
+    let x = Vector2::new(0.0, y0 + 0.6 * d);
+    let w = d / 4.0;
+    let th = p.closest_local(&x, 0.1, w, w);
+    assert!((p.point(th).y - y0).abs() < 1e-9, "jumped to y={}", p.point(th).y);
+    // Exact closest point when the true minimum is inside the window.
+    let x = Vector2::new(0.0043, y0 + 0.002);
+    let th = p.closest_local(&x, 0.1, w, w);
+    assert!((th - (0.1 + 0.0043)).abs() < 1e-8);
+    // Outside the window the search stops at the window's edge rather than looking further.
+    let x = Vector2::new(0.05, y0);
+    assert!((p.closest_local(&x, 0.1, w, w) - (0.1 + w)).abs() < 1e-8);
+}
+
+fn params(pattern: PatternParams) -> PathTrackerParams {
+    PathTrackerParams {
+        pattern,
+        plane: PlaneParams { origin: [0.0; 3], x_axis: [1.0, 0.0, 0.0], y_axis: [0.0, 1.0, 0.0] },
+        cv: 0.02,
+        kd: 1.0,
+        kp: 100.0,
+        approach_speed: 0.01,
+        contact_force: -2.0,
+        contact_samples: 1,
+        approach_max_travel: 0.3,
+        retract_speed: 0.02,
+        retract_distance: 0.03,
+        search_window: None,
+        end_tolerance: 1e-3,
+    }
+}
+
+/// Contact state at `p` with S rotated by `q` (S z = tool axis).
+fn contact(p: [f64; 3], q: UnitQuaternion<f64>, fz: f64) -> ContactState {
+    let c = q.coords;
+    ContactState {
+        wrench_s: [0.0, 0.0, fz, 0.0, 0.0, 0.0],
+        position_g: p,
+        orientation_g: [c.x, c.y, c.z, c.w],
+        flags: CONTACT_FLAG_TARED,
+        ..Default::default()
+    }
+}
+
+/// Tool pointing down (S z = −G z): rotation of π about G x.
+fn down() -> UnitQuaternion<f64> {
+    UnitQuaternion::from_axis_angle(&Vector3::x_axis(), PI)
+}
+
+#[test]
+fn approach_then_wiping_at_constant_speed_along_the_path() {
+    let mut t = PathTracker::new(&params(raster(0.2, 0.06, 0.03)), 0).unwrap();
+    let p0 = t.pattern().point(0.0);
+    let (m, _) = t.step(&contact([p0.x, p0.y, 0.05], down(), 0.0)).unwrap();
+    assert_eq!(m.phase, PHASE_APPROACH);
+    assert_eq!(m.twist, [0.0, 0.0, 0.01, 0.0, 0.0, 0.0], "straight down the tool axis when above the start");
+    assert_eq!(m.selection, [1.0; 6]);
+    // Contact.
+    let (m, s) = t.step(&contact([p0.x, p0.y, 0.0], down(), -3.0)).unwrap();
+    assert_eq!(m.phase, PHASE_WIPING);
+    assert_eq!(m.selection, WIPING_SELECTION);
+    assert!(s.tracking_error < 1e-9);
+    // On the path: the S velocity maps to +x in G (S x = G x, S y = −G y for the down tool).
+    assert!((m.twist[0] - 0.02).abs() < 1e-12 && m.twist[1].abs() < 1e-12, "{:?}", m.twist);
+    // 2 mm to the +y side of line 0: correction towards −y in P = +y in S, eq. 14 then eq. 15.
+    let (m, s) = t.step(&contact([p0.x + 0.005, p0.y + 0.002, 0.0], down(), -10.0)).unwrap();
+    assert!((s.tracking_error - 0.002).abs() < 1e-9);
+    let v: Vector2<f64> = Vector2::new(1.0, -0.002 * 100.0);
+    let expect = v / v.norm() * 0.02;
+    assert!((m.twist[0] - expect.x).abs() < 1e-9 && (m.twist[1] + expect.y).abs() < 1e-9, "{:?} {expect:?}", m.twist);
+}
+
+#[test]
+fn on_a_tilted_plane_the_lifted_velocity_projects_onto_the_planar_command() {
+    // Surface tilted by α about G x: S is the down tool rotated by α about G x.
+    for alpha in [0.2, 0.6, 1.0_f64] {
+        let q = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), alpha) * down();
+        let plane = Plane::new(&PlaneParams { origin: [0.0; 3], x_axis: [1.0, 0.0, 0.0], y_axis: [0.0, 1.0, 0.0] }).unwrap();
+        let (sx, sy) = (q * Vector3::x(), q * Vector3::y());
+        let v_p = Vector2::new(0.3, 0.8);
+        let ab = lift_to_tangent_plane(&plane, &sx, &sy, &v_p);
+        let v_g = sx * ab.x + sy * ab.y;
+        // Projection onto P equals v_p; the 3D velocity is tangent to the tilted plane.
+        assert!((plane.project(&v_g) - v_p).norm() < 1e-12);
+        assert!(v_g.dot(&(q * Vector3::z())).abs() < 1e-12);
+        // Closed form: y speed in 3D is v_y / cos α.
+        assert!((v_g.y.hypot(v_g.z) - 0.8 / alpha.cos()).abs() < 1e-12);
+    }
+}
+
+#[test]
+fn pattern_end_retracts_then_stops() {
+    let mut p = params(PatternParams::Polyline { points: vec![[0.0, 0.0], [0.01, 0.0]], corner_radius: 0.0 });
+    p.retract_distance = 0.02;
+    let mut t = PathTracker::new(&p, 0).unwrap();
+    t.step(&contact([0.0, 0.0, 0.0], down(), -5.0)).unwrap();
+    assert_eq!(t.phase(), PHASE_WIPING);
+    for x in [0.002, 0.004, 0.006, 0.008] {
+        let (m, _) = t.step(&contact([x, 0.0, 0.0], down(), -5.0)).unwrap();
+        assert_eq!(m.phase, PHASE_WIPING);
+    }
+    let (m, _) = t.step(&contact([0.0095, 0.0, 0.0], down(), -5.0)).unwrap();
+    assert_eq!(m.phase, PHASE_RETRACT);
+    assert_eq!(m.twist, [0.0, 0.0, -0.02, 0.0, 0.0, 0.0]);
+    let (m, _) = t.step(&contact([0.0095, 0.0, 0.01], down(), 0.0)).unwrap();
+    assert_eq!(m.phase, PHASE_RETRACT);
+    let (m, _) = t.step(&contact([0.0095, 0.0, 0.021], down(), 0.0)).unwrap();
+    assert_eq!(m.phase, PHASE_DONE);
+    assert_eq!(m.twist, [0.0; 6]);
+}
+
+#[test]
+fn approach_without_surface_aborts() {
+    let mut t = PathTracker::new(&params(raster(0.2, 0.06, 0.03)), 0).unwrap();
+    let p0 = t.pattern().point(0.0);
+    t.step(&contact([p0.x, p0.y, 0.5], down(), 0.0)).unwrap();
+    let (m, _) = t.step(&contact([p0.x, p0.y, 0.1], down(), 0.0)).unwrap();
+    assert_eq!(m.phase, PHASE_ABORTED);
+    assert_eq!(m.twist, [0.0; 6]);
+}
+
+#[test]
+fn bad_parameters_are_named() {
+    let mut p = params(raster(0.2, 0.06, 0.03));
+    p.cv = 0.0;
+    assert_eq!(p.validate().unwrap_err().0, "cv");
+    let mut p = params(raster(0.2, 0.06, -0.03));
+    assert_eq!(p.validate().unwrap_err().0, "spacing");
+    p.pattern = raster(0.2, 0.06, 0.03);
+    p.plane.y_axis = [2.0, 0.0, 0.0];
+    assert_eq!(p.validate().unwrap_err().0, "plane");
+}

@@ -1,0 +1,238 @@
+//! sensor stage: turns F/T samples into [`RawWrench`] messages for the graph.
+//!
+//! Backends: `sim` (the simulated sensor: the plant's noise-free wrench at F plus a bias and
+//! seeded Gaussian noise) — real devices and a `replay` backend plug in behind the same
+//! [`SampleFilter`], which every backend shares: samples with non-finite values, out-of-range
+//! values, or a timestamp not after the previous one are rejected and counted, never published.
+
+use cabwipe_interfaces::{Header, RawWrench};
+use rand_chacha::rand_core::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+use serde::Deserialize;
+
+/// Parameters (the manifest's `[sensor]` section).
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SensorParams {
+    /// Acquisition backend: `sim`.
+    #[serde(default = "default_backend")]
+    pub backend: String,
+    /// Sample rate (Hz); each sample drives one control cycle.
+    pub rate_hz: f64,
+    /// Standard deviation of the force noise (N), per axis.
+    #[serde(default = "default_force_noise")]
+    pub noise_force_std: f64,
+    /// Standard deviation of the torque noise (N·m), per axis.
+    #[serde(default = "default_torque_noise")]
+    pub noise_torque_std: f64,
+    /// Constant sensor bias added to every sample, in F.
+    #[serde(default)]
+    pub bias: [f64; 6],
+    /// Samples whose |force| component exceeds this (N) are rejected as out of range.
+    #[serde(default = "default_force_range")]
+    pub force_range: f64,
+    /// Samples whose |torque| component exceeds this (N·m) are rejected as out of range.
+    #[serde(default = "default_torque_range")]
+    pub torque_range: f64,
+}
+
+fn default_backend() -> String {
+    "sim".into()
+}
+fn default_force_noise() -> f64 {
+    0.35
+}
+fn default_torque_noise() -> f64 {
+    0.005
+}
+fn default_force_range() -> f64 {
+    500.0
+}
+fn default_torque_range() -> f64 {
+    50.0
+}
+
+/// Known backends.
+pub const BACKENDS: &[&str] = &["sim"];
+
+impl SensorParams {
+    pub fn validate(&self) -> Result<(), (&'static str, String)> {
+        if !BACKENDS.contains(&self.backend.as_str()) {
+            return Err(("backend", format!("unknown backend `{}` (known: {})", self.backend, BACKENDS.join(", "))));
+        }
+        if !(self.rate_hz > 0.0 && self.rate_hz.is_finite()) {
+            return Err(("rate_hz", format!("must be positive, got {}", self.rate_hz)));
+        }
+        if !(self.noise_force_std >= 0.0 && self.noise_force_std.is_finite()) {
+            return Err(("noise_force_std", "must be zero or positive".into()));
+        }
+        if !(self.noise_torque_std >= 0.0 && self.noise_torque_std.is_finite()) {
+            return Err(("noise_torque_std", "must be zero or positive".into()));
+        }
+        if !self.bias.iter().all(|v| v.is_finite()) {
+            return Err(("bias", "must be finite".into()));
+        }
+        if !(self.force_range > 0.0 && self.torque_range > 0.0) {
+            return Err(("force_range", "ranges must be positive".into()));
+        }
+        Ok(())
+    }
+}
+
+/// Why a sample was rejected.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Rejection {
+    NonFinite,
+    OutOfRange,
+    Stale,
+}
+
+/// Validation shared by every backend; numbers the accepted samples.
+#[derive(Debug, Clone)]
+pub struct SampleFilter {
+    force_range: f64,
+    torque_range: f64,
+    last_stamp: Option<u64>,
+    seq: u64,
+    generation: u32,
+    pub rejected_non_finite: u64,
+    pub rejected_out_of_range: u64,
+    pub rejected_stale: u64,
+}
+
+impl SampleFilter {
+    pub fn new(p: &SensorParams, generation: u32) -> Self {
+        SampleFilter {
+            force_range: p.force_range,
+            torque_range: p.torque_range,
+            last_stamp: None,
+            seq: 0,
+            generation,
+            rejected_non_finite: 0,
+            rejected_out_of_range: 0,
+            rejected_stale: 0,
+        }
+    }
+
+    /// Accepts a sample taken at `stamp_ns`, or says why not.
+    pub fn accept(&mut self, wrench: [f64; 6], stamp_ns: u64) -> Result<RawWrench, Rejection> {
+        if !wrench.iter().all(|v| v.is_finite()) {
+            self.rejected_non_finite += 1;
+            return Err(Rejection::NonFinite);
+        }
+        if wrench[..3].iter().any(|v| v.abs() > self.force_range) || wrench[3..].iter().any(|v| v.abs() > self.torque_range) {
+            self.rejected_out_of_range += 1;
+            return Err(Rejection::OutOfRange);
+        }
+        if self.last_stamp.is_some_and(|t| stamp_ns <= t) {
+            self.rejected_stale += 1;
+            return Err(Rejection::Stale);
+        }
+        self.last_stamp = Some(stamp_ns);
+        let out = RawWrench {
+            header: Header { seq: self.seq, source_seq: self.seq, source_stamp_ns: stamp_ns, generation: self.generation, _reserved: 0 },
+            wrench,
+        };
+        self.seq += 1;
+        Ok(out)
+    }
+
+    pub fn rejected(&self) -> u64 {
+        self.rejected_non_finite + self.rejected_out_of_range + self.rejected_stale
+    }
+}
+
+/// The `sim` backend: noise-free wrench from the plant + bias + seeded Gaussian noise.
+#[derive(Debug, Clone)]
+pub struct SimSensor {
+    rng: ChaCha8Rng,
+    noise: [f64; 6],
+    bias: [f64; 6],
+    pub filter: SampleFilter,
+}
+
+impl SimSensor {
+    pub fn new(p: &SensorParams, seed: u64, generation: u32) -> Self {
+        let (f, t) = (p.noise_force_std, p.noise_torque_std);
+        SimSensor { rng: ChaCha8Rng::seed_from_u64(seed), noise: [f, f, f, t, t, t], bias: p.bias, filter: SampleFilter::new(p, generation) }
+    }
+
+    /// One sample of the plant's true wrench (`truth.header.source_stamp_ns` is the sample time).
+    pub fn step(&mut self, truth: &RawWrench) -> Result<RawWrench, Rejection> {
+        let mut w = [0.0; 6];
+        for (i, wi) in w.iter_mut().enumerate() {
+            let n: f64 = StandardNormal.sample(&mut self.rng);
+            *wi = truth.wrench[i] + self.bias[i] + self.noise[i] * n;
+        }
+        self.filter.accept(w, truth.header.source_stamp_ns)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn params() -> SensorParams {
+        SensorParams {
+            backend: "sim".into(),
+            rate_hz: 100.0,
+            noise_force_std: 0.35,
+            noise_torque_std: 0.01,
+            bias: [1.0, -2.0, 0.5, 0.01, 0.02, -0.03],
+            force_range: 500.0,
+            torque_range: 50.0,
+        }
+    }
+
+    fn truth(w: [f64; 6], t: u64) -> RawWrench {
+        RawWrench { header: Header { source_stamp_ns: t, ..Default::default() }, wrench: w }
+    }
+
+    #[test]
+    fn noise_has_the_configured_statistics_and_bias() {
+        let mut s = SimSensor::new(&params(), 7, 0);
+        let n = 20_000;
+        let mut sum = [0.0; 6];
+        let mut sq = [0.0; 6];
+        for k in 0..n {
+            let w = s.step(&truth([0.0, 0.0, -10.0, 0.0, 0.0, 0.0], 1 + k as u64)).unwrap();
+            for i in 0..6 {
+                sum[i] += w.wrench[i];
+                sq[i] += w.wrench[i] * w.wrench[i];
+            }
+        }
+        let p = params();
+        let want_mean = [p.bias[0], p.bias[1], p.bias[2] - 10.0, p.bias[3], p.bias[4], p.bias[5]];
+        let want_std = [0.35, 0.35, 0.35, 0.01, 0.01, 0.01];
+        for i in 0..6 {
+            let mean = sum[i] / n as f64;
+            let std = (sq[i] / n as f64 - mean * mean).sqrt();
+            // 5 standard errors.
+            assert!((mean - want_mean[i]).abs() < 5.0 * want_std[i] / (n as f64).sqrt(), "axis {i} mean {mean}");
+            assert!((std / want_std[i] - 1.0).abs() < 0.03, "axis {i} std {std}");
+        }
+    }
+
+    #[test]
+    fn same_seed_same_stream_other_seed_other_stream() {
+        let run = |seed| {
+            let mut s = SimSensor::new(&params(), seed, 0);
+            (1..50).map(|t| s.step(&truth([0.0; 6], t)).unwrap().wrench[2]).collect::<Vec<_>>()
+        };
+        assert_eq!(run(3), run(3));
+        assert_ne!(run(3), run(4));
+    }
+
+    #[test]
+    fn bad_samples_are_rejected_and_counted() {
+        let mut f = SampleFilter::new(&params(), 0);
+        assert_eq!(f.accept([f64::NAN, 0.0, 0.0, 0.0, 0.0, 0.0], 1), Err(Rejection::NonFinite));
+        assert_eq!(f.accept([0.0, 0.0, 900.0, 0.0, 0.0, 0.0], 1), Err(Rejection::OutOfRange));
+        let w = f.accept([0.0; 6], 10).unwrap();
+        assert_eq!((w.header.seq, w.header.source_stamp_ns), (0, 10));
+        assert_eq!(f.accept([0.0; 6], 10), Err(Rejection::Stale));
+        assert_eq!(f.accept([0.0; 6], 11).unwrap().header.seq, 1);
+        assert_eq!(f.rejected(), 3);
+    }
+}

@@ -1,0 +1,271 @@
+//! The messages the cabwipe stages exchange, and the names of the services that carry them.
+//!
+//! Data only, no logic: every type is `#[repr(C)]`, fixed-size (no heap), `Copy`, and derives
+//! iceoryx2's `ZeroCopySend` with a versioned type name (`cabwipe/v1/...`), so that a publisher and
+//! a subscriber built from different versions of this crate refuse to connect instead of
+//! misreading each other. Change a layout → bump the version in its type name.
+//!
+//! Every message starts with a [`Header`]: its own sequence number, the generation of the
+//! publisher that sent it, and the sequence number and timestamp of the *sensor sample it
+//! descends from*, so latency from sample to command and causality can be traced through the
+//! graph. Each output also names the sequence numbers of the inputs it was computed from.
+//!
+//! Units are SI (m, s, N, N·m, rad). Frames as in the paper: G (base), N (flange), F (sensor),
+//! S (contact), P (pattern plane). Wrenches and twists are `[x, y, z, rx, ry, rz]`: force/linear
+//! first, then torque/angular. Quaternions are `[x, y, z, w]`.
+
+use iceoryx2_bb_derive_macros::ZeroCopySend;
+use iceoryx2_bb_elementary_traits::zero_copy_send::ZeroCopySend;
+
+/// Capacity of the joint arrays; the number of valid entries is the message's `count`.
+pub const MAX_JOINTS: usize = 16;
+
+/// Common header of every message.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("cabwipe/v1/Header")]
+pub struct Header {
+    /// Sequence number of this message on its service, from 0, per publisher generation.
+    pub seq: u64,
+    /// Sequence number of the sensor sample this message descends from.
+    pub source_seq: u64,
+    /// Timestamp (ns) of the sensor sample this message descends from. In a simulation this is
+    /// simulated time; on a robot, the sensor's acquisition time (CLOCK_MONOTONIC).
+    pub source_stamp_ns: u64,
+    /// Generation of the publishing process (incremented on each restart or swap).
+    pub generation: u32,
+    pub _reserved: u32,
+}
+
+/// Raw wrench as measured by the F/T sensor, in frame F: the wrench the environment and the tool
+/// exert on the sensor, `[fx, fy, fz, tx, ty, tz]` (N, N·m).
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("cabwipe/v1/RawWrench")]
+pub struct RawWrench {
+    pub header: Header,
+    pub wrench: [f64; 6],
+}
+
+/// Measured joint positions and velocities of the arm's chain, in chain order.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("cabwipe/v1/JointState")]
+pub struct JointState {
+    pub header: Header,
+    /// Timestamp (ns) at which the joints were read.
+    pub stamp_ns: u64,
+    /// Number of valid joints.
+    pub count: u32,
+    pub _reserved: u32,
+    pub position: [f64; MAX_JOINTS],
+    pub velocity: [f64; MAX_JOINTS],
+}
+
+/// Joint velocity command (rad/s or m/s), in chain order.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("cabwipe/v1/JointVelocityCommand")]
+pub struct JointVelocityCommand {
+    pub header: Header,
+    /// `seq` of the joint state, force twist and motion twist this command was computed from.
+    pub joint_state_seq: u64,
+    pub force_twist_seq: u64,
+    pub motion_twist_seq: u64,
+    pub count: u32,
+    /// Non-zero when the solver had to scale the command down to respect a velocity limit or
+    /// stopped a joint at a position limit (bit 0: velocity scaled, bit 1: position limit).
+    pub limited: u32,
+    pub velocity: [f64; MAX_JOINTS],
+}
+
+/// Contact state from frame_transform: the wrench moved to the contact frame S and the pose of S
+/// in G.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("cabwipe/v1/ContactState")]
+pub struct ContactState {
+    pub header: Header,
+    /// `seq` of the raw wrench and of the joint state used.
+    pub wrench_seq: u64,
+    pub joint_state_seq: u64,
+    /// Wrench at the contact point, in S, tool weight and bias compensated.
+    pub wrench_s: [f64; 6],
+    /// Contact point position in G.
+    pub position_g: [f64; 3],
+    /// Orientation of S in G, quaternion `[x, y, z, w]`.
+    pub orientation_g: [f64; 4],
+    /// `CONTACT_FLAG_*` bits.
+    pub flags: u32,
+    pub _reserved: u32,
+}
+
+/// [`ContactState::flags`]: the sensor bias has been tared; the wrench is usable.
+pub const CONTACT_FLAG_TARED: u32 = 1;
+
+/// S-frame twist from the admittance stage (eq. 3–4).
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("cabwipe/v1/ForceTwist")]
+pub struct ForceTwist {
+    pub header: Header,
+    pub contact_seq: u64,
+    /// `[vx, vy, vz, wx, wy, wz]` in S.
+    pub twist: [f64; 6],
+}
+
+/// S-frame twist from the path tracker (eq. 10–15), with the task selection Ω it wants.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("cabwipe/v1/MotionTwist")]
+pub struct MotionTwist {
+    pub header: Header,
+    pub contact_seq: u64,
+    /// `[vx, vy, vz, wx, wy, wz]` in S.
+    pub twist: [f64; 6],
+    /// Diagonal of Ω (eq. 1): 1 = the axis follows this motion twist, 0 = the force twist.
+    /// The paper's wiping selection is `[1, 1, 0, 0, 0, 1]`; the approach, retract and stop
+    /// phases use all ones.
+    pub selection: [f64; 6],
+    /// One of the `PHASE_*` constants.
+    pub phase: u32,
+    pub _reserved: u32,
+}
+
+/// Path tracker status: phase, progress and tracking error in the plane P.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("cabwipe/v1/TrackingStatus")]
+pub struct TrackingStatus {
+    pub header: Header,
+    pub contact_seq: u64,
+    pub phase: u32,
+    pub _reserved: u32,
+    /// Arc length θ̂ of the closest point of the path (m).
+    pub theta_hat: f64,
+    /// Total path length (m).
+    pub path_length: f64,
+    /// ε: distance in P between the projected contact point and the closest path point (m).
+    pub tracking_error: f64,
+    /// Projected contact point ᴾx and closest path point p̂, in P coordinates (m).
+    pub projected: [f64; 2],
+    pub closest: [f64; 2],
+}
+
+/// Tracker phases carried in [`MotionTwist::phase`] and [`TrackingStatus::phase`].
+pub const PHASE_APPROACH: u32 = 0;
+pub const PHASE_WIPING: u32 = 1;
+pub const PHASE_RETRACT: u32 = 2;
+pub const PHASE_DONE: u32 = 3;
+/// Wiping paused by the force safety limit (retracting until contact is back in range).
+pub const PHASE_PAUSED: u32 = 4;
+/// The run was abandoned (e.g. the approach found no surface within its maximum travel).
+pub const PHASE_ABORTED: u32 = 5;
+
+/// Human-readable name of a phase value.
+pub fn phase_name(phase: u32) -> &'static str {
+    match phase {
+        PHASE_APPROACH => "approach",
+        PHASE_WIPING => "wiping",
+        PHASE_RETRACT => "retract",
+        PHASE_DONE => "done",
+        PHASE_PAUSED => "paused",
+        PHASE_ABORTED => "aborted",
+        _ => "unknown",
+    }
+}
+
+impl Default for JointState {
+    fn default() -> Self {
+        Self {
+            header: Header::default(),
+            stamp_ns: 0,
+            count: 0,
+            _reserved: 0,
+            position: [0.0; MAX_JOINTS],
+            velocity: [0.0; MAX_JOINTS],
+        }
+    }
+}
+
+impl Default for JointVelocityCommand {
+    fn default() -> Self {
+        Self {
+            header: Header::default(),
+            joint_state_seq: 0,
+            force_twist_seq: 0,
+            motion_twist_seq: 0,
+            count: 0,
+            limited: 0,
+            velocity: [0.0; MAX_JOINTS],
+        }
+    }
+}
+
+/// Service names, relative to a graph's own prefix (the runtime prepends it so that two graphs
+/// on one machine never see each other's services).
+pub mod services {
+    /// [`super::RawWrench`] from `sensor`.
+    pub const RAW_WRENCH: &str = "wrench/raw";
+    /// [`super::JointState`] from `actuator_bridge`.
+    pub const JOINT_STATE: &str = "joint/state";
+    /// [`super::JointVelocityCommand`] from `ik_solver`.
+    pub const JOINT_COMMAND: &str = "joint/command";
+    /// [`super::ContactState`] from `frame_transform`.
+    pub const CONTACT_STATE: &str = "contact/state";
+    /// [`super::ForceTwist`] from `admittance`.
+    pub const FORCE_TWIST: &str = "twist/force";
+    /// [`super::MotionTwist`] from `path_tracker`.
+    pub const MOTION_TWIST: &str = "twist/motion";
+    /// [`super::TrackingStatus`] from `path_tracker`.
+    pub const TRACKING_STATUS: &str = "tracking/status";
+    /// Sim plant → sensor (sim backend): the noise-free wrench at F, tool weight included
+    /// ([`super::RawWrench`]).
+    pub const SIM_TRUE_WRENCH: &str = "sim/wrench";
+    /// Sim plant → actuator_bridge (sim backend): the simulated joint encoders
+    /// ([`super::JointState`]).
+    pub const SIM_JOINT_STATE: &str = "sim/joint_state";
+    /// actuator_bridge (sim backend) → sim plant: the servo set-points
+    /// ([`super::JointVelocityCommand`]).
+    pub const SIM_JOINT_COMMAND: &str = "sim/joint_command";
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn assert_zero_copy<T: ZeroCopySend>() -> &'static str {
+        unsafe { <T as ZeroCopySend>::type_name() }
+    }
+
+    #[test]
+    fn type_names_are_versioned_and_distinct() {
+        let names = [
+            assert_zero_copy::<RawWrench>(),
+            assert_zero_copy::<JointState>(),
+            assert_zero_copy::<JointVelocityCommand>(),
+            assert_zero_copy::<ContactState>(),
+            assert_zero_copy::<ForceTwist>(),
+            assert_zero_copy::<MotionTwist>(),
+            assert_zero_copy::<TrackingStatus>(),
+        ];
+        for (i, n) in names.iter().enumerate() {
+            assert!(n.starts_with("cabwipe/v1/"), "{n}");
+            assert!(!names[..i].contains(n));
+        }
+    }
+
+    #[test]
+    fn layouts_have_no_implicit_padding() {
+        // Sizes written out from the field lists: a field added without bumping the type name's
+        // version, or padding the compiler inserted, changes them.
+        assert_eq!(std::mem::size_of::<Header>(), 32);
+        assert_eq!(std::mem::size_of::<RawWrench>(), 32 + 48);
+        assert_eq!(std::mem::size_of::<JointState>(), 32 + 16 + 2 * 8 * MAX_JOINTS);
+        assert_eq!(std::mem::size_of::<JointVelocityCommand>(), 32 + 24 + 8 + 8 * MAX_JOINTS);
+        assert_eq!(std::mem::size_of::<ContactState>(), 32 + 16 + 48 + 24 + 32 + 8);
+        assert_eq!(std::mem::size_of::<MotionTwist>(), 32 + 8 + 48 + 48 + 8);
+        assert_eq!(std::mem::size_of::<TrackingStatus>(), 32 + 16 + 24 + 32);
+        assert!(MAX_JOINTS >= 8);
+    }
+}

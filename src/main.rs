@@ -1,0 +1,36 @@
+//! `cabwipe`: the command-line entry point (kinematics check, simulated runs, ...).
+//!
+//! Every user error (bad file, bad argument, bad manifest) is reported as one `error:` line on
+//! stderr naming what and where, with exit code 2; no panics.
+
+mod kin;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(name = "cabwipe", version, about = "Force-controlled wiping of unknown curved surfaces with a velocity-controlled arm")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Forward kinematics and Jacobian of a URDF chain, to check a robot and tool set-up.
+    Kin(kin::KinArgs),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Kin(a) => kin::run(&a),
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(2)
+        }
+    }
+}
