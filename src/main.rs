@@ -4,6 +4,10 @@
 //! stderr naming what and where, with exit code 2; no panics.
 
 mod kin;
+mod lockstep;
+mod manifest;
+mod metrics;
+mod sim_cmd;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -19,12 +23,15 @@ struct Cli {
 enum Command {
     /// Forward kinematics and Jacobian of a URDF chain, to check a robot and tool set-up.
     Kin(kin::KinArgs),
+    /// Run a manifest's whole control loop against the simulated plant, in one process.
+    Sim(sim_cmd::SimArgs),
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Kin(a) => kin::run(&a),
+        Command::Sim(a) => sim_cmd::run(&a),
     };
     match result {
         Ok(code) => code,

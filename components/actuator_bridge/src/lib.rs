@@ -54,15 +54,13 @@ impl ActuatorParams {
     }
 }
 
-/// What one tick sends to the robot and publishes to the graph.
+/// What one robot cycle publishes, and the stop command the watchdog sends, if any.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TickOutput {
-    /// Velocity set-points for the robot's servos (chain order).
-    pub robot_command: JointVelocityCommand,
     /// The joint state for the graph.
     pub joint_state: JointState,
-    /// True when the watchdog is holding the arm stopped.
-    pub watchdog_stopped: bool,
+    /// Zero velocity for the robot when the watchdog has fired (sent every cycle while stopped).
+    pub stop: Option<JointVelocityCommand>,
 }
 
 /// The actuator bridge.
@@ -70,7 +68,6 @@ pub struct TickOutput {
 pub struct ActuatorBridge {
     limits: Vec<JointLimits>,
     watchdog_cycles: u32,
-    last: Option<JointVelocityCommand>,
     cycles_since_command: u32,
     seq: u64,
     generation: u32,
@@ -78,7 +75,7 @@ pub struct ActuatorBridge {
     pub rejected: u64,
     /// Robot cycles spent stopped by the watchdog.
     pub watchdog_cycles_stopped: u64,
-    /// Commands (per joint) clamped at a velocity or position limit.
+    /// Joint commands clamped at a velocity or position limit.
     pub clamped: u64,
 }
 
@@ -87,7 +84,6 @@ impl ActuatorBridge {
         ActuatorBridge {
             limits,
             watchdog_cycles: p.watchdog_cycles,
-            last: None,
             cycles_since_command: u32::MAX,
             seq: 0,
             generation,
@@ -97,55 +93,57 @@ impl ActuatorBridge {
         }
     }
 
-    /// A command from the ik_solver. Returns false (and counts it) when it is rejected.
-    pub fn on_command(&mut self, c: &JointVelocityCommand) -> bool {
+    /// A command from the ik_solver, with the robot's latest joint positions: the command to send
+    /// to the robot now (clamped to the velocity limits, and not driving a joint further into a
+    /// position limit it has reached), or `None` when it is rejected (and counted).
+    pub fn on_command(&mut self, c: &JointVelocityCommand, robot_q: &[f64]) -> Option<JointVelocityCommand> {
         let n = self.limits.len();
-        if c.count as usize != n || !c.velocity[..n].iter().all(|v| v.is_finite()) {
+        if c.count as usize != n || !c.velocity[..n].iter().all(|v| v.is_finite()) || robot_q.len() < n {
             self.rejected += 1;
-            return false;
+            return None;
         }
-        self.last = Some(*c);
+        let mut out = *c;
+        for i in 0..n {
+            let l = &self.limits[i];
+            let v = c.velocity[i];
+            let mut v2 = v.clamp(-l.velocity, l.velocity);
+            let q = robot_q[i];
+            if (q >= l.upper && v2 > 0.0) || (q <= l.lower && v2 < 0.0) {
+                v2 = 0.0;
+            }
+            if v2 != v {
+                self.clamped += 1;
+            }
+            out.velocity[i] = v2;
+        }
+        out.velocity[n..].iter_mut().for_each(|v| *v = 0.0);
         self.cycles_since_command = 0;
-        true
+        Some(out)
     }
 
     /// One robot cycle: `robot` is the joint state just read from the robot.
     pub fn tick(&mut self, robot: &JointState) -> TickOutput {
         let n = self.limits.len();
-        let stopped = self.cycles_since_command >= self.watchdog_cycles;
-        let mut cmd = JointVelocityCommand { count: n as u32, ..Default::default() };
-        if let (false, Some(last)) = (stopped, self.last.as_ref()) {
-            cmd = *last;
-            for i in 0..n {
-                let l = &self.limits[i];
-                let v = cmd.velocity[i];
-                let mut c = v.clamp(-l.velocity, l.velocity);
-                let q = robot.position[i];
-                if (q >= l.upper && c > 0.0) || (q <= l.lower && c < 0.0) {
-                    c = 0.0;
-                }
-                if c != v {
-                    self.clamped += 1;
-                }
-                cmd.velocity[i] = c;
-            }
-        } else {
-            self.watchdog_cycles_stopped += 1;
-        }
         self.cycles_since_command = self.cycles_since_command.saturating_add(1);
-        let header = Header {
+        let stop = if self.cycles_since_command > self.watchdog_cycles {
+            self.watchdog_cycles_stopped += 1;
+            let mut z = JointVelocityCommand { count: n as u32, ..Default::default() };
+            z.header.generation = self.generation;
+            Some(z)
+        } else {
+            None
+        };
+        let mut js = *robot;
+        js.header = Header {
             seq: self.seq,
             source_seq: robot.header.source_seq,
             source_stamp_ns: robot.header.source_stamp_ns,
             generation: self.generation,
             _reserved: 0,
         };
-        self.seq += 1;
-        cmd.header.generation = self.generation;
-        let mut js = *robot;
-        js.header = header;
         js.count = n.min(MAX_JOINTS) as u32;
-        TickOutput { robot_command: cmd, joint_state: js, watchdog_stopped: stopped }
+        self.seq += 1;
+        TickOutput { joint_state: js, stop }
     }
 }
 
@@ -163,45 +161,40 @@ mod tests {
         c
     }
 
-    fn robot(q: [f64; 2]) -> JointState {
-        let mut s = JointState { count: 2, ..Default::default() };
-        s.position[..2].copy_from_slice(&q);
-        s
+    fn robot() -> JointState {
+        JointState { count: 2, ..Default::default() }
     }
 
     #[test]
     fn watchdog_stops_after_the_set_cycles_and_resumes_on_a_command() {
         let mut b = ActuatorBridge::new(limits(), &ActuatorParams { backend: "sim".into(), watchdog_cycles: 3 }, 0);
-        assert!(b.tick(&robot([0.0, 0.0])).watchdog_stopped, "no command yet: stopped");
-        assert!(b.on_command(&cmd([0.1, -0.2])));
+        assert!(b.tick(&robot()).stop.is_some(), "no command yet: stopped");
+        let sent = b.on_command(&cmd([0.1, -0.2]), &[0.0, 0.0]).unwrap();
+        assert_eq!(&sent.velocity[..2], &[0.1, -0.2]);
         for _ in 0..3 {
-            let o = b.tick(&robot([0.0, 0.0]));
-            assert!(!o.watchdog_stopped);
-            assert_eq!(&o.robot_command.velocity[..2], &[0.1, -0.2]);
+            assert!(b.tick(&robot()).stop.is_none());
         }
-        let o = b.tick(&robot([0.0, 0.0]));
-        assert!(o.watchdog_stopped);
-        assert_eq!(&o.robot_command.velocity[..2], &[0.0, 0.0]);
-        b.on_command(&cmd([0.3, 0.0]));
-        assert_eq!(b.tick(&robot([0.0, 0.0])).robot_command.velocity[0], 0.3);
+        let stop = b.tick(&robot()).stop.expect("fourth cycle without a command");
+        assert_eq!(&stop.velocity[..2], &[0.0, 0.0]);
+        assert!(b.tick(&robot()).stop.is_some(), "held while no command comes");
+        b.on_command(&cmd([0.3, 0.0]), &[0.0, 0.0]).unwrap();
+        assert!(b.tick(&robot()).stop.is_none(), "resumes");
+        assert_eq!(b.watchdog_cycles_stopped, 3);
     }
 
     #[test]
     fn limits_are_enforced_and_bad_commands_never_reach_the_robot() {
         let mut b = ActuatorBridge::new(limits(), &ActuatorParams::default(), 0);
-        b.on_command(&cmd([2.0, -3.0]));
-        let o = b.tick(&robot([0.0, 0.0]));
-        assert_eq!(&o.robot_command.velocity[..2], &[0.5, -1.0]);
-        b.on_command(&cmd([0.2, -0.2]));
-        let o = b.tick(&robot([1.0, -2.0]));
-        assert_eq!(&o.robot_command.velocity[..2], &[0.0, 0.0], "at the limits, moving further in");
-        assert!(!b.on_command(&cmd([f64::NAN, 0.0])));
+        let s = b.on_command(&cmd([2.0, -3.0]), &[0.0, 0.0]).unwrap();
+        assert_eq!(&s.velocity[..2], &[0.5, -1.0]);
+        let s = b.on_command(&cmd([0.2, -0.2]), &[1.0, -2.0]).unwrap();
+        assert_eq!(&s.velocity[..2], &[0.0, 0.0], "at the limits, moving further in");
+        let s = b.on_command(&cmd([-0.2, 0.2]), &[1.0, -2.0]).unwrap();
+        assert_eq!(&s.velocity[..2], &[-0.2, 0.2], "leaving the limits is allowed");
+        assert!(b.on_command(&cmd([f64::NAN, 0.0]), &[0.0, 0.0]).is_none());
         let mut three = cmd([0.0, 0.0]);
         three.count = 3;
-        assert!(!b.on_command(&three));
-        assert_eq!(b.rejected, 2);
-        // The last good command (0.2, −0.2) is still the one in force, away from the limits.
-        let o = b.tick(&robot([0.0, 0.0]));
-        assert_eq!(&o.robot_command.velocity[..2], &[0.2, -0.2]);
+        assert!(b.on_command(&three, &[0.0, 0.0]).is_none());
+        assert_eq!((b.rejected, b.clamped), (2, 4));
     }
 }

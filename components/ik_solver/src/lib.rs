@@ -7,7 +7,8 @@
 //!    `q̇ = Jᵀ (J Jᵀ + λ² I)⁻¹ ẋ` whose damping rises only near singularities:
 //!    `λ² = λ_max² (1 − (σ_min/ε)²)` when the smallest singular value σ_min < ε, else 0.
 //! 4. For redundant arms (n > 6), a posture term in the null space:
-//!    `q̇ += (I − J⁺J) k (q_posture − q)`.
+//!    `q̇ += (I − J⁺J) k (q_posture − q)`, secondary to the task: it is shrunk first when the
+//!    sum would exceed a velocity limit; joints near a position limit are pushed away from it.
 //! 5. Joint position limits are never crossed: a joint that would pass `limit − margin` within
 //!    the look-ahead horizon is held to the velocity that just reaches it, and the task is
 //!    re-solved with the remaining joints.
@@ -41,6 +42,10 @@ pub struct IkParams {
     /// response.
     #[serde(default = "default_horizon")]
     pub limit_horizon: f64,
+    /// Redundant arms: within this distance of a position limit (inside the margin), the
+    /// null-space term pushes the joint away from it (rad or m; 0 disables).
+    #[serde(default = "default_limit_zone")]
+    pub limit_zone: f64,
     /// Fraction of the URDF velocity limits the solver may use.
     #[serde(default = "default_velocity_scale")]
     pub velocity_scale: f64,
@@ -61,6 +66,9 @@ fn default_margin() -> f64 {
 fn default_horizon() -> f64 {
     0.05
 }
+fn default_limit_zone() -> f64 {
+    0.3
+}
 fn default_velocity_scale() -> f64 {
     0.8
 }
@@ -73,6 +81,7 @@ impl Default for IkParams {
             posture_gain: default_posture_gain(),
             limit_margin: default_margin(),
             limit_horizon: default_horizon(),
+            limit_zone: default_limit_zone(),
             velocity_scale: default_velocity_scale(),
         }
     }
@@ -90,6 +99,7 @@ impl IkParams {
         nonneg("damping", self.damping)?;
         nonneg("posture_gain", self.posture_gain)?;
         nonneg("limit_margin", self.limit_margin)?;
+        nonneg("limit_zone", self.limit_zone)?;
         if !(self.singular_threshold > 0.0 && self.singular_threshold.is_finite()) {
             return Err(("singular_threshold", "must be positive".into()));
         }
@@ -122,6 +132,7 @@ pub struct IkSolver {
     jac_free: Matrix6xX<f64>,
     qdot: DVector<f64>,
     z: DVector<f64>,
+    null: DVector<f64>,
     held: Vec<bool>,
     seq: u64,
     generation: u32,
@@ -157,6 +168,7 @@ impl IkSolver {
             vmax,
             qdot: DVector::zeros(n),
             z: DVector::zeros(n),
+            null: DVector::zeros(n),
             held: vec![false; n],
             seq: 0,
             generation,
@@ -258,17 +270,47 @@ impl IkSolver {
                     self.qdot[i] = self.jac_free.column(i).dot(&y);
                 }
             }
+            self.null.fill(0.0);
             if n > 6 && self.p.posture_gain > 0.0 {
                 for i in 0..n {
-                    self.z[i] = if self.held[i] { 0.0 } else { self.p.posture_gain * (self.posture[i] - q[i]) };
+                    // Posture pull plus a push away from a position limit closer than
+                    // `limit_zone`, capped at a fifth of the joint's velocity limit.
+                    let cap = 0.2 * self.vmax[i];
+                    let zone = self.p.limit_zone;
+                    let mut push = 0.0;
+                    if zone > 0.0 {
+                        let (du, dl) = (self.upper[i] - q[i], q[i] - self.lower[i]);
+                        if du < zone {
+                            push -= cap * (1.0 - du.max(0.0) / zone);
+                        }
+                        if dl < zone {
+                            push += cap * (1.0 - dl.max(0.0) / zone);
+                        }
+                    }
+                    let pull = self.p.posture_gain * (self.posture[i] - q[i]);
+                    self.z[i] = if self.held[i] { 0.0 } else { (pull + push).clamp(-cap, cap) };
                 }
                 // (I − J⁺J) z = z − Jᵀ (JJᵀ + λ²I)⁻¹ J z
                 let jz: Vector6<f64> = &self.jac_free * &self.z;
                 let yz = chol.solve(&jz);
                 for i in 0..n {
                     if !self.held[i] {
-                        self.qdot[i] += self.z[i] - self.jac_free.column(i).dot(&yz);
+                        self.null[i] = self.z[i] - self.jac_free.column(i).dot(&yz);
                     }
+                }
+                // The posture is secondary: shrink it first so that task + posture fits the
+                // velocity limits, before the task itself is ever scaled.
+                let mut s_null: f64 = 1.0;
+                for i in 0..n {
+                    let (t, v, m) = (self.qdot[i], self.null[i], self.vmax[i]);
+                    if (t + v).abs() > m && v != 0.0 {
+                        // largest s in [0, 1] with |t + s v| <= m (0 when the task alone exceeds m)
+                        let s_i = if t.abs() >= m { 0.0 } else { ((m * v.signum() - t) / v).clamp(0.0, 1.0) };
+                        s_null = s_null.min(s_i);
+                    }
+                }
+                for i in 0..n {
+                    self.qdot[i] += s_null * self.null[i];
                 }
             }
             // Position limits: hold any joint that would pass its margin within the horizon.

@@ -12,7 +12,7 @@
 //!
 //! The motion twist carries the task selection Ω for the ik_solver (eq. 1): during wiping
 //! Ω = diag(1, 1, 0, 0, 0, 1) — the normal force and the tilt are force-controlled. Before that,
-//! the approach advances along the tool axis at a set speed (all axes motion-controlled) until the
+//! the tool moves over the pattern's start (parallel to P), then the approach advances along the tool axis at a set speed (all axes motion-controlled) until the
 //! normal force crosses a threshold, as in the paper; after the pattern, the tool retracts along
 //! its axis and stops.
 
@@ -51,6 +51,12 @@ pub struct PathTrackerParams {
     /// Approach speed along the tool axis (m/s).
     #[serde(default = "default_approach_speed")]
     pub approach_speed: f64,
+    /// Speed of the move over the pattern's start before the approach (m/s).
+    #[serde(default = "default_transfer_speed")]
+    pub transfer_speed: f64,
+    /// The approach starts once the tool is this close to the pattern's start, in P (m).
+    #[serde(default = "default_start_tolerance")]
+    pub start_tolerance: f64,
     /// Contact is detected when the normal force f_z (S frame, negative = pressing) is at or
     /// below this value (N) for `contact_samples` consecutive samples.
     #[serde(default = "default_contact_force")]
@@ -69,6 +75,13 @@ pub struct PathTrackerParams {
     /// the pattern's smallest feature, at most 1 cm.
     #[serde(default)]
     pub search_window: Option<f64>,
+    /// Gain (1/s) of the tool's rotation about its own axis (Ω's motion-controlled rz): it holds
+    /// the heading of S's x axis, projected onto P, at its value when wiping starts. With the
+    /// paper's ω_z = 0 the heading drifts as the tool tilts around a curved surface (the
+    /// rotations do not commute), and a long pattern can wind the wrist into its limits.
+    /// 0 restores the paper's behaviour.
+    #[serde(default = "one")]
+    pub heading_gain: f64,
     /// The pattern ends when θ̂ is within this arc length of its end (m).
     #[serde(default = "default_end_tolerance")]
     pub end_tolerance: f64,
@@ -79,6 +92,12 @@ fn one() -> f64 {
 }
 fn default_approach_speed() -> f64 {
     0.01
+}
+fn default_transfer_speed() -> f64 {
+    0.02
+}
+fn default_start_tolerance() -> f64 {
+    0.002
 }
 fn default_contact_force() -> f64 {
     -2.0
@@ -110,11 +129,16 @@ impl PathTrackerParams {
         };
         pos("cv", self.cv)?;
         pos("approach_speed", self.approach_speed)?;
+        pos("transfer_speed", self.transfer_speed)?;
+        pos("start_tolerance", self.start_tolerance)?;
         pos("retract_speed", self.retract_speed)?;
         pos("approach_max_travel", self.approach_max_travel)?;
         pos("end_tolerance", self.end_tolerance)?;
         if !(self.kp >= 0.0 && self.kp.is_finite()) {
             return Err(("kp", format!("must be zero or positive, got {}", self.kp)));
+        }
+        if !(self.heading_gain >= 0.0 && self.heading_gain.is_finite()) {
+            return Err(("heading_gain", format!("must be zero or positive, got {}", self.heading_gain)));
         }
         if !(self.kd > 0.0 && self.kd.is_finite()) {
             return Err(("kd", format!("must be positive, got {}", self.kd)));
@@ -128,9 +152,23 @@ impl PathTrackerParams {
         if let Some(w) = self.search_window {
             pos("search_window", w)?;
         }
-        self.pattern.validate()?;
+        self.pattern.validate().map_err(|(f, why)| (pattern_field(f), why))?;
         Plane::new(&self.plane).map_err(|e| ("plane", e))?;
         Ok(())
+    }
+}
+
+fn pattern_field(f: &'static str) -> &'static str {
+    match f {
+        "pitch" => "pattern.pitch",
+        "outer_radius" => "pattern.outer_radius",
+        "inner_radius" => "pattern.inner_radius",
+        "width" => "pattern.width",
+        "height" => "pattern.height",
+        "spacing" => "pattern.spacing",
+        "points" => "pattern.points",
+        "corner_radius" => "pattern.corner_radius",
+        _ => "pattern",
     }
 }
 
@@ -204,6 +242,8 @@ pub struct PathTracker {
     contact_count: u32,
     approach_start: Option<Vector3<f64>>,
     retract_start: Option<Vector3<f64>>,
+    heading_ref: Option<f64>,
+    descending: bool,
     seq: u64,
     generation: u32,
     /// Inputs rejected (non-finite values).
@@ -230,6 +270,8 @@ impl PathTracker {
             contact_count: 0,
             approach_start: None,
             retract_start: None,
+            heading_ref: None,
+            descending: false,
             seq: 0,
             generation,
             rejected: 0,
@@ -247,6 +289,25 @@ impl PathTracker {
     }
     pub fn theta(&self) -> f64 {
         self.theta
+    }
+
+    /// Rotation rate about S z that drives the projected heading of S x back to its reference.
+    fn heading_rate(&mut self, sx: &Vector3<f64>, sy: &Vector3<f64>) -> f64 {
+        if self.p.heading_gain == 0.0 {
+            return 0.0;
+        }
+        let (a, b) = (sx.dot(&self.plane.e1), sx.dot(&self.plane.e2));
+        let norm2 = a * a + b * b;
+        if norm2 < 1e-6 {
+            return 0.0;
+        }
+        let heading = b.atan2(a);
+        let reference = *self.heading_ref.get_or_insert(heading);
+        let err = (reference - heading + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI) - std::f64::consts::PI;
+        // dφ/dδ for a rotation δ about S z: sx → sx + δ sy.
+        let c = (a * sy.dot(&self.plane.e2) - b * sy.dot(&self.plane.e1)) / norm2;
+        let c = if c.abs() < 0.3 { 0.3 * c.signum() } else { c };
+        self.p.heading_gain * err / c
     }
 
     /// One step on a contact state.
@@ -282,14 +343,20 @@ impl PathTracker {
                 } else if (p_s - start).norm() > self.p.approach_max_travel {
                     self.phase = PHASE_ABORTED;
                 } else if tared {
-                    // Advance along the tool axis; steer towards the pattern's start in P.
+                    // First move over the pattern's start (in P, at the transfer speed), then
+                    // advance along the tool axis, still steering towards the start.
                     let p0 = self.pattern.point(0.0);
-                    let mut v = (p0 - x) * self.p.kp.max(1.0);
-                    if v.norm() > self.p.approach_speed {
-                        v *= self.p.approach_speed / v.norm();
+                    let offset = p0 - x;
+                    if !self.descending && offset.norm() <= self.p.start_tolerance {
+                        self.descending = true;
+                    }
+                    let (speed, vz) = if self.descending { (self.p.approach_speed, self.p.approach_speed) } else { (self.p.transfer_speed, 0.0) };
+                    let mut v = offset * self.p.kp.max(1.0);
+                    if v.norm() > speed {
+                        v *= speed / v.norm();
                     }
                     let ab = lift_to_tangent_plane(&self.plane, &sx, &sy, &v);
-                    twist = [ab.x, ab.y, self.p.approach_speed, 0.0, 0.0, 0.0];
+                    twist = [ab.x, ab.y, vz, 0.0, 0.0, 0.0];
                 }
                 // Not yet tared: hold still while the sensor bias is estimated.
             }
@@ -306,7 +373,8 @@ impl PathTracker {
                 let ab = lift_to_tangent_plane(&self.plane, &sx, &sy, &v_p);
                 let n = ab.norm();
                 let ab = if n > 1e-12 { ab * (self.p.cv / n) } else { Vector2::zeros() };
-                twist = [ab.x, ab.y, 0.0, 0.0, 0.0, 0.0];
+                let wz = self.heading_rate(&sx, &sy);
+                twist = [ab.x, ab.y, 0.0, 0.0, 0.0, wz];
                 selection = WIPING_SELECTION;
             }
         }

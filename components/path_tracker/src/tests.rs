@@ -104,12 +104,15 @@ fn params(pattern: PatternParams) -> PathTrackerParams {
         kd: 1.0,
         kp: 100.0,
         approach_speed: 0.01,
+        transfer_speed: 0.02,
+        start_tolerance: 0.002,
         contact_force: -2.0,
         contact_samples: 1,
         approach_max_travel: 0.3,
         retract_speed: 0.02,
         retract_distance: 0.03,
         search_window: None,
+        heading_gain: 1.0,
         end_tolerance: 1e-3,
     }
 }
@@ -194,6 +197,19 @@ fn pattern_end_retracts_then_stops() {
 }
 
 #[test]
+fn transfer_over_the_start_then_descend() {
+    let mut t = PathTracker::new(&params(raster(0.2, 0.06, 0.03)), 0).unwrap();
+    let p0 = t.pattern().point(0.0);
+    // 5 cm away in +x of P: move towards −x (S x = G x for the down tool) at the transfer speed.
+    let (m, _) = t.step(&contact([p0.x + 0.05, p0.y, 0.05], down(), 0.0)).unwrap();
+    assert_eq!(m.phase, PHASE_APPROACH);
+    assert!((m.twist[0] + 0.02).abs() < 1e-12 && m.twist[1].abs() < 1e-12 && m.twist[2] == 0.0, "{:?}", m.twist);
+    // Over the start: descend.
+    let (m, _) = t.step(&contact([p0.x + 0.001, p0.y, 0.05], down(), 0.0)).unwrap();
+    assert_eq!(m.twist[2], 0.01);
+}
+
+#[test]
 fn approach_without_surface_aborts() {
     let mut t = PathTracker::new(&params(raster(0.2, 0.06, 0.03)), 0).unwrap();
     let p0 = t.pattern().point(0.0);
@@ -209,8 +225,21 @@ fn bad_parameters_are_named() {
     p.cv = 0.0;
     assert_eq!(p.validate().unwrap_err().0, "cv");
     let mut p = params(raster(0.2, 0.06, -0.03));
-    assert_eq!(p.validate().unwrap_err().0, "spacing");
+    assert_eq!(p.validate().unwrap_err().0, "pattern.spacing");
     p.pattern = raster(0.2, 0.06, 0.03);
     p.plane.y_axis = [2.0, 0.0, 0.0];
     assert_eq!(p.validate().unwrap_err().0, "plane");
+}
+
+#[test]
+fn heading_is_held_about_the_tool_axis() {
+    let mut t = PathTracker::new(&params(raster(0.2, 0.06, 0.03)), 0).unwrap();
+    let p0 = t.pattern().point(0.0);
+    t.step(&contact([p0.x, p0.y, 0.0], down(), -5.0)).unwrap();
+    // Reference heading set at the first wiping step; now the tool has spun by +0.1 rad about its
+    // own (downward) axis: the command spins it back, at rate gain × error.
+    let spun = down() * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.1);
+    let (m, _) = t.step(&contact([p0.x, p0.y, 0.0], spun, -5.0)).unwrap();
+    assert!((m.twist[5] + 0.1).abs() < 1e-9, "{:?}", m.twist);
+    assert_eq!(m.selection[5], 1.0);
 }

@@ -1,5 +1,7 @@
 //! sensor stage: turns F/T samples into [`RawWrench`] messages for the graph.
 //!
+//! One sample per control cycle, at the manifest's `[run] rate_hz`.
+//!
 //! Backends: `sim` (the simulated sensor: the plant's noise-free wrench at F plus a bias and
 //! seeded Gaussian noise) — real devices and a `replay` backend plug in behind the same
 //! [`SampleFilter`], which every backend shares: samples with non-finite values, out-of-range
@@ -18,8 +20,6 @@ pub struct SensorParams {
     /// Acquisition backend: `sim`.
     #[serde(default = "default_backend")]
     pub backend: String,
-    /// Sample rate (Hz); each sample drives one control cycle.
-    pub rate_hz: f64,
     /// Standard deviation of the force noise (N), per axis.
     #[serde(default = "default_force_noise")]
     pub noise_force_std: f64,
@@ -60,9 +60,6 @@ impl SensorParams {
     pub fn validate(&self) -> Result<(), (&'static str, String)> {
         if !BACKENDS.contains(&self.backend.as_str()) {
             return Err(("backend", format!("unknown backend `{}` (known: {})", self.backend, BACKENDS.join(", "))));
-        }
-        if !(self.rate_hz > 0.0 && self.rate_hz.is_finite()) {
-            return Err(("rate_hz", format!("must be positive, got {}", self.rate_hz)));
         }
         if !(self.noise_force_std >= 0.0 && self.noise_force_std.is_finite()) {
             return Err(("noise_force_std", "must be zero or positive".into()));
@@ -176,7 +173,6 @@ mod tests {
     fn params() -> SensorParams {
         SensorParams {
             backend: "sim".into(),
-            rate_hz: 100.0,
             noise_force_std: 0.35,
             noise_torque_std: 0.01,
             bias: [1.0, -2.0, 0.5, 0.01, 0.02, -0.03],

@@ -1,0 +1,168 @@
+//! Surfaces hidden from the controller: signed distance (positive on the tool's side) and the
+//! outward normal.
+
+use cabwipe_kinematics::tool::PoseParams;
+use nalgebra::{Isometry3, Point3, Vector3};
+use serde::Deserialize;
+
+/// A surface as the manifest gives it (`[sim.surface]`). Every surface has a `pose` in G; its
+/// shape is written in that local frame, with local +z the side the tool comes from.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum SurfaceParams {
+    /// The plane z = 0 (tilt it with the pose's rpy).
+    Plane { pose: PoseParams },
+    /// Sphere of `radius` centred on the pose's origin, the tool outside.
+    Sphere { pose: PoseParams, radius: f64 },
+    /// Cylinder of `radius` about the local x axis, the tool outside.
+    Cylinder { pose: PoseParams, radius: f64 },
+    /// A smooth cab front: z = −x²/(2·nose_radius) − side_slope·side_width·ln cosh(y/side_width).
+    /// Across y the inclination goes from −atan(side_slope) to +atan(side_slope) (asymptotically),
+    /// flat in the middle; along x it curves gently with `nose_radius`.
+    CabFront { pose: PoseParams, nose_radius: f64, side_width: f64, side_slope: f64 },
+}
+
+impl SurfaceParams {
+    pub fn validate(&self) -> Result<(), (&'static str, String)> {
+        let pos = |name: &'static str, v: f64| {
+            if v > 0.0 && v.is_finite() {
+                Ok(())
+            } else {
+                Err((name, format!("must be positive, got {v}")))
+            }
+        };
+        let pose = match self {
+            SurfaceParams::Plane { pose } => pose,
+            SurfaceParams::Sphere { pose, radius } | SurfaceParams::Cylinder { pose, radius } => {
+                pos("radius", *radius)?;
+                pose
+            }
+            SurfaceParams::CabFront { pose, nose_radius, side_width, side_slope } => {
+                pos("nose_radius", *nose_radius)?;
+                pos("side_width", *side_width)?;
+                pos("side_slope", *side_slope)?;
+                pose
+            }
+        };
+        if !pose.is_finite() {
+            return Err(("pose", "must be finite".into()));
+        }
+        Ok(())
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Shape {
+    Plane,
+    Sphere(f64),
+    Cylinder(f64),
+    CabFront { rx: f64, w: f64, k: f64 },
+}
+
+/// A surface ready for queries.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Surface {
+    pose: Isometry3<f64>,
+    inv: Isometry3<f64>,
+    shape: Shape,
+}
+
+impl Surface {
+    pub fn new(p: &SurfaceParams) -> Surface {
+        let (pose, shape) = match p {
+            SurfaceParams::Plane { pose } => (pose, Shape::Plane),
+            SurfaceParams::Sphere { pose, radius } => (pose, Shape::Sphere(*radius)),
+            SurfaceParams::Cylinder { pose, radius } => (pose, Shape::Cylinder(*radius)),
+            SurfaceParams::CabFront { pose, nose_radius, side_width, side_slope } => {
+                (pose, Shape::CabFront { rx: *nose_radius, w: *side_width, k: *side_slope })
+            }
+        };
+        let iso = pose.isometry();
+        Surface { pose: iso, inv: iso.inverse(), shape }
+    }
+
+    /// Signed distance of a G point (positive on the tool's side) and the outward unit normal in
+    /// G at the nearest surface point. For the cab front, the distance is the first-order
+    /// height-field estimate (z − h)/√(1 + |∇h|²), exact on its tangent plane and accurate to
+    /// O(d²·curvature) — ample for millimetre pad compressions.
+    pub fn query(&self, p_g: &Point3<f64>) -> (f64, Vector3<f64>) {
+        let p = self.inv * p_g;
+        let (d, n) = match self.shape {
+            Shape::Plane => (p.z, Vector3::z()),
+            Shape::Sphere(r) => {
+                let v = p.coords;
+                let l = v.norm();
+                (l - r, if l > 1e-12 { v / l } else { Vector3::z() })
+            }
+            Shape::Cylinder(r) => {
+                let v = Vector3::new(0.0, p.y, p.z);
+                let l = v.norm();
+                (l - r, if l > 1e-12 { v / l } else { Vector3::z() })
+            }
+            Shape::CabFront { rx, w, k } => {
+                let (h, hx, hy) = cab_height(p.x, p.y, rx, w, k);
+                let g = Vector3::new(-hx, -hy, 1.0);
+                let l = g.norm();
+                ((p.z - h) / l, g / l)
+            }
+        };
+        (d, self.pose.rotation * n)
+    }
+}
+
+/// Cab-front height and gradient, using a ln cosh that does not overflow for large |y|/w.
+fn cab_height(x: f64, y: f64, rx: f64, w: f64, k: f64) -> (f64, f64, f64) {
+    let u = y / w;
+    let a = u.abs();
+    let ln_cosh = a + (-2.0 * a).exp().ln_1p() - std::f64::consts::LN_2;
+    (-x * x / (2.0 * rx) - k * w * ln_cosh, -x / rx, -k * u.tanh())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn pose(xyz: [f64; 3], rpy: [f64; 3]) -> PoseParams {
+        PoseParams { xyz, rpy }
+    }
+
+    #[test]
+    fn tilted_plane_distance_and_normal() {
+        let a: f64 = 0.4;
+        let s = Surface::new(&SurfaceParams::Plane { pose: pose([0.0, 0.0, 1.0], [a, 0.0, 0.0]) });
+        // Normal of a plane rolled by a about x: (0, −sin a, cos a).
+        let (d, n) = s.query(&Point3::new(0.3, 0.0, 1.2));
+        assert!((n - Vector3::new(0.0, -a.sin(), a.cos())).norm() < 1e-12);
+        assert!((d - 0.2 * a.cos()).abs() < 1e-12);
+    }
+
+    #[test]
+    fn sphere_and_cylinder() {
+        let s = Surface::new(&SurfaceParams::Sphere { pose: pose([1.0, 0.0, 0.0], [0.0; 3]), radius: 0.5 });
+        let (d, n) = s.query(&Point3::new(1.0, 0.6, 0.0));
+        assert!((d - 0.1).abs() < 1e-12 && (n - Vector3::y()).norm() < 1e-12);
+        let c = Surface::new(&SurfaceParams::Cylinder { pose: pose([0.0; 3], [0.0; 3]), radius: 0.2 });
+        let (d, n) = c.query(&Point3::new(5.0, 0.0, -0.1));
+        assert!((d + 0.1).abs() < 1e-12 && (n + Vector3::z()).norm() < 1e-12);
+    }
+
+    #[test]
+    fn cab_front_normal_matches_finite_differences_and_inclination_range() {
+        let (rx, w, k) = (0.5, 0.05, 1.0);
+        let s = Surface::new(&SurfaceParams::CabFront { pose: pose([0.0; 3], [0.0; 3]), nose_radius: rx, side_width: w, side_slope: k });
+        let h = |x: f64, y: f64| cab_height(x, y, rx, w, k).0;
+        for &(x, y) in &[(0.0, 0.0), (0.05, 0.03), (-0.08, -0.09), (0.02, 0.2)] {
+            let e = 1e-6;
+            let hx = (h(x + e, y) - h(x - e, y)) / (2.0 * e);
+            let hy = (h(x, y + e) - h(x, y - e)) / (2.0 * e);
+            let want = Vector3::new(-hx, -hy, 1.0).normalize();
+            let (d, n) = s.query(&Point3::new(x, y, h(x, y)));
+            assert!(d.abs() < 1e-12);
+            assert!((n - want).norm() < 1e-8);
+        }
+        // ln cosh without overflow far out, and the inclination at y = ±2w is ±atan(k tanh 2).
+        assert!(h(0.0, 100.0).is_finite());
+        let (_, n) = s.query(&Point3::new(0.0, 2.0 * w, h(0.0, 2.0 * w)));
+        assert!((n.z.acos() - (k * 2f64.tanh()).atan()).abs() < 1e-9);
+    }
+}

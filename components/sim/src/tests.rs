@@ -1,0 +1,142 @@
+use super::*;
+use cabwipe_kinematics::tool::PoseParams;
+use cabwipe_kinematics::{ChainJoint, JointKind};
+use nalgebra::{Translation3, Unit, UnitQuaternion};
+
+fn tool() -> ToolParams {
+    ToolParams {
+        sensor: PoseParams { xyz: [0.0, 0.0, 0.02], rpy: [0.0; 3] },
+        contact: PoseParams { xyz: [0.0, 0.0, 0.12], rpy: [0.0; 3] },
+        mass: 0.0,
+        com: [0.0; 3],
+    }
+}
+
+fn pad() -> PadParams {
+    PadParams {
+        radius: 0.04,
+        thickness: 0.03,
+        stiffness: 1000.0,
+        damping: 0.0,
+        friction: 0.0,
+        friction_velocity: 1e-3,
+        face_offset: 0.0,
+        points: 400,
+    }
+}
+
+fn params(pad: PadParams) -> SimParams {
+    SimParams {
+        physics_rate_hz: 1000.0,
+        servo_time_constant: 0.02,
+        surface: SurfaceParams::Plane { pose: PoseParams::default() },
+        pad,
+        tool_mass: None,
+        gravity: [0.0, 0.0, -9.81],
+    }
+}
+
+/// A chain with one prismatic joint along G x whose flange N is at `pose`: S = N·(0,0,0.12).
+fn chain_at(pose: Isometry3<f64>) -> Chain {
+    Chain::from_parts(
+        "g",
+        "n",
+        vec![ChainJoint {
+            name: "slide".into(),
+            kind: JointKind::Prismatic,
+            axis: Unit::new_normalize(Vector3::x()),
+            limits: JointLimits { lower: -1.0, upper: 1.0, velocity: 0.5 },
+            pre: Isometry3::identity(),
+        }],
+        pose,
+    )
+}
+
+/// Flange pose such that the tool points down (S z = −G z), S at height `h` above the plane z=0,
+/// tilted by `alpha` about S's x axis.
+fn down_pose(h: f64, alpha: f64) -> Isometry3<f64> {
+    let r = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI) * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), alpha);
+    // S = N · (0, 0, 0.12): put S at (0, 0, h).
+    let s_in_g = Vector3::new(0.0, 0.0, h);
+    let n_pos = s_in_g - r * Vector3::new(0.0, 0.0, 0.12);
+    Isometry3::from_parts(Translation3::from(n_pos), r)
+}
+
+#[test]
+fn flat_pad_on_a_plane_gives_k_delta_and_no_torque() {
+    let delta = 0.004;
+    let mut p = Plant::new(chain_at(down_pose(-delta, 0.0)), &tool(), &params(pad()), &[0.0]).unwrap();
+    let w = p.true_wrench().wrench;
+    // Force on the tool pushes it back up: +G z = −S z = −F z.
+    assert!((w[2] + 1000.0 * delta).abs() < 1e-9, "{w:?}");
+    assert!(w[0].abs() < 1e-9 && w[1].abs() < 1e-9);
+    // Moment about F of a centred push 0.1 m below F: ~0 (sunflower sampling is nearly symmetric).
+    assert!(w[3].abs() < 2e-3 * 4.0 && w[4].abs() < 2e-3 * 4.0, "{w:?}");
+    assert_eq!(p.truth().points_in_contact, 400);
+    assert!(p.truth().alignment_error() < 1e-9);
+    assert!((p.truth().normal_force - 4.0).abs() < 1e-9);
+}
+
+#[test]
+fn tilted_pad_restoring_torque_matches_the_closed_form() {
+    // Centre compression δ0, tilt α about S x: compression δ(y) = δ0 − α y (to first order), so
+    // F = k δ0 and the moment about S's x axis is −k α E[y²] = −k α R²/4 for a uniform disk.
+    let (delta, alpha, k, r) = (0.006, 0.05, 1000.0, 0.04);
+    let mut p = Plant::new(chain_at(down_pose(-delta, alpha)), &tool(), &params(pad()), &[0.0]).unwrap();
+    let w = p.true_wrench().wrench;
+    let fz = -k * delta * alpha.cos();
+    assert!((w[2] / fz - 1.0).abs() < 0.01, "force {} vs {fz}", w[2]);
+    // Move the moment from F to S by hand: F is 0.1 m above S, r_{F/S} = (0, 0, −0.1) in S, and
+    // (0, 0, −0.1) × (f_x, f_y, f_z) = (0.1 f_y, −0.1 f_x, 0).
+    let tau_x_s = w[3] + 0.1 * w[1];
+    let expect = k * alpha * r * r / 4.0;
+    assert!((tau_x_s.abs() / expect - 1.0).abs() < 0.03, "torque {tau_x_s} vs ±{expect}");
+    // Restoring: the tool was turned by +α about its own x axis; the deeper side is pushed back
+    // harder, so the moment about S x is negative — it turns the tool back towards alignment.
+    // With the paper's K_xy < 0, eq. 3 gives ω_x = K_xy·(0 − τ_x) < 0: back towards alignment.
+    assert!(tau_x_s < 0.0, "moment {tau_x_s} must oppose the tilt");
+    assert!((p.truth().alignment_error() - alpha).abs() < 1e-9);
+}
+
+#[test]
+fn sliding_pad_drags_with_coulomb_friction() {
+    let mut pp = pad();
+    pp.friction = 0.4;
+    let delta = 0.005;
+    let mut p = Plant::new(chain_at(down_pose(-delta, 0.0)), &tool(), &params(pp), &[0.0]).unwrap();
+    p.set_command(&[0.05]);
+    p.advance_to(300_000_000);
+    let w = p.true_wrench().wrench;
+    let fn_ = 1000.0 * delta;
+    let v = 0.05 * (1.0 - (-0.3f64 / 0.02).exp());
+    let expect = 0.4 * fn_ * v / (v * v + 1e-6).sqrt();
+    // Moving +G x; F's x axis is G's x (rotation about x), so the drag reads −x in F.
+    assert!((w[0] + expect).abs() < 1e-3, "{} vs {}", w[0], -expect);
+}
+
+#[test]
+fn servo_is_a_first_order_lag_and_hard_stops_are_counted() {
+    let mut p = Plant::new(chain_at(down_pose(0.5, 0.0)), &tool(), &params(pad()), &[0.0]).unwrap();
+    p.set_command(&[0.2]);
+    p.advance_to(20_000_000); // one time constant
+    let v = p.joint_state().velocity[0];
+    assert!((v / 0.2 - (1.0 - (-1f64).exp())).abs() < 1e-9, "{v}");
+    p.set_command(&[0.5]);
+    p.advance_to(5_000_000_000);
+    assert!((p.q()[0] - 1.0).abs() < 1e-12, "stopped at the upper limit");
+    assert!(p.truth().limit_hits > 0);
+}
+
+#[test]
+fn tool_weight_appears_in_the_sensor_frame() {
+    let mut t = tool();
+    t.mass = 0.5;
+    t.com = [0.0, 0.01, 0.05];
+    let mut p = Plant::new(chain_at(down_pose(0.5, 0.0)), &t, &params(pad()), &[0.0]).unwrap();
+    let w = p.true_wrench().wrench;
+    // F z points down (= −G z): the weight reads +4.905 N along F z; com × f = (0.01·4.905, 0, 0).
+    let expect = [0.0, 0.0, 4.905, 0.01 * 4.905, 0.0, 0.0];
+    for i in 0..6 {
+        assert!((w[i] - expect[i]).abs() < 1e-9, "{w:?}");
+    }
+}

@@ -1,0 +1,187 @@
+//! The whole loop in one process, in lockstep at the control rate: the plant, then every stage's
+//! step function in the order the process graph runs them. Deterministic: same manifest and seed,
+//! same result, bit for bit.
+
+use crate::manifest::Manifest;
+use crate::metrics::{Coverage, Metrics, RunningStats};
+use cabwipe_actuator_bridge::ActuatorBridge;
+use cabwipe_admittance::Admittance;
+use cabwipe_frame_transform::FrameTransform;
+use cabwipe_ik_solver::IkSolver;
+use cabwipe_interfaces::{ContactState, JointVelocityCommand, TrackingStatus, PHASE_ABORTED, PHASE_DONE, PHASE_WIPING};
+use cabwipe_path_tracker::PathTracker;
+use cabwipe_sensor::SimSensor;
+use cabwipe_sim::Plant;
+
+/// One control cycle's record, for traces and plots.
+#[derive(Debug, Clone, Copy)]
+pub struct CycleRecord {
+    pub t: f64,
+    pub phase: u32,
+    pub status: TrackingStatus,
+    pub contact: ContactState,
+    pub true_normal_force: f64,
+    pub alignment_error_deg: f64,
+    pub command: JointVelocityCommand,
+}
+
+/// All stages and the plant, wired as the process graph wires them.
+pub struct Lockstep {
+    pub plant: Plant,
+    sensor: SimSensor,
+    ft: FrameTransform,
+    adm: Admittance,
+    pub tracker: PathTracker,
+    ik: IkSolver,
+    bridge: ActuatorBridge,
+    period_ns: u64,
+    cycle: u64,
+    max_cycles: u64,
+    phase: u32,
+    wiped_to_end: bool,
+    pub metrics: RunningMetrics,
+}
+
+/// Statistics gathered over the contact (wiping) phase.
+pub struct RunningMetrics {
+    pub tracking_error: RunningStats,
+    pub force_z: RunningStats,
+    pub alignment: RunningStats,
+    pub true_normal: RunningStats,
+    pub coverage: Coverage,
+    pub rejected_inputs: u64,
+    pub limited_commands: u64,
+}
+
+impl Lockstep {
+    pub fn new(m: &Manifest, seed: u64) -> Result<Lockstep, String> {
+        let r = &m.raw;
+        let chain = m.chain.clone();
+        let plant = Plant::new(chain.clone(), &r.tool, &r.sim, &r.robot.q0)?;
+        let tracker = PathTracker::new(&r.path_tracker, 0)?;
+        let ik = IkSolver::new(chain.clone(), &r.tool, &m.posture, &r.ik_solver, 0)?;
+        let period_ns = (1e9 / r.run.rate_hz).round() as u64;
+        let coverage = Coverage::new(tracker.pattern(), plant.sample_spacing(), r.sim.pad.radius);
+        Ok(Lockstep {
+            sensor: SimSensor::new(&r.sensor, seed, 0),
+            ft: FrameTransform::new(chain.clone(), &r.tool, &r.frame_transform, 0),
+            adm: Admittance::new(&r.admittance, 0),
+            bridge: ActuatorBridge::new(chain.limits().copied().collect(), &r.actuator_bridge, 0),
+            plant,
+            tracker,
+            ik,
+            period_ns,
+            cycle: 0,
+            max_cycles: (r.run.max_duration_s * r.run.rate_hz).ceil() as u64,
+            phase: cabwipe_interfaces::PHASE_APPROACH,
+            wiped_to_end: false,
+            metrics: RunningMetrics {
+                tracking_error: RunningStats::default(),
+                force_z: RunningStats::default(),
+                alignment: RunningStats::default(),
+                true_normal: RunningStats::default(),
+                coverage,
+                rejected_inputs: 0,
+                limited_commands: 0,
+            },
+        })
+    }
+
+    /// True once the tracker is done, aborted, or the time limit is reached.
+    pub fn finished(&self) -> bool {
+        self.phase == PHASE_DONE || self.phase == PHASE_ABORTED || self.cycle >= self.max_cycles
+    }
+
+    pub fn cycle(&self) -> u64 {
+        self.cycle
+    }
+
+    /// One control cycle.
+    pub fn step(&mut self) -> Option<CycleRecord> {
+        self.cycle += 1;
+        let t_ns = self.cycle * self.period_ns;
+        self.plant.advance_to(t_ns);
+        // actuator_bridge reads the robot and publishes the joint state (and stops the arm if the
+        // watchdog has fired).
+        let tick = self.bridge.tick(&self.plant.joint_state());
+        if let Some(stop) = tick.stop {
+            self.plant.set_command(&stop.velocity[..stop.count as usize]);
+        }
+        let js = tick.joint_state;
+        // sensor → frame_transform → admittance, path_tracker → ik_solver → actuator_bridge.
+        let truth_w = self.plant.true_wrench();
+        let Ok(w) = self.sensor.step(&truth_w) else {
+            self.metrics.rejected_inputs += 1;
+            return None;
+        };
+        self.ft.on_joint_state(&js);
+        let contact = self.ft.step(&w)?;
+        let force = self.adm.step(&contact)?;
+        let (motion, status) = self.tracker.step(&contact)?;
+        let cmd = self.ik.step(&js, &force, &motion)?;
+        if cmd.limited != 0 {
+            self.metrics.limited_commands += 1;
+            if std::env::var("CABWIPE_DEBUG").is_ok() && self.metrics.limited_commands % 50 == 1 {
+                eprintln!("t={:.2} limited={} q={:.3?} qd={:.3?} damp={:.2e}", t_ns as f64 * 1e-9, cmd.limited, &js.position[..js.count as usize], &cmd.velocity[..js.count as usize], self.ik.last_damping_sq);
+            }
+        }
+        let n = js.count as usize;
+        if std::env::var("CABWIPE_DEBUG").is_ok() && self.cycle % 300 == 0 {
+            eprintln!("Q t={:.1} phase={} q={:.2?} damp={:.1e}", t_ns as f64 * 1e-9, status.phase, &js.position[..n], self.ik.last_damping_sq);
+        }
+        if let Some(sent) = self.bridge.on_command(&cmd, &js.position[..n]) {
+            self.plant.set_command(&sent.velocity[..n]);
+        }
+        if self.phase == PHASE_WIPING && status.phase != PHASE_WIPING {
+            self.wiped_to_end = status.theta_hat >= status.path_length - self.tracker_end_tolerance();
+        }
+        self.phase = status.phase;
+        let truth = *self.plant.truth();
+        let align_deg = truth.alignment_error().to_degrees();
+        if status.phase == PHASE_WIPING {
+            let m = &mut self.metrics;
+            m.tracking_error.push(status.tracking_error * 1e3);
+            m.force_z.push(contact.wrench_s[2]);
+            m.alignment.push(align_deg);
+            m.true_normal.push(truth.normal_force);
+            m.coverage.stamp(self.tracker.plane(), self.plant.contact_points());
+        }
+        Some(CycleRecord {
+            t: t_ns as f64 * 1e-9,
+            phase: status.phase,
+            status,
+            contact,
+            true_normal_force: truth.normal_force,
+            alignment_error_deg: align_deg,
+            command: cmd,
+        })
+    }
+
+    fn tracker_end_tolerance(&self) -> f64 {
+        // The tracker leaves the wiping phase only at the pattern's end (or on a fault): allow a
+        // little more than its own end tolerance for the closest-point refinement.
+        2e-3
+    }
+
+    /// The run's summary.
+    pub fn summary(&self) -> Metrics {
+        let m = &self.metrics;
+        let truth = self.plant.truth();
+        Metrics {
+            completed: self.phase == PHASE_DONE && self.wiped_to_end,
+            final_phase: cabwipe_interfaces::phase_name(self.phase).to_string(),
+            tracking_error_mm: m.tracking_error.summary(),
+            force_z_n: m.force_z.summary(),
+            alignment_error_deg: m.alignment.summary(),
+            true_normal_force_n: m.true_normal.summary(),
+            coverage_pct: m.coverage.percent(),
+            duration_s: self.cycle as f64 * self.period_ns as f64 * 1e-9,
+            contact_duration_s: m.force_z.count() as f64 * self.period_ns as f64 * 1e-9,
+            steps: self.cycle,
+            joint_limit_hits: truth.limit_hits,
+            max_joint_velocity_ratio: truth.max_velocity_ratio,
+            rejected_inputs: m.rejected_inputs + self.ft.rejected + self.tracker.rejected + self.ik.rejected + self.bridge.rejected,
+            limited_commands: m.limited_commands,
+        }
+    }
+}

@@ -1,0 +1,221 @@
+//! The TOML manifest: parsed with `deny_unknown_fields` into [`RawManifest`], then validated into
+//! a [`Manifest`] (paths resolved against the manifest's folder, the robot's chain loaded,
+//! every stage's parameters checked) before anything runs. Every error names the file, the line
+//! when it can be found, and the field.
+
+use cabwipe_actuator_bridge::ActuatorParams;
+use cabwipe_admittance::AdmittanceParams;
+use cabwipe_frame_transform::FrameTransformParams;
+use cabwipe_ik_solver::IkParams;
+use cabwipe_kinematics::tool::{RobotParams, ToolParams};
+use cabwipe_kinematics::Chain;
+use cabwipe_path_tracker::PathTrackerParams;
+use cabwipe_sensor::SensorParams;
+use cabwipe_sim::SimParams;
+use serde::Deserialize;
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+/// Table I figures of the paper for this experiment, printed beside the run's.
+#[derive(Debug, Clone, Deserialize, PartialEq, serde::Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Reference {
+    pub tracking_error_mean_mm: f64,
+    pub tracking_error_std_mm: f64,
+    pub force_z_mean_n: f64,
+    pub force_z_std_n: f64,
+}
+
+/// `[run]`: the whole graph's settings.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct RunParams {
+    pub name: String,
+    #[serde(default)]
+    pub description: String,
+    /// Control rate (Hz): one F/T sample, one pass through the stages, one joint command.
+    pub rate_hz: f64,
+    /// Default seed of the simulated noise (`--seed` overrides it).
+    #[serde(default = "default_seed")]
+    pub seed: u64,
+    /// A simulated run stops (not completed) after this much simulated time (s).
+    #[serde(default = "default_max_duration")]
+    pub max_duration_s: f64,
+    #[serde(default)]
+    pub reference: Option<Reference>,
+}
+
+fn default_seed() -> u64 {
+    1
+}
+fn default_max_duration() -> f64 {
+    600.0
+}
+
+/// The manifest as written.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct RawManifest {
+    pub run: RunParams,
+    pub robot: RobotParams,
+    pub tool: ToolParams,
+    pub sensor: SensorParams,
+    #[serde(default)]
+    pub frame_transform: FrameTransformParams,
+    pub admittance: AdmittanceParams,
+    pub path_tracker: PathTrackerParams,
+    #[serde(default)]
+    pub ik_solver: IkParams,
+    #[serde(default)]
+    pub actuator_bridge: ActuatorParams,
+    pub sim: SimParams,
+}
+
+/// A validated manifest.
+#[derive(Debug, Clone)]
+pub struct Manifest {
+    pub path: PathBuf,
+    pub raw: RawManifest,
+    /// The URDF, resolved against the manifest's folder.
+    pub urdf_path: PathBuf,
+    pub chain: Chain,
+    pub posture: Vec<f64>,
+}
+
+/// A manifest error: file, line (when known), field (when known), reason.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ManifestError {
+    pub file: PathBuf,
+    pub line: Option<usize>,
+    pub field: Option<String>,
+    pub reason: String,
+}
+
+impl fmt::Display for ManifestError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}", self.file.display())?;
+        if let Some(l) = self.line {
+            write!(f, ":{l}")?;
+        }
+        if let Some(field) = &self.field {
+            write!(f, ": field `{field}`")?;
+        }
+        write!(f, ": {}", self.reason)
+    }
+}
+
+impl std::error::Error for ManifestError {}
+
+/// 1-based line of a byte offset.
+fn line_of(text: &str, offset: usize) -> usize {
+    text[..offset.min(text.len())].bytes().filter(|b| *b == b'\n').count() + 1
+}
+
+/// Best-effort line of `key` in table `section` (dotted), for errors found after parsing:
+/// a `key = ...` line under `[section]`, or inside an inline table of a parent section, or the
+/// section's header.
+pub fn find_line(text: &str, section: &str, key: &str) -> Option<usize> {
+    let mut current = String::new();
+    let mut header_line = None;
+    let (parent, leaf) = match section.rsplit_once('.') {
+        Some((p, l)) => (p.to_string(), Some(l.to_string())),
+        None => (section.to_string(), None),
+    };
+    for (i, raw) in text.lines().enumerate() {
+        let line = raw.trim();
+        if line.starts_with('[') {
+            current = line.trim_matches(|c| c == '[' || c == ']').trim().to_string();
+            if current == section {
+                header_line = Some(i + 1);
+            }
+            continue;
+        }
+        let starts_with_key = |k: &str| {
+            line.strip_prefix(k).is_some_and(|rest| rest.trim_start().starts_with('='))
+        };
+        if current == section && starts_with_key(key) {
+            return Some(i + 1);
+        }
+        if current == parent {
+            if let Some(leaf) = &leaf {
+                if starts_with_key(leaf) {
+                    if key.is_empty() || line.contains(&format!("{key} =")) || line.contains(&format!("{key}=")) {
+                        return Some(i + 1);
+                    }
+                    header_line.get_or_insert(i + 1);
+                }
+            }
+        }
+    }
+    header_line
+}
+
+impl Manifest {
+    /// Reads, parses and validates a manifest file.
+    pub fn load(path: &Path) -> Result<Manifest, ManifestError> {
+        let err = |line, field: Option<String>, reason: String| ManifestError { file: path.to_path_buf(), line, field, reason };
+        let text = std::fs::read_to_string(path).map_err(|e| err(None, None, format!("cannot read manifest: {e}")))?;
+        let raw: RawManifest = toml::from_str(&text).map_err(|e| {
+            let line = e.span().map(|s| line_of(&text, s.start));
+            err(line, None, e.message().trim().to_string())
+        })?;
+        Self::validate(path, &text, raw)
+    }
+
+    fn validate(path: &Path, text: &str, raw: RawManifest) -> Result<Manifest, ManifestError> {
+        // `field` may be dotted (`pad.radius`): its prefix names a sub-table of `section`.
+        let at = |section: &str, field: &str, reason: String| {
+            let full = if field.is_empty() { section.to_string() } else { format!("{section}.{field}") };
+            let (table, key) = full.rsplit_once('.').unwrap_or((section, field));
+            ManifestError { file: path.to_path_buf(), line: find_line(text, table, key), field: Some(full.clone()), reason }
+        };
+        let check = |section: &str, r: Result<(), (&'static str, String)>| r.map_err(|(f, why)| at(section, f, why));
+        let run = &raw.run;
+        if !(run.rate_hz > 0.0 && run.rate_hz.is_finite()) {
+            return Err(at("run", "rate_hz", format!("must be positive, got {}", run.rate_hz)));
+        }
+        if !(run.max_duration_s > 0.0 && run.max_duration_s.is_finite()) {
+            return Err(at("run", "max_duration_s", format!("must be positive, got {}", run.max_duration_s)));
+        }
+        if raw.sim.physics_rate_hz < run.rate_hz {
+            return Err(at("sim", "physics_rate_hz", format!("{} Hz is slower than the control rate {} Hz", raw.sim.physics_rate_hz, run.rate_hz)));
+        }
+        check("tool", raw.tool.validate())?;
+        check("sensor", raw.sensor.validate())?;
+        check("frame_transform", raw.frame_transform.validate())?;
+        check("admittance", raw.admittance.validate())?;
+        check("path_tracker", raw.path_tracker.validate())?;
+        check("ik_solver", raw.ik_solver.validate())?;
+        check("actuator_bridge", raw.actuator_bridge.validate())?;
+        check("sim", raw.sim.validate())?;
+
+        let dir = path.parent().unwrap_or(Path::new("."));
+        let urdf_path = dir.join(&raw.robot.urdf);
+        let chain = Chain::from_urdf_file(&urdf_path, &raw.robot.base, &raw.robot.tip).map_err(|e| {
+            let field = match &e {
+                cabwipe_kinematics::KinematicsError::UnknownLink { link, .. } if *link == raw.robot.base => "base",
+                cabwipe_kinematics::KinematicsError::UnknownLink { .. } => "tip",
+                cabwipe_kinematics::KinematicsError::NoChain { .. } => "tip",
+                _ => "urdf",
+            };
+            at("robot", field, e.to_string())
+        })?;
+        let n = chain.dof();
+        if raw.robot.q0.len() != n {
+            return Err(at("robot", "q0", format!("has {} values but the chain {} → {} has {n} joints", raw.robot.q0.len(), raw.robot.base, raw.robot.tip)));
+        }
+        for (i, (q, l)) in raw.robot.q0.iter().zip(chain.limits()).enumerate() {
+            if !(q.is_finite() && *q >= l.lower && *q <= l.upper) {
+                return Err(at("robot", "q0", format!("value {} ({q}) is outside joint `{}`'s limits [{}, {}]", i + 1, chain.joints()[i].name, l.lower, l.upper)));
+            }
+        }
+        let posture = raw.robot.posture.clone().unwrap_or_else(|| raw.robot.q0.clone());
+        if posture.len() != n || !posture.iter().all(|v| v.is_finite()) {
+            return Err(at("robot", "posture", format!("needs {n} finite values, got {}", posture.len())));
+        }
+        if n > cabwipe_interfaces::MAX_JOINTS {
+            return Err(at("robot", "tip", format!("the chain has {n} joints; messages carry at most {}", cabwipe_interfaces::MAX_JOINTS)));
+        }
+        Ok(Manifest { path: path.to_path_buf(), raw, urdf_path, chain, posture })
+    }
+}

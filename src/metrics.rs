@@ -1,0 +1,179 @@
+//! The run's figures: the paper's Table I row over the contact phase, and truths only a
+//! simulation knows.
+
+use cabwipe_path_tracker::pattern::{Pattern, PlannedArea};
+use cabwipe_path_tracker::Plane;
+use nalgebra::{Point3, Vector2};
+use serde::Serialize;
+
+/// Mean, standard deviation and extremes, accumulated one value at a time (Welford).
+#[derive(Debug, Clone, Default)]
+pub struct RunningStats {
+    n: u64,
+    mean: f64,
+    m2: f64,
+    max: f64,
+    min: f64,
+}
+
+impl RunningStats {
+    pub fn push(&mut self, x: f64) {
+        if self.n == 0 {
+            self.max = x;
+            self.min = x;
+        }
+        self.n += 1;
+        let d = x - self.mean;
+        self.mean += d / self.n as f64;
+        self.m2 += d * (x - self.mean);
+        self.max = self.max.max(x);
+        self.min = self.min.min(x);
+    }
+    pub fn count(&self) -> u64 {
+        self.n
+    }
+    pub fn summary(&self) -> Stats {
+        Stats {
+            mean: self.mean,
+            std: if self.n > 1 { (self.m2 / (self.n - 1) as f64).sqrt() } else { 0.0 },
+            max: self.max,
+            min: self.min,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, Serialize, PartialEq)]
+pub struct Stats {
+    pub mean: f64,
+    pub std: f64,
+    pub max: f64,
+    pub min: f64,
+}
+
+/// Coverage of the planned area by the pad's true footprint, on a 1 mm grid in P.
+#[derive(Debug, Clone)]
+pub struct Coverage {
+    planned: Vec<bool>,
+    swept: Vec<bool>,
+    x0: f64,
+    y0: f64,
+    nx: usize,
+    ny: usize,
+    cell: f64,
+    stamp_radius: f64,
+}
+
+impl Coverage {
+    /// `spacing`: pad sample spacing (each contact point marks a disk of about that size);
+    /// `pad_radius`: for the polyline's planned band.
+    pub fn new(pattern: &Pattern, spacing: f64, pad_radius: f64) -> Coverage {
+        let cell = 1e-3;
+        let area = pattern.planned_area();
+        // Bounding box of the path, grown by the pad radius.
+        let (mut lo, mut hi) = (Vector2::repeat(f64::INFINITY), Vector2::repeat(f64::NEG_INFINITY));
+        let l = pattern.length();
+        let n = ((l / 1e-3).ceil() as usize).max(2);
+        for k in 0..=n {
+            let p = pattern.point(l * k as f64 / n as f64);
+            lo = lo.inf(&p);
+            hi = hi.sup(&p);
+        }
+        lo -= Vector2::repeat(pad_radius + 2.0 * cell);
+        hi += Vector2::repeat(pad_radius + 2.0 * cell);
+        let nx = ((hi.x - lo.x) / cell).ceil() as usize + 1;
+        let ny = ((hi.y - lo.y) / cell).ceil() as usize + 1;
+        let mut c = Coverage { planned: vec![false; nx * ny], swept: vec![false; nx * ny], x0: lo.x, y0: lo.y, nx, ny, cell, stamp_radius: 0.6 * spacing };
+        match area {
+            PlannedArea::Band => {
+                let mut planned = std::mem::take(&mut c.planned);
+                for k in 0..=n {
+                    c.disk(&mut planned, pattern.point(l * k as f64 / n as f64), pad_radius);
+                }
+                c.planned = planned;
+            }
+            _ => {
+                for iy in 0..ny {
+                    for ix in 0..nx {
+                        let p = Vector2::new(c.x0 + ix as f64 * cell, c.y0 + iy as f64 * cell);
+                        c.planned[iy * nx + ix] = area.contains(&p).unwrap_or(false);
+                    }
+                }
+            }
+        }
+        c
+    }
+
+    fn disk(&self, grid: &mut [bool], centre: Vector2<f64>, r: f64) {
+        let (ix0, ix1) = (((centre.x - r - self.x0) / self.cell).floor().max(0.0) as usize, ((centre.x + r - self.x0) / self.cell).ceil().max(0.0) as usize);
+        let (iy0, iy1) = (((centre.y - r - self.y0) / self.cell).floor().max(0.0) as usize, ((centre.y + r - self.y0) / self.cell).ceil().max(0.0) as usize);
+        for iy in iy0..=iy1.min(self.ny - 1) {
+            for ix in ix0..=ix1.min(self.nx - 1) {
+                let p = Vector2::new(self.x0 + ix as f64 * self.cell, self.y0 + iy as f64 * self.cell);
+                if (p - centre).norm_squared() <= r * r {
+                    grid[iy * self.nx + ix] = true;
+                }
+            }
+        }
+    }
+
+    /// Marks the footprint: the pad's contact points, projected onto P.
+    pub fn stamp(&mut self, plane: &Plane, points: &[Point3<f64>]) {
+        let mut swept = std::mem::take(&mut self.swept);
+        for p in points {
+            self.disk(&mut swept, plane.project(&p.coords), self.stamp_radius);
+        }
+        self.swept = swept;
+    }
+
+    pub fn percent(&self) -> f64 {
+        let planned = self.planned.iter().filter(|b| **b).count();
+        let hit = self.planned.iter().zip(self.swept.iter()).filter(|(p, s)| **p && **s).count();
+        if planned == 0 {
+            0.0
+        } else {
+            100.0 * hit as f64 / planned as f64
+        }
+    }
+}
+
+/// The run's summary (`--json` field names are part of the CLI's contract).
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct Metrics {
+    /// The whole pattern was run, then the tool retracted.
+    pub completed: bool,
+    pub final_phase: String,
+    /// ε over the contact phase (mm).
+    pub tracking_error_mm: Stats,
+    /// Measured f_z in S over the contact phase (N).
+    pub force_z_n: Stats,
+    /// Angle between the tool axis and the true surface normal (deg) — sim truth.
+    pub alignment_error_deg: Stats,
+    /// True total normal contact force (N) — sim truth.
+    pub true_normal_force_n: Stats,
+    /// Planned area swept by the pad's true footprint (%).
+    pub coverage_pct: f64,
+    pub duration_s: f64,
+    pub contact_duration_s: f64,
+    pub steps: u64,
+    pub joint_limit_hits: u64,
+    pub max_joint_velocity_ratio: f64,
+    pub rejected_inputs: u64,
+    pub limited_commands: u64,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn running_stats_match_two_pass() {
+        let xs = [1.0, 4.0, -2.0, 7.5, 3.25];
+        let mut s = RunningStats::default();
+        xs.iter().for_each(|x| s.push(*x));
+        let mean = xs.iter().sum::<f64>() / 5.0;
+        let var = xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / 4.0;
+        let r = s.summary();
+        assert!((r.mean - mean).abs() < 1e-12 && (r.std - var.sqrt()).abs() < 1e-12);
+        assert_eq!((r.max, r.min), (7.5, -2.0));
+    }
+}

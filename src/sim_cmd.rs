@@ -1,0 +1,132 @@
+//! `cabwipe sim MANIFEST`: the whole loop in one process against the simulated plant.
+
+use crate::lockstep::Lockstep;
+use crate::manifest::Manifest;
+use crate::metrics::Metrics;
+use anyhow::{Context, Result};
+use std::io::Write;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(clap::Args)]
+pub struct SimArgs {
+    /// The manifest (TOML).
+    manifest: PathBuf,
+    /// Seed of the simulated sensor noise (default: the manifest's `[run] seed`).
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Print one JSON object instead of the table.
+    #[arg(long)]
+    json: bool,
+    /// Write a per-cycle trace (CSV) to this file.
+    #[arg(long)]
+    csv: Option<PathBuf>,
+    /// No progress bar.
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+pub fn run(a: &SimArgs) -> Result<ExitCode> {
+    let m = Manifest::load(&a.manifest)?;
+    let seed = a.seed.unwrap_or(m.raw.run.seed);
+    let mut ls = Lockstep::new(&m, seed).map_err(|e| anyhow::anyhow!("{}: {e}", a.manifest.display()))?;
+    let mut csv = match &a.csv {
+        Some(p) => {
+            let f = std::fs::File::create(p).with_context(|| format!("cannot create {}", p.display()))?;
+            let mut w = std::io::BufWriter::new(f);
+            writeln!(w, "t,phase,theta,tracking_error,px,py,closest_x,closest_y,fx,fy,fz,tx,ty,tz,x,y,z,true_normal_force,alignment_deg")?;
+            Some(w)
+        }
+        None => None,
+    };
+    let length = ls.tracker.pattern().length();
+    let bar = if a.quiet {
+        indicatif::ProgressBar::hidden()
+    } else {
+        let b = indicatif::ProgressBar::new((length * 1000.0).round() as u64);
+        b.set_style(
+            indicatif::ProgressStyle::with_template("{prefix} [{bar:40}] {pos}/{len} mm of path  {msg}")
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+                .progress_chars("=> "),
+        );
+        b.set_prefix(m.raw.run.name.clone());
+        b
+    };
+    while !ls.finished() {
+        let Some(r) = ls.step() else { continue };
+        if ls.cycle() % 50 == 0 {
+            bar.set_position((r.status.theta_hat * 1000.0) as u64);
+            bar.set_message(format!("{} t={:.1}s", cabwipe_interfaces::phase_name(r.phase), r.t));
+        }
+        if let Some(w) = csv.as_mut() {
+            let s = &r.status;
+            let c = &r.contact;
+            writeln!(
+                w,
+                "{:.4},{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.4},{:.4},{:.4},{:.5},{:.5},{:.5},{:.6},{:.6},{:.6},{:.4},{:.3}",
+                r.t,
+                cabwipe_interfaces::phase_name(r.phase),
+                s.theta_hat,
+                s.tracking_error,
+                s.projected[0],
+                s.projected[1],
+                s.closest[0],
+                s.closest[1],
+                c.wrench_s[0],
+                c.wrench_s[1],
+                c.wrench_s[2],
+                c.wrench_s[3],
+                c.wrench_s[4],
+                c.wrench_s[5],
+                c.position_g[0],
+                c.position_g[1],
+                c.position_g[2],
+                r.true_normal_force,
+                r.alignment_error_deg
+            )?;
+        }
+    }
+    bar.finish_and_clear();
+    if let Some(mut w) = csv {
+        w.flush()?;
+    }
+    let s = ls.summary();
+    if a.json {
+        let mut v = serde_json::to_value(&s)?;
+        v["name"] = serde_json::json!(m.raw.run.name);
+        v["seed"] = serde_json::json!(seed);
+        if let Some(r) = &m.raw.run.reference {
+            v["paper"] = serde_json::to_value(r)?;
+        }
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    } else {
+        print_table(&m, seed, &s);
+    }
+    Ok(if s.completed { ExitCode::SUCCESS } else { ExitCode::from(1) })
+}
+
+fn print_table(m: &Manifest, seed: u64, s: &Metrics) {
+    let r = &m.raw;
+    println!("{} (seed {seed}): {}", r.run.name, if s.completed { "pattern completed" } else { "NOT completed" });
+    println!("  final phase {}, {:.1} s simulated ({} cycles at {} Hz), {:.1} s in contact", s.final_phase, s.duration_s, s.steps, r.run.rate_hz, s.contact_duration_s);
+    println!();
+    println!("  {:<14} {:>8} {:>8} {:>9} {:>8}", "", "μ_ε mm", "s_ε mm", "μ_fz N", "s_fz N");
+    println!(
+        "  {:<14} {:>8.2} {:>8.2} {:>9.2} {:>8.2}   (F_z set-point {:.1} N)",
+        "this run", s.tracking_error_mm.mean, s.tracking_error_mm.std, s.force_z_n.mean, s.force_z_n.std, r.admittance.fz
+    );
+    if let Some(p) = &r.run.reference {
+        println!(
+            "  {:<14} {:>8.2} {:>8.2} {:>9.2} {:>8.2}",
+            "paper Table I", p.tracking_error_mean_mm, p.tracking_error_std_mm, p.force_z_mean_n, p.force_z_std_n
+        );
+    }
+    println!();
+    println!("  simulation truth:");
+    println!("    tracking error max     {:>7.2} mm", s.tracking_error_mm.max);
+    println!("    alignment error        {:>7.2}° mean, {:.2}° max", s.alignment_error_deg.mean, s.alignment_error_deg.max);
+    println!("    true normal force      {:>7.2} N mean, {:.2} N std", s.true_normal_force_n.mean, s.true_normal_force_n.std);
+    println!("    coverage               {:>7.1} % of the planned area", s.coverage_pct);
+    println!("    joint limit hits       {:>7}   (max |q̇|/limit {:.2})", s.joint_limit_hits, s.max_joint_velocity_ratio);
+    println!("    rejected inputs        {:>7}   commands limited by the solver: {}", s.rejected_inputs, s.limited_commands);
+}
