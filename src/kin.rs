@@ -34,7 +34,10 @@ pub fn parse_list(s: &str, what: &str) -> Result<Vec<f64>> {
     s.split(',')
         .enumerate()
         .map(|(i, v)| {
-            let x: f64 = v.trim().parse().with_context(|| format!("{what}: value {} (`{}`) is not a number", i + 1, v.trim()))?;
+            let x: f64 = v
+                .trim()
+                .parse()
+                .with_context(|| format!("{what}: value {} (`{}`) is not a number", i + 1, v.trim()))?;
             if !x.is_finite() {
                 bail!("{what}: value {} (`{}`) is not finite", i + 1, v.trim());
             }
@@ -58,7 +61,8 @@ pub fn run(a: &KinArgs) -> Result<ExitCode> {
         );
     }
     let point = parse_list(&a.point, "--point")?;
-    let point: [f64; 3] = point.try_into().map_err(|v: Vec<f64>| anyhow::anyhow!("--point needs 3 values x,y,z, got {}", v.len()))?;
+    let point: [f64; 3] =
+        point.try_into().map_err(|v: Vec<f64>| anyhow::anyhow!("--point needs 3 values x,y,z, got {}", v.len()))?;
     let mut ws = chain.workspace();
     let tip = chain.forward(&q, &mut ws).context("forward kinematics")?;
     let mut jac = chain.jacobian_buffer();

@@ -8,7 +8,7 @@ use cabwipe_actuator_bridge::ActuatorBridge;
 use cabwipe_admittance::Admittance;
 use cabwipe_frame_transform::FrameTransform;
 use cabwipe_ik_solver::IkSolver;
-use cabwipe_interfaces::{ContactState, JointVelocityCommand, TrackingStatus, PHASE_ABORTED, PHASE_DONE, PHASE_WIPING};
+use cabwipe_interfaces::{ContactState, TrackingStatus, PHASE_ABORTED, PHASE_DONE, PHASE_WIPING};
 use cabwipe_path_tracker::PathTracker;
 use cabwipe_sensor::SimSensor;
 use cabwipe_sim::Plant;
@@ -22,7 +22,6 @@ pub struct CycleRecord {
     pub contact: ContactState,
     pub true_normal_force: f64,
     pub alignment_error_deg: f64,
-    pub command: JointVelocityCommand,
 }
 
 /// All stages and the plant, wired as the process graph wires them.
@@ -121,14 +120,8 @@ impl Lockstep {
         let cmd = self.ik.step(&js, &force, &motion)?;
         if cmd.limited != 0 {
             self.metrics.limited_commands += 1;
-            if std::env::var("CABWIPE_DEBUG").is_ok() && self.metrics.limited_commands % 50 == 1 {
-                eprintln!("t={:.2} limited={} q={:.3?} qd={:.3?} damp={:.2e}", t_ns as f64 * 1e-9, cmd.limited, &js.position[..js.count as usize], &cmd.velocity[..js.count as usize], self.ik.last_damping_sq);
-            }
         }
         let n = js.count as usize;
-        if std::env::var("CABWIPE_DEBUG").is_ok() && self.cycle % 300 == 0 {
-            eprintln!("Q t={:.1} phase={} q={:.2?} damp={:.1e}", t_ns as f64 * 1e-9, status.phase, &js.position[..n], self.ik.last_damping_sq);
-        }
         if let Some(sent) = self.bridge.on_command(&cmd, &js.position[..n]) {
             self.plant.set_command(&sent.velocity[..n]);
         }
@@ -153,7 +146,6 @@ impl Lockstep {
             contact,
             true_normal_force: truth.normal_force,
             alignment_error_deg: align_deg,
-            command: cmd,
         })
     }
 
@@ -170,6 +162,7 @@ impl Lockstep {
         Metrics {
             completed: self.phase == PHASE_DONE && self.wiped_to_end,
             final_phase: cabwipe_interfaces::phase_name(self.phase).to_string(),
+            fault: cabwipe_interfaces::fault_name(self.tracker.fault()).to_string(),
             tracking_error_mm: m.tracking_error.summary(),
             force_z_n: m.force_z.summary(),
             alignment_error_deg: m.alignment.summary(),
@@ -180,7 +173,11 @@ impl Lockstep {
             steps: self.cycle,
             joint_limit_hits: truth.limit_hits,
             max_joint_velocity_ratio: truth.max_velocity_ratio,
-            rejected_inputs: m.rejected_inputs + self.ft.rejected + self.tracker.rejected + self.ik.rejected + self.bridge.rejected,
+            rejected_inputs: m.rejected_inputs
+                + self.ft.rejected
+                + self.tracker.rejected
+                + self.ik.rejected
+                + self.bridge.rejected,
             limited_commands: m.limited_commands,
         }
     }

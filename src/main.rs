@@ -13,7 +13,11 @@ use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(name = "cabwipe", version, about = "Force-controlled wiping of unknown curved surfaces with a velocity-controlled arm")]
+#[command(
+    name = "cabwipe",
+    version,
+    about = "Force-controlled wiping of unknown curved surfaces with a velocity-controlled arm"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,

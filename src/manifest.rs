@@ -74,10 +74,7 @@ pub struct RawManifest {
 /// A validated manifest.
 #[derive(Debug, Clone)]
 pub struct Manifest {
-    pub path: PathBuf,
     pub raw: RawManifest,
-    /// The URDF, resolved against the manifest's folder.
-    pub urdf_path: PathBuf,
     pub chain: Chain,
     pub posture: Vec<f64>,
 }
@@ -130,9 +127,7 @@ pub fn find_line(text: &str, section: &str, key: &str) -> Option<usize> {
             }
             continue;
         }
-        let starts_with_key = |k: &str| {
-            line.strip_prefix(k).is_some_and(|rest| rest.trim_start().starts_with('='))
-        };
+        let starts_with_key = |k: &str| line.strip_prefix(k).is_some_and(|rest| rest.trim_start().starts_with('='));
         if current == section && starts_with_key(key) {
             return Some(i + 1);
         }
@@ -153,11 +148,18 @@ pub fn find_line(text: &str, section: &str, key: &str) -> Option<usize> {
 impl Manifest {
     /// Reads, parses and validates a manifest file.
     pub fn load(path: &Path) -> Result<Manifest, ManifestError> {
-        let err = |line, field: Option<String>, reason: String| ManifestError { file: path.to_path_buf(), line, field, reason };
+        let err = |line, field: Option<String>, reason: String| ManifestError {
+            file: path.to_path_buf(),
+            line,
+            field,
+            reason,
+        };
         let text = std::fs::read_to_string(path).map_err(|e| err(None, None, format!("cannot read manifest: {e}")))?;
         let raw: RawManifest = toml::from_str(&text).map_err(|e| {
             let line = e.span().map(|s| line_of(&text, s.start));
-            err(line, None, e.message().trim().to_string())
+            let at =
+                line.and_then(|l| text.lines().nth(l - 1)).map(|l| format!(" (in `{}`)", l.trim())).unwrap_or_default();
+            err(line, None, format!("{}{at}", e.message().trim()))
         })?;
         Self::validate(path, &text, raw)
     }
@@ -167,7 +169,12 @@ impl Manifest {
         let at = |section: &str, field: &str, reason: String| {
             let full = if field.is_empty() { section.to_string() } else { format!("{section}.{field}") };
             let (table, key) = full.rsplit_once('.').unwrap_or((section, field));
-            ManifestError { file: path.to_path_buf(), line: find_line(text, table, key), field: Some(full.clone()), reason }
+            ManifestError {
+                file: path.to_path_buf(),
+                line: find_line(text, table, key),
+                field: Some(full.clone()),
+                reason,
+            }
         };
         let check = |section: &str, r: Result<(), (&'static str, String)>| r.map_err(|(f, why)| at(section, f, why));
         let run = &raw.run;
@@ -178,7 +185,11 @@ impl Manifest {
             return Err(at("run", "max_duration_s", format!("must be positive, got {}", run.max_duration_s)));
         }
         if raw.sim.physics_rate_hz < run.rate_hz {
-            return Err(at("sim", "physics_rate_hz", format!("{} Hz is slower than the control rate {} Hz", raw.sim.physics_rate_hz, run.rate_hz)));
+            return Err(at(
+                "sim",
+                "physics_rate_hz",
+                format!("{} Hz is slower than the control rate {} Hz", raw.sim.physics_rate_hz, run.rate_hz),
+            ));
         }
         check("tool", raw.tool.validate())?;
         check("sensor", raw.sensor.validate())?;
@@ -202,11 +213,30 @@ impl Manifest {
         })?;
         let n = chain.dof();
         if raw.robot.q0.len() != n {
-            return Err(at("robot", "q0", format!("has {} values but the chain {} → {} has {n} joints", raw.robot.q0.len(), raw.robot.base, raw.robot.tip)));
+            return Err(at(
+                "robot",
+                "q0",
+                format!(
+                    "has {} values but the chain {} → {} has {n} joints",
+                    raw.robot.q0.len(),
+                    raw.robot.base,
+                    raw.robot.tip
+                ),
+            ));
         }
         for (i, (q, l)) in raw.robot.q0.iter().zip(chain.limits()).enumerate() {
             if !(q.is_finite() && *q >= l.lower && *q <= l.upper) {
-                return Err(at("robot", "q0", format!("value {} ({q}) is outside joint `{}`'s limits [{}, {}]", i + 1, chain.joints()[i].name, l.lower, l.upper)));
+                return Err(at(
+                    "robot",
+                    "q0",
+                    format!(
+                        "value {} ({q}) is outside joint `{}`'s limits [{}, {}]",
+                        i + 1,
+                        chain.joints()[i].name,
+                        l.lower,
+                        l.upper
+                    ),
+                ));
             }
         }
         let posture = raw.robot.posture.clone().unwrap_or_else(|| raw.robot.q0.clone());
@@ -214,8 +244,12 @@ impl Manifest {
             return Err(at("robot", "posture", format!("needs {n} finite values, got {}", posture.len())));
         }
         if n > cabwipe_interfaces::MAX_JOINTS {
-            return Err(at("robot", "tip", format!("the chain has {n} joints; messages carry at most {}", cabwipe_interfaces::MAX_JOINTS)));
+            return Err(at(
+                "robot",
+                "tip",
+                format!("the chain has {n} joints; messages carry at most {}", cabwipe_interfaces::MAX_JOINTS),
+            ));
         }
-        Ok(Manifest { path: path.to_path_buf(), raw, urdf_path, chain, posture })
+        Ok(Manifest { raw, chain, posture })
     }
 }

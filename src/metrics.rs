@@ -82,7 +82,16 @@ impl Coverage {
         hi += Vector2::repeat(pad_radius + 2.0 * cell);
         let nx = ((hi.x - lo.x) / cell).ceil() as usize + 1;
         let ny = ((hi.y - lo.y) / cell).ceil() as usize + 1;
-        let mut c = Coverage { planned: vec![false; nx * ny], swept: vec![false; nx * ny], x0: lo.x, y0: lo.y, nx, ny, cell, stamp_radius: 0.6 * spacing };
+        let mut c = Coverage {
+            planned: vec![false; nx * ny],
+            swept: vec![false; nx * ny],
+            x0: lo.x,
+            y0: lo.y,
+            nx,
+            ny,
+            cell,
+            stamp_radius: 0.6 * spacing,
+        };
         match area {
             PlannedArea::Band => {
                 let mut planned = std::mem::take(&mut c.planned);
@@ -104,8 +113,14 @@ impl Coverage {
     }
 
     fn disk(&self, grid: &mut [bool], centre: Vector2<f64>, r: f64) {
-        let (ix0, ix1) = (((centre.x - r - self.x0) / self.cell).floor().max(0.0) as usize, ((centre.x + r - self.x0) / self.cell).ceil().max(0.0) as usize);
-        let (iy0, iy1) = (((centre.y - r - self.y0) / self.cell).floor().max(0.0) as usize, ((centre.y + r - self.y0) / self.cell).ceil().max(0.0) as usize);
+        let (ix0, ix1) = (
+            ((centre.x - r - self.x0) / self.cell).floor().max(0.0) as usize,
+            ((centre.x + r - self.x0) / self.cell).ceil().max(0.0) as usize,
+        );
+        let (iy0, iy1) = (
+            ((centre.y - r - self.y0) / self.cell).floor().max(0.0) as usize,
+            ((centre.y + r - self.y0) / self.cell).ceil().max(0.0) as usize,
+        );
         for iy in iy0..=iy1.min(self.ny - 1) {
             for ix in ix0..=ix1.min(self.nx - 1) {
                 let p = Vector2::new(self.x0 + ix as f64 * self.cell, self.y0 + iy as f64 * self.cell);
@@ -142,6 +157,8 @@ pub struct Metrics {
     /// The whole pattern was run, then the tool retracted.
     pub completed: bool,
     pub final_phase: String,
+    /// Why the run was abandoned (`none` when it was not).
+    pub fault: String,
     /// ε over the contact phase (mm).
     pub tracking_error_mm: Stats,
     /// Measured f_z in S over the contact phase (N).
@@ -164,6 +181,22 @@ pub struct Metrics {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn coverage_of_one_stamped_line_is_its_band_of_the_rectangle() {
+        use cabwipe_path_tracker::pattern::PatternParams;
+        use cabwipe_path_tracker::PlaneParams;
+        let pattern = Pattern::build(&PatternParams::Raster { width: 0.18, height: 0.18, spacing: 0.06 }).unwrap();
+        let plane = Plane::new(&PlaneParams { origin: [0.0; 3], x_axis: [1.0, 0.0, 0.0], y_axis: [0.0, 1.0, 0.0] }).unwrap();
+        // Contact points spaced 1 mm along the first line only, each marking a 6 mm disk.
+        let mut c = Coverage::new(&pattern, 0.01, 0.05);
+        let y0 = pattern.point(0.0).y;
+        let pts: Vec<Point3<f64>> = (0..=180).map(|k| Point3::new(-0.09 + k as f64 * 1e-3, y0, 0.0)).collect();
+        c.stamp(&plane, &pts);
+        // The band y ∈ [y0, y0 + 6 mm] of the 0.18 × 0.18 rectangle: 3.3 % (grid: ±1 cell).
+        let want = 100.0 * 0.006 / 0.18;
+        assert!((c.percent() - want).abs() < 100.0 * 0.0015 / 0.18, "{} vs {want}", c.percent());
+    }
 
     #[test]
     fn running_stats_match_two_pass() {

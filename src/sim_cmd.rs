@@ -107,13 +107,28 @@ pub fn run(a: &SimArgs) -> Result<ExitCode> {
 
 fn print_table(m: &Manifest, seed: u64, s: &Metrics) {
     let r = &m.raw;
-    println!("{} (seed {seed}): {}", r.run.name, if s.completed { "pattern completed" } else { "NOT completed" });
-    println!("  final phase {}, {:.1} s simulated ({} cycles at {} Hz), {:.1} s in contact", s.final_phase, s.duration_s, s.steps, r.run.rate_hz, s.contact_duration_s);
+    let outcome = if s.completed {
+        "pattern completed".to_string()
+    } else if s.fault != "none" {
+        format!("NOT completed: abandoned, {}", s.fault)
+    } else {
+        "NOT completed".to_string()
+    };
+    println!("{} (seed {seed}): {outcome}", r.run.name);
+    println!(
+        "  final phase {}, {:.1} s simulated ({} cycles at {} Hz), {:.1} s in contact",
+        s.final_phase, s.duration_s, s.steps, r.run.rate_hz, s.contact_duration_s
+    );
     println!();
     println!("  {:<14} {:>8} {:>8} {:>9} {:>8}", "", "μ_ε mm", "s_ε mm", "μ_fz N", "s_fz N");
     println!(
         "  {:<14} {:>8.2} {:>8.2} {:>9.2} {:>8.2}   (F_z set-point {:.1} N)",
-        "this run", s.tracking_error_mm.mean, s.tracking_error_mm.std, s.force_z_n.mean, s.force_z_n.std, r.admittance.fz
+        "this run",
+        s.tracking_error_mm.mean,
+        s.tracking_error_mm.std,
+        s.force_z_n.mean,
+        s.force_z_n.std,
+        r.admittance.fz
     );
     if let Some(p) = &r.run.reference {
         println!(
@@ -124,9 +139,21 @@ fn print_table(m: &Manifest, seed: u64, s: &Metrics) {
     println!();
     println!("  simulation truth:");
     println!("    tracking error max     {:>7.2} mm", s.tracking_error_mm.max);
-    println!("    alignment error        {:>7.2}° mean, {:.2}° max", s.alignment_error_deg.mean, s.alignment_error_deg.max);
-    println!("    true normal force      {:>7.2} N mean, {:.2} N std", s.true_normal_force_n.mean, s.true_normal_force_n.std);
+    println!(
+        "    alignment error        {:>7.2}° mean, {:.2}° max",
+        s.alignment_error_deg.mean, s.alignment_error_deg.max
+    );
+    println!(
+        "    true normal force      {:>7.2} N mean, {:.2} N std",
+        s.true_normal_force_n.mean, s.true_normal_force_n.std
+    );
     println!("    coverage               {:>7.1} % of the planned area", s.coverage_pct);
-    println!("    joint limit hits       {:>7}   (max |q̇|/limit {:.2})", s.joint_limit_hits, s.max_joint_velocity_ratio);
-    println!("    rejected inputs        {:>7}   commands limited by the solver: {}", s.rejected_inputs, s.limited_commands);
+    println!(
+        "    joint limit hits       {:>7}   (max |q̇|/limit {:.2})",
+        s.joint_limit_hits, s.max_joint_velocity_ratio
+    );
+    println!(
+        "    rejected inputs        {:>7}   commands limited by the solver: {}",
+        s.rejected_inputs, s.limited_commands
+    );
 }

@@ -19,6 +19,7 @@ use iceoryx2_bb_elementary_traits::zero_copy_send::ZeroCopySend;
 
 /// Capacity of the joint arrays; the number of valid entries is the message's `count`.
 pub const MAX_JOINTS: usize = 16;
+const _: () = assert!(MAX_JOINTS >= 8, "joint arrays must hold at least 8 joints");
 
 /// Common header of every message.
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
@@ -140,7 +141,8 @@ pub struct TrackingStatus {
     pub header: Header,
     pub contact_seq: u64,
     pub phase: u32,
-    pub _reserved: u32,
+    /// Why the run was abandoned (`FAULT_*`), 0 when it was not.
+    pub fault: u32,
     /// Arc length θ̂ of the closest point of the path (m).
     pub theta_hat: f64,
     /// Total path length (m).
@@ -161,6 +163,27 @@ pub const PHASE_DONE: u32 = 3;
 pub const PHASE_PAUSED: u32 = 4;
 /// The run was abandoned (e.g. the approach found no surface within its maximum travel).
 pub const PHASE_ABORTED: u32 = 5;
+
+/// [`TrackingStatus::fault`]: the tracking error exceeded its limit.
+pub const FAULT_TRACKING_ERROR: u32 = 1;
+/// Contact was lost for longer than the timeout while wiping.
+pub const FAULT_CONTACT_LOST: u32 = 2;
+/// The tool tilted further from its approach direction than allowed.
+pub const FAULT_TILT: u32 = 3;
+/// The approach travelled its maximum distance without finding the surface.
+pub const FAULT_NO_SURFACE: u32 = 4;
+
+/// Human-readable name of a fault value.
+pub fn fault_name(fault: u32) -> &'static str {
+    match fault {
+        0 => "none",
+        FAULT_TRACKING_ERROR => "tracking error over its limit",
+        FAULT_CONTACT_LOST => "contact lost",
+        FAULT_TILT => "tool tilted over its limit",
+        FAULT_NO_SURFACE => "no surface within the approach travel",
+        _ => "unknown",
+    }
+}
 
 /// Human-readable name of a phase value.
 pub fn phase_name(phase: u32) -> &'static str {
@@ -266,6 +289,5 @@ mod tests {
         assert_eq!(std::mem::size_of::<ContactState>(), 32 + 16 + 48 + 24 + 32 + 8);
         assert_eq!(std::mem::size_of::<MotionTwist>(), 32 + 8 + 48 + 48 + 8);
         assert_eq!(std::mem::size_of::<TrackingStatus>(), 32 + 16 + 24 + 32);
-        assert!(MAX_JOINTS >= 8);
     }
 }

@@ -152,7 +152,10 @@ mod tests {
     use super::*;
 
     fn limits() -> Vec<JointLimits> {
-        vec![JointLimits { lower: -1.0, upper: 1.0, velocity: 0.5 }, JointLimits { lower: -2.0, upper: 2.0, velocity: 1.0 }]
+        vec![
+            JointLimits { lower: -1.0, upper: 1.0, velocity: 0.5 },
+            JointLimits { lower: -2.0, upper: 2.0, velocity: 1.0 },
+        ]
     }
 
     fn cmd(v: [f64; 2]) -> JointVelocityCommand {

@@ -136,7 +136,15 @@ mod tests {
     use super::*;
 
     fn params() -> AdmittanceParams {
-        AdmittanceParams { kz: -0.03, kxy: -7.0, fz: -10.0, gains: None, setpoint: None, max_linear: 0.05, max_angular: 0.5 }
+        AdmittanceParams {
+            kz: -0.03,
+            kxy: -7.0,
+            fz: -10.0,
+            gains: None,
+            setpoint: None,
+            max_linear: 0.05,
+            max_angular: 0.5,
+        }
     }
 
     fn contact(w: [f64; 6]) -> ContactState {

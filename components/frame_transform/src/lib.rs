@@ -46,7 +46,12 @@ fn default_true() -> bool {
 
 impl Default for FrameTransformParams {
     fn default() -> Self {
-        FrameTransformParams { tare_samples: default_tare_samples(), bias: [0.0; 6], gravity: default_gravity(), compensate_weight: true }
+        FrameTransformParams {
+            tare_samples: default_tare_samples(),
+            bias: [0.0; 6],
+            gravity: default_gravity(),
+            compensate_weight: true,
+        }
     }
 }
 
@@ -152,11 +157,8 @@ impl FrameTransform {
         let t_gn = self.chain.forward(&js.position[..n], &mut self.ws)?;
         let t_gs = t_gn * self.n_t_s;
         let t_gf = t_gn * self.n_t_f;
-        let weight = if self.compensate_weight {
-            self.tool.weight_wrench_f(&t_gf.rotation, &self.gravity)
-        } else {
-            [0.0; 6]
-        };
+        let weight =
+            if self.compensate_weight { self.tool.weight_wrench_f(&t_gf.rotation, &self.gravity) } else { [0.0; 6] };
         let mut unbiased = [0.0; 6];
         for i in 0..6 {
             unbiased[i] = w.wrench[i] - weight[i];

@@ -83,7 +83,12 @@ fn contact_point_in_g_follows_eq_6() {
         mass: 0.0,
         com: [0.0; 3],
     };
-    let mut ft = FrameTransform::new(one_joint_chain(), &tool, &FrameTransformParams { tare_samples: 0, ..Default::default() }, 0);
+    let mut ft = FrameTransform::new(
+        one_joint_chain(),
+        &tool,
+        &FrameTransformParams { tare_samples: 0, ..Default::default() },
+        0,
+    );
     let q = 0.4;
     ft.on_joint_state(&joints(q));
     let c = ft.step(&wrench([0.0; 6])).unwrap();
@@ -92,7 +97,12 @@ fn contact_point_in_g_follows_eq_6() {
     for i in 0..3 {
         assert!((c.position_g[i] - expect[i]).abs() < 1e-12);
     }
-    let rq = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(c.orientation_g[3], c.orientation_g[0], c.orientation_g[1], c.orientation_g[2]));
+    let rq = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+        c.orientation_g[3],
+        c.orientation_g[0],
+        c.orientation_g[1],
+        c.orientation_g[2],
+    ));
     assert!((rq.angle() - q).abs() < 1e-12);
 }
 

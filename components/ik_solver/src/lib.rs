@@ -144,7 +144,13 @@ pub struct IkSolver {
 
 impl IkSolver {
     /// `posture` (chain order) is the null-space target for redundant arms.
-    pub fn new(chain: Chain, tool: &ToolParams, posture: &[f64], p: &IkParams, generation: u32) -> Result<Self, String> {
+    pub fn new(
+        chain: Chain,
+        tool: &ToolParams,
+        posture: &[f64],
+        p: &IkParams,
+        generation: u32,
+    ) -> Result<Self, String> {
         let n = chain.dof();
         if n > MAX_JOINTS {
             return Err(format!("the chain has {n} joints; messages carry at most {MAX_JOINTS}"));
@@ -253,7 +259,11 @@ impl IkSolver {
             }
             let sigma_min_sq = a.symmetric_eigenvalues().min().max(0.0);
             let eps_sq = self.p.singular_threshold * self.p.singular_threshold;
-            let lambda_sq = if sigma_min_sq < eps_sq { self.p.damping * self.p.damping * (1.0 - sigma_min_sq / eps_sq) } else { 0.0 };
+            let lambda_sq = if sigma_min_sq < eps_sq {
+                self.p.damping * self.p.damping * (1.0 - sigma_min_sq / eps_sq)
+            } else {
+                0.0
+            };
             self.last_damping_sq = lambda_sq;
             let reg = a + Matrix6::identity() * lambda_sq.max(1e-12);
             let chol = match reg.cholesky() {

@@ -23,7 +23,10 @@ fn js(q: &[f64]) -> JointState {
 }
 
 fn twists(motion: [f64; 6], sel: [f64; 6], force: [f64; 6]) -> (ForceTwist, MotionTwist) {
-    (ForceTwist { twist: force, ..Default::default() }, MotionTwist { twist: motion, selection: sel, ..Default::default() })
+    (
+        ForceTwist { twist: force, ..Default::default() },
+        MotionTwist { twist: motion, selection: sel, ..Default::default() },
+    )
 }
 
 /// ᴳẋ from the S twist, by hand from the contact frame's FK (independent of the solver's path).
@@ -86,7 +89,8 @@ fn posture_term_stays_in_the_null_space() {
 
 #[test]
 fn selection_matrix_of_eq_1() {
-    let (f, m) = twists([1.0, 2.0, 3.0, 4.0, 5.0, 6.0], [1.0, 1.0, 0.0, 0.0, 0.0, 1.0], [-1.0, -2.0, -3.0, -4.0, -5.0, -6.0]);
+    let (f, m) =
+        twists([1.0, 2.0, 3.0, 4.0, 5.0, 6.0], [1.0, 1.0, 0.0, 0.0, 0.0, 1.0], [-1.0, -2.0, -3.0, -4.0, -5.0, -6.0]);
     assert_eq!(IkSolver::select(&m, &f), [1.0, 2.0, -3.0, -4.0, -5.0, 6.0]);
 }
 
@@ -140,14 +144,18 @@ fn position_limits_are_never_crossed() {
     q[3] = lim[3].upper - p.limit_margin - 0.001; // joint 4 just inside its upper margin
     let mut ik = IkSolver::new(chain.clone(), &tool(), &q, &p, 0).unwrap();
     // Try many task directions: joint 4 never ends up beyond its limit within the horizon.
-    let dirs = [[0.05, 0.0, 0.0], [0.0, 0.05, 0.0], [0.0, 0.0, 0.05], [-0.05, 0.0, 0.0], [0.0, -0.05, 0.0], [0.0, 0.0, -0.05]];
+    let dirs =
+        [[0.05, 0.0, 0.0], [0.0, 0.05, 0.0], [0.0, 0.0, 0.05], [-0.05, 0.0, 0.0], [0.0, -0.05, 0.0], [0.0, 0.0, -0.05]];
     let mut held = 0;
     for d in dirs {
         let (f, m) = twists([d[0], d[1], d[2], 0.0, 0.0, 0.0], [1.0; 6], [0.0; 6]);
         let cmd = ik.step(&js(&q), &f, &m).unwrap();
         for i in 0..7 {
             let next = q[i] + cmd.velocity[i] * p.limit_horizon;
-            assert!(next <= lim[i].upper - p.limit_margin + 1e-12 && next >= lim[i].lower + p.limit_margin - 1e-12, "joint {i}");
+            assert!(
+                next <= lim[i].upper - p.limit_margin + 1e-12 && next >= lim[i].lower + p.limit_margin - 1e-12,
+                "joint {i}"
+            );
         }
         held += (cmd.limited & LIMITED_POSITION != 0) as u32;
     }

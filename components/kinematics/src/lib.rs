@@ -28,7 +28,9 @@ pub enum KinematicsError {
     Parse { path: PathBuf, reason: String },
     #[error("{path}: link `{link}` is not in the URDF (links: {known})")]
     UnknownLink { path: PathBuf, link: String, known: String },
-    #[error("{path}: no serial chain from base link `{base}` to tip link `{tip}` (`{base}` is not an ancestor of `{tip}`)")]
+    #[error(
+        "{path}: no serial chain from base link `{base}` to tip link `{tip}` (`{base}` is not an ancestor of `{tip}`)"
+    )]
     NoChain { path: PathBuf, base: String, tip: String },
     #[error("{path}: joint `{joint}` on the chain has type `{kind}`, which a serial chain cannot use (revolute, continuous, prismatic and fixed are supported)")]
     UnsupportedJoint { path: PathBuf, joint: String, kind: String },
@@ -112,19 +114,15 @@ fn pose_to_isometry(pose: &urdf_rs::Pose) -> Isometry3<f64> {
 impl Chain {
     /// Loads `path` and extracts the chain from `base` to `tip`.
     pub fn from_urdf_file(path: &Path, base: &str, tip: &str) -> Result<Self, KinematicsError> {
-        let text = std::fs::read_to_string(path).map_err(|e| KinematicsError::Read {
-            path: path.to_path_buf(),
-            reason: e.to_string(),
-        })?;
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| KinematicsError::Read { path: path.to_path_buf(), reason: e.to_string() })?;
         Self::from_urdf_str(&text, path, base, tip)
     }
 
     /// Parses URDF text (`path` is used in error messages only) and extracts the chain.
     pub fn from_urdf_str(text: &str, path: &Path, base: &str, tip: &str) -> Result<Self, KinematicsError> {
-        let robot = urdf_rs::read_from_string(text).map_err(|e| KinematicsError::Parse {
-            path: path.to_path_buf(),
-            reason: e.to_string(),
-        })?;
+        let robot = urdf_rs::read_from_string(text)
+            .map_err(|e| KinematicsError::Parse { path: path.to_path_buf(), reason: e.to_string() })?;
         Self::from_robot(&robot, path, base, tip)
     }
 
@@ -248,7 +246,11 @@ impl Chain {
     /// A workspace sized for this chain. Allocates; create it once, outside the control loop.
     pub fn workspace(&self) -> ChainWorkspace {
         let n = self.dof();
-        ChainWorkspace { axes: vec![Vector3::zeros(); n], origins: vec![Point3::origin(); n], tip: Isometry3::identity() }
+        ChainWorkspace {
+            axes: vec![Vector3::zeros(); n],
+            origins: vec![Point3::origin(); n],
+            tip: Isometry3::identity(),
+        }
     }
 
     /// A 6×n Jacobian buffer for this chain. Allocates; create it once.
@@ -284,7 +286,12 @@ impl Chain {
     /// Geometric Jacobian of the point `point_in_tip` (coordinates in the tip link frame), from
     /// the state left in `ws` by [`Chain::forward`]. Writes into `jac` (6×n) and returns the
     /// point's base-frame position. Returns `None` if `jac` has the wrong size.
-    pub fn jacobian(&self, ws: &ChainWorkspace, point_in_tip: &Vector3<f64>, jac: &mut Matrix6xX<f64>) -> Option<Point3<f64>> {
+    pub fn jacobian(
+        &self,
+        ws: &ChainWorkspace,
+        point_in_tip: &Vector3<f64>,
+        jac: &mut Matrix6xX<f64>,
+    ) -> Option<Point3<f64>> {
         if jac.ncols() != self.dof() {
             return None;
         }
@@ -312,8 +319,12 @@ fn vel_limit(v: f64) -> f64 {
 
 fn joint_motion(j: &ChainJoint, q: f64) -> Isometry3<f64> {
     match j.kind {
-        JointKind::Revolute => Isometry3::from_parts(Translation3::identity(), UnitQuaternion::from_axis_angle(&j.axis, q)),
-        JointKind::Prismatic => Isometry3::from_parts(Translation3::from(j.axis.into_inner() * q), UnitQuaternion::identity()),
+        JointKind::Revolute => {
+            Isometry3::from_parts(Translation3::identity(), UnitQuaternion::from_axis_angle(&j.axis, q))
+        }
+        JointKind::Prismatic => {
+            Isometry3::from_parts(Translation3::from(j.axis.into_inner() * q), UnitQuaternion::identity())
+        }
     }
 }
 

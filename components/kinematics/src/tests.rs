@@ -28,7 +28,11 @@ fn planar_two_link_matches_closed_form() {
         let y = l1 * f64::sin(q1) + l2 * f64::sin(q1 + q2);
         assert!((t.translation.vector - Vector3::new(x, y, 0.1)).norm() < 1e-12);
         let yaw = t.rotation.euler_angles().2;
-        assert!(((yaw - (q1 + q2) + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI) - std::f64::consts::PI).abs() < 1e-12);
+        assert!(
+            ((yaw - (q1 + q2) + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI) - std::f64::consts::PI)
+                .abs()
+                < 1e-12
+        );
         let mut j = c.jacobian_buffer();
         c.jacobian(&ws, &Vector3::zeros(), &mut j).unwrap();
         // dx/dq1, dy/dq1, dx/dq2, dy/dq2 in closed form.

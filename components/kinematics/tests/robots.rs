@@ -23,7 +23,9 @@ struct Case {
 }
 
 fn cases() -> Vec<Case> {
-    let text = std::fs::read_to_string(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/reference/fk_reference.json")).unwrap();
+    let text =
+        std::fs::read_to_string(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/reference/fk_reference.json"))
+            .unwrap();
     serde_json::from_str(&text).unwrap()
 }
 
@@ -80,11 +82,27 @@ fn jacobian_matches_central_finite_differences() {
             let tp = chain.tip_pose(&qp).unwrap();
             let tm = chain.tip_pose(&qm).unwrap();
             let dp = (tp * nalgebra::Point3::from(point) - tm * nalgebra::Point3::from(point)) / (2.0 * h);
-            let dr = tp.rotation.to_rotation_matrix().into_inner() * tm.rotation.to_rotation_matrix().into_inner().transpose();
+            let dr = tp.rotation.to_rotation_matrix().into_inner()
+                * tm.rotation.to_rotation_matrix().into_inner().transpose();
             let w = rot_vec(&dr) / (2.0 * h);
             for i in 0..3 {
-                assert!((jac[(i, k)] - dp[i]).abs() < 1e-8, "{} {}: linear J[{i},{k}] {} vs fd {}", c.urdf, c.tip, jac[(i, k)], dp[i]);
-                assert!((jac[(3 + i, k)] - w[i]).abs() < 1e-8, "{} {}: angular J[{},{k}] {} vs fd {}", c.urdf, c.tip, 3 + i, jac[(3 + i, k)], w[i]);
+                assert!(
+                    (jac[(i, k)] - dp[i]).abs() < 1e-8,
+                    "{} {}: linear J[{i},{k}] {} vs fd {}",
+                    c.urdf,
+                    c.tip,
+                    jac[(i, k)],
+                    dp[i]
+                );
+                assert!(
+                    (jac[(3 + i, k)] - w[i]).abs() < 1e-8,
+                    "{} {}: angular J[{},{k}] {} vs fd {}",
+                    c.urdf,
+                    c.tip,
+                    3 + i,
+                    jac[(3 + i, k)],
+                    w[i]
+                );
             }
         }
     }

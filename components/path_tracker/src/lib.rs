@@ -19,7 +19,8 @@
 pub mod pattern;
 
 use cabwipe_interfaces::{
-    ContactState, Header, MotionTwist, TrackingStatus, CONTACT_FLAG_TARED, PHASE_ABORTED, PHASE_APPROACH, PHASE_DONE,
+    ContactState, Header, MotionTwist, TrackingStatus, CONTACT_FLAG_TARED, FAULT_CONTACT_LOST, FAULT_NO_SURFACE,
+    FAULT_TILT, FAULT_TRACKING_ERROR, PHASE_ABORTED, PHASE_APPROACH, PHASE_DONE,
     PHASE_RETRACT, PHASE_WIPING,
 };
 use nalgebra::{Matrix2, Quaternion, UnitQuaternion, Vector2, Vector3};
@@ -82,6 +83,16 @@ pub struct PathTrackerParams {
     /// 0 restores the paper's behaviour.
     #[serde(default = "one")]
     pub heading_gain: f64,
+    /// Safety: the run is abandoned (retract, then stop in phase `aborted`) when the tracking
+    /// error exceeds this (m)...
+    #[serde(default = "default_max_tracking_error")]
+    pub max_tracking_error: f64,
+    /// ... or when contact (f_z below a quarter of `contact_force`) is lost for this long (s)...
+    #[serde(default = "default_contact_loss_timeout")]
+    pub contact_loss_timeout_s: f64,
+    /// ... or when the tool axis turns further than this from its approach direction (deg).
+    #[serde(default = "default_max_tilt")]
+    pub max_tilt_deg: f64,
     /// The pattern ends when θ̂ is within this arc length of its end (m).
     #[serde(default = "default_end_tolerance")]
     pub end_tolerance: f64,
@@ -114,6 +125,15 @@ fn default_retract_speed() -> f64 {
 fn default_retract_distance() -> f64 {
     0.03
 }
+fn default_max_tracking_error() -> f64 {
+    0.03
+}
+fn default_contact_loss_timeout() -> f64 {
+    1.0
+}
+fn default_max_tilt() -> f64 {
+    80.0
+}
 fn default_end_tolerance() -> f64 {
     1e-3
 }
@@ -134,6 +154,11 @@ impl PathTrackerParams {
         pos("retract_speed", self.retract_speed)?;
         pos("approach_max_travel", self.approach_max_travel)?;
         pos("end_tolerance", self.end_tolerance)?;
+        pos("max_tracking_error", self.max_tracking_error)?;
+        pos("contact_loss_timeout_s", self.contact_loss_timeout_s)?;
+        if !(self.max_tilt_deg > 0.0 && self.max_tilt_deg <= 180.0) {
+            return Err(("max_tilt_deg", format!("must be in (0, 180], got {}", self.max_tilt_deg)));
+        }
         if !(self.kp >= 0.0 && self.kp.is_finite()) {
             return Err(("kp", format!("must be zero or positive, got {}", self.kp)));
         }
@@ -244,6 +269,9 @@ pub struct PathTracker {
     retract_start: Option<Vector3<f64>>,
     heading_ref: Option<f64>,
     descending: bool,
+    approach_axis: Option<Vector3<f64>>,
+    last_contact_ns: u64,
+    fault: u32,
     seq: u64,
     generation: u32,
     /// Inputs rejected (non-finite values).
@@ -272,6 +300,9 @@ impl PathTracker {
             retract_start: None,
             heading_ref: None,
             descending: false,
+            approach_axis: None,
+            last_contact_ns: 0,
+            fault: 0,
             seq: 0,
             generation,
             rejected: 0,
@@ -290,6 +321,18 @@ impl PathTracker {
     pub fn theta(&self) -> f64 {
         self.theta
     }
+    /// Why the run was abandoned (`FAULT_*`), 0 if it was not.
+    pub fn fault(&self) -> u32 {
+        self.fault
+    }
+
+    /// Abandons the run: retract along the tool axis, then stop (phase `aborted`).
+    fn abort(&mut self, fault: u32) {
+        if self.fault == 0 {
+            self.fault = fault;
+        }
+        self.phase = PHASE_RETRACT;
+    }
 
     /// Rotation rate about S z that drives the projected heading of S x back to its reference.
     fn heading_rate(&mut self, sx: &Vector3<f64>, sy: &Vector3<f64>) -> f64 {
@@ -303,7 +346,8 @@ impl PathTracker {
         }
         let heading = b.atan2(a);
         let reference = *self.heading_ref.get_or_insert(heading);
-        let err = (reference - heading + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI) - std::f64::consts::PI;
+        let err =
+            (reference - heading + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI) - std::f64::consts::PI;
         // dφ/dδ for a rotation δ about S z: sx → sx + δ sy.
         let c = (a * sy.dot(&self.plane.e2) - b * sy.dot(&self.plane.e1)) / norm2;
         let c = if c.abs() < 0.3 { 0.3 * c.signum() } else { c };
@@ -325,48 +369,64 @@ impl PathTracker {
         let x = self.plane.project(&p_s);
         let fz = c.wrench_s[2];
         let tared = c.flags & CONTACT_FLAG_TARED != 0;
+        let now = c.header.source_stamp_ns;
+        let axis = r_gs * Vector3::z();
 
         let mut twist = [0.0; 6];
         let mut selection = ALL_MOTION;
         let mut closest = self.pattern.point(self.theta);
-        match self.phase {
-            PHASE_APPROACH => {
-                let start = *self.approach_start.get_or_insert(p_s);
-                if tared && fz <= self.p.contact_force {
-                    self.contact_count += 1;
-                } else {
-                    self.contact_count = 0;
-                }
-                if self.contact_count >= self.p.contact_samples {
-                    self.phase = PHASE_WIPING;
-                    self.theta = self.pattern.closest_local(&x, 0.0, 0.0, self.window);
-                } else if (p_s - start).norm() > self.p.approach_max_travel {
-                    self.phase = PHASE_ABORTED;
-                } else if tared {
-                    // First move over the pattern's start (in P, at the transfer speed), then
-                    // advance along the tool axis, still steering towards the start.
-                    let p0 = self.pattern.point(0.0);
-                    let offset = p0 - x;
-                    if !self.descending && offset.norm() <= self.p.start_tolerance {
-                        self.descending = true;
-                    }
-                    let (speed, vz) = if self.descending { (self.p.approach_speed, self.p.approach_speed) } else { (self.p.transfer_speed, 0.0) };
-                    let mut v = offset * self.p.kp.max(1.0);
-                    if v.norm() > speed {
-                        v *= speed / v.norm();
-                    }
-                    let ab = lift_to_tangent_plane(&self.plane, &sx, &sy, &v);
-                    twist = [ab.x, ab.y, vz, 0.0, 0.0, 0.0];
-                }
-                // Not yet tared: hold still while the sensor bias is estimated.
+        if self.phase == PHASE_APPROACH {
+            let start = *self.approach_start.get_or_insert(p_s);
+            self.approach_axis.get_or_insert(axis);
+            if tared && fz <= self.p.contact_force {
+                self.contact_count += 1;
+            } else {
+                self.contact_count = 0;
             }
-            _ => {}
+            if self.contact_count >= self.p.contact_samples {
+                self.phase = PHASE_WIPING;
+                self.theta = self.pattern.closest_local(&x, 0.0, 0.0, self.window);
+                self.last_contact_ns = now;
+            } else if (p_s - start).norm() > self.p.approach_max_travel {
+                self.fault = FAULT_NO_SURFACE;
+                self.phase = PHASE_ABORTED;
+            } else if tared {
+                // First move over the pattern's start (in P, at the transfer speed), then
+                // advance along the tool axis, still steering towards the start.
+                let p0 = self.pattern.point(0.0);
+                let offset = p0 - x;
+                if !self.descending && offset.norm() <= self.p.start_tolerance {
+                    self.descending = true;
+                }
+                let (speed, vz) = if self.descending {
+                    (self.p.approach_speed, self.p.approach_speed)
+                } else {
+                    (self.p.transfer_speed, 0.0)
+                };
+                let mut v = offset * self.p.kp.max(1.0);
+                if v.norm() > speed {
+                    v *= speed / v.norm();
+                }
+                let ab = lift_to_tangent_plane(&self.plane, &sx, &sy, &v);
+                twist = [ab.x, ab.y, vz, 0.0, 0.0, 0.0];
+            }
+            // Not yet tared: hold still while the sensor bias is estimated.
         }
         if self.phase == PHASE_WIPING {
             self.theta = self.pattern.closest_local(&x, self.theta, self.window, self.window);
             let (p_hat, tangent) = self.pattern.eval(self.theta);
             closest = p_hat;
-            if self.theta >= self.pattern.length() - self.p.end_tolerance {
+            if fz <= 0.25 * self.p.contact_force {
+                self.last_contact_ns = now;
+            }
+            let tilt = self.approach_axis.map_or(0.0, |a| a.dot(&axis).clamp(-1.0, 1.0).acos().to_degrees());
+            if (x - p_hat).norm() > self.p.max_tracking_error {
+                self.abort(FAULT_TRACKING_ERROR);
+            } else if now.saturating_sub(self.last_contact_ns) as f64 * 1e-9 > self.p.contact_loss_timeout_s {
+                self.abort(FAULT_CONTACT_LOST);
+            } else if tilt > self.p.max_tilt_deg {
+                self.abort(FAULT_TILT);
+            } else if self.theta >= self.pattern.length() - self.p.end_tolerance {
                 self.phase = PHASE_RETRACT;
             } else {
                 let v_p = tangent * self.p.kd + (p_hat - x) * self.p.kp;
@@ -381,7 +441,7 @@ impl PathTracker {
         if self.phase == PHASE_RETRACT {
             let start = *self.retract_start.get_or_insert(p_s);
             if (p_s - start).norm() >= self.p.retract_distance {
-                self.phase = PHASE_DONE;
+                self.phase = if self.fault != 0 { PHASE_ABORTED } else { PHASE_DONE };
             } else {
                 twist = [0.0, 0.0, -self.p.retract_speed, 0.0, 0.0, 0.0];
             }
@@ -394,12 +454,13 @@ impl PathTracker {
             _reserved: 0,
         };
         self.seq += 1;
-        let motion = MotionTwist { header, contact_seq: c.header.seq, twist, selection, phase: self.phase, _reserved: 0 };
+        let motion =
+            MotionTwist { header, contact_seq: c.header.seq, twist, selection, phase: self.phase, _reserved: 0 };
         let status = TrackingStatus {
             header,
             contact_seq: c.header.seq,
             phase: self.phase,
-            _reserved: 0,
+            fault: self.fault,
             theta_hat: self.theta,
             path_length: self.pattern.length(),
             tracking_error: (x - closest).norm(),

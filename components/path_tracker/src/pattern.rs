@@ -74,9 +74,18 @@ impl PatternParams {
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Segment {
-    Line { a: Vector2<f64>, dir: Vector2<f64>, len: f64 },
+    Line {
+        a: Vector2<f64>,
+        dir: Vector2<f64>,
+        len: f64,
+    },
     /// Arc about `c` of radius `r`, from angle `a0`, sweeping `sweep` (signed, rad).
-    Arc { c: Vector2<f64>, r: f64, a0: f64, sweep: f64 },
+    Arc {
+        c: Vector2<f64>,
+        r: f64,
+        a0: f64,
+        sweep: f64,
+    },
 }
 
 impl Segment {
@@ -202,7 +211,10 @@ impl Pattern {
                     let turn = cross.atan2(d_in.dot(&d_out));
                     if turn.abs() < 1e-9 || *corner_radius == 0.0 {
                         if turn.abs() > 1e-9 {
-                            return Err(format!("corner at point {} is sharp: a corner_radius > 0 is needed for a well-defined dp/dθ", i + 1));
+                            return Err(format!(
+                                "corner at point {} is sharp: a corner_radius > 0 is needed for a well-defined dp/dθ",
+                                i + 1
+                            ));
                         }
                         continue;
                     }
@@ -215,7 +227,10 @@ impl Pattern {
                     let next_len = (pts[i + 1] - pts[i]).norm();
                     let out_need = if i + 2 == pts.len() { t } else { t * 1.0 };
                     if avail_in < -1e-12 || out_need > next_len + 1e-12 {
-                        return Err(format!("corner_radius {corner_radius} is too large for the corner at point {}", i + 1));
+                        return Err(format!(
+                            "corner_radius {corner_radius} is too large for the corner at point {}",
+                            i + 1
+                        ));
                     }
                     if avail_in > 1e-12 {
                         segs.push(Segment::Line { a: cur, dir: d_in, len: avail_in });
@@ -356,7 +371,11 @@ impl Pattern {
             Pattern::Segments { segs, .. } => {
                 segs.len() >= 3
                     && segs.iter().step_by(2).all(|s| matches!(s, Segment::Line { dir, .. } if dir.y == 0.0))
-                    && segs.iter().skip(1).step_by(2).all(|s| matches!(s, Segment::Arc { sweep, .. } if (sweep.abs() - PI).abs() < 1e-12))
+                    && segs
+                        .iter()
+                        .skip(1)
+                        .step_by(2)
+                        .all(|s| matches!(s, Segment::Arc { sweep, .. } if (sweep.abs() - PI).abs() < 1e-12))
             }
             Pattern::Spiral(_) => false,
         }
@@ -366,8 +385,15 @@ impl Pattern {
 /// See [`Pattern::planned_area`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum PlannedArea {
-    Disk { radius: f64 },
-    Rect { x0: f64, x1: f64, y0: f64, y1: f64 },
+    Disk {
+        radius: f64,
+    },
+    Rect {
+        x0: f64,
+        x1: f64,
+        y0: f64,
+        y1: f64,
+    },
     /// The band swept by the pad along the reference path.
     Band,
 }

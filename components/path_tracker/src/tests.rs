@@ -1,5 +1,6 @@
 use super::pattern::*;
 use super::*;
+use cabwipe_interfaces::{FAULT_CONTACT_LOST, FAULT_NO_SURFACE, FAULT_TILT, FAULT_TRACKING_ERROR};
 use std::f64::consts::PI;
 
 fn raster(w: f64, h: f64, d: f64) -> PatternParams {
@@ -70,9 +71,15 @@ fn rounded_square_polyline() {
     let expect = 0.1 + 0.1 + 0.1 + 0.08 - 3.0 * (2.0 * r - PI * r / 2.0);
     assert!((p.length() - expect).abs() < 1e-12);
     check_unit_tangent_by_finite_differences(&p);
-    let e = Pattern::build(&PatternParams::Polyline { points: vec![[0.0, 0.0], [0.1, 0.0], [0.1, 0.1]], corner_radius: 0.2 });
+    let e = Pattern::build(&PatternParams::Polyline {
+        points: vec![[0.0, 0.0], [0.1, 0.0], [0.1, 0.1]],
+        corner_radius: 0.2,
+    });
     assert!(e.is_err());
-    let e = Pattern::build(&PatternParams::Polyline { points: vec![[0.0, 0.0], [0.1, 0.0], [0.1, 0.1]], corner_radius: 0.0 });
+    let e = Pattern::build(&PatternParams::Polyline {
+        points: vec![[0.0, 0.0], [0.1, 0.0], [0.1, 0.1]],
+        corner_radius: 0.0,
+    });
     assert!(e.is_err(), "a sharp corner has no dp/dθ");
 }
 
@@ -113,6 +120,9 @@ fn params(pattern: PatternParams) -> PathTrackerParams {
         retract_distance: 0.03,
         search_window: None,
         heading_gain: 1.0,
+        max_tracking_error: 0.03,
+        contact_loss_timeout_s: 1.0,
+        max_tilt_deg: 80.0,
         end_tolerance: 1e-3,
     }
 }
@@ -162,7 +172,8 @@ fn on_a_tilted_plane_the_lifted_velocity_projects_onto_the_planar_command() {
     // Surface tilted by α about G x: S is the down tool rotated by α about G x.
     for alpha in [0.2, 0.6, 1.0_f64] {
         let q = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), alpha) * down();
-        let plane = Plane::new(&PlaneParams { origin: [0.0; 3], x_axis: [1.0, 0.0, 0.0], y_axis: [0.0, 1.0, 0.0] }).unwrap();
+        let plane =
+            Plane::new(&PlaneParams { origin: [0.0; 3], x_axis: [1.0, 0.0, 0.0], y_axis: [0.0, 1.0, 0.0] }).unwrap();
         let (sx, sy) = (q * Vector3::x(), q * Vector3::y());
         let v_p = Vector2::new(0.3, 0.8);
         let ab = lift_to_tangent_plane(&plane, &sx, &sy, &v_p);
@@ -214,8 +225,9 @@ fn approach_without_surface_aborts() {
     let mut t = PathTracker::new(&params(raster(0.2, 0.06, 0.03)), 0).unwrap();
     let p0 = t.pattern().point(0.0);
     t.step(&contact([p0.x, p0.y, 0.5], down(), 0.0)).unwrap();
-    let (m, _) = t.step(&contact([p0.x, p0.y, 0.1], down(), 0.0)).unwrap();
+    let (m, s) = t.step(&contact([p0.x, p0.y, 0.1], down(), 0.0)).unwrap();
     assert_eq!(m.phase, PHASE_ABORTED);
+    assert_eq!(s.fault, FAULT_NO_SURFACE);
     assert_eq!(m.twist, [0.0; 6]);
 }
 
@@ -242,4 +254,39 @@ fn heading_is_held_about_the_tool_axis() {
     let (m, _) = t.step(&contact([p0.x, p0.y, 0.0], spun, -5.0)).unwrap();
     assert!((m.twist[5] + 0.1).abs() < 1e-9, "{:?}", m.twist);
     assert_eq!(m.selection[5], 1.0);
+}
+
+fn contact_at(p: [f64; 3], q: UnitQuaternion<f64>, fz: f64, t_ns: u64) -> ContactState {
+    let mut c = contact(p, q, fz);
+    c.header.source_stamp_ns = t_ns;
+    c
+}
+
+#[test]
+fn faults_abandon_the_run_with_a_retract() {
+    // Tracking error over the limit.
+    let mut t = PathTracker::new(&params(raster(0.2, 0.06, 0.03)), 0).unwrap();
+    let p0 = t.pattern().point(0.0);
+    t.step(&contact_at([p0.x, p0.y, 0.0], down(), -5.0, 0)).unwrap();
+    let (m, s) = t.step(&contact_at([p0.x, p0.y + 0.05, 0.0], down(), -5.0, 10_000_000)).unwrap();
+    assert_eq!((m.phase, s.fault), (PHASE_RETRACT, FAULT_TRACKING_ERROR));
+    assert_eq!(m.twist, [0.0, 0.0, -0.02, 0.0, 0.0, 0.0]);
+    let (m, _) = t.step(&contact_at([p0.x, p0.y + 0.05, 0.05], down(), 0.0, 20_000_000)).unwrap();
+    assert_eq!(m.phase, PHASE_ABORTED);
+    assert_eq!(m.twist, [0.0; 6]);
+
+    // Contact lost for longer than the timeout (1 s of sample time), not for shorter.
+    let mut t = PathTracker::new(&params(raster(0.2, 0.06, 0.03)), 0).unwrap();
+    t.step(&contact_at([p0.x, p0.y, 0.0], down(), -5.0, 0)).unwrap();
+    let (m, _) = t.step(&contact_at([p0.x + 0.001, p0.y, 0.0], down(), 0.0, 900_000_000)).unwrap();
+    assert_eq!(m.phase, PHASE_WIPING);
+    let (m, s) = t.step(&contact_at([p0.x + 0.002, p0.y, 0.0], down(), 0.0, 1_100_000_000)).unwrap();
+    assert_eq!((m.phase, s.fault), (PHASE_RETRACT, FAULT_CONTACT_LOST));
+
+    // Tool tilted 85° from its approach direction.
+    let mut t = PathTracker::new(&params(raster(0.2, 0.06, 0.03)), 0).unwrap();
+    t.step(&contact_at([p0.x, p0.y, 0.0], down(), -5.0, 0)).unwrap();
+    let tilted = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), 85f64.to_radians()) * down();
+    let (_, s) = t.step(&contact_at([p0.x, p0.y, 0.0], tilted, -5.0, 10_000_000)).unwrap();
+    assert_eq!(s.fault, FAULT_TILT);
 }

@@ -118,7 +118,9 @@ impl SampleFilter {
             self.rejected_non_finite += 1;
             return Err(Rejection::NonFinite);
         }
-        if wrench[..3].iter().any(|v| v.abs() > self.force_range) || wrench[3..].iter().any(|v| v.abs() > self.torque_range) {
+        if wrench[..3].iter().any(|v| v.abs() > self.force_range)
+            || wrench[3..].iter().any(|v| v.abs() > self.torque_range)
+        {
             self.rejected_out_of_range += 1;
             return Err(Rejection::OutOfRange);
         }
@@ -128,7 +130,13 @@ impl SampleFilter {
         }
         self.last_stamp = Some(stamp_ns);
         let out = RawWrench {
-            header: Header { seq: self.seq, source_seq: self.seq, source_stamp_ns: stamp_ns, generation: self.generation, _reserved: 0 },
+            header: Header {
+                seq: self.seq,
+                source_seq: self.seq,
+                source_stamp_ns: stamp_ns,
+                generation: self.generation,
+                _reserved: 0,
+            },
             wrench,
         };
         self.seq += 1;
@@ -152,7 +160,12 @@ pub struct SimSensor {
 impl SimSensor {
     pub fn new(p: &SensorParams, seed: u64, generation: u32) -> Self {
         let (f, t) = (p.noise_force_std, p.noise_torque_std);
-        SimSensor { rng: ChaCha8Rng::seed_from_u64(seed), noise: [f, f, f, t, t, t], bias: p.bias, filter: SampleFilter::new(p, generation) }
+        SimSensor {
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            noise: [f, f, f, t, t, t],
+            bias: p.bias,
+            filter: SampleFilter::new(p, generation),
+        }
     }
 
     /// One sample of the plant's true wrench (`truth.header.source_stamp_ns` is the sample time).

@@ -346,7 +346,8 @@ impl Plant {
             }
             let f_n = f_n.max(0.0);
             let v_t = vel - n * vel.dot(&n);
-            let f_t = -v_t * (self.pad.friction * f_n / (v_t.norm_squared() + self.pad.friction_velocity.powi(2)).sqrt());
+            let f_t =
+                -v_t * (self.pad.friction * f_n / (v_t.norm_squared() + self.pad.friction_velocity.powi(2)).sqrt());
             let point = face + n * pen;
             self.contact_points.push(point);
             let f = n * f_n + f_t;

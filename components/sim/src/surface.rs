@@ -149,7 +149,12 @@ mod tests {
     #[test]
     fn cab_front_normal_matches_finite_differences_and_inclination_range() {
         let (rx, w, k) = (0.5, 0.05, 1.0);
-        let s = Surface::new(&SurfaceParams::CabFront { pose: pose([0.0; 3], [0.0; 3]), nose_radius: rx, side_width: w, side_slope: k });
+        let s = Surface::new(&SurfaceParams::CabFront {
+            pose: pose([0.0; 3], [0.0; 3]),
+            nose_radius: rx,
+            side_width: w,
+            side_slope: k,
+        });
         let h = |x: f64, y: f64| cab_height(x, y, rx, w, k).0;
         for &(x, y) in &[(0.0, 0.0), (0.05, 0.03), (-0.08, -0.09), (0.02, 0.2)] {
             let e = 1e-6;

@@ -55,7 +55,8 @@ fn chain_at(pose: Isometry3<f64>) -> Chain {
 /// Flange pose such that the tool points down (S z = −G z), S at height `h` above the plane z=0,
 /// tilted by `alpha` about S's x axis.
 fn down_pose(h: f64, alpha: f64) -> Isometry3<f64> {
-    let r = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI) * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), alpha);
+    let r = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI)
+        * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), alpha);
     // S = N · (0, 0, 0.12): put S at (0, 0, h).
     let s_in_g = Vector3::new(0.0, 0.0, h);
     let n_pos = s_in_g - r * Vector3::new(0.0, 0.0, 0.12);

@@ -1,0 +1,202 @@
+//! `cabwipe sim` end to end: the paper's five experiments against their acceptance bounds,
+//! reproducibility, a short pattern on an analytic surface, and bad manifests.
+mod common;
+use common::*;
+use serde_json::Value;
+
+fn sim_json(manifest: &str, extra: &[&str]) -> (Value, std::process::Output) {
+    let mut args = vec!["sim", manifest, "--json", "--quiet"];
+    args.extend_from_slice(extra);
+    let o = cabwipe(&args);
+    let v: Value = serde_json::from_str(&stdout(&o)).unwrap_or_else(|e| panic!("{manifest}: {e}\n{}", stderr(&o)));
+    (v, o)
+}
+
+fn f(v: &Value, path: &[&str]) -> f64 {
+    let mut x = v;
+    for p in path {
+        x = &x[*p];
+    }
+    x.as_f64().unwrap_or_else(|| panic!("{path:?} missing in {v}"))
+}
+
+/// The acceptance bounds of the control-stages issue, for one Table I experiment.
+fn check_table_i_row(manifest: &str, fz_setpoint: f64) {
+    let (v, o) = sim_json(manifest, &[]);
+    assert!(o.status.success() && v["completed"] == true, "{manifest}: not completed: {v}");
+    let (mu_e, s_e) = (f(&v, &["tracking_error_mm", "mean"]), f(&v, &["tracking_error_mm", "std"]));
+    let (mu_f, s_f) = (f(&v, &["force_z_n", "mean"]), f(&v, &["force_z_n", "std"]));
+    assert!(mu_e <= f(&v, &["paper", "tracking_error_mean_mm"]), "{manifest}: μ_ε {mu_e}");
+    assert!(s_e <= f(&v, &["paper", "tracking_error_std_mm"]), "{manifest}: s_ε {s_e}");
+    assert!((mu_f - fz_setpoint).abs() <= 0.3, "{manifest}: μ_fz {mu_f}");
+    assert!(s_f <= f(&v, &["paper", "force_z_std_n"]), "{manifest}: s_fz {s_f}");
+    assert!(f(&v, &["alignment_error_deg", "mean"]) <= 3.0, "{manifest}: alignment {v}");
+    assert!(f(&v, &["coverage_pct"]) >= 95.0, "{manifest}: coverage {v}");
+    // Truths the controller never saw: the normal force really is the set-point, and the arm
+    // never hit a hard stop or exceeded a velocity limit.
+    assert!((f(&v, &["true_normal_force_n", "mean"]) + fz_setpoint).abs() <= 0.5, "{manifest}: {v}");
+    assert_eq!(v["joint_limit_hits"], 0);
+    assert!(f(&v, &["max_joint_velocity_ratio"]) <= 1.0);
+    for key in ["duration_s", "steps"] {
+        assert!(v[key].as_f64().unwrap() > 0.0);
+    }
+}
+
+#[test]
+fn table_i_baxter_spiral() {
+    check_table_i_row("launch/baxter_spiral.toml", -10.0);
+}
+#[test]
+fn table_i_baxter_raster_3cm() {
+    check_table_i_row("launch/baxter_raster_3cm.toml", -10.0);
+}
+#[test]
+fn table_i_baxter_raster_6cm() {
+    check_table_i_row("launch/baxter_raster_6cm.toml", -10.0);
+}
+#[test]
+fn table_i_prototype_raster_1p5cm() {
+    check_table_i_row("launch/prototype_raster_1p5cm.toml", -4.0);
+}
+#[test]
+fn table_i_prototype_raster_3cm() {
+    check_table_i_row("launch/prototype_raster_3cm.toml", -4.0);
+}
+
+#[test]
+fn short_pattern_on_a_tilted_plane_aligns_the_tool_and_is_reproducible() {
+    let m = "launch/examples/ur5_tilted_plane.toml";
+    let (a, o) = sim_json(m, &["--seed", "7"]);
+    assert!(o.status.success(), "{a}");
+    let (b, _) = sim_json(m, &["--seed", "7"]);
+    assert_eq!(a, b, "same manifest and seed, same output");
+    let (c, _) = sim_json(m, &["--seed", "8"]);
+    assert_ne!(a["force_z_n"], c["force_z_n"], "another seed, other noise");
+    // The plane is tilted 20°; the tool starts vertical. Once wiping, it must hold the plane's
+    // normal: the mean over the contact phase includes the initial 20° transient.
+    assert!(f(&a, &["alignment_error_deg", "mean"]) < 3.0, "{a}");
+    assert!(f(&a, &["tracking_error_mm", "max"]) < 3.0, "{a}");
+}
+
+fn baxter_6cm_with_pad_radius(r: &str, name: &str) -> std::path::PathBuf {
+    let text = std::fs::read_to_string(root().join("launch/baxter_raster_6cm.toml"))
+        .unwrap()
+        .replace("radius = 0.05 ", &format!("radius = {r} "))
+        .replace("\"../robots/baxter.urdf\"", &format!("{:?}", root().join("robots/baxter.urdf").display().to_string()));
+    assert!(text.contains(&format!("radius = {r} ")));
+    write(&scratch(name), "m.toml", &text)
+}
+
+#[test]
+fn coverage_drops_when_the_pad_is_narrower_than_the_line_spacing() {
+    // 4 lines 6 cm apart wiped by a 5 cm pad leave strips between the lines unwiped.
+    let p = baxter_6cm_with_pad_radius("0.025", "narrow-pad");
+    let (v, _) = sim_json(p.to_str().unwrap(), &[]);
+    assert_eq!(v["completed"], true, "{v}");
+    let cov = f(&v, &["coverage_pct"]);
+    assert!(cov > 60.0 && cov < 92.0, "{cov}");
+}
+
+#[test]
+fn a_pad_too_small_to_align_is_abandoned_safely() {
+    // A 2.4 cm pad meets the 34°-tilted first corner on its rim and cannot align: the tracker
+    // must give up, retract and stop rather than push on.
+    let p = baxter_6cm_with_pad_radius("0.012", "tiny-pad");
+    let (v, o) = sim_json(p.to_str().unwrap(), &[]);
+    assert_eq!(o.status.code(), Some(1), "not completed → exit code 1");
+    assert_eq!(v["completed"], false);
+    assert_eq!(v["final_phase"], "aborted", "{v}");
+    assert_ne!(v["fault"], "none");
+    assert!(f(&v, &["duration_s"]) < 60.0, "stopped early: {v}");
+}
+
+#[test]
+fn human_output_shows_the_table_i_row_beside_the_paper() {
+    let o = cabwipe(&["sim", "launch/baxter_spiral.toml", "--quiet"]);
+    let s = stdout(&o);
+    assert!(o.status.success());
+    assert!(s.contains("paper Table I") && s.contains("2.44") && s.contains("coverage"), "{s}");
+}
+
+fn assert_manifest_error(name: &str, text: &str, must_contain: &[&str]) {
+    let dir = scratch(name);
+    let p = write(&dir, "m.toml", text);
+    let o = cabwipe(&["sim", p.to_str().unwrap(), "--quiet"]);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{name}: {e}");
+    assert!(!e.contains("panicked"), "{e}");
+    assert_eq!(e.trim().lines().count(), 1, "{name}: one line: {e}");
+    assert!(e.contains("m.toml"), "{name}: the file: {e}");
+    assert!(stdout(&o).is_empty(), "{name}: nothing ran");
+    for m in must_contain {
+        assert!(e.contains(m), "{name}: `{m}` missing from: {e}");
+    }
+}
+
+#[test]
+fn bad_manifests_name_file_line_and_field() {
+    let good = example_manifest_text();
+    let line_of = |needle: &str| good.lines().position(|l| l.contains(needle)).unwrap() + 1;
+    let cases: Vec<(&str, String, Vec<String>)> = vec![
+        (
+            "unknown-key",
+            good.replace("cv = 0.02", "cv = 0.02\nspeeed = 3"),
+            vec!["speeed".into(), format!(":{}", line_of("cv = 0.02") + 1)],
+        ),
+        (
+            "wrong-type",
+            good.replace("rate_hz = 100.0", "rate_hz = \"fast\""),
+            vec!["invalid type".into(), format!(":{}", line_of("rate_hz"))],
+        ),
+        (
+            "missing-urdf",
+            good.replace("ur5.urdf", "ur5_missing.urdf"),
+            vec!["ur5_missing.urdf".into(), "robot.urdf".into()],
+        ),
+        (
+            "unknown-pattern",
+            good.replace("type = \"polyline\"", "type = \"zigzag\""),
+            vec!["zigzag".into(), format!(":{}", line_of("type = \"polyline\""))],
+        ),
+        (
+            "unknown-surface",
+            good.replace("type = \"plane\"", "type = \"torus\""),
+            vec!["torus".into(), format!(":{}", line_of("type = \"plane\""))],
+        ),
+        (
+            "tip-not-in-urdf",
+            good.replace("tip = \"tool0\"", "tip = \"tool9\""),
+            vec!["tool9".into(), "robot.tip".into(), format!(":{}", line_of("tip = \"tool0\""))],
+        ),
+        (
+            "zero-rate",
+            good.replace("rate_hz = 100.0", "rate_hz = 0.0"),
+            vec!["run.rate_hz".into(), "positive".into(), format!(":{}", line_of("rate_hz"))],
+        ),
+        (
+            "negative-radius",
+            good.replace("radius = 0.04", "radius = -0.04"),
+            vec!["sim.pad.radius".into(), "positive".into(), format!(":{}", line_of("radius = 0.04"))],
+        ),
+        (
+            "zero-speed",
+            good.replace("cv = 0.02", "cv = 0.0"),
+            vec!["path_tracker.cv".into(), format!(":{}", line_of("cv = 0.02"))],
+        ),
+        (
+            "q0-count",
+            good.replace("q0 = [0.0, -1.4, 1.6, -1.77, -1.57, 0.0]", "q0 = [0.0, -1.4]"),
+            vec!["robot.q0".into(), "6 joints".into()],
+        ),
+        ("not-toml", "this is = = not toml".into(), vec![":1".into()]),
+        ("missing-section", good.replace("[admittance]", "[admittance_typo]"), vec!["admittance".into()]),
+    ];
+    for (name, text, want) in cases {
+        let want: Vec<&str> = want.iter().map(|s| s.as_str()).collect();
+        assert_manifest_error(name, &text, &want);
+    }
+    // A missing manifest file.
+    let o = cabwipe(&["sim", "launch/nope.toml"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("nope.toml"));
+}
