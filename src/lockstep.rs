@@ -109,7 +109,7 @@ impl Lockstep {
         let js = tick.joint_state;
         // sensor → frame_transform → admittance, path_tracker → ik_solver → actuator_bridge.
         let truth_w = self.plant.true_wrench();
-        let Ok(w) = self.sensor.step(&truth_w) else {
+        let Ok(w) = self.sensor.step(&truth_w, 0) else {
             self.metrics.rejected_inputs += 1;
             return None;
         };

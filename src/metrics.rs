@@ -187,7 +187,8 @@ mod tests {
         use cabwipe_path_tracker::pattern::PatternParams;
         use cabwipe_path_tracker::PlaneParams;
         let pattern = Pattern::build(&PatternParams::Raster { width: 0.18, height: 0.18, spacing: 0.06 }).unwrap();
-        let plane = Plane::new(&PlaneParams { origin: [0.0; 3], x_axis: [1.0, 0.0, 0.0], y_axis: [0.0, 1.0, 0.0] }).unwrap();
+        let plane =
+            Plane::new(&PlaneParams { origin: [0.0; 3], x_axis: [1.0, 0.0, 0.0], y_axis: [0.0, 1.0, 0.0] }).unwrap();
         // Contact points spaced 1 mm along the first line only, each marking a 6 mm disk.
         let mut c = Coverage::new(&pattern, 0.01, 0.05);
         let y0 = pattern.point(0.0).y;

@@ -82,7 +82,10 @@ fn baxter_6cm_with_pad_radius(r: &str, name: &str) -> std::path::PathBuf {
     let text = std::fs::read_to_string(root().join("launch/baxter_raster_6cm.toml"))
         .unwrap()
         .replace("radius = 0.05 ", &format!("radius = {r} "))
-        .replace("\"../robots/baxter.urdf\"", &format!("{:?}", root().join("robots/baxter.urdf").display().to_string()));
+        .replace(
+            "\"../robots/baxter.urdf\"",
+            &format!("{:?}", root().join("robots/baxter.urdf").display().to_string()),
+        );
     assert!(text.contains(&format!("radius = {r} ")));
     write(&scratch(name), "m.toml", &text)
 }

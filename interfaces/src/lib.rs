@@ -33,9 +33,27 @@ pub struct Header {
     /// Timestamp (ns) of the sensor sample this message descends from. In a simulation this is
     /// simulated time; on a robot, the sensor's acquisition time (CLOCK_MONOTONIC).
     pub source_stamp_ns: u64,
+    /// CLOCK_MONOTONIC time (ns) at which the sensor stage acquired that sample; copied down
+    /// the graph so that any stage can measure the latency from sample to here.
+    pub origin_wall_ns: u64,
     /// Generation of the publishing process (incremented on each restart or swap).
     pub generation: u32,
     pub _reserved: u32,
+}
+
+impl Header {
+    /// The header of a message numbered `seq` by a publisher of `generation`, descending from
+    /// the message whose header is `from` (its sensor-sample lineage is copied).
+    pub const fn descend(seq: u64, generation: u32, from: &Header) -> Header {
+        Header {
+            seq,
+            source_seq: from.source_seq,
+            source_stamp_ns: from.source_stamp_ns,
+            origin_wall_ns: from.origin_wall_ns,
+            generation,
+            _reserved: 0,
+        }
+    }
 }
 
 /// Raw wrench as measured by the F/T sensor, in frame F: the wrench the environment and the tool
@@ -96,6 +114,9 @@ pub struct ContactState {
     pub position_g: [f64; 3],
     /// Orientation of S in G, quaternion `[x, y, z, w]`.
     pub orientation_g: [f64; 4],
+    /// The sensor bias (F frame) that was subtracted: the tare's result. A restarted
+    /// frame_transform resumes from it instead of taring again in contact.
+    pub bias_f: [f64; 6],
     /// `CONTACT_FLAG_*` bits.
     pub flags: u32,
     pub _reserved: u32,
@@ -152,6 +173,66 @@ pub struct TrackingStatus {
     /// Projected contact point ᴾx and closest path point p̂, in P coordinates (m).
     pub projected: [f64; 2],
     pub closest: [f64; 2],
+}
+
+/// Ground truth from the sim plant, one per sample — for metrics only; no controller stage
+/// subscribes to it.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("cabwipe/v1/SimTruth")]
+pub struct SimTruth {
+    pub header: Header,
+    /// Total normal contact force (N).
+    pub normal_force: f64,
+    /// Outward surface normal at the centre of pressure, and the tool axis (S z), in G.
+    pub surface_normal: [f64; 3],
+    pub tool_axis: [f64; 3],
+    /// Physics steps in which a joint hit a hard stop, and the largest |q̇| / limit so far.
+    pub limit_hits: u64,
+    pub max_velocity_ratio: f64,
+    /// Control cycles whose joint command had not reached the plant by the next sample.
+    pub missed_cycles: u64,
+    /// The pad's contact points on the surface (G), `contact_count` of them.
+    pub contact_count: u32,
+    pub _reserved: u32,
+    pub contact_points: [[f64; 3]; MAX_CONTACT_POINTS],
+}
+
+/// Capacity of [`SimTruth::contact_points`].
+pub const MAX_CONTACT_POINTS: usize = 256;
+
+impl Default for SimTruth {
+    fn default() -> Self {
+        SimTruth {
+            header: Header::default(),
+            normal_force: 0.0,
+            surface_normal: [0.0; 3],
+            tool_axis: [0.0; 3],
+            limit_hits: 0,
+            max_velocity_ratio: 0.0,
+            missed_cycles: 0,
+            contact_count: 0,
+            _reserved: 0,
+            contact_points: [[0.0; 3]; MAX_CONTACT_POINTS],
+        }
+    }
+}
+
+/// Per-command report of the actuator bridge: what it did with the command, and how long the
+/// command took from its sensor sample to here.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("cabwipe/v1/ActuatorStatus")]
+pub struct ActuatorStatus {
+    pub header: Header,
+    /// `seq` of the command this reports on.
+    pub command_seq: u64,
+    /// Sensor sample → command arriving at the bridge (ns).
+    pub latency_ns: u64,
+    /// Commands rejected, joint commands clamped, cycles stopped by the watchdog, so far.
+    pub rejected: u64,
+    pub clamped: u64,
+    pub watchdog_cycles: u64,
 }
 
 /// Tracker phases carried in [`MotionTwist::phase`] and [`TrackingStatus::phase`].
@@ -242,6 +323,10 @@ pub mod services {
     pub const MOTION_TWIST: &str = "twist/motion";
     /// [`super::TrackingStatus`] from `path_tracker`.
     pub const TRACKING_STATUS: &str = "tracking/status";
+    /// [`super::ActuatorStatus`] from `actuator_bridge`.
+    pub const ACTUATOR_STATUS: &str = "actuator/status";
+    /// [`super::SimTruth`] from the sim plant (metrics only).
+    pub const SIM_TRUTH: &str = "sim/truth";
     /// Sim plant → sensor (sim backend): the noise-free wrench at F, tool weight included
     /// ([`super::RawWrench`]).
     pub const SIM_TRUE_WRENCH: &str = "sim/wrench";
@@ -271,6 +356,8 @@ mod tests {
             assert_zero_copy::<ForceTwist>(),
             assert_zero_copy::<MotionTwist>(),
             assert_zero_copy::<TrackingStatus>(),
+            assert_zero_copy::<SimTruth>(),
+            assert_zero_copy::<ActuatorStatus>(),
         ];
         for (i, n) in names.iter().enumerate() {
             assert!(n.starts_with("cabwipe/v1/"), "{n}");
@@ -282,12 +369,15 @@ mod tests {
     fn layouts_have_no_implicit_padding() {
         // Sizes written out from the field lists: a field added without bumping the type name's
         // version, or padding the compiler inserted, changes them.
-        assert_eq!(std::mem::size_of::<Header>(), 32);
-        assert_eq!(std::mem::size_of::<RawWrench>(), 32 + 48);
-        assert_eq!(std::mem::size_of::<JointState>(), 32 + 16 + 2 * 8 * MAX_JOINTS);
-        assert_eq!(std::mem::size_of::<JointVelocityCommand>(), 32 + 24 + 8 + 8 * MAX_JOINTS);
-        assert_eq!(std::mem::size_of::<ContactState>(), 32 + 16 + 48 + 24 + 32 + 8);
-        assert_eq!(std::mem::size_of::<MotionTwist>(), 32 + 8 + 48 + 48 + 8);
-        assert_eq!(std::mem::size_of::<TrackingStatus>(), 32 + 16 + 24 + 32);
+        assert_eq!(std::mem::size_of::<Header>(), 40);
+        let h = std::mem::size_of::<Header>();
+        assert_eq!(std::mem::size_of::<RawWrench>(), h + 48);
+        assert_eq!(std::mem::size_of::<JointState>(), h + 16 + 2 * 8 * MAX_JOINTS);
+        assert_eq!(std::mem::size_of::<JointVelocityCommand>(), h + 24 + 8 + 8 * MAX_JOINTS);
+        assert_eq!(std::mem::size_of::<ContactState>(), h + 16 + 48 + 24 + 32 + 48 + 8);
+        assert_eq!(std::mem::size_of::<MotionTwist>(), h + 8 + 48 + 48 + 8);
+        assert_eq!(std::mem::size_of::<TrackingStatus>(), h + 16 + 24 + 32);
+        assert_eq!(std::mem::size_of::<SimTruth>(), h + 8 + 48 + 24 + 8 + 24 * MAX_CONTACT_POINTS);
+        assert_eq!(std::mem::size_of::<ActuatorStatus>(), h + 40);
     }
 }

@@ -134,13 +134,7 @@ impl ActuatorBridge {
             None
         };
         let mut js = *robot;
-        js.header = Header {
-            seq: self.seq,
-            source_seq: robot.header.source_seq,
-            source_stamp_ns: robot.header.source_stamp_ns,
-            generation: self.generation,
-            _reserved: 0,
-        };
+        js.header = Header::descend(self.seq, self.generation, &robot.header);
         js.count = n.min(MAX_JOINTS) as u32;
         self.seq += 1;
         TickOutput { joint_state: js, stop }

@@ -107,13 +107,7 @@ impl Admittance {
         saturate(&mut u[0..3], self.max_linear);
         saturate(&mut u[3..6], self.max_angular);
         let out = ForceTwist {
-            header: Header {
-                seq: self.seq,
-                source_seq: c.header.source_seq,
-                source_stamp_ns: c.header.source_stamp_ns,
-                generation: self.generation,
-                _reserved: 0,
-            },
+            header: Header::descend(self.seq, self.generation, &c.header),
             contact_seq: c.header.seq,
             twist: u,
         };

@@ -125,6 +125,12 @@ impl FrameTransform {
         }
     }
 
+    /// Resumes with a known bias (from the last contact state of a previous instance): no tare.
+    pub fn resume_with_bias(&mut self, bias: [f64; 6]) {
+        self.bias = bias;
+        self.tare_count = self.tare_target;
+    }
+
     /// The current bias estimate (F frame).
     pub fn bias(&self) -> [f64; 6] {
         self.bias
@@ -181,18 +187,13 @@ impl FrameTransform {
         let wrench_s = if self.tared() { wrench_f_to_s(&self.s_t_f, &comp) } else { [0.0; 6] };
         let q = t_gs.rotation.coords;
         let out = ContactState {
-            header: Header {
-                seq: self.seq,
-                source_seq: w.header.source_seq,
-                source_stamp_ns: w.header.source_stamp_ns,
-                generation: self.generation,
-                _reserved: 0,
-            },
+            header: Header::descend(self.seq, self.generation, &w.header),
             wrench_seq: w.header.seq,
             joint_state_seq: js.header.seq,
             wrench_s,
             position_g: [t_gs.translation.x, t_gs.translation.y, t_gs.translation.z],
             orientation_g: [q.x, q.y, q.z, q.w],
+            bias_f: self.bias,
             flags: if self.tared() { CONTACT_FLAG_TARED } else { 0 },
             _reserved: 0,
         };

@@ -217,13 +217,13 @@ impl IkSolver {
         self.chain.jacobian(&self.ws, &self.n_t_s.translation.vector, &mut self.jac)?;
         let limited = self.solve(q, &xdot);
         let mut out = JointVelocityCommand {
-            header: Header {
-                seq: self.seq,
-                source_seq: motion.header.source_seq.max(force.header.source_seq),
-                source_stamp_ns: motion.header.source_stamp_ns.max(force.header.source_stamp_ns),
-                generation: self.generation,
-                _reserved: 0,
-            },
+            // Both twists descend from the same sample when the graph pairs them; otherwise the
+            // newer one is the command's lineage.
+            header: Header::descend(
+                self.seq,
+                self.generation,
+                if motion.header.source_seq >= force.header.source_seq { &motion.header } else { &force.header },
+            ),
             joint_state_seq: js.header.seq,
             force_twist_seq: force.header.seq,
             motion_twist_seq: motion.header.seq,

@@ -20,8 +20,7 @@ pub mod pattern;
 
 use cabwipe_interfaces::{
     ContactState, Header, MotionTwist, TrackingStatus, CONTACT_FLAG_TARED, FAULT_CONTACT_LOST, FAULT_NO_SURFACE,
-    FAULT_TILT, FAULT_TRACKING_ERROR, PHASE_ABORTED, PHASE_APPROACH, PHASE_DONE,
-    PHASE_RETRACT, PHASE_WIPING,
+    FAULT_TILT, FAULT_TRACKING_ERROR, PHASE_ABORTED, PHASE_APPROACH, PHASE_DONE, PHASE_RETRACT, PHASE_WIPING,
 };
 use nalgebra::{Matrix2, Quaternion, UnitQuaternion, Vector2, Vector3};
 use pattern::{Pattern, PatternParams};
@@ -446,13 +445,7 @@ impl PathTracker {
                 twist = [0.0, 0.0, -self.p.retract_speed, 0.0, 0.0, 0.0];
             }
         }
-        let header = Header {
-            seq: self.seq,
-            source_seq: c.header.source_seq,
-            source_stamp_ns: c.header.source_stamp_ns,
-            generation: self.generation,
-            _reserved: 0,
-        };
+        let header = Header::descend(self.seq, self.generation, &c.header);
         self.seq += 1;
         let motion =
             MotionTwist { header, contact_seq: c.header.seq, twist, selection, phase: self.phase, _reserved: 0 };

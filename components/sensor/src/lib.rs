@@ -112,8 +112,17 @@ impl SampleFilter {
         }
     }
 
-    /// Accepts a sample taken at `stamp_ns`, or says why not.
-    pub fn accept(&mut self, wrench: [f64; 6], stamp_ns: u64) -> Result<RawWrench, Rejection> {
+    /// Accepts a sample, or says why not. `stamp_ns`: the sample's time in the device's (or the
+    /// simulation's) time base; `source_seq`: the device's own sample number, if it has one (the
+    /// sim's), else `None` to number accepted samples from 0; `acquired_wall_ns`: CLOCK_MONOTONIC
+    /// when this process got the sample (0 in a single-process simulation).
+    pub fn accept(
+        &mut self,
+        wrench: [f64; 6],
+        stamp_ns: u64,
+        source_seq: Option<u64>,
+        acquired_wall_ns: u64,
+    ) -> Result<RawWrench, Rejection> {
         if !wrench.iter().all(|v| v.is_finite()) {
             self.rejected_non_finite += 1;
             return Err(Rejection::NonFinite);
@@ -132,8 +141,9 @@ impl SampleFilter {
         let out = RawWrench {
             header: Header {
                 seq: self.seq,
-                source_seq: self.seq,
+                source_seq: source_seq.unwrap_or(self.seq),
                 source_stamp_ns: stamp_ns,
+                origin_wall_ns: acquired_wall_ns,
                 generation: self.generation,
                 _reserved: 0,
             },
@@ -168,14 +178,15 @@ impl SimSensor {
         }
     }
 
-    /// One sample of the plant's true wrench (`truth.header.source_stamp_ns` is the sample time).
-    pub fn step(&mut self, truth: &RawWrench) -> Result<RawWrench, Rejection> {
+    /// One sample of the plant's true wrench (`truth.header.source_stamp_ns` is the sample time,
+    /// `truth.header.seq` the plant's sample number, kept as the lineage of everything after).
+    pub fn step(&mut self, truth: &RawWrench, acquired_wall_ns: u64) -> Result<RawWrench, Rejection> {
         let mut w = [0.0; 6];
         for (i, wi) in w.iter_mut().enumerate() {
             let n: f64 = StandardNormal.sample(&mut self.rng);
             *wi = truth.wrench[i] + self.bias[i] + self.noise[i] * n;
         }
-        self.filter.accept(w, truth.header.source_stamp_ns)
+        self.filter.accept(w, truth.header.source_stamp_ns, Some(truth.header.seq), acquired_wall_ns)
     }
 }
 
@@ -205,7 +216,7 @@ mod tests {
         let mut sum = [0.0; 6];
         let mut sq = [0.0; 6];
         for k in 0..n {
-            let w = s.step(&truth([0.0, 0.0, -10.0, 0.0, 0.0, 0.0], 1 + k as u64)).unwrap();
+            let w = s.step(&truth([0.0, 0.0, -10.0, 0.0, 0.0, 0.0], 1 + k as u64), 0).unwrap();
             for i in 0..6 {
                 sum[i] += w.wrench[i];
                 sq[i] += w.wrench[i] * w.wrench[i];
@@ -227,7 +238,7 @@ mod tests {
     fn same_seed_same_stream_other_seed_other_stream() {
         let run = |seed| {
             let mut s = SimSensor::new(&params(), seed, 0);
-            (1..50).map(|t| s.step(&truth([0.0; 6], t)).unwrap().wrench[2]).collect::<Vec<_>>()
+            (1..50).map(|t| s.step(&truth([0.0; 6], t), 0).unwrap().wrench[2]).collect::<Vec<_>>()
         };
         assert_eq!(run(3), run(3));
         assert_ne!(run(3), run(4));
@@ -236,12 +247,16 @@ mod tests {
     #[test]
     fn bad_samples_are_rejected_and_counted() {
         let mut f = SampleFilter::new(&params(), 0);
-        assert_eq!(f.accept([f64::NAN, 0.0, 0.0, 0.0, 0.0, 0.0], 1), Err(Rejection::NonFinite));
-        assert_eq!(f.accept([0.0, 0.0, 900.0, 0.0, 0.0, 0.0], 1), Err(Rejection::OutOfRange));
-        let w = f.accept([0.0; 6], 10).unwrap();
-        assert_eq!((w.header.seq, w.header.source_stamp_ns), (0, 10));
-        assert_eq!(f.accept([0.0; 6], 10), Err(Rejection::Stale));
-        assert_eq!(f.accept([0.0; 6], 11).unwrap().header.seq, 1);
+        assert_eq!(f.accept([f64::NAN, 0.0, 0.0, 0.0, 0.0, 0.0], 1, None, 0), Err(Rejection::NonFinite));
+        assert_eq!(f.accept([0.0, 0.0, 900.0, 0.0, 0.0, 0.0], 1, None, 0), Err(Rejection::OutOfRange));
+        let w = f.accept([0.0; 6], 10, None, 77).unwrap();
+        assert_eq!(
+            (w.header.seq, w.header.source_seq, w.header.source_stamp_ns, w.header.origin_wall_ns),
+            (0, 0, 10, 77)
+        );
+        assert_eq!(f.accept([0.0; 6], 10, None, 0), Err(Rejection::Stale));
+        let w = f.accept([0.0; 6], 11, Some(41), 0).unwrap();
+        assert_eq!((w.header.seq, w.header.source_seq), (1, 41), "the device's numbering is kept as lineage");
         assert_eq!(f.rejected(), 3);
     }
 }

@@ -378,7 +378,7 @@ impl Plant {
 
     /// The noise-free wrench at F (contact + tool weight), stamped with the plant's time.
     pub fn true_wrench(&mut self) -> RawWrench {
-        let h = Header { seq: self.seq, source_seq: self.seq, source_stamp_ns: self.t_ns, generation: 0, _reserved: 0 };
+        let h = Header { seq: self.seq, source_seq: self.seq, source_stamp_ns: self.t_ns, ..Default::default() };
         self.seq += 1;
         RawWrench { header: h, wrench: self.wrench_f }
     }
