@@ -3,7 +3,7 @@
 //! same result, bit for bit.
 
 use crate::manifest::Manifest;
-use crate::metrics::{Coverage, Metrics, RunningStats};
+use crate::metrics::{alignment_deg, Accumulator, Coverage, Metrics};
 use cabwipe_actuator_bridge::ActuatorBridge;
 use cabwipe_admittance::Admittance;
 use cabwipe_frame_transform::FrameTransform;
@@ -41,13 +41,9 @@ pub struct Lockstep {
     pub metrics: RunningMetrics,
 }
 
-/// Statistics gathered over the contact (wiping) phase.
+/// What the run gathers besides the Table I statistics.
 pub struct RunningMetrics {
-    pub tracking_error: RunningStats,
-    pub force_z: RunningStats,
-    pub alignment: RunningStats,
-    pub true_normal: RunningStats,
-    pub coverage: Coverage,
+    pub table: Accumulator,
     pub rejected_inputs: u64,
     pub limited_commands: u64,
 }
@@ -74,15 +70,7 @@ impl Lockstep {
             max_cycles: (r.run.max_duration_s * r.run.rate_hz).ceil() as u64,
             phase: cabwipe_interfaces::PHASE_APPROACH,
             wiped_to_end: false,
-            metrics: RunningMetrics {
-                tracking_error: RunningStats::default(),
-                force_z: RunningStats::default(),
-                alignment: RunningStats::default(),
-                true_normal: RunningStats::default(),
-                coverage,
-                rejected_inputs: 0,
-                limited_commands: 0,
-            },
+            metrics: RunningMetrics { table: Accumulator::new(coverage), rejected_inputs: 0, limited_commands: 0 },
         })
     }
 
@@ -130,15 +118,15 @@ impl Lockstep {
         }
         self.phase = status.phase;
         let truth = *self.plant.truth();
-        let align_deg = truth.alignment_error().to_degrees();
-        if status.phase == PHASE_WIPING {
-            let m = &mut self.metrics;
-            m.tracking_error.push(status.tracking_error * 1e3);
-            m.force_z.push(contact.wrench_s[2]);
-            m.alignment.push(align_deg);
-            m.true_normal.push(truth.normal_force);
-            m.coverage.stamp(self.tracker.plane(), self.plant.contact_points());
-        }
+        let align_deg = alignment_deg(&truth.tool_axis.into(), &truth.surface_normal.into());
+        self.metrics.table.push(
+            self.tracker.plane(),
+            &status,
+            contact.wrench_s[2],
+            align_deg,
+            truth.normal_force,
+            self.plant.contact_points(),
+        );
         Some(CycleRecord {
             t: t_ns as f64 * 1e-9,
             phase: status.phase,
@@ -163,13 +151,13 @@ impl Lockstep {
             completed: self.phase == PHASE_DONE && self.wiped_to_end,
             final_phase: cabwipe_interfaces::phase_name(self.phase).to_string(),
             fault: cabwipe_interfaces::fault_name(self.tracker.fault()).to_string(),
-            tracking_error_mm: m.tracking_error.summary(),
-            force_z_n: m.force_z.summary(),
-            alignment_error_deg: m.alignment.summary(),
-            true_normal_force_n: m.true_normal.summary(),
-            coverage_pct: m.coverage.percent(),
+            tracking_error_mm: m.table.tracking_error.summary(),
+            force_z_n: m.table.force_z.summary(),
+            alignment_error_deg: m.table.alignment.summary(),
+            true_normal_force_n: m.table.true_normal.summary(),
+            coverage_pct: m.table.coverage.percent(),
             duration_s: self.cycle as f64 * self.period_ns as f64 * 1e-9,
-            contact_duration_s: m.force_z.count() as f64 * self.period_ns as f64 * 1e-9,
+            contact_duration_s: m.table.force_z.count() as f64 * self.period_ns as f64 * 1e-9,
             steps: self.cycle,
             joint_limit_hits: truth.limit_hits,
             max_joint_velocity_ratio: truth.max_velocity_ratio,

@@ -3,7 +3,9 @@
 //! Every user error (bad file, bad argument, bad manifest) is reported as one `error:` line on
 //! stderr naming what and where, with exit code 2; no panics.
 
+mod component;
 mod kin;
+mod launch;
 mod lockstep;
 mod manifest;
 mod metrics;
@@ -29,6 +31,14 @@ enum Command {
     Kin(kin::KinArgs),
     /// Run a manifest's whole control loop against the simulated plant, in one process.
     Sim(sim_cmd::SimArgs),
+    /// Launch the manifest's graph: every stage its own process over iceoryx2, supervised.
+    Launch(launch::LaunchArgs),
+    /// Check a manifest (everything `launch` checks) without starting anything.
+    Validate(launch::ValidateArgs),
+    /// Show the graph: components, services, message types (`--dot` for Graphviz).
+    Graph(launch::GraphArgs),
+    /// Run one built-in component of a launched graph (started by `cabwipe launch`).
+    Component(component::ComponentArgs),
 }
 
 fn main() -> ExitCode {
@@ -36,6 +46,10 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Kin(a) => kin::run(&a),
         Command::Sim(a) => sim_cmd::run(&a),
+        Command::Component(a) => component::run(&a),
+        Command::Launch(a) => launch::launch(&a),
+        Command::Validate(a) => launch::validate(&a),
+        Command::Graph(a) => launch::graph(&a),
     };
     match result {
         Ok(code) => code,

@@ -52,6 +52,80 @@ fn default_max_duration() -> f64 {
     600.0
 }
 
+/// Restart policy of a component.
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Restart {
+    Never,
+    OnFailure,
+}
+
+/// One component's entry under `[launch.components.<name>]`.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ComponentParams {
+    /// Run this executable (and arguments) instead of the built-in stage; it must speak the
+    /// same services. Relative paths are relative to the manifest.
+    #[serde(default)]
+    pub command: Option<Vec<String>>,
+    /// Leave the component out (something outside the launch provides its outputs).
+    #[serde(default = "yes")]
+    pub enabled: bool,
+    #[serde(default)]
+    pub restart: Option<Restart>,
+    #[serde(default)]
+    pub max_restarts: Option<u32>,
+    #[serde(default)]
+    pub backoff_ms: Option<u64>,
+}
+
+fn yes() -> bool {
+    true
+}
+
+impl Default for ComponentParams {
+    fn default() -> Self {
+        ComponentParams { command: None, enabled: true, restart: None, max_restarts: None, backoff_ms: None }
+    }
+}
+
+/// `[launch]`: how `cabwipe launch` runs the graph.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct LaunchParams {
+    /// Default restart policy of the stages (the sim plant is never restarted: it is the robot).
+    #[serde(default = "default_restart")]
+    pub restart: Restart,
+    #[serde(default = "default_max_restarts")]
+    pub max_restarts: u32,
+    /// First restart delay (ms), doubled at each further restart of the same component.
+    #[serde(default = "default_backoff")]
+    pub backoff_ms: u64,
+    #[serde(default)]
+    pub components: std::collections::BTreeMap<String, ComponentParams>,
+}
+
+fn default_restart() -> Restart {
+    Restart::OnFailure
+}
+fn default_max_restarts() -> u32 {
+    5
+}
+fn default_backoff() -> u64 {
+    100
+}
+
+impl Default for LaunchParams {
+    fn default() -> Self {
+        LaunchParams {
+            restart: default_restart(),
+            max_restarts: default_max_restarts(),
+            backoff_ms: default_backoff(),
+            components: Default::default(),
+        }
+    }
+}
+
 /// The manifest as written.
 #[derive(Debug, Clone, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -69,12 +143,18 @@ pub struct RawManifest {
     #[serde(default)]
     pub actuator_bridge: ActuatorParams,
     pub sim: SimParams,
+    #[serde(default)]
+    pub launch: LaunchParams,
 }
 
 /// A validated manifest.
 #[derive(Debug, Clone)]
 pub struct Manifest {
+    /// The manifest file, absolute.
+    pub path: PathBuf,
     pub raw: RawManifest,
+    /// Line lookup for errors found after loading (wiring, commands).
+    pub text: String,
     pub chain: Chain,
     pub posture: Vec<f64>,
 }
@@ -146,6 +226,16 @@ pub fn find_line(text: &str, section: &str, key: &str) -> Option<usize> {
 }
 
 impl Manifest {
+    /// An error about `section.key` of this manifest.
+    pub fn error(&self, section: &str, key: &str, reason: String) -> ManifestError {
+        ManifestError {
+            file: self.path.clone(),
+            line: find_line(&self.text, section, key),
+            field: Some(if key.is_empty() { section.to_string() } else { format!("{section}.{key}") }),
+            reason,
+        }
+    }
+
     /// Reads, parses and validates a manifest file.
     pub fn load(path: &Path) -> Result<Manifest, ManifestError> {
         let err = |line, field: Option<String>, reason: String| ManifestError {
@@ -250,6 +340,7 @@ impl Manifest {
                 format!("the chain has {n} joints; messages carry at most {}", cabwipe_interfaces::MAX_JOINTS),
             ));
         }
-        Ok(Manifest { raw, chain, posture })
+        let abs = std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf());
+        Ok(Manifest { path: abs, raw, text: text.to_string(), chain, posture })
     }
 }

@@ -151,6 +151,57 @@ impl Coverage {
     }
 }
 
+/// The Table I statistics over the contact (wiping) phase, fed one control cycle at a time by
+/// either runner (`cabwipe sim` in one process, `cabwipe launch` from the graph's messages), so
+/// both compute the same figures the same way.
+#[derive(Debug, Clone)]
+pub struct Accumulator {
+    pub tracking_error: RunningStats,
+    pub force_z: RunningStats,
+    pub alignment: RunningStats,
+    pub true_normal: RunningStats,
+    pub coverage: Coverage,
+}
+
+impl Accumulator {
+    pub fn new(coverage: Coverage) -> Self {
+        Accumulator {
+            tracking_error: RunningStats::default(),
+            force_z: RunningStats::default(),
+            alignment: RunningStats::default(),
+            true_normal: RunningStats::default(),
+            coverage,
+        }
+    }
+
+    /// One cycle: the tracker's status, the contact state it was computed from, and the plant's
+    /// truth for the same sample. Only the wiping phase counts.
+    pub fn push(
+        &mut self,
+        plane: &Plane,
+        status: &cabwipe_interfaces::TrackingStatus,
+        fz: f64,
+        alignment_deg: f64,
+        true_normal_force: f64,
+        contact_points: &[Point3<f64>],
+    ) {
+        if status.phase != cabwipe_interfaces::PHASE_WIPING {
+            return;
+        }
+        self.tracking_error.push(status.tracking_error * 1e3);
+        self.force_z.push(fz);
+        self.alignment.push(alignment_deg);
+        self.true_normal.push(true_normal_force);
+        self.coverage.stamp(plane, contact_points);
+    }
+}
+
+/// Angle (deg) between a tool axis and the inward surface normal.
+pub fn alignment_deg(tool_axis: &[f64; 3], surface_normal: &[f64; 3]) -> f64 {
+    let d: f64 = tool_axis.iter().zip(surface_normal.iter()).map(|(a, b)| a * b).sum();
+    (-d).clamp(-1.0, 1.0).acos().to_degrees()
+}
+
 /// The run's summary (`--json` field names are part of the CLI's contract).
 #[derive(Debug, Clone, Serialize, PartialEq)]
 pub struct Metrics {

@@ -92,11 +92,17 @@ pub struct JointVelocityCommand {
     pub force_twist_seq: u64,
     pub motion_twist_seq: u64,
     pub count: u32,
-    /// Non-zero when the solver had to scale the command down to respect a velocity limit or
-    /// stopped a joint at a position limit (bit 0: velocity scaled, bit 1: position limit).
+    /// `COMMAND_*` bits: how the command was limited on its way.
     pub limited: u32,
     pub velocity: [f64; MAX_JOINTS],
 }
+
+/// [`JointVelocityCommand::limited`]: the IK scaled the command down to a velocity limit.
+pub const COMMAND_LIMITED_VELOCITY: u32 = 1;
+/// The IK held a joint at a position limit.
+pub const COMMAND_LIMITED_POSITION: u32 = 2;
+/// The actuator bridge's watchdog zero-velocity command (not computed by the controller).
+pub const COMMAND_WATCHDOG_STOP: u32 = 4;
 
 /// Contact state from frame_transform: the wrench moved to the contact frame S and the pose of S
 /// in G.

@@ -11,7 +11,7 @@
 //! Pure step functions: [`ActuatorBridge::on_command`] when a command arrives,
 //! [`ActuatorBridge::tick`] on each joint state read from the robot.
 
-use cabwipe_interfaces::{Header, JointState, JointVelocityCommand, MAX_JOINTS};
+use cabwipe_interfaces::{Header, JointState, JointVelocityCommand, COMMAND_WATCHDOG_STOP, MAX_JOINTS};
 use cabwipe_kinematics::JointLimits;
 use serde::Deserialize;
 
@@ -127,7 +127,7 @@ impl ActuatorBridge {
         self.cycles_since_command = self.cycles_since_command.saturating_add(1);
         let stop = if self.cycles_since_command > self.watchdog_cycles {
             self.watchdog_cycles_stopped += 1;
-            let mut z = JointVelocityCommand { count: n as u32, ..Default::default() };
+            let mut z = JointVelocityCommand { count: n as u32, limited: COMMAND_WATCHDOG_STOP, ..Default::default() };
             z.header.generation = self.generation;
             Some(z)
         } else {

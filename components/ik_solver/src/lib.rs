@@ -113,9 +113,10 @@ impl IkParams {
     }
 }
 
-/// Bits of [`JointVelocityCommand::limited`].
-pub const LIMITED_VELOCITY: u32 = 1;
-pub const LIMITED_POSITION: u32 = 2;
+/// Bits of [`JointVelocityCommand::limited`] set by the solver.
+pub use cabwipe_interfaces::{
+    COMMAND_LIMITED_POSITION as LIMITED_POSITION, COMMAND_LIMITED_VELOCITY as LIMITED_VELOCITY,
+};
 
 /// The ik_solver stage.
 #[derive(Debug, Clone)]

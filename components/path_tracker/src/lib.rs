@@ -271,6 +271,7 @@ pub struct PathTracker {
     approach_axis: Option<Vector3<f64>>,
     last_contact_ns: u64,
     fault: u32,
+    resumed: bool,
     seq: u64,
     generation: u32,
     /// Inputs rejected (non-finite values).
@@ -302,6 +303,7 @@ impl PathTracker {
             approach_axis: None,
             last_contact_ns: 0,
             fault: 0,
+            resumed: false,
             seq: 0,
             generation,
             rejected: 0,
@@ -323,6 +325,17 @@ impl PathTracker {
     /// Why the run was abandoned (`FAULT_*`), 0 if it was not.
     pub fn fault(&self) -> u32 {
         self.fault
+    }
+
+    /// Resumes where a previous instance of this stage stopped (its last [`TrackingStatus`]):
+    /// phase, θ̂ and fault. The heading reference, approach axis and contact timer are taken
+    /// afresh from the next contact state.
+    pub fn resume(&mut self, phase: u32, theta: f64, fault: u32) {
+        self.phase = phase;
+        self.theta = theta.clamp(0.0, self.pattern.length());
+        self.fault = fault;
+        self.descending = phase != PHASE_APPROACH;
+        self.resumed = true;
     }
 
     /// Abandons the run: retract along the tool axis, then stop (phase `aborted`).
@@ -370,6 +383,11 @@ impl PathTracker {
         let tared = c.flags & CONTACT_FLAG_TARED != 0;
         let now = c.header.source_stamp_ns;
         let axis = r_gs * Vector3::z();
+        if self.resumed {
+            self.resumed = false;
+            self.approach_axis.get_or_insert(axis);
+            self.last_contact_ns = now;
+        }
 
         let mut twist = [0.0; 6];
         let mut selection = ALL_MOTION;

@@ -290,3 +290,14 @@ fn faults_abandon_the_run_with_a_retract() {
     let (_, s) = t.step(&contact_at([p0.x, p0.y, 0.0], tilted, -5.0, 10_000_000)).unwrap();
     assert_eq!(s.fault, FAULT_TILT);
 }
+
+#[test]
+fn resume_continues_from_the_previous_theta() {
+    let mut t = PathTracker::new(&params(raster(0.2, 0.06, 0.03)), 0).unwrap();
+    t.resume(PHASE_WIPING, 0.05, 0);
+    let p = t.pattern().point(0.05);
+    let (m, s) = t.step(&contact_at([p.x, p.y, 0.0], down(), -10.0, 5_000_000_000)).unwrap();
+    assert_eq!(m.phase, PHASE_WIPING);
+    assert!((s.theta_hat - 0.05).abs() < 1e-6, "{}", s.theta_hat);
+    assert!((m.twist[0] - 0.02).abs() < 1e-9, "{:?}", m.twist);
+}

@@ -1,1 +1,320 @@
-//! runtime
+//! The one component crate that touches iceoryx2.
+//!
+//! - [`Graph`]: an isolated graph. Every launched graph has its own iceoryx2 file prefix, so two
+//!   graphs (or parallel tests) on one machine never see each other's services or nodes.
+//! - [`Output`] / [`Input`]: a typed publish–subscribe service paired with an event service
+//!   (`<name>/event`). `send` publishes and then notifies, so a subscriber's process sleeps in a
+//!   [`WaitSet`] until data is there — no polling, no sleeps in the data path.
+//! - Dead-node clean-up after a crashed process, and the process-wide signal handling
+//!   (SIGINT/SIGTERM end the wait loops; the caller then releases its ports and exits).
+//!
+//! Every service is opened with the same quality-of-service settings ([`QOS`]), so that any
+//! process can be the first to create it.
+
+use cabwipe_interfaces::Header;
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use std::fmt::Debug;
+use std::time::Duration;
+
+pub use iceoryx2::prelude::{CallbackProgression, WaitSet, WaitSetAttachmentId, WaitSetBuilder, WaitSetGuard};
+pub use iceoryx2::waitset::WaitSetRunResult;
+
+/// The iceoryx2 service flavour used everywhere: inter-process.
+pub type Svc = ipc::Service;
+
+/// Environment variable through which a launcher tells its components their graph's prefix.
+pub const GRAPH_ENV: &str = "CABWIPE_GRAPH";
+
+/// Quality of service shared by every service of a graph.
+pub struct Qos {
+    /// Publishers per service: two while a component is being swapped, plus margin.
+    pub max_publishers: usize,
+    /// Subscribers per service: the consumer, the launcher's monitor, a recorder, spares.
+    pub max_subscribers: usize,
+    /// Samples a subscriber holds before the oldest is overwritten (1 kHz × 64 ms).
+    pub buffer: usize,
+    pub max_nodes: usize,
+}
+
+pub const QOS: Qos = Qos { max_publishers: 4, max_subscribers: 8, buffer: 64, max_nodes: 24 };
+
+/// Runtime errors, each naming the service or node concerned.
+#[derive(Debug, thiserror::Error)]
+pub enum RuntimeError {
+    #[error("graph prefix `{0}` is invalid (letters, digits and `_` only, at most 32)")]
+    BadPrefix(String),
+    #[error("cannot create iceoryx2 node `{name}`: {reason}")]
+    Node { name: String, reason: String },
+    #[error("cannot open service `{service}`: {reason}")]
+    Service { service: String, reason: String },
+    #[error("service `{service}`: {reason}")]
+    Io { service: String, reason: String },
+    #[error("{0}")]
+    WaitSet(String),
+    #[error("environment variable {GRAPH_ENV} is not set: components are started by `cabwipe launch`")]
+    NoGraph,
+}
+
+/// An isolated graph: an iceoryx2 configuration whose file prefix is the graph's own.
+#[derive(Debug, Clone)]
+pub struct Graph {
+    config: Config,
+    prefix: String,
+}
+
+impl Graph {
+    /// A graph with the given prefix (shared by the launcher and its components).
+    pub fn new(prefix: &str) -> Result<Graph, RuntimeError> {
+        let ok =
+            !prefix.is_empty() && prefix.len() <= 32 && prefix.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
+        if !ok {
+            return Err(RuntimeError::BadPrefix(prefix.to_string()));
+        }
+        let mut config = Config::default();
+        config.global.prefix =
+            FileName::new(prefix.as_bytes()).map_err(|_| RuntimeError::BadPrefix(prefix.to_string()))?;
+        // A restarted component opens services whose previous owner was killed: clean up the
+        // dead node's resources on open rather than failing.
+        config.global.service.cleanup_dead_nodes_on_open = true;
+        config.global.node.cleanup_dead_nodes_on_creation = true;
+        Ok(Graph { config, prefix: prefix.to_string() })
+    }
+
+    /// A fresh graph with a prefix no other graph on this machine uses.
+    pub fn unique() -> Graph {
+        let nanos =
+            std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_nanos()).unwrap_or(0);
+        let prefix = format!("cw{}x{:x}_", std::process::id(), nanos & 0xffff_ffff);
+        // The prefix is built from digits and hex only: always valid.
+        Graph::new(&prefix).unwrap_or_else(|_| unreachable!("generated prefix is valid"))
+    }
+
+    /// The graph named by [`GRAPH_ENV`].
+    pub fn from_env() -> Result<Graph, RuntimeError> {
+        let p = std::env::var(GRAPH_ENV).map_err(|_| RuntimeError::NoGraph)?;
+        Graph::new(&p)
+    }
+
+    pub fn prefix(&self) -> &str {
+        &self.prefix
+    }
+
+    /// A node of this graph. SIGINT and SIGTERM are turned into a clean end of the wait loops.
+    pub fn node(&self, name: &str) -> Result<Node<Svc>, RuntimeError> {
+        let err = |reason: String| RuntimeError::Node { name: name.to_string(), reason };
+        let node_name = NodeName::new(name).map_err(|e| err(format!("{e:?}")))?;
+        NodeBuilder::new()
+            .name(&node_name)
+            .config(&self.config)
+            .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
+            .create::<Svc>()
+            .map_err(|e| err(format!("{e:?}")))
+    }
+
+    /// Removes the resources of nodes whose process died; returns how many were cleaned up.
+    pub fn cleanup_dead_nodes(&self) -> usize {
+        let mut dead = Vec::new();
+        let _ = Node::<Svc>::list(&self.config, |state| {
+            if let NodeState::Dead(view) = state {
+                dead.push(view);
+            }
+            CallbackProgression::Continue
+        });
+        dead.into_iter().filter(|v| v.clone().try_remove_stale_resources().is_ok()).count()
+    }
+
+    /// Names of the nodes of this graph whose processes are alive.
+    pub fn alive_nodes(&self) -> Vec<String> {
+        use iceoryx2::node::NodeView;
+        let mut names = Vec::new();
+        let _ = Node::<Svc>::list(&self.config, |state| {
+            if let NodeState::Alive(view) = &state {
+                if let Some(d) = view.details() {
+                    names.push(d.name().as_str().to_string());
+                }
+            }
+            CallbackProgression::Continue
+        });
+        names
+    }
+
+    /// A wait set that ends on SIGINT/SIGTERM.
+    pub fn waitset(&self) -> Result<WaitSet<Svc>, RuntimeError> {
+        WaitSetBuilder::new()
+            .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
+            .create::<Svc>()
+            .map_err(|e| RuntimeError::WaitSet(format!("cannot create wait set: {e:?}")))
+    }
+}
+
+fn service_name(service: &str) -> Result<ServiceName, RuntimeError> {
+    ServiceName::new(&format!("cabwipe/{service}"))
+        .map_err(|e| RuntimeError::Service { service: service.to_string(), reason: format!("{e:?}") })
+}
+
+fn event_service(
+    node: &Node<Svc>,
+    service: &str,
+) -> Result<iceoryx2::service::port_factory::event::PortFactory<Svc>, RuntimeError> {
+    node.service_builder(&service_name(&format!("{service}/event"))?)
+        .event()
+        .max_notifiers(QOS.max_publishers * 2)
+        .max_listeners(QOS.max_subscribers)
+        .max_nodes(QOS.max_nodes)
+        .open_or_create()
+        .map_err(|e| RuntimeError::Service { service: format!("{service}/event"), reason: format!("{e:?}") })
+}
+
+fn pubsub<T: Debug + ZeroCopySend + Copy + 'static>(
+    node: &Node<Svc>,
+    service: &str,
+) -> Result<iceoryx2::service::port_factory::publish_subscribe::PortFactory<Svc, T, ()>, RuntimeError> {
+    node.service_builder(&service_name(service)?)
+        .publish_subscribe::<T>()
+        .max_publishers(QOS.max_publishers)
+        .max_subscribers(QOS.max_subscribers)
+        .subscriber_max_buffer_size(QOS.buffer)
+        .history_size(0)
+        .max_nodes(QOS.max_nodes)
+        .open_or_create()
+        .map_err(|e| RuntimeError::Service {
+            service: service.to_string(),
+            reason: format!(
+                "{e:?} (a publisher and a subscriber of different message types, or versions, refuse to connect)"
+            ),
+        })
+}
+
+/// A typed output: publish, then wake the subscribers.
+pub struct Output<T: Debug + ZeroCopySend + Copy + 'static> {
+    service: String,
+    publisher: Publisher<Svc, T, ()>,
+    notifier: Notifier<Svc>,
+}
+
+impl<T: Debug + ZeroCopySend + Copy + 'static> Output<T> {
+    pub fn open(node: &Node<Svc>, service: &str) -> Result<Self, RuntimeError> {
+        let io = |reason: String| RuntimeError::Io { service: service.to_string(), reason };
+        let publisher = pubsub::<T>(node, service)?.publisher_builder().create().map_err(|e| io(format!("{e:?}")))?;
+        let notifier = event_service(node, service)?.notifier_builder().create().map_err(|e| io(format!("{e:?}")))?;
+        Ok(Output { service: service.to_string(), publisher, notifier })
+    }
+
+    pub fn send(&self, value: T) -> Result<(), RuntimeError> {
+        let io = |reason: String| RuntimeError::Io { service: self.service.clone(), reason };
+        self.publisher.send_copy(value).map_err(|e| io(format!("send: {e:?}")))?;
+        self.notifier.notify().map_err(|e| io(format!("notify: {e:?}")))?;
+        Ok(())
+    }
+}
+
+/// A typed input: a subscriber and the listener a [`WaitSet`] sleeps on.
+pub struct Input<T: Debug + ZeroCopySend + Copy + 'static> {
+    service: String,
+    subscriber: Subscriber<Svc, T, ()>,
+    listener: Listener<Svc>,
+}
+
+impl<T: Debug + ZeroCopySend + Copy + 'static> Input<T> {
+    pub fn open(node: &Node<Svc>, service: &str) -> Result<Self, RuntimeError> {
+        let io = |reason: String| RuntimeError::Io { service: service.to_string(), reason };
+        let subscriber = pubsub::<T>(node, service)?.subscriber_builder().create().map_err(|e| io(format!("{e:?}")))?;
+        let listener = event_service(node, service)?.listener_builder().create().map_err(|e| io(format!("{e:?}")))?;
+        Ok(Input { service: service.to_string(), subscriber, listener })
+    }
+
+    pub fn service(&self) -> &str {
+        &self.service
+    }
+
+    /// The listener to attach to a wait set.
+    pub fn listener(&self) -> &Listener<Svc> {
+        &self.listener
+    }
+
+    /// Consumes the pending wake-ups and hands every received sample, oldest first, to `f`.
+    pub fn drain(&self, mut f: impl FnMut(T)) -> Result<usize, RuntimeError> {
+        let _ = self.listener.try_wait(|_| {});
+        let mut n = 0;
+        loop {
+            match self.subscriber.receive() {
+                Ok(Some(sample)) => {
+                    n += 1;
+                    f(*sample.payload());
+                }
+                Ok(None) => return Ok(n),
+                Err(e) => {
+                    return Err(RuntimeError::Io { service: self.service.clone(), reason: format!("receive: {e:?}") })
+                }
+            }
+        }
+    }
+}
+
+/// CLOCK_MONOTONIC in nanoseconds (the clock of [`Header::origin_wall_ns`]); unlike std's
+/// opaque `Instant`, its values are comparable across processes.
+pub fn monotonic_ns() -> u64 {
+    let mut t = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: clock_gettime writes into the timespec we own; CLOCK_MONOTONIC always exists on Linux.
+    unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut t) };
+    t.tv_sec as u64 * 1_000_000_000 + t.tv_nsec as u64
+}
+
+/// Latency (ns) from a message's sensor sample to now.
+pub fn latency_ns(h: &Header) -> u64 {
+    if h.origin_wall_ns == 0 {
+        return 0;
+    }
+    monotonic_ns().saturating_sub(h.origin_wall_ns)
+}
+
+/// A deadline for "this input should have arrived by now", from a rate and a number of periods.
+pub fn periods(rate_hz: f64, n: f64) -> Duration {
+    Duration::from_secs_f64((n / rate_hz).max(1e-4))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use cabwipe_interfaces::RawWrench;
+
+    #[test]
+    fn prefixes_are_validated_and_unique() {
+        assert!(Graph::new("cw_ok_1").is_ok());
+        assert!(Graph::new("bad/prefix").is_err());
+        assert!(Graph::new("").is_err());
+        assert_ne!(Graph::unique().prefix(), Graph::unique().prefix());
+    }
+
+    #[test]
+    fn send_wakes_and_delivers_in_order_within_one_graph_only() {
+        let g = Graph::unique();
+        let other = Graph::unique();
+        let node = g.node("t").unwrap();
+        let onode = other.node("t").unwrap();
+        let out = Output::<RawWrench>::open(&node, "wrench/raw").unwrap();
+        let inp = Input::<RawWrench>::open(&node, "wrench/raw").unwrap();
+        let oinp = Input::<RawWrench>::open(&onode, "wrench/raw").unwrap();
+        for k in 0..3 {
+            let mut w = RawWrench::default();
+            w.header.seq = k;
+            out.send(w).unwrap();
+        }
+        let mut got = Vec::new();
+        assert_eq!(inp.drain(|w| got.push(w.header.seq)).unwrap(), 3);
+        assert_eq!(got, vec![0, 1, 2]);
+        assert_eq!(oinp.drain(|_| {}).unwrap(), 0, "another graph's service of the same name is separate");
+    }
+
+    #[test]
+    fn monotonic_clock_advances() {
+        let a = monotonic_ns();
+        std::thread::sleep(Duration::from_millis(2));
+        let b = monotonic_ns();
+        assert!(b > a && b - a >= 1_000_000);
+    }
+}

@@ -1,0 +1,537 @@
+//! `cabwipe component <stage>`: each built-in stage as its own process. A thin wrapper: open the
+//! stage's inputs and outputs in the graph named by `CABWIPE_GRAPH`, sleep in a wait set until an
+//! input arrives (or its deadline passes), run the stage's step function, publish. SIGINT/SIGTERM
+//! end the loop; ports are released on the way out. Started by `cabwipe launch`.
+
+use crate::manifest::Manifest;
+use anyhow::{bail, Context, Result};
+use cabwipe_actuator_bridge::ActuatorBridge;
+use cabwipe_admittance::Admittance;
+use cabwipe_frame_transform::FrameTransform;
+use cabwipe_ik_solver::IkSolver;
+use cabwipe_interfaces::services::*;
+use cabwipe_interfaces::*;
+use cabwipe_path_tracker::PathTracker;
+use cabwipe_runtime::{monotonic_ns, periods, CallbackProgression, Graph, Input, Output, RuntimeError};
+use cabwipe_sensor::SimSensor;
+use cabwipe_sim::Plant;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Duration;
+
+/// The built-in stages (and the sim plant).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+#[clap(rename_all = "snake_case")]
+pub enum Stage {
+    Sensor,
+    FrameTransform,
+    Admittance,
+    PathTracker,
+    IkSolver,
+    ActuatorBridge,
+    Sim,
+}
+
+impl Stage {
+    pub const ALL: [Stage; 7] = [
+        Stage::Sim,
+        Stage::ActuatorBridge,
+        Stage::Sensor,
+        Stage::FrameTransform,
+        Stage::Admittance,
+        Stage::PathTracker,
+        Stage::IkSolver,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Stage::Sensor => "sensor",
+            Stage::FrameTransform => "frame_transform",
+            Stage::Admittance => "admittance",
+            Stage::PathTracker => "path_tracker",
+            Stage::IkSolver => "ik_solver",
+            Stage::ActuatorBridge => "actuator_bridge",
+            Stage::Sim => "sim",
+        }
+    }
+
+    pub fn from_name(s: &str) -> Option<Stage> {
+        Stage::ALL.into_iter().find(|st| st.name() == s)
+    }
+
+    /// (service, message type name) of the stage's inputs.
+    pub fn inputs(self) -> &'static [(&'static str, &'static str)] {
+        match self {
+            Stage::Sensor => &[(SIM_TRUE_WRENCH, "RawWrench")],
+            Stage::FrameTransform => &[(JOINT_STATE, "JointState"), (RAW_WRENCH, "RawWrench")],
+            Stage::Admittance => &[(CONTACT_STATE, "ContactState")],
+            Stage::PathTracker => &[(CONTACT_STATE, "ContactState")],
+            Stage::IkSolver => {
+                &[(JOINT_STATE, "JointState"), (FORCE_TWIST, "ForceTwist"), (MOTION_TWIST, "MotionTwist")]
+            }
+            Stage::ActuatorBridge => &[(SIM_JOINT_STATE, "JointState"), (JOINT_COMMAND, "JointVelocityCommand")],
+            Stage::Sim => &[(SIM_JOINT_COMMAND, "JointVelocityCommand")],
+        }
+    }
+
+    /// (service, message type name) of the stage's outputs.
+    pub fn outputs(self) -> &'static [(&'static str, &'static str)] {
+        match self {
+            Stage::Sensor => &[(RAW_WRENCH, "RawWrench")],
+            Stage::FrameTransform => &[(CONTACT_STATE, "ContactState")],
+            Stage::Admittance => &[(FORCE_TWIST, "ForceTwist")],
+            Stage::PathTracker => &[(MOTION_TWIST, "MotionTwist"), (TRACKING_STATUS, "TrackingStatus")],
+            Stage::IkSolver => &[(JOINT_COMMAND, "JointVelocityCommand")],
+            Stage::ActuatorBridge => &[
+                (JOINT_STATE, "JointState"),
+                (SIM_JOINT_COMMAND, "JointVelocityCommand"),
+                (ACTUATOR_STATUS, "ActuatorStatus"),
+            ],
+            Stage::Sim => &[(SIM_JOINT_STATE, "JointState"), (SIM_TRUE_WRENCH, "RawWrench"), (SIM_TRUTH, "SimTruth")],
+        }
+    }
+}
+
+#[derive(clap::Args)]
+pub struct ComponentArgs {
+    /// Which stage to run.
+    pub stage: Stage,
+    /// The graph's manifest.
+    #[arg(long)]
+    pub manifest: PathBuf,
+    /// Generation of this process (0 at launch, +1 at each restart).
+    #[arg(long, default_value_t = 0)]
+    pub generation: u32,
+    /// State left by a previous instance, as `key=value,...` (written by the launcher).
+    #[arg(long)]
+    pub resume: Option<String>,
+    /// Seed of the simulated sensor noise (default: the manifest's).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// sim only: advance one control period per joint command instead of in real time.
+    #[arg(long)]
+    pub lockstep: bool,
+}
+
+/// How a wake-up of a component's wait loop came about.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Wake {
+    Data(usize),
+    Missed(usize),
+    Tick,
+}
+
+/// Runs a wait loop over the listeners (each with an optional deadline) and an optional
+/// interval, until SIGINT/SIGTERM or until `on` returns `Ok(false)` or an error.
+fn serve(
+    graph: &Graph,
+    inputs: &[(&iceoryx2::port::listener::Listener<cabwipe_runtime::Svc>, Option<Duration>)],
+    interval: Option<Duration>,
+    mut on: impl FnMut(Wake) -> Result<bool>,
+) -> Result<()> {
+    let ws = graph.waitset()?;
+    let mut guards = Vec::new();
+    for (l, deadline) in inputs {
+        let g = match deadline {
+            Some(d) => ws.attach_deadline(*l, *d),
+            None => ws.attach_notification(*l),
+        }
+        .map_err(|e| RuntimeError::WaitSet(format!("attach: {e:?}")))?;
+        guards.push(g);
+    }
+    let tick = match interval {
+        Some(i) => Some(ws.attach_interval(i).map_err(|e| RuntimeError::WaitSet(format!("interval: {e:?}")))?),
+        None => None,
+    };
+    let mut failure = None;
+    ws.wait_and_process(|id| {
+        let mut wakes = Vec::with_capacity(2);
+        for (i, g) in guards.iter().enumerate() {
+            if id.has_event_from(g) {
+                wakes.push(Wake::Data(i));
+            } else if id.has_missed_deadline(g) {
+                wakes.push(Wake::Missed(i));
+            }
+        }
+        if tick.as_ref().is_some_and(|t| id.has_event_from(t)) {
+            wakes.push(Wake::Tick);
+        }
+        for w in wakes {
+            match on(w) {
+                Ok(true) => {}
+                Ok(false) => return CallbackProgression::Stop,
+                Err(e) => {
+                    failure = Some(e);
+                    return CallbackProgression::Stop;
+                }
+            }
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|e| RuntimeError::WaitSet(format!("wait: {e:?}")))?;
+    match failure {
+        Some(e) => Err(e),
+        None => Ok(()),
+    }
+}
+
+/// `key=value,...` resume state.
+fn resume_value(resume: &Option<String>, key: &str) -> Option<String> {
+    resume.as_ref()?.split(',').find_map(|kv| kv.split_once('=').filter(|(k, _)| *k == key).map(|(_, v)| v.to_string()))
+}
+
+pub fn run(a: &ComponentArgs) -> Result<ExitCode> {
+    let m = Manifest::load(&a.manifest)?;
+    let graph = Graph::from_env()?;
+    let node = graph.node(a.stage.name())?;
+    let rate = m.raw.run.rate_hz;
+    let r = &m.raw;
+    match a.stage {
+        Stage::Sensor => {
+            let input = Input::<RawWrench>::open(&node, SIM_TRUE_WRENCH)?;
+            let out = Output::<RawWrench>::open(&node, RAW_WRENCH)?;
+            // A restarted sensor draws fresh noise rather than replaying its predecessor's.
+            let seed = a.seed.unwrap_or(r.run.seed).wrapping_add(a.generation as u64 * 0x9e37_79b9);
+            let mut s = SimSensor::new(&r.sensor, seed, a.generation);
+            serve(&graph, &[(input.listener(), Some(periods(rate, 5.0)))], None, |w| {
+                if w == Wake::Data(0) {
+                    let mut res = Ok(());
+                    input.drain(|t| {
+                        if let Ok(w) = s.step(&t, monotonic_ns()) {
+                            res = res.clone().and(out.send(w).map_err(|e| e.to_string()));
+                        }
+                    })?;
+                    res.map_err(anyhow::Error::msg)?;
+                }
+                Ok(true)
+            })?;
+        }
+        Stage::FrameTransform => {
+            let js_in = Input::<JointState>::open(&node, JOINT_STATE)?;
+            let w_in = Input::<RawWrench>::open(&node, RAW_WRENCH)?;
+            let out = Output::<ContactState>::open(&node, CONTACT_STATE)?;
+            let mut ft = FrameTransform::new(m.chain.clone(), &r.tool, &r.frame_transform, a.generation);
+            if let Some(b) = resume_value(&a.resume, "bias") {
+                let v = crate::kin::parse_list(&b.replace(';', ","), "--resume bias")?;
+                let bias: [f64; 6] = v.try_into().map_err(|_| anyhow::anyhow!("--resume bias needs 6 values"))?;
+                ft.resume_with_bias(bias);
+            }
+            // A wrench waits for the joint state of its own sample (both come from one plant
+            // sample in a simulation) — or for the next wrench, whichever is first.
+            let mut pending: Option<RawWrench> = None;
+            let mut latest_js: Option<JointState> = None;
+            let emit = |ft: &mut FrameTransform, w: &RawWrench| -> Result<()> {
+                if let Some(c) = ft.step(w) {
+                    out.send(c)?;
+                }
+                Ok(())
+            };
+            serve(&graph, &[(js_in.listener(), None), (w_in.listener(), Some(periods(rate, 5.0)))], None, |wake| {
+                match wake {
+                    Wake::Data(0) => {
+                        js_in.drain(|js| {
+                            ft.on_joint_state(&js);
+                            latest_js = Some(js);
+                        })?;
+                        if let (Some(w), Some(js)) = (pending, latest_js) {
+                            if js.header.source_seq >= w.header.source_seq {
+                                pending = None;
+                                emit(&mut ft, &w)?;
+                            }
+                        }
+                    }
+                    Wake::Data(1) => {
+                        let mut ws = Vec::new();
+                        w_in.drain(|w| ws.push(w))?;
+                        for w in ws {
+                            if let Some(old) = pending.take() {
+                                emit(&mut ft, &old)?;
+                            }
+                            if latest_js.is_some_and(|js| js.header.source_seq >= w.header.source_seq) {
+                                emit(&mut ft, &w)?;
+                            } else {
+                                pending = Some(w);
+                            }
+                        }
+                    }
+                    _ => {}
+                }
+                Ok(true)
+            })?;
+        }
+        Stage::Admittance => {
+            let input = Input::<ContactState>::open(&node, CONTACT_STATE)?;
+            let out = Output::<ForceTwist>::open(&node, FORCE_TWIST)?;
+            let mut st = Admittance::new(&r.admittance, a.generation);
+            serve(&graph, &[(input.listener(), Some(periods(rate, 5.0)))], None, |w| {
+                if w == Wake::Data(0) {
+                    let mut cs = Vec::new();
+                    input.drain(|c| cs.push(c))?;
+                    for c in cs {
+                        if let Some(o) = st.step(&c) {
+                            out.send(o)?;
+                        }
+                    }
+                }
+                Ok(true)
+            })?;
+        }
+        Stage::PathTracker => {
+            let input = Input::<ContactState>::open(&node, CONTACT_STATE)?;
+            let motion = Output::<MotionTwist>::open(&node, MOTION_TWIST)?;
+            let status = Output::<TrackingStatus>::open(&node, TRACKING_STATUS)?;
+            let mut st = PathTracker::new(&r.path_tracker, a.generation).map_err(anyhow::Error::msg)?;
+            if let Some(phase) = resume_value(&a.resume, "phase") {
+                let num = |k: &str| -> Result<f64> {
+                    resume_value(&a.resume, k)
+                        .context(format!("--resume needs {k}"))?
+                        .parse::<f64>()
+                        .context(format!("--resume {k}"))
+                };
+                st.resume(phase.parse().context("--resume phase")?, num("theta")?, num("fault")? as u32);
+            }
+            serve(&graph, &[(input.listener(), Some(periods(rate, 5.0)))], None, |w| {
+                if w == Wake::Data(0) {
+                    let mut cs = Vec::new();
+                    input.drain(|c| cs.push(c))?;
+                    for c in cs {
+                        if let Some((m, s)) = st.step(&c) {
+                            motion.send(m)?;
+                            status.send(s)?;
+                        }
+                    }
+                }
+                Ok(true)
+            })?;
+        }
+        Stage::IkSolver => {
+            let js_in = Input::<JointState>::open(&node, JOINT_STATE)?;
+            let f_in = Input::<ForceTwist>::open(&node, FORCE_TWIST)?;
+            let m_in = Input::<MotionTwist>::open(&node, MOTION_TWIST)?;
+            let out = Output::<JointVelocityCommand>::open(&node, JOINT_COMMAND)?;
+            let mut ik = IkSolver::new(m.chain.clone(), &r.tool, &m.posture, &r.ik_solver, a.generation)
+                .map_err(anyhow::Error::msg)?;
+            let (mut js, mut force, mut motion): (Option<JointState>, Option<ForceTwist>, Option<MotionTwist>) =
+                (None, None, None);
+            serve(
+                &graph,
+                &[(js_in.listener(), None), (f_in.listener(), Some(periods(rate, 5.0))), (m_in.listener(), None)],
+                None,
+                |w| {
+                    match w {
+                        Wake::Data(0) => {
+                            js_in.drain(|x| js = Some(x))?;
+                        }
+                        Wake::Data(1) => {
+                            f_in.drain(|x| force = Some(x))?;
+                        }
+                        Wake::Data(2) => {
+                            m_in.drain(|x| motion = Some(x))?;
+                        }
+                        _ => return Ok(true),
+                    }
+                    // Both twists of one contact state: solve once, with the latest joints.
+                    if let (Some(j), Some(f), Some(mo)) = (js, force, motion) {
+                        if f.contact_seq == mo.contact_seq {
+                            if let Some(c) = ik.step(&j, &f, &mo) {
+                                out.send(c)?;
+                            }
+                            force = None;
+                            motion = None;
+                        }
+                    }
+                    Ok(true)
+                },
+            )?;
+        }
+        Stage::ActuatorBridge => actuator_bridge(&m, &graph, &node, a)?,
+        Stage::Sim => sim(&m, &graph, &node, a)?,
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn actuator_bridge(
+    m: &Manifest,
+    graph: &Graph,
+    node: &iceoryx2::node::Node<cabwipe_runtime::Svc>,
+    a: &ComponentArgs,
+) -> Result<()> {
+    let r = &m.raw;
+    let robot_in = Input::<JointState>::open(node, SIM_JOINT_STATE)?;
+    let cmd_in = Input::<JointVelocityCommand>::open(node, JOINT_COMMAND)?;
+    let js_out = Output::<JointState>::open(node, JOINT_STATE)?;
+    let robot_out = Output::<JointVelocityCommand>::open(node, SIM_JOINT_COMMAND)?;
+    let status_out = Output::<ActuatorStatus>::open(node, ACTUATOR_STATUS)?;
+    let mut b = ActuatorBridge::new(m.chain.limits().copied().collect(), &r.actuator_bridge, a.generation);
+    let n = m.chain.dof();
+    let mut robot_q = vec![0.0; n];
+    let mut seq = 0u64;
+    let zero = JointVelocityCommand { count: n as u32, ..Default::default() };
+    let result = serve(
+        graph,
+        &[(robot_in.listener(), Some(periods(r.run.rate_hz, 5.0))), (cmd_in.listener(), None)],
+        None,
+        |w| {
+            match w {
+                Wake::Data(0) => {
+                    let mut states = Vec::new();
+                    robot_in.drain(|s| states.push(s))?;
+                    for s in states {
+                        robot_q.copy_from_slice(&s.position[..n]);
+                        let t = b.tick(&s);
+                        if let Some(mut stop) = t.stop {
+                            stop.header = Header::descend(stop.header.seq, a.generation, &s.header);
+                            robot_out.send(stop)?;
+                        }
+                        js_out.send(t.joint_state)?;
+                    }
+                }
+                Wake::Data(1) => {
+                    let mut cmds = Vec::new();
+                    cmd_in.drain(|c| cmds.push(c))?;
+                    for c in cmds {
+                        let latency_ns = cabwipe_runtime::latency_ns(&c.header);
+                        if let Some(sent) = b.on_command(&c, &robot_q) {
+                            robot_out.send(sent)?;
+                        }
+                        status_out.send(ActuatorStatus {
+                            header: Header::descend(seq, a.generation, &c.header),
+                            command_seq: c.header.seq,
+                            latency_ns,
+                            rejected: b.rejected,
+                            clamped: b.clamped,
+                            watchdog_cycles: b.watchdog_cycles_stopped,
+                        })?;
+                        seq += 1;
+                    }
+                }
+                _ => {}
+            }
+            Ok(true)
+        },
+    );
+    // Whatever ended the loop — a signal, an error — the robot is commanded to stop.
+    let _ = robot_out.send(zero);
+    result
+}
+
+fn sim(
+    m: &Manifest,
+    graph: &Graph,
+    node: &iceoryx2::node::Node<cabwipe_runtime::Svc>,
+    a: &ComponentArgs,
+) -> Result<()> {
+    let r = &m.raw;
+    if a.generation > 0 {
+        bail!("the sim plant is the robot: it cannot be restarted in the middle of a run");
+    }
+    let cmd_in = Input::<JointVelocityCommand>::open(node, SIM_JOINT_COMMAND)?;
+    let js_out = Output::<JointState>::open(node, SIM_JOINT_STATE)?;
+    let w_out = Output::<RawWrench>::open(node, SIM_TRUE_WRENCH)?;
+    let truth_out = Output::<SimTruth>::open(node, SIM_TRUTH)?;
+    let mut plant = Plant::new(m.chain.clone(), &r.tool, &r.sim, &r.robot.q0).map_err(anyhow::Error::msg)?;
+    let period_ns = (1e9 / r.run.rate_hz).round() as u64;
+    let n = m.chain.dof();
+    let mut k: u64 = 0;
+    let mut answered = false;
+    // Misses count from the first answered sample on (before it, the graph is starting up).
+    let mut warm = false;
+    let mut missed: u64 = 0;
+    let mut tick_wall = monotonic_ns();
+    let publish = |plant: &mut Plant, missed: u64| -> Result<()> {
+        let mut js = plant.joint_state();
+        let w = plant.true_wrench();
+        js.header = Header {
+            seq: w.header.seq,
+            source_seq: w.header.seq,
+            source_stamp_ns: w.header.source_stamp_ns,
+            ..Default::default()
+        };
+        let t = plant.truth();
+        let mut truth = SimTruth {
+            header: js.header,
+            normal_force: t.normal_force,
+            surface_normal: t.surface_normal.into(),
+            tool_axis: t.tool_axis.into(),
+            limit_hits: t.limit_hits,
+            max_velocity_ratio: t.max_velocity_ratio,
+            missed_cycles: missed,
+            ..Default::default()
+        };
+        let pts = plant.contact_points();
+        truth.contact_count = pts.len().min(MAX_CONTACT_POINTS) as u32;
+        for (dst, p) in truth.contact_points.iter_mut().zip(pts.iter()) {
+            *dst = [p.x, p.y, p.z];
+        }
+        js_out.send(js)?;
+        w_out.send(w)?;
+        truth_out.send(truth)?;
+        Ok(())
+    };
+    // Sample 0 at t = 0 (after the first period the lockstep loop and the real-time loop agree).
+    plant.advance_to(period_ns);
+    k = k.max(1);
+    publish(&mut plant, 0)?;
+    let apply =
+        |plant: &mut Plant, c: &JointVelocityCommand| plant.set_command(&c.velocity[..(c.count as usize).min(n)]);
+    if a.lockstep {
+        // One period per answered sample; a sample left unanswered for 50 ms counts as missed and
+        // time goes on (the actuator bridge's watchdog then stops the arm).
+        serve(graph, &[(cmd_in.listener(), Some(Duration::from_millis(50)))], None, |w| {
+            match w {
+                Wake::Data(0) => {
+                    let mut got = false;
+                    cmd_in.drain(|c| {
+                        apply(&mut plant, &c);
+                        got |= c.limited & COMMAND_WATCHDOG_STOP == 0 && c.header.source_seq >= plant_seq(k);
+                    })?;
+                    warm |= got;
+                    if !got {
+                        return Ok(true);
+                    }
+                }
+                Wake::Missed(0) => missed += warm as u64,
+                _ => return Ok(true),
+            }
+            k += 1;
+            plant.advance_to(k * period_ns);
+            publish(&mut plant, missed)?;
+            Ok(true)
+        })?;
+    } else {
+        serve(graph, &[(cmd_in.listener(), None)], Some(Duration::from_nanos(period_ns)), |w| {
+            match w {
+                Wake::Data(0) => {
+                    // Integrate up to now with the old set-points, then switch.
+                    let elapsed = monotonic_ns().saturating_sub(tick_wall).min(period_ns - 1);
+                    plant.advance_to(k * period_ns + elapsed);
+                    cmd_in.drain(|c| {
+                        apply(&mut plant, &c);
+                        if c.limited & COMMAND_WATCHDOG_STOP == 0 && c.header.source_seq >= plant_seq(k) {
+                            answered = true;
+                            warm = true;
+                        }
+                    })?;
+                }
+                Wake::Tick => {
+                    if warm && !answered {
+                        missed += 1;
+                    }
+                    answered = false;
+                    tick_wall = monotonic_ns();
+                    k += 1;
+                    plant.advance_to(k * period_ns);
+                    publish(&mut plant, missed)?;
+                }
+                _ => {}
+            }
+            Ok(true)
+        })?;
+    }
+    Ok(())
+}
+
+/// The plant's sample number published at control step `k` (sample 0 is published at k = 1).
+fn plant_seq(k: u64) -> u64 {
+    k - 1
+}

@@ -1,0 +1,730 @@
+//! `cabwipe launch`, `cabwipe validate`, `cabwipe graph`: the process graph.
+//!
+//! The launcher validates the manifest and the wiring, starts every component as its own process
+//! in an isolated iceoryx2 graph, supervises them (restart with exponential backoff, dead-node
+//! clean-up, a live status table), watches the graph's messages for the run's metrics, and stops
+//! the graph in order — actuator bridge first, so the robot is commanded to zero velocity before
+//! anything else goes. Children die with the launcher (PR_SET_PDEATHSIG), even if it is killed.
+
+use crate::component::Stage;
+use crate::manifest::{Manifest, Restart};
+use crate::metrics::{alignment_deg, Accumulator, Coverage, Metrics, Stats};
+use anyhow::{bail, Result};
+use cabwipe_interfaces::services::*;
+use cabwipe_interfaces::*;
+use cabwipe_path_tracker::PathTracker;
+use cabwipe_runtime::{monotonic_ns, CallbackProgression, Graph, Input};
+use nalgebra::Point3;
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::io::{BufRead, IsTerminal, Write};
+use std::os::unix::process::CommandExt;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitCode, Stdio};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+#[derive(clap::Args)]
+pub struct LaunchArgs {
+    /// The manifest (TOML).
+    manifest: PathBuf,
+    /// Stop after this many seconds (wall clock) even if the pattern is not finished.
+    #[arg(long)]
+    duration: Option<f64>,
+    /// Print the summary as one JSON object.
+    #[arg(long)]
+    json: bool,
+    /// Simulation only: the plant advances one control period per answered sample instead of in
+    /// real time (as fast as the graph computes; reproduces `cabwipe sim`).
+    #[arg(long)]
+    lockstep: bool,
+    /// Seed of the simulated sensor noise (default: the manifest's).
+    #[arg(long)]
+    seed: Option<u64>,
+    /// No live status table.
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+#[derive(clap::Args)]
+pub struct ValidateArgs {
+    manifest: PathBuf,
+}
+
+#[derive(clap::Args)]
+pub struct GraphArgs {
+    manifest: PathBuf,
+    /// Graphviz DOT instead of text.
+    #[arg(long)]
+    dot: bool,
+    #[arg(long)]
+    json: bool,
+}
+
+/// A component of the graph as the launcher runs it.
+#[derive(Debug, Clone)]
+pub struct Planned {
+    pub stage: Stage,
+    /// Program and arguments; `None` for the built-in `cabwipe component <stage>`.
+    pub command: Option<Vec<String>>,
+    pub restart: Restart,
+    pub max_restarts: u32,
+    pub backoff_ms: u64,
+}
+
+/// The checked graph: the enabled components, their wiring verified.
+pub fn plan(m: &Manifest) -> Result<Vec<Planned>> {
+    let l = &m.raw.launch;
+    for name in l.components.keys() {
+        if Stage::from_name(name).is_none() {
+            let known: Vec<&str> = Stage::ALL.iter().map(|s| s.name()).collect();
+            return Err(m
+                .error(
+                    "launch.components",
+                    name,
+                    format!("unknown component `{name}` (components: {})", known.join(", ")),
+                )
+                .into());
+        }
+    }
+    let mut out = Vec::new();
+    for stage in Stage::ALL {
+        let p = l.components.get(stage.name()).cloned().unwrap_or_default();
+        if !p.enabled {
+            continue;
+        }
+        let section = format!("launch.components.{}", stage.name());
+        let command = match p.command {
+            Some(cmd) if cmd.is_empty() => return Err(m.error(&section, "command", "is empty".into()).into()),
+            Some(mut cmd) => {
+                let dir = m.path.parent().unwrap_or(Path::new("."));
+                let exe = if cmd[0].contains('/') { dir.join(&cmd[0]) } else { PathBuf::from(&cmd[0]) };
+                if cmd[0].contains('/') && !exe.is_file() {
+                    return Err(m.error(&section, "command", format!("{} is not a file", exe.display())).into());
+                }
+                cmd[0] = exe.display().to_string();
+                Some(cmd)
+            }
+            None => None,
+        };
+        let restart = if stage == Stage::Sim { Restart::Never } else { p.restart.unwrap_or(l.restart) };
+        out.push(Planned {
+            stage,
+            command,
+            restart,
+            max_restarts: p.max_restarts.unwrap_or(l.max_restarts),
+            backoff_ms: p.backoff_ms.unwrap_or(l.backoff_ms),
+        });
+    }
+    // Wiring: every input has exactly one producer, of the input's message type.
+    for c in &out {
+        for (service, ty) in c.stage.inputs() {
+            let producers: Vec<&Planned> =
+                out.iter().filter(|p| p.stage.outputs().iter().any(|(s, _)| s == service)).collect();
+            let section = format!("launch.components.{}", c.stage.name());
+            match producers.as_slice() {
+                [] => {
+                    return Err(m
+                        .error(
+                            &section,
+                            "",
+                            format!("input `{service}` ({ty}) of `{}` has no producer", c.stage.name()),
+                        )
+                        .into())
+                }
+                [p] => {
+                    let (_, pty) = p.stage.outputs().iter().find(|(s, _)| s == service).copied().unwrap_or(("", ""));
+                    if pty != *ty {
+                        bail!(
+                            "{}: input `{service}` of `{}` expects {ty} but `{}` publishes {pty}",
+                            m.path.display(),
+                            c.stage.name(),
+                            p.stage.name()
+                        );
+                    }
+                }
+                many => {
+                    let names: Vec<&str> = many.iter().map(|p| p.stage.name()).collect();
+                    return Err(m
+                        .error(
+                            &section,
+                            "",
+                            format!("input `{service}` has {} producers ({})", many.len(), names.join(", ")),
+                        )
+                        .into());
+                }
+            }
+        }
+    }
+    Ok(out)
+}
+
+pub fn validate(a: &ValidateArgs) -> Result<ExitCode> {
+    let m = Manifest::load(&a.manifest)?;
+    let p = plan(&m)?;
+    println!(
+        "{}: ok — {} components, {} joints ({} → {}), {} Hz",
+        a.manifest.display(),
+        p.len(),
+        m.chain.dof(),
+        m.raw.robot.base,
+        m.raw.robot.tip,
+        m.raw.run.rate_hz
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+pub fn graph(a: &GraphArgs) -> Result<ExitCode> {
+    let m = Manifest::load(&a.manifest)?;
+    let p = plan(&m)?;
+    if a.json {
+        let comps: Vec<_> = p
+            .iter()
+            .map(|c| {
+                serde_json::json!({
+                    "name": c.stage.name(),
+                    "command": c.command,
+                    "inputs": c.stage.inputs().iter().map(|(s, t)| serde_json::json!({"service": s, "type": t})).collect::<Vec<_>>(),
+                    "outputs": c.stage.outputs().iter().map(|(s, t)| serde_json::json!({"service": s, "type": t})).collect::<Vec<_>>(),
+                })
+            })
+            .collect();
+        println!("{}", serde_json::to_string_pretty(&serde_json::json!({ "components": comps }))?);
+    } else if a.dot {
+        println!("digraph cabwipe {{\n  rankdir=LR;\n  node [shape=box];");
+        for c in &p {
+            for (s, t) in c.stage.outputs() {
+                for d in p.iter().filter(|d| d.stage.inputs().iter().any(|(i, _)| i == s)) {
+                    println!("  \"{}\" -> \"{}\" [label=\"{s}\\n{t}\"];", c.stage.name(), d.stage.name());
+                }
+            }
+        }
+        println!("}}");
+    } else {
+        for c in &p {
+            let cmd = c
+                .command
+                .as_ref()
+                .map(|v| v.join(" "))
+                .unwrap_or_else(|| format!("cabwipe component {}", c.stage.name()));
+            println!("{} ({cmd})", c.stage.name());
+            for (s, t) in c.stage.inputs() {
+                println!("  in  {s:<20} {t}");
+            }
+            for (s, t) in c.stage.outputs() {
+                println!("  out {s:<20} {t}");
+            }
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// A running (or waiting-to-restart) component.
+struct Proc {
+    plan: Planned,
+    child: Option<Child>,
+    pid: u32,
+    generation: u32,
+    restarts: u32,
+    state: &'static str,
+    last_error: Arc<Mutex<String>>,
+    restart_at: Option<Instant>,
+    failed_for_good: bool,
+}
+
+fn spawn(
+    p: &Planned,
+    manifest: &Path,
+    graph: &Graph,
+    generation: u32,
+    resume: Option<String>,
+    seed: Option<u64>,
+    lockstep: bool,
+) -> Result<(Child, Arc<Mutex<String>>)> {
+    let mut cmd = match &p.command {
+        Some(v) => {
+            let mut c = Command::new(&v[0]);
+            c.args(&v[1..]);
+            c
+        }
+        None => {
+            let mut c = Command::new(std::env::current_exe()?);
+            c.args(["component", p.stage.name(), "--manifest"]).arg(manifest);
+            c.args(["--generation", &generation.to_string()]);
+            if let Some(r) = &resume {
+                c.args(["--resume", r]);
+            }
+            if let Some(s) = seed {
+                c.args(["--seed", &s.to_string()]);
+            }
+            if lockstep && p.stage == Stage::Sim {
+                c.arg("--lockstep");
+            }
+            c
+        }
+    };
+    cmd.env(cabwipe_runtime::GRAPH_ENV, graph.prefix()).env("CABWIPE_GENERATION", generation.to_string());
+    cmd.stdin(Stdio::null()).stdout(Stdio::null()).stderr(Stdio::piped());
+    let parent = std::process::id() as libc::pid_t;
+    // SAFETY: only async-signal-safe calls between fork and exec.
+    unsafe {
+        cmd.pre_exec(move || {
+            // Own process group: a terminal's Ctrl-C reaches the launcher only, which then stops
+            // the graph in order. Die with the launcher, however it dies.
+            libc::setpgid(0, 0);
+            libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
+            if libc::getppid() != parent {
+                libc::_exit(1);
+            }
+            Ok(())
+        });
+    }
+    let mut child = cmd.spawn()?;
+    let last = Arc::new(Mutex::new(String::new()));
+    if let Some(err) = child.stderr.take() {
+        let last2 = last.clone();
+        let name = p.stage.name();
+        std::thread::spawn(move || {
+            for line in std::io::BufReader::new(err).lines().map_while(|l| l.ok()) {
+                if !line.trim().is_empty() {
+                    if let Ok(mut l) = last2.lock() {
+                        *l = line.trim().to_string();
+                    }
+                    if std::env::var_os("CABWIPE_VERBOSE").is_some() {
+                        eprintln!("[{name}] {line}");
+                    }
+                }
+            }
+        });
+    }
+    Ok((child, last))
+}
+
+fn signal(pid: u32, sig: i32) {
+    // SAFETY: kill(2) on a pid we spawned.
+    unsafe {
+        libc::kill(pid as libc::pid_t, sig);
+    }
+}
+
+/// Latencies, kept to report percentiles.
+#[derive(Default)]
+struct Latencies(Vec<u64>);
+
+impl Latencies {
+    fn summary(&mut self) -> serde_json::Value {
+        if self.0.is_empty() {
+            return serde_json::json!({ "count": 0 });
+        }
+        self.0.sort_unstable();
+        let q = |p: f64| self.0[((self.0.len() - 1) as f64 * p).round() as usize] as f64 / 1e3;
+        serde_json::json!({ "count": self.0.len(), "p50_us": q(0.5), "p99_us": q(0.99), "max_us": q(1.0) })
+    }
+}
+
+#[derive(Serialize)]
+struct ComponentSummary {
+    name: &'static str,
+    restarts: u32,
+    state: &'static str,
+    last_error: String,
+}
+
+pub fn launch(a: &LaunchArgs) -> Result<ExitCode> {
+    let m = Manifest::load(&a.manifest)?;
+    let planned = plan(&m)?;
+    let tracker = PathTracker::new(&m.raw.path_tracker, 0).map_err(anyhow::Error::msg)?;
+    let plane = *tracker.plane();
+    let graph = Graph::unique();
+    let node = graph.node("launcher")?;
+    // The monitor: the launcher's own subscribers (it is not in the data path).
+    let status_in = Input::<TrackingStatus>::open(&node, TRACKING_STATUS)?;
+    let contact_in = Input::<ContactState>::open(&node, CONTACT_STATE)?;
+    let truth_in = Input::<SimTruth>::open(&node, SIM_TRUTH)?;
+    let act_in = Input::<ActuatorStatus>::open(&node, ACTUATOR_STATUS)?;
+    let wrench_in = Input::<RawWrench>::open(&node, RAW_WRENCH)?;
+    let js_in = Input::<JointState>::open(&node, JOINT_STATE)?;
+    let cmd_in = Input::<JointVelocityCommand>::open(&node, JOINT_COMMAND)?;
+
+    let coverage = Coverage::new(
+        tracker.pattern(),
+        m.raw.sim.pad.radius * (std::f64::consts::PI / m.raw.sim.pad.points as f64).sqrt(),
+        m.raw.sim.pad.radius,
+    );
+    let mut acc = Accumulator::new(coverage);
+    let mut lat = Latencies::default();
+    let (mut statuses, mut contacts, mut truths): (
+        BTreeMap<u64, TrackingStatus>,
+        BTreeMap<u64, ContactState>,
+        BTreeMap<u64, SimTruth>,
+    ) = Default::default();
+    let mut last_status: Option<TrackingStatus> = None;
+    let mut last_contact: Option<ContactState> = None;
+    let mut last_truth: Option<SimTruth> = None;
+    let mut counts: BTreeMap<&'static str, u64> = BTreeMap::new();
+    let mut last_counts: BTreeMap<&'static str, u64> = BTreeMap::new();
+    let mut rejected = (0u64, 0u64);
+
+    let mut procs: Vec<Proc> = Vec::new();
+    let start = Instant::now();
+    // Everything but the plant first; the plant last, once the others are listening.
+    for p in planned.iter().filter(|p| p.stage != Stage::Sim) {
+        let (child, last) = spawn(p, &m.path, &graph, 0, None, a.seed, a.lockstep)?;
+        procs.push(Proc {
+            plan: p.clone(),
+            pid: child.id(),
+            child: Some(child),
+            generation: 0,
+            restarts: 0,
+            state: "running",
+            last_error: last,
+            restart_at: None,
+            failed_for_good: false,
+        });
+    }
+    wait_for_nodes(&graph, &procs, Duration::from_secs(10))?;
+    if let Some(p) = planned.iter().find(|p| p.stage == Stage::Sim) {
+        let (child, last) = spawn(p, &m.path, &graph, 0, None, a.seed, a.lockstep)?;
+        procs.push(Proc {
+            plan: p.clone(),
+            pid: child.id(),
+            child: Some(child),
+            generation: 0,
+            restarts: 0,
+            state: "running",
+            last_error: last,
+            restart_at: None,
+            failed_for_good: false,
+        });
+    }
+
+    let tty = std::io::stderr().is_terminal() && !a.quiet;
+    let mut last_table = Instant::now();
+    let mut drawn_lines = 0;
+    let mut end_reason = "interrupted";
+    let mut fatal: Option<String> = None;
+    let ws = graph.waitset()?;
+    let _tick = ws.attach_interval(Duration::from_millis(10)).map_err(|e| anyhow::anyhow!("interval: {e:?}"))?;
+    let mut finished = false;
+    let result = ws.wait_and_process(|_| {
+        // 1. Drain the monitor's inputs.
+        let _ = status_in.drain(|s| {
+            last_status = Some(s);
+            statuses.insert(s.header.source_seq, s);
+        });
+        let _ = contact_in.drain(|c| {
+            last_contact = Some(c);
+            contacts.insert(c.header.source_seq, c);
+        });
+        let _ = truth_in.drain(|t| {
+            last_truth = Some(t);
+            truths.insert(t.header.source_seq, t);
+        });
+        let _ = act_in.drain(|s| {
+            if s.latency_ns > 0 {
+                lat.0.push(s.latency_ns);
+            }
+            rejected = (s.rejected, s.clamped);
+        });
+        for (name, n) in [
+            ("wrench", wrench_in.drain(|_| {}).unwrap_or(0)),
+            ("joint_state", js_in.drain(|_| {}).unwrap_or(0)),
+            ("command", cmd_in.drain(|_| {}).unwrap_or(0)),
+        ] {
+            *counts.entry(name).or_default() += n as u64;
+        }
+        // 2. Pair status, contact and truth of each sample.
+        let ready: Vec<u64> =
+            statuses.keys().copied().filter(|k| contacts.contains_key(k) && truths.contains_key(k)).collect();
+        for k in ready {
+            let (s, c, t) = (
+                statuses.remove(&k).unwrap_or_default(),
+                contacts.remove(&k).unwrap_or_default(),
+                truths.remove(&k).unwrap_or_default(),
+            );
+            let pts: Vec<Point3<f64>> =
+                t.contact_points[..t.contact_count as usize].iter().map(|p| Point3::new(p[0], p[1], p[2])).collect();
+            acc.push(&plane, &s, c.wrench_s[2], alignment_deg(&t.tool_axis, &t.surface_normal), t.normal_force, &pts);
+        }
+        let newest = last_truth.map_or(0, |t| t.header.source_seq);
+        statuses.retain(|k, _| k + 200 > newest);
+        contacts.retain(|k, _| k + 200 > newest);
+        truths.retain(|k, _| k + 200 > newest);
+
+        // 3. Supervise.
+        for pr in procs.iter_mut() {
+            if let Some(child) = pr.child.as_mut() {
+                if let Ok(Some(status)) = child.try_wait() {
+                    pr.child = None;
+                    graph.cleanup_dead_nodes();
+                    let err = pr.last_error.lock().map(|e| e.clone()).unwrap_or_default();
+                    if pr.plan.restart == Restart::OnFailure && pr.restarts < pr.plan.max_restarts {
+                        let delay = pr.plan.backoff_ms.saturating_mul(1 << pr.restarts.min(16));
+                        pr.restart_at = Some(Instant::now() + Duration::from_millis(delay));
+                        pr.state = "restarting";
+                    } else {
+                        pr.state = "failed";
+                        pr.failed_for_good = true;
+                        fatal = Some(format!(
+                            "component `{}` failed for good ({status}): {}",
+                            pr.plan.stage.name(),
+                            if err.is_empty() { "no message" } else { &err }
+                        ));
+                    }
+                }
+            }
+            if pr.restart_at.is_some_and(|t| Instant::now() >= t) {
+                pr.restart_at = None;
+                pr.generation += 1;
+                pr.restarts += 1;
+                let resume = match pr.plan.stage {
+                    Stage::PathTracker => {
+                        last_status.map(|s| format!("phase={},theta={},fault={}", s.phase, s.theta_hat, s.fault))
+                    }
+                    Stage::FrameTransform => last_contact.filter(|c| c.flags & CONTACT_FLAG_TARED != 0).map(|c| {
+                        format!("bias={}", c.bias_f.iter().map(|v| format!("{v:e}")).collect::<Vec<_>>().join(";"))
+                    }),
+                    _ => None,
+                };
+                match spawn(&pr.plan, &m.path, &graph, pr.generation, resume, a.seed, a.lockstep) {
+                    Ok((child, last)) => {
+                        pr.pid = child.id();
+                        pr.child = Some(child);
+                        pr.last_error = last;
+                        pr.state = "running";
+                    }
+                    Err(e) => {
+                        pr.state = "failed";
+                        pr.failed_for_good = true;
+                        fatal = Some(format!("cannot restart `{}`: {e}", pr.plan.stage.name()));
+                    }
+                }
+            }
+        }
+        // 4. End conditions.
+        if let Some(s) = last_status {
+            if s.phase == PHASE_DONE || s.phase == PHASE_ABORTED {
+                end_reason = if s.phase == PHASE_DONE { "pattern done" } else { "run abandoned" };
+                finished = true;
+            }
+        }
+        if a.duration.is_some_and(|d| start.elapsed().as_secs_f64() >= d) {
+            end_reason = "duration reached";
+            finished = true;
+        }
+        if let Some(t) = last_truth {
+            if t.header.source_stamp_ns as f64 * 1e-9 >= m.raw.run.max_duration_s {
+                end_reason = "max_duration_s of simulated time reached";
+                finished = true;
+            }
+        }
+        if fatal.is_some() {
+            end_reason = "a component failed for good";
+            finished = true;
+        }
+        // 5. Status table.
+        if tty && last_table.elapsed() >= Duration::from_millis(500) {
+            let dt = last_table.elapsed().as_secs_f64();
+            last_table = Instant::now();
+            let mut out = String::new();
+            if drawn_lines > 0 {
+                out.push_str(&format!("\x1b[{drawn_lines}A"));
+            }
+            let phase = last_status.map_or("starting", |s| phase_name(s.phase));
+            let theta = last_status.map_or(0.0, |s| 100.0 * s.theta_hat / s.path_length.max(1e-9));
+            let rate = |k: &'static str| {
+                (counts.get(k).copied().unwrap_or(0) - last_counts.get(k).copied().unwrap_or(0)) as f64 / dt
+            };
+            out.push_str(&format!(
+                "\x1b[2K{}  {}  {:.0}% of the pattern  {:.0} Hz sensor  {:.0} Hz commands  t={:.1}s\n",
+                m.raw.run.name,
+                phase,
+                theta,
+                rate("wrench"),
+                rate("command"),
+                start.elapsed().as_secs_f64()
+            ));
+            out.push_str(&format!(
+                "\x1b[2K{:<16} {:>8} {:<11} {:>8}  last error\n",
+                "component", "pid", "state", "restarts"
+            ));
+            for pr in procs.iter() {
+                let err = pr.last_error.lock().map(|e| e.chars().take(60).collect::<String>()).unwrap_or_default();
+                out.push_str(&format!(
+                    "\x1b[2K{:<16} {:>8} {:<11} {:>8}  {}\n",
+                    pr.plan.stage.name(),
+                    pr.pid,
+                    pr.state,
+                    pr.restarts,
+                    err
+                ));
+            }
+            drawn_lines = procs.len() + 2;
+            last_counts = counts.clone();
+            eprint!("{out}");
+        }
+        if finished {
+            CallbackProgression::Stop
+        } else {
+            CallbackProgression::Continue
+        }
+    });
+    if result.is_err() || !finished {
+        end_reason = "interrupted";
+    }
+    let stopped_cleanly = stop_all(&mut procs);
+    graph.cleanup_dead_nodes();
+
+    // Summary.
+    let period = 1.0 / m.raw.run.rate_hz;
+    let completed = last_status
+        .is_some_and(|s| s.phase == PHASE_DONE && s.fault == 0 && s.theta_hat >= s.path_length - 2e-3)
+        && fatal.is_none();
+    let truth = last_truth.unwrap_or_default();
+    let metrics = Metrics {
+        completed,
+        final_phase: last_status.map_or("none", |s| phase_name(s.phase)).to_string(),
+        fault: fault_name(last_status.map_or(0, |s| s.fault)).to_string(),
+        tracking_error_mm: acc.tracking_error.summary(),
+        force_z_n: acc.force_z.summary(),
+        alignment_error_deg: acc.alignment.summary(),
+        true_normal_force_n: acc.true_normal.summary(),
+        coverage_pct: acc.coverage.percent(),
+        duration_s: truth.header.source_stamp_ns as f64 * 1e-9,
+        contact_duration_s: acc.force_z.count() as f64 * period,
+        steps: truth.header.source_seq + 1,
+        joint_limit_hits: truth.limit_hits,
+        max_joint_velocity_ratio: truth.max_velocity_ratio,
+        rejected_inputs: rejected.0,
+        limited_commands: 0,
+    };
+    let comps: Vec<ComponentSummary> = procs
+        .iter()
+        .map(|p| ComponentSummary {
+            name: p.plan.stage.name(),
+            restarts: p.restarts,
+            state: if p.failed_for_good { "failed" } else { "stopped" },
+            last_error: p.last_error.lock().map(|e| e.clone()).unwrap_or_default(),
+        })
+        .collect();
+    let steps = metrics.steps.max(1);
+    let mut v = serde_json::to_value(&metrics)?;
+    v["name"] = serde_json::json!(m.raw.run.name);
+    v["end"] = serde_json::json!(end_reason);
+    v["mode"] = serde_json::json!(if a.lockstep { "lockstep" } else { "realtime" });
+    v["wall_time_s"] = serde_json::json!(start.elapsed().as_secs_f64());
+    v["components"] = serde_json::to_value(&comps)?;
+    v["missed_cycles"] = serde_json::json!(truth.missed_cycles);
+    v["missed_cycles_pct"] = serde_json::json!(100.0 * truth.missed_cycles as f64 / steps as f64);
+    v["latency_sample_to_bridge"] = lat.summary();
+    v["clamped_joint_commands"] = serde_json::json!(rejected.1);
+    v["stopped_cleanly"] = serde_json::json!(stopped_cleanly);
+    if let Some(r) = &m.raw.run.reference {
+        v["paper"] = serde_json::to_value(r)?;
+    }
+    if let Some(f) = &fatal {
+        v["error"] = serde_json::json!(f);
+    }
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    } else {
+        print_summary(&v, &metrics);
+    }
+    if let Some(f) = fatal {
+        eprintln!("error: {f}");
+    }
+    Ok(if completed { ExitCode::SUCCESS } else { ExitCode::from(1) })
+}
+
+/// Waits until every started component's node is alive in the graph (its ports are opened right
+/// after), or a component died, or the timeout.
+fn wait_for_nodes(graph: &Graph, procs: &[Proc], timeout: Duration) -> Result<()> {
+    let t0 = Instant::now();
+    loop {
+        let alive = graph.alive_nodes();
+        if procs.iter().all(|p| alive.iter().any(|n| n == p.plan.stage.name()) || p.plan.command.is_some()) {
+            // Let the ports open after the node.
+            std::thread::sleep(Duration::from_millis(100));
+            return Ok(());
+        }
+        if t0.elapsed() > timeout {
+            let missing: Vec<&str> = procs
+                .iter()
+                .filter(|p| !alive.iter().any(|n| n == p.plan.stage.name()))
+                .map(|p| p.plan.stage.name())
+                .collect();
+            bail!("components did not start within {:?}: {}", timeout, missing.join(", "));
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+/// Orderly stop: the actuator bridge first (it commands zero velocity as it exits), then the
+/// rest; SIGKILL for anything still there after a grace period. Returns false if something had
+/// to be killed.
+fn stop_all(procs: &mut [Proc]) -> bool {
+    let mut clean = true;
+    let order = [Stage::ActuatorBridge];
+    for first in order {
+        for p in procs.iter_mut().filter(|p| p.plan.stage == first) {
+            clean &= stop_one(p, Duration::from_secs(2));
+        }
+    }
+    for p in procs.iter().filter(|p| p.child.is_some()) {
+        signal(p.pid, libc::SIGTERM);
+    }
+    for p in procs.iter_mut() {
+        clean &= stop_one(p, Duration::from_secs(3));
+    }
+    clean
+}
+
+fn stop_one(p: &mut Proc, grace: Duration) -> bool {
+    let Some(child) = p.child.as_mut() else { return true };
+    signal(p.pid, libc::SIGTERM);
+    let t0 = Instant::now();
+    loop {
+        if let Ok(Some(_)) = child.try_wait() {
+            p.child = None;
+            return true;
+        }
+        if t0.elapsed() > grace {
+            let _ = child.kill();
+            let _ = child.wait();
+            p.child = None;
+            return false;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+fn print_summary(v: &serde_json::Value, m: &Metrics) {
+    let s = |x: &Stats| format!("{:.2} / {:.2}", x.mean, x.std);
+    println!(
+        "{} ({}): {} — {}",
+        v["name"].as_str().unwrap_or(""),
+        v["mode"].as_str().unwrap_or(""),
+        if m.completed { "pattern completed" } else { "NOT completed" },
+        v["end"].as_str().unwrap_or("")
+    );
+    println!("  tracking error μ/s   {} mm   (max {:.2})", s(&m.tracking_error_mm), m.tracking_error_mm.max);
+    println!("  force f_z μ/s        {} N", s(&m.force_z_n));
+    println!("  alignment mean/max   {:.2}° / {:.2}°", m.alignment_error_deg.mean, m.alignment_error_deg.max);
+    println!("  coverage             {:.1} %", m.coverage_pct);
+    println!(
+        "  simulated time       {:.1} s, {} cycles, missed {} ({:.3} %)",
+        m.duration_s,
+        m.steps,
+        v["missed_cycles"],
+        v["missed_cycles_pct"].as_f64().unwrap_or(0.0)
+    );
+    let l = &v["latency_sample_to_bridge"];
+    println!("  latency sample→bridge p50 {} µs, p99 {} µs, max {} µs", l["p50_us"], l["p99_us"], l["max_us"]);
+    if let Some(cs) = v["components"].as_array() {
+        let r: Vec<String> =
+            cs.iter().map(|c| format!("{} {}", c["name"].as_str().unwrap_or(""), c["restarts"])).collect();
+        println!("  restarts             {}", r.join(", "));
+    }
+    let _ = std::io::stdout().flush();
+    let _ = monotonic_ns();
+}
