@@ -15,6 +15,7 @@ use cabwipe_path_tracker::PathTracker;
 use cabwipe_runtime::{monotonic_ns, periods, CallbackProgression, Graph, Input, Output, RuntimeError};
 use cabwipe_sensor::SimSensor;
 use cabwipe_sim::Plant;
+use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
@@ -183,6 +184,13 @@ fn resume_value(resume: &Option<String>, key: &str) -> Option<String> {
 pub fn run(a: &ComponentArgs) -> Result<ExitCode> {
     let m = Manifest::load(&a.manifest)?;
     let graph = Graph::from_env()?;
+    let result = run_stage(a, &m, &graph);
+    // The last process of a graph (e.g. when the launcher was killed) removes its shared files.
+    graph.release();
+    result
+}
+
+fn run_stage(a: &ComponentArgs, m: &Manifest, graph: &Graph) -> Result<ExitCode> {
     let node = graph.node(a.stage.name())?;
     let rate = m.raw.run.rate_hz;
     let r = &m.raw;
@@ -193,15 +201,16 @@ pub fn run(a: &ComponentArgs) -> Result<ExitCode> {
             // A restarted sensor draws fresh noise rather than replaying its predecessor's.
             let seed = a.seed.unwrap_or(r.run.seed).wrapping_add(a.generation as u64 * 0x9e37_79b9);
             let mut s = SimSensor::new(&r.sensor, seed, a.generation);
-            serve(&graph, &[(input.listener(), Some(periods(rate, 5.0)))], None, |w| {
+            serve(graph, &[(input.listener(), Some(periods(rate, 5.0)))], None, |w| {
                 if w == Wake::Data(0) {
-                    let mut res = Ok(());
-                    input.drain(|t| {
-                        if let Ok(w) = s.step(&t, monotonic_ns()) {
-                            res = res.clone().and(out.send(w).map_err(|e| e.to_string()));
+                    let mut samples = Vec::new();
+                    input.drain(|t| samples.push((t, monotonic_ns())))?;
+                    for (t, acquired) in samples {
+                        // Rejected samples are counted by the filter and never published.
+                        if let Ok(w) = s.step(&t, acquired) {
+                            out.send(w)?;
                         }
-                    })?;
-                    res.map_err(anyhow::Error::msg)?;
+                    }
                 }
                 Ok(true)
             })?;
@@ -226,7 +235,7 @@ pub fn run(a: &ComponentArgs) -> Result<ExitCode> {
                 }
                 Ok(())
             };
-            serve(&graph, &[(js_in.listener(), None), (w_in.listener(), Some(periods(rate, 5.0)))], None, |wake| {
+            serve(graph, &[(js_in.listener(), None), (w_in.listener(), Some(periods(rate, 5.0)))], None, |wake| {
                 match wake {
                     Wake::Data(0) => {
                         js_in.drain(|js| {
@@ -263,7 +272,7 @@ pub fn run(a: &ComponentArgs) -> Result<ExitCode> {
             let input = Input::<ContactState>::open(&node, CONTACT_STATE)?;
             let out = Output::<ForceTwist>::open(&node, FORCE_TWIST)?;
             let mut st = Admittance::new(&r.admittance, a.generation);
-            serve(&graph, &[(input.listener(), Some(periods(rate, 5.0)))], None, |w| {
+            serve(graph, &[(input.listener(), Some(periods(rate, 5.0)))], None, |w| {
                 if w == Wake::Data(0) {
                     let mut cs = Vec::new();
                     input.drain(|c| cs.push(c))?;
@@ -290,7 +299,7 @@ pub fn run(a: &ComponentArgs) -> Result<ExitCode> {
                 };
                 st.resume(phase.parse().context("--resume phase")?, num("theta")?, num("fault")? as u32);
             }
-            serve(&graph, &[(input.listener(), Some(periods(rate, 5.0)))], None, |w| {
+            serve(graph, &[(input.listener(), Some(periods(rate, 5.0)))], None, |w| {
                 if w == Wake::Data(0) {
                     let mut cs = Vec::new();
                     input.drain(|c| cs.push(c))?;
@@ -311,10 +320,13 @@ pub fn run(a: &ComponentArgs) -> Result<ExitCode> {
             let out = Output::<JointVelocityCommand>::open(&node, JOINT_COMMAND)?;
             let mut ik = IkSolver::new(m.chain.clone(), &r.tool, &m.posture, &r.ik_solver, a.generation)
                 .map_err(anyhow::Error::msg)?;
-            let (mut js, mut force, mut motion): (Option<JointState>, Option<ForceTwist>, Option<MotionTwist>) =
-                (None, None, None);
+            // The two twists of one contact state are paired by its sequence number; when the
+            // graph falls behind, only the newest complete pair is solved (older ones are stale).
+            let mut js: Option<JointState> = None;
+            let mut forces: BTreeMap<u64, ForceTwist> = BTreeMap::new();
+            let mut motions: BTreeMap<u64, MotionTwist> = BTreeMap::new();
             serve(
-                &graph,
+                graph,
                 &[(js_in.listener(), None), (f_in.listener(), Some(periods(rate, 5.0))), (m_in.listener(), None)],
                 None,
                 |w| {
@@ -323,29 +335,40 @@ pub fn run(a: &ComponentArgs) -> Result<ExitCode> {
                             js_in.drain(|x| js = Some(x))?;
                         }
                         Wake::Data(1) => {
-                            f_in.drain(|x| force = Some(x))?;
+                            f_in.drain(|x| {
+                                forces.insert(x.contact_seq, x);
+                            })?;
                         }
                         Wake::Data(2) => {
-                            m_in.drain(|x| motion = Some(x))?;
+                            m_in.drain(|x| {
+                                motions.insert(x.contact_seq, x);
+                            })?;
                         }
                         _ => return Ok(true),
                     }
-                    // Both twists of one contact state: solve once, with the latest joints.
-                    if let (Some(j), Some(f), Some(mo)) = (js, force, motion) {
-                        if f.contact_seq == mo.contact_seq {
-                            if let Some(c) = ik.step(&j, &f, &mo) {
+                    let newest = forces.keys().rev().find(|k| motions.contains_key(k)).copied();
+                    if let (Some(j), Some(k)) = (js, newest) {
+                        if let (Some(f), Some(mo)) = (forces.get(&k), motions.get(&k)) {
+                            if let Some(c) = ik.step(&j, f, mo) {
                                 out.send(c)?;
                             }
-                            force = None;
-                            motion = None;
                         }
+                        forces.retain(|s, _| *s > k);
+                        motions.retain(|s, _| *s > k);
+                    }
+                    // Bound the queues if one input stops.
+                    while forces.len() > 64 {
+                        forces.pop_first();
+                    }
+                    while motions.len() > 64 {
+                        motions.pop_first();
                     }
                     Ok(true)
                 },
             )?;
         }
-        Stage::ActuatorBridge => actuator_bridge(&m, &graph, &node, a)?,
-        Stage::Sim => sim(&m, &graph, &node, a)?,
+        Stage::ActuatorBridge => actuator_bridge(m, graph, &node, a)?,
+        Stage::Sim => sim(m, graph, &node, a)?,
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -438,7 +461,8 @@ fn sim(
     let mut warm = false;
     let mut missed: u64 = 0;
     let mut tick_wall = monotonic_ns();
-    let publish = |plant: &mut Plant, missed: u64| -> Result<()> {
+    // Returns the plant's number of the sample just published: answers are matched against it.
+    let publish = |plant: &mut Plant, missed: u64| -> Result<u64> {
         let mut js = plant.joint_state();
         let w = plant.true_wrench();
         js.header = Header {
@@ -466,12 +490,12 @@ fn sim(
         js_out.send(js)?;
         w_out.send(w)?;
         truth_out.send(truth)?;
-        Ok(())
+        Ok(w.header.seq)
     };
     // Sample 0 at t = 0 (after the first period the lockstep loop and the real-time loop agree).
     plant.advance_to(period_ns);
     k = k.max(1);
-    publish(&mut plant, 0)?;
+    let mut sample = publish(&mut plant, 0)?;
     let apply =
         |plant: &mut Plant, c: &JointVelocityCommand| plant.set_command(&c.velocity[..(c.count as usize).min(n)]);
     if a.lockstep {
@@ -483,7 +507,7 @@ fn sim(
                     let mut got = false;
                     cmd_in.drain(|c| {
                         apply(&mut plant, &c);
-                        got |= c.limited & COMMAND_WATCHDOG_STOP == 0 && c.header.source_seq >= plant_seq(k);
+                        got |= c.limited & COMMAND_WATCHDOG_STOP == 0 && c.header.source_seq >= sample;
                     })?;
                     warm |= got;
                     if !got {
@@ -495,43 +519,73 @@ fn sim(
             }
             k += 1;
             plant.advance_to(k * period_ns);
-            publish(&mut plant, missed)?;
+            sample = publish(&mut plant, missed)?;
             Ok(true)
         })?;
     } else {
-        serve(graph, &[(cmd_in.listener(), None)], Some(Duration::from_nanos(period_ns)), |w| {
-            match w {
-                Wake::Data(0) => {
-                    // Integrate up to now with the old set-points, then switch.
-                    let elapsed = monotonic_ns().saturating_sub(tick_wall).min(period_ns - 1);
-                    plant.advance_to(k * period_ns + elapsed);
-                    cmd_in.drain(|c| {
-                        apply(&mut plant, &c);
-                        if c.limited & COMMAND_WATCHDOG_STOP == 0 && c.header.source_seq >= plant_seq(k) {
-                            answered = true;
-                            warm = true;
-                        }
-                    })?;
+        // Samples on an absolute schedule of the wall clock, as a real sensor samples: the wait
+        // set sleeps until the next sample is due (a timerfd) or a command arrives. A sample slot
+        // that passed while the machine was busy is skipped and counts as a missed cycle.
+        let ws = graph.waitset()?;
+        let attach = |e| RuntimeError::WaitSet(format!("attach: {e:?}"));
+        let cmd_guard = ws.attach_notification(cmd_in.listener()).map_err(attach)?;
+        let timer = cabwipe_runtime::PeriodicTimer::new(monotonic_ns() + period_ns, Duration::from_nanos(period_ns))?;
+        let timer_guard = ws.attach_notification(&timer).map_err(attach)?;
+        let mut failure: Option<anyhow::Error> = None;
+        let on_command = |plant: &mut Plant,
+                          answered: &mut bool,
+                          warm: &mut bool,
+                          k: u64,
+                          sample: u64,
+                          tick_wall: u64|
+         -> Result<()> {
+            // Integrate up to now with the old set-points, then switch.
+            let elapsed = monotonic_ns().saturating_sub(tick_wall).min(period_ns - 1);
+            plant.advance_to((k - 1) * period_ns + elapsed);
+            cmd_in.drain(|c| {
+                apply(plant, &c);
+                if c.limited & COMMAND_WATCHDOG_STOP == 0 && c.header.source_seq >= sample {
+                    *answered = true;
+                    *warm = true;
                 }
-                Wake::Tick => {
-                    if warm && !answered {
-                        missed += 1;
+            })?;
+            Ok(())
+        };
+        ws.wait_and_process(|id| {
+            let mut step = || -> Result<()> {
+                if id.has_event_from(&cmd_guard) {
+                    on_command(&mut plant, &mut answered, &mut warm, k, sample, tick_wall)?;
+                }
+                if id.has_event_from(&timer_guard) {
+                    let expired = timer.expirations();
+                    if expired == 0 {
+                        return Ok(());
+                    }
+                    // A command already waiting counts for the period that is ending.
+                    on_command(&mut plant, &mut answered, &mut warm, k, sample, tick_wall)?;
+                    if warm {
+                        missed += (!answered) as u64 + (expired - 1);
                     }
                     answered = false;
                     tick_wall = monotonic_ns();
-                    k += 1;
-                    plant.advance_to(k * period_ns);
-                    publish(&mut plant, missed)?;
+                    k += expired;
+                    plant.advance_to((k - 1) * period_ns);
+                    sample = publish(&mut plant, missed)?;
                 }
-                _ => {}
+                Ok(())
+            };
+            match step() {
+                Ok(()) => CallbackProgression::Continue,
+                Err(e) => {
+                    failure = Some(e);
+                    CallbackProgression::Stop
+                }
             }
-            Ok(true)
-        })?;
+        })
+        .map_err(|e| RuntimeError::WaitSet(format!("wait: {e:?}")))?;
+        if let Some(e) = failure {
+            return Err(e);
+        }
     }
     Ok(())
-}
-
-/// The plant's sample number published at control step `k` (sample 0 is published at k = 1).
-fn plant_seq(k: u64) -> u64 {
-    k - 1
 }

@@ -232,15 +232,22 @@ struct Proc {
     failed_for_good: bool,
 }
 
-fn spawn(
-    p: &Planned,
-    manifest: &Path,
-    graph: &Graph,
-    generation: u32,
-    resume: Option<String>,
+/// What every component of one launch is started with.
+struct SpawnOptions<'a> {
+    manifest: &'a Path,
+    graph: &'a Graph,
     seed: Option<u64>,
     lockstep: bool,
+    rt_priority: i32,
+}
+
+fn spawn(
+    p: &Planned,
+    o: &SpawnOptions,
+    generation: u32,
+    resume: Option<String>,
 ) -> Result<(Child, Arc<Mutex<String>>)> {
+    let (manifest, graph, seed, lockstep, rt_priority) = (o.manifest, o.graph, o.seed, o.lockstep, o.rt_priority);
     let mut cmd = match &p.command {
         Some(v) => {
             let mut c = Command::new(&v[0]);
@@ -273,6 +280,12 @@ fn spawn(
             // the graph in order. Die with the launcher, however it dies.
             libc::setpgid(0, 0);
             libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
+            if rt_priority > 0 {
+                // Real-time scheduling where the user may have it; without the privilege the
+                // component runs at normal priority (the summary's missed cycles tell).
+                let param = libc::sched_param { sched_priority: rt_priority };
+                libc::sched_setscheduler(0, libc::SCHED_FIFO, &param);
+            }
             if libc::getppid() != parent {
                 libc::_exit(1);
             }
@@ -318,7 +331,8 @@ impl Latencies {
         }
         self.0.sort_unstable();
         let q = |p: f64| self.0[((self.0.len() - 1) as f64 * p).round() as usize] as f64 / 1e3;
-        serde_json::json!({ "count": self.0.len(), "p50_us": q(0.5), "p99_us": q(0.99), "max_us": q(1.0) })
+        let over_1ms = self.0.iter().filter(|&&v| v > 1_000_000).count();
+        serde_json::json!({ "count": self.0.len(), "p50_us": q(0.5), "p99_us": q(0.99), "p999_us": q(0.999), "max_us": q(1.0), "over_1ms": over_1ms })
     }
 }
 
@@ -367,9 +381,16 @@ pub fn launch(a: &LaunchArgs) -> Result<ExitCode> {
 
     let mut procs: Vec<Proc> = Vec::new();
     let start = Instant::now();
+    let opts = SpawnOptions {
+        manifest: &m.path,
+        graph: &graph,
+        seed: a.seed,
+        lockstep: a.lockstep,
+        rt_priority: m.raw.launch.realtime_priority as i32,
+    };
     // Everything but the plant first; the plant last, once the others are listening.
     for p in planned.iter().filter(|p| p.stage != Stage::Sim) {
-        let (child, last) = spawn(p, &m.path, &graph, 0, None, a.seed, a.lockstep)?;
+        let (child, last) = spawn(p, &opts, 0, None)?;
         procs.push(Proc {
             plan: p.clone(),
             pid: child.id(),
@@ -384,7 +405,7 @@ pub fn launch(a: &LaunchArgs) -> Result<ExitCode> {
     }
     wait_for_nodes(&graph, &procs, Duration::from_secs(10))?;
     if let Some(p) = planned.iter().find(|p| p.stage == Stage::Sim) {
-        let (child, last) = spawn(p, &m.path, &graph, 0, None, a.seed, a.lockstep)?;
+        let (child, last) = spawn(p, &opts, 0, None)?;
         procs.push(Proc {
             plan: p.clone(),
             pid: child.id(),
@@ -406,6 +427,9 @@ pub fn launch(a: &LaunchArgs) -> Result<ExitCode> {
     let ws = graph.waitset()?;
     let _tick = ws.attach_interval(Duration::from_millis(10)).map_err(|e| anyhow::anyhow!("interval: {e:?}"))?;
     let mut finished = false;
+    // The sample at which the tracker finished: the run's length (the plant runs on a little
+    // while the graph is being stopped).
+    let mut end_sample: Option<(u64, u64)> = None;
     let result = ws.wait_and_process(|_| {
         // 1. Drain the monitor's inputs.
         let _ = status_in.drain(|s| {
@@ -486,7 +510,7 @@ pub fn launch(a: &LaunchArgs) -> Result<ExitCode> {
                     }),
                     _ => None,
                 };
-                match spawn(&pr.plan, &m.path, &graph, pr.generation, resume, a.seed, a.lockstep) {
+                match spawn(&pr.plan, &opts, pr.generation, resume) {
                     Ok((child, last)) => {
                         pr.pid = child.id();
                         pr.child = Some(child);
@@ -504,6 +528,7 @@ pub fn launch(a: &LaunchArgs) -> Result<ExitCode> {
         // 4. End conditions.
         if let Some(s) = last_status {
             if s.phase == PHASE_DONE || s.phase == PHASE_ABORTED {
+                end_sample.get_or_insert((s.header.source_seq, s.header.source_stamp_ns));
                 end_reason = if s.phase == PHASE_DONE { "pattern done" } else { "run abandoned" };
                 finished = true;
             }
@@ -573,7 +598,10 @@ pub fn launch(a: &LaunchArgs) -> Result<ExitCode> {
         end_reason = "interrupted";
     }
     let stopped_cleanly = stop_all(&mut procs);
-    graph.cleanup_dead_nodes();
+    drop(_tick);
+    drop((ws, status_in, contact_in, truth_in, act_in, wrench_in, js_in, cmd_in));
+    drop(node);
+    graph.release();
 
     // Summary.
     let period = 1.0 / m.raw.run.rate_hz;
@@ -590,9 +618,9 @@ pub fn launch(a: &LaunchArgs) -> Result<ExitCode> {
         alignment_error_deg: acc.alignment.summary(),
         true_normal_force_n: acc.true_normal.summary(),
         coverage_pct: acc.coverage.percent(),
-        duration_s: truth.header.source_stamp_ns as f64 * 1e-9,
+        duration_s: end_sample.map_or(truth.header.source_stamp_ns, |e| e.1) as f64 * 1e-9,
         contact_duration_s: acc.force_z.count() as f64 * period,
-        steps: truth.header.source_seq + 1,
+        steps: end_sample.map_or(truth.header.source_seq, |e| e.0) + 1,
         joint_limit_hits: truth.limit_hits,
         max_joint_velocity_ratio: truth.max_velocity_ratio,
         rejected_inputs: rejected.0,

@@ -103,6 +103,10 @@ pub struct LaunchParams {
     pub backoff_ms: u64,
     #[serde(default)]
     pub components: std::collections::BTreeMap<String, ComponentParams>,
+    /// SCHED_FIFO priority (1–99) for the components, when the user is allowed to set it;
+    /// 0 = normal scheduling.
+    #[serde(default)]
+    pub realtime_priority: u8,
 }
 
 fn default_restart() -> Restart {
@@ -122,6 +126,7 @@ impl Default for LaunchParams {
             max_restarts: default_max_restarts(),
             backoff_ms: default_backoff(),
             components: Default::default(),
+            realtime_priority: 0,
         }
     }
 }

@@ -35,12 +35,13 @@ pub struct Qos {
     pub max_publishers: usize,
     /// Subscribers per service: the consumer, the launcher's monitor, a recorder, spares.
     pub max_subscribers: usize,
-    /// Samples a subscriber holds before the oldest is overwritten (1 kHz × 64 ms).
+    /// Samples a subscriber holds before the oldest is overwritten (1 kHz × 256 ms: room for a
+    /// monitor that is descheduled for a while).
     pub buffer: usize,
     pub max_nodes: usize,
 }
 
-pub const QOS: Qos = Qos { max_publishers: 4, max_subscribers: 8, buffer: 64, max_nodes: 24 };
+pub const QOS: Qos = Qos { max_publishers: 4, max_subscribers: 8, buffer: 256, max_nodes: 24 };
 
 /// Runtime errors, each naming the service or node concerned.
 #[derive(Debug, thiserror::Error)]
@@ -140,6 +141,19 @@ impl Graph {
             CallbackProgression::Continue
         });
         names
+    }
+
+    /// Removes the graph's last shared file (its node-management segment) once no node of the
+    /// graph is left; returns false, removing nothing, while some node is still alive. Call it
+    /// after dropping this process's own nodes.
+    pub fn release(&self) -> bool {
+        self.cleanup_dead_nodes();
+        if !self.alive_nodes().is_empty() {
+            return false;
+        }
+        // SAFETY: iceoryx2 requires that no other process uses this domain; the prefix is unique
+        // to this graph and no node of it is alive.
+        unsafe { iceoryx2::testing::remove_global_mgmt_segment::<Svc>(&self.config) }.is_ok()
     }
 
     /// A wait set that ends on SIGINT/SIGTERM.
@@ -255,6 +269,57 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Input<T> {
     }
 }
 
+/// A periodic timer on an absolute CLOCK_MONOTONIC schedule (a Linux timerfd), attachable to a
+/// [`WaitSet`] like a listener. The wait set's own timeouts and intervals have millisecond
+/// resolution; a sensor sampling at 1 kHz needs better.
+#[derive(Debug)]
+pub struct PeriodicTimer {
+    fd: iceoryx2_bb_posix::file_descriptor::FileDescriptor,
+}
+
+impl PeriodicTimer {
+    /// First expiry at `start_ns` (CLOCK_MONOTONIC), then every `period`.
+    pub fn new(start_ns: u64, period: Duration) -> Result<PeriodicTimer, RuntimeError> {
+        let err = |what: &str| RuntimeError::WaitSet(format!("timerfd {what}: {}", std::io::Error::last_os_error()));
+        // SAFETY: plain syscalls on a descriptor we own.
+        let raw = unsafe { libc::timerfd_create(libc::CLOCK_MONOTONIC, libc::TFD_NONBLOCK | libc::TFD_CLOEXEC) };
+        if raw < 0 {
+            return Err(err("create"));
+        }
+        let fd = iceoryx2_bb_posix::file_descriptor::FileDescriptor::new(raw).ok_or_else(|| err("wrap"))?;
+        let ts = |ns: u64| libc::timespec {
+            tv_sec: (ns / 1_000_000_000) as libc::time_t,
+            tv_nsec: (ns % 1_000_000_000) as libc::c_long,
+        };
+        let spec = libc::itimerspec { it_interval: ts(period.as_nanos() as u64), it_value: ts(start_ns.max(1)) };
+        // SAFETY: valid descriptor and itimerspec.
+        if unsafe { libc::timerfd_settime(raw, libc::TFD_TIMER_ABSTIME, &spec, std::ptr::null_mut()) } < 0 {
+            return Err(err("settime"));
+        }
+        Ok(PeriodicTimer { fd })
+    }
+
+    /// Expirations since the last call (more than 1: periods were overrun); 0 if none.
+    pub fn expirations(&self) -> u64 {
+        let mut n: u64 = 0;
+        // SAFETY: reading 8 bytes into a u64 we own from our non-blocking timerfd.
+        let r = unsafe { libc::read(self.fd.native_handle(), (&mut n as *mut u64).cast(), 8) };
+        if r == 8 {
+            n
+        } else {
+            0
+        }
+    }
+}
+
+impl iceoryx2_bb_posix::file_descriptor::FileDescriptorBased for PeriodicTimer {
+    fn file_descriptor(&self) -> &iceoryx2_bb_posix::file_descriptor::FileDescriptor {
+        &self.fd
+    }
+}
+
+impl iceoryx2_bb_posix::file_descriptor_set::SynchronousMultiplexing for PeriodicTimer {}
+
 /// CLOCK_MONOTONIC in nanoseconds (the clock of [`Header::origin_wall_ns`]); unlike std's
 /// opaque `Instant`, its values are comparable across processes.
 pub fn monotonic_ns() -> u64 {
@@ -308,6 +373,34 @@ mod tests {
         assert_eq!(inp.drain(|w| got.push(w.header.seq)).unwrap(), 3);
         assert_eq!(got, vec![0, 1, 2]);
         assert_eq!(oinp.drain(|_| {}).unwrap(), 0, "another graph's service of the same name is separate");
+        assert!(!g.release(), "a node is alive");
+        drop((out, inp, oinp, node, onode));
+        assert!(g.release() && other.release());
+        let leftovers = std::fs::read_dir("/dev/shm")
+            .map(|d| d.flatten().filter(|e| e.file_name().to_string_lossy().starts_with(g.prefix())).count())
+            .unwrap_or(0);
+        assert_eq!(leftovers, 0, "no shared-memory file of the graph is left");
+    }
+
+    #[test]
+    fn periodic_timer_wakes_a_waitset_on_schedule() {
+        let g = Graph::unique();
+        let t0 = monotonic_ns();
+        let timer = PeriodicTimer::new(t0 + 2_000_000, Duration::from_micros(500)).unwrap();
+        let ws = g.waitset().unwrap();
+        let guard = ws.attach_notification(&timer).unwrap();
+        let mut total = 0;
+        while total < 10 {
+            ws.wait_and_process_once(|id| {
+                if id.has_event_from(&guard) {
+                    total += timer.expirations();
+                }
+                CallbackProgression::Continue
+            })
+            .unwrap();
+        }
+        // Ten expirations of a 0.5 ms timer starting at +2 ms: at least 6.5 ms have passed.
+        assert!(monotonic_ns() - t0 >= 6_500_000);
     }
 
     #[test]

@@ -1,0 +1,245 @@
+//! `cabwipe launch` end to end: real process graphs over iceoryx2.
+mod common;
+use common::*;
+use serde_json::Value;
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+fn f(v: &Value, path: &[&str]) -> f64 {
+    let mut x = v;
+    for p in path {
+        x = &x[*p];
+    }
+    x.as_f64().unwrap_or_else(|| panic!("{path:?} missing in {v}"))
+}
+
+fn launch_json(args: &[&str]) -> (Value, std::process::Output) {
+    let mut all = vec!["launch"];
+    all.extend_from_slice(args);
+    all.extend_from_slice(&["--json", "--quiet"]);
+    let o = cabwipe(&all);
+    let v: Value = serde_json::from_str(&stdout(&o)).unwrap_or_else(|e| panic!("{e}: {}\n{}", stdout(&o), stderr(&o)));
+    (v, o)
+}
+
+/// Processes whose parent is `ppid` and whose command line contains `needle`.
+fn children(ppid: u32, needle: &str) -> Vec<u32> {
+    let mut out = Vec::new();
+    for e in std::fs::read_dir("/proc").unwrap().flatten() {
+        let Ok(pid) = e.file_name().to_string_lossy().parse::<u32>() else { continue };
+        let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).unwrap_or_default();
+        let ppid_of =
+            stat.rsplit(')').next().and_then(|r| r.split_whitespace().nth(1)).and_then(|p| p.parse::<u32>().ok());
+        let cmd = std::fs::read(format!("/proc/{pid}/cmdline")).unwrap_or_default();
+        let cmd = String::from_utf8_lossy(&cmd).replace('\0', " ");
+        if ppid_of == Some(ppid) && cmd.contains(needle) {
+            out.push(pid);
+        }
+    }
+    out
+}
+
+/// Live processes whose environment names this graph.
+fn graph_processes(prefix: &str) -> Vec<u32> {
+    let mut out = Vec::new();
+    for e in std::fs::read_dir("/proc").unwrap().flatten() {
+        let Ok(pid) = e.file_name().to_string_lossy().parse::<u32>() else { continue };
+        let env = std::fs::read(format!("/proc/{pid}/environ")).unwrap_or_default();
+        let state = std::fs::read_to_string(format!("/proc/{pid}/stat")).unwrap_or_default();
+        let zombie = state.rsplit(')').next().is_some_and(|r| r.trim_start().starts_with('Z'));
+        if !zombie && String::from_utf8_lossy(&env).contains(&format!("CABWIPE_GRAPH={prefix}")) {
+            out.push(pid);
+        }
+    }
+    out
+}
+
+fn graph_prefix_of(pid: u32) -> String {
+    let env = std::fs::read(format!("/proc/{pid}/environ")).unwrap();
+    String::from_utf8_lossy(&env).split('\0').find_map(|kv| kv.strip_prefix("CABWIPE_GRAPH=")).unwrap().to_string()
+}
+
+fn close(a: f64, b: f64, rel: f64, abs: f64) -> bool {
+    (a - b).abs() <= (rel * b.abs()).max(abs)
+}
+
+#[test]
+fn launched_graph_reproduces_the_single_process_run() {
+    let m = "launch/baxter_spiral.toml";
+    let (g, o) = launch_json(&[m, "--lockstep"]);
+    assert!(o.status.success(), "{g}\n{}", stderr(&o));
+    let s: Value = serde_json::from_str(&stdout(&cabwipe(&["sim", m, "--json", "--quiet"]))).unwrap();
+    assert_eq!(g["completed"], true);
+    for (k, abs) in
+        [("tracking_error_mm", 0.2), ("force_z_n", 0.1), ("alignment_error_deg", 0.1), ("true_normal_force_n", 0.1)]
+    {
+        for stat in ["mean", "std"] {
+            let (a, b) = (f(&g, &[k, stat]), f(&s, &[k, stat]));
+            assert!(close(a, b, 0.1, abs), "{k}.{stat}: graph {a} vs sim {b}");
+        }
+    }
+    assert!(close(f(&g, &["coverage_pct"]), f(&s, &["coverage_pct"]), 0.1, 0.5));
+    assert_eq!(g["components"].as_array().unwrap().len(), 7);
+    assert!(g["components"].as_array().unwrap().iter().all(|c| c["restarts"] == 0));
+    assert!(f(&g, &["latency_sample_to_bridge", "count"]) > 1000.0, "latency measured per command: {g}");
+    assert_eq!(g["stopped_cleanly"], true);
+}
+
+#[test]
+fn a_killed_stage_is_restarted_and_the_run_completes() {
+    for stage in ["ik_solver", "path_tracker", "frame_transform"] {
+        let child = Command::new(env!("CARGO_BIN_EXE_cabwipe"))
+            .args(["launch", "launch/baxter_spiral.toml", "--lockstep", "--json", "--quiet"])
+            .current_dir(root())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        // Wait until the stage runs and the pattern is under way, then SIGKILL it.
+        let t0 = Instant::now();
+        let pid = loop {
+            if let Some(p) = children(child.id(), &format!("component {stage}")).first() {
+                break *p;
+            }
+            assert!(t0.elapsed() < Duration::from_secs(20), "{stage} never started");
+            std::thread::sleep(Duration::from_millis(20));
+        };
+        std::thread::sleep(Duration::from_millis(900));
+        unsafe { libc::kill(pid as i32, libc::SIGKILL) };
+        let out = child.wait_with_output().unwrap();
+        let v: Value = serde_json::from_slice(&out.stdout)
+            .unwrap_or_else(|e| panic!("{e}: {}", String::from_utf8_lossy(&out.stderr)));
+        assert_eq!(v["completed"], true, "{stage}: {v}");
+        let c = v["components"].as_array().unwrap().iter().find(|c| c["name"] == stage).unwrap().clone();
+        assert_eq!(c["restarts"], 1, "{stage}: {v}");
+        // The pattern resumed where it was: the Table I bounds still hold.
+        assert!(f(&v, &["tracking_error_mm", "mean"]) < 2.44, "{stage}: {v}");
+        assert!((f(&v, &["force_z_n", "mean"]) + 10.0).abs() < 0.3, "{stage}: {v}");
+        assert!(f(&v, &["coverage_pct"]) > 95.0, "{stage}: {v}");
+    }
+}
+
+#[test]
+fn two_graphs_at_once_do_not_interfere() {
+    let spawn = |seed: &str| {
+        Command::new(env!("CARGO_BIN_EXE_cabwipe"))
+            .args(["launch", "launch/baxter_spiral.toml", "--lockstep", "--json", "--quiet", "--seed", seed])
+            .current_dir(root())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap()
+    };
+    let (a, b) = (spawn("3"), spawn("4"));
+    let (a, b) = (a.wait_with_output().unwrap(), b.wait_with_output().unwrap());
+    let va: Value = serde_json::from_slice(&a.stdout).unwrap();
+    let vb: Value = serde_json::from_slice(&b.stdout).unwrap();
+    assert_eq!(va["completed"], true, "{va}");
+    assert_eq!(vb["completed"], true, "{vb}");
+    // Each graph saw only its own samples: its cycle count is its own run's, and each reproduces
+    // the single-process run with its seed.
+    for (v, seed) in [(&va, "3"), (&vb, "4")] {
+        let s: Value = serde_json::from_str(&stdout(&cabwipe(&[
+            "sim",
+            "launch/baxter_spiral.toml",
+            "--json",
+            "--quiet",
+            "--seed",
+            seed,
+        ])))
+        .unwrap();
+        assert!(close(f(v, &["force_z_n", "std"]), f(&s, &["force_z_n", "std"]), 0.1, 0.1), "seed {seed}: {v}");
+        assert!(close(f(v, &["steps"]), f(&s, &["steps"]), 0.1, 10.0));
+    }
+}
+
+#[test]
+fn killing_the_launcher_leaves_no_process_behind() {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_cabwipe"))
+        .args(["launch", "launch/baxter_spiral.toml", "--quiet"])
+        .current_dir(root())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let t0 = Instant::now();
+    let sim = loop {
+        if let Some(p) = children(child.id(), "component sim").first() {
+            break *p;
+        }
+        assert!(t0.elapsed() < Duration::from_secs(20), "graph never started");
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let prefix = graph_prefix_of(sim);
+    assert_eq!(graph_processes(&prefix).len(), 7, "seven components running");
+    std::thread::sleep(Duration::from_millis(500));
+    child.kill().unwrap(); // SIGKILL: no chance to clean up
+    child.wait().unwrap();
+    let t0 = Instant::now();
+    while !graph_processes(&prefix).is_empty() {
+        assert!(t0.elapsed() < Duration::from_secs(10), "left behind: {:?}", graph_processes(&prefix));
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+#[test]
+fn invalid_graphs_are_rejected_before_anything_starts() {
+    let dir = scratch("bad-graph");
+    let good = example_manifest_text();
+    let cases = [
+        (
+            "no-producer",
+            format!("{good}\n[launch.components.sensor]\nenabled = false\n"),
+            vec!["wrench/raw", "frame_transform", "no producer"],
+        ),
+        (
+            "unknown-component",
+            format!("{good}\n[launch.components.vision]\nenabled = false\n"),
+            vec!["vision", "unknown component"],
+        ),
+        (
+            "missing-command",
+            format!("{good}\n[launch.components.admittance]\ncommand = [\"./no-such-exe\"]\n"),
+            vec!["no-such-exe", "launch.components.admittance.command"],
+        ),
+        ("bad-policy", format!("{good}\n[launch]\nrestart = \"sometimes\"\n"), vec!["sometimes"]),
+    ];
+    for (name, text, want) in cases {
+        let p = write(&dir, &format!("{name}.toml"), &text);
+        let t0 = Instant::now();
+        let o = cabwipe(&["launch", p.to_str().unwrap(), "--quiet"]);
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{name}: {e}");
+        assert!(e.contains(&format!("{name}.toml")), "{name}: {e}");
+        for w in want {
+            assert!(e.contains(w), "{name}: `{w}` missing from {e}");
+        }
+        let _ = t0;
+        // validate says the same, and graph too.
+        let o = cabwipe(&["validate", p.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(2), "{name}");
+    }
+    let o = cabwipe(&["validate", "launch/baxter_spiral.toml"]);
+    assert!(o.status.success() && stdout(&o).contains("7 components"), "{}", stdout(&o));
+    let o = cabwipe(&["graph", "launch/baxter_spiral.toml", "--dot"]);
+    let dot = stdout(&o);
+    assert!(
+        dot.contains("\"sensor\" -> \"frame_transform\"") && dot.contains("\"ik_solver\" -> \"actuator_bridge\""),
+        "{dot}"
+    );
+}
+
+#[test]
+fn real_time_run_reports_cycles_latency_and_stops_at_the_duration() {
+    let (v, o) = launch_json(&["launch/baxter_spiral.toml", "--duration", "2"]);
+    assert_eq!(o.status.code(), Some(1), "not completed in 2 s → exit code 1");
+    assert_eq!(v["end"], "duration reached");
+    assert_eq!(v["mode"], "realtime");
+    // About 2 s of simulated time at 100 Hz (not asserting the machine's speed, only that the
+    // plant ran in real time rather than as fast as possible).
+    let steps = f(&v, &["steps"]);
+    assert!(steps > 50.0 && steps < 400.0, "{v}");
+    assert!(v["missed_cycles"].is_u64());
+    assert!(f(&v, &["latency_sample_to_bridge", "count"]) > 0.0, "{v}");
+    assert_eq!(v["stopped_cleanly"], true);
+}
