@@ -389,13 +389,22 @@ fn actuator_bridge(
     let n = m.chain.dof();
     let mut robot_q = vec![0.0; n];
     let mut seq = 0u64;
-    let zero = JointVelocityCommand { count: n as u32, ..Default::default() };
+    let zero = JointVelocityCommand { count: n as u32, limited: COMMAND_WATCHDOG_STOP, ..Default::default() };
+    // The command input's deadline is the watchdog: silent for `watchdog_cycles` periods → stop.
+    let watchdog = periods(r.run.rate_hz, r.actuator_bridge.watchdog_cycles as f64);
+    let mut stopped_by_deadline = false;
     let result = serve(
         graph,
-        &[(robot_in.listener(), Some(periods(r.run.rate_hz, 5.0))), (cmd_in.listener(), None)],
+        &[(robot_in.listener(), Some(periods(r.run.rate_hz, 5.0))), (cmd_in.listener(), Some(watchdog))],
         None,
         |w| {
             match w {
+                Wake::Missed(1) => {
+                    if !stopped_by_deadline {
+                        robot_out.send(zero)?;
+                        stopped_by_deadline = true;
+                    }
+                }
                 Wake::Data(0) => {
                     let mut states = Vec::new();
                     robot_in.drain(|s| states.push(s))?;
@@ -410,6 +419,7 @@ fn actuator_bridge(
                     }
                 }
                 Wake::Data(1) => {
+                    stopped_by_deadline = false;
                     let mut cmds = Vec::new();
                     cmd_in.drain(|c| cmds.push(c))?;
                     for c in cmds {

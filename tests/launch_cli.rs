@@ -243,3 +243,41 @@ fn real_time_run_reports_cycles_latency_and_stops_at_the_duration() {
     assert!(f(&v, &["latency_sample_to_bridge", "count"]) > 0.0, "{v}");
     assert_eq!(v["stopped_cleanly"], true);
 }
+
+#[test]
+fn a_user_executable_can_stand_in_for_a_stage() {
+    // The manifest names an executable for the admittance stage — here cabwipe itself, run as a
+    // user's program would be: it only has to speak the same services.
+    let dir = scratch("custom-exe");
+    let exe = env!("CARGO_BIN_EXE_cabwipe");
+    let m = dir.join("m.toml");
+    let text = format!(
+        "{}\n[launch.components.admittance]\ncommand = [{exe:?}, \"component\", \"admittance\", \"--manifest\", {:?}]\n",
+        example_manifest_text(),
+        m.display().to_string()
+    );
+    std::fs::write(&m, text).unwrap();
+    let (v, o) = launch_json(&[m.to_str().unwrap(), "--lockstep"]);
+    assert!(o.status.success(), "{v}");
+    assert_eq!(v["completed"], true);
+}
+
+#[test]
+fn a_stage_that_keeps_crashing_stops_the_graph_with_its_error() {
+    let dir = scratch("crash-loop");
+    let m = dir.join("m.toml");
+    let text = format!(
+        "{}\n[launch]\nmax_restarts = 3\nbackoff_ms = 10\n[launch.components.admittance]\ncommand = [\"sh\", \"-c\", \"echo 'admittance: cannot open the F/T device' >&2; exit 3\"]\n",
+        example_manifest_text()
+    );
+    std::fs::write(&m, text).unwrap();
+    let (v, o) = launch_json(&[m.to_str().unwrap(), "--lockstep"]);
+    assert_eq!(o.status.code(), Some(1), "{v}");
+    assert_eq!(v["completed"], false);
+    let c = v["components"].as_array().unwrap().iter().find(|c| c["name"] == "admittance").unwrap().clone();
+    assert_eq!(c["restarts"], 3, "{v}");
+    assert_eq!(c["state"], "failed");
+    let e = stderr(&o);
+    assert!(e.contains("admittance") && e.contains("cannot open the F/T device"), "{e}");
+    assert_eq!(v["stopped_cleanly"], true);
+}
