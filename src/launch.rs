@@ -352,13 +352,13 @@ pub fn launch(a: &LaunchArgs) -> Result<ExitCode> {
     let graph = Graph::unique();
     let node = graph.node("launcher")?;
     // The monitor: the launcher's own subscribers (it is not in the data path).
-    let status_in = Input::<TrackingStatus>::open(&node, TRACKING_STATUS)?;
-    let contact_in = Input::<ContactState>::open(&node, CONTACT_STATE)?;
-    let truth_in = Input::<SimTruth>::open(&node, SIM_TRUTH)?;
-    let act_in = Input::<ActuatorStatus>::open(&node, ACTUATOR_STATUS)?;
-    let wrench_in = Input::<RawWrench>::open(&node, RAW_WRENCH)?;
-    let js_in = Input::<JointState>::open(&node, JOINT_STATE)?;
-    let cmd_in = Input::<JointVelocityCommand>::open(&node, JOINT_COMMAND)?;
+    let status_in = Input::<TrackingStatus>::open_polled(&node, TRACKING_STATUS)?;
+    let contact_in = Input::<ContactState>::open_polled(&node, CONTACT_STATE)?;
+    let truth_in = Input::<SimTruth>::open_polled(&node, SIM_TRUTH)?;
+    let act_in = Input::<ActuatorStatus>::open_polled(&node, ACTUATOR_STATUS)?;
+    let wrench_in = Input::<RawWrench>::open_polled(&node, RAW_WRENCH)?;
+    let js_in = Input::<JointState>::open_polled(&node, JOINT_STATE)?;
+    let cmd_in = Input::<JointVelocityCommand>::open_polled(&node, JOINT_COMMAND)?;
 
     let coverage = Coverage::new(
         tracker.pattern(),

@@ -230,7 +230,7 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Output<T> {
 pub struct Input<T: Debug + ZeroCopySend + Copy + 'static> {
     service: String,
     subscriber: Subscriber<Svc, T, ()>,
-    listener: Listener<Svc>,
+    listener: Option<Listener<Svc>>,
 }
 
 impl<T: Debug + ZeroCopySend + Copy + 'static> Input<T> {
@@ -238,7 +238,17 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Input<T> {
         let io = |reason: String| RuntimeError::Io { service: service.to_string(), reason };
         let subscriber = pubsub::<T>(node, service)?.subscriber_builder().create().map_err(|e| io(format!("{e:?}")))?;
         let listener = event_service(node, service)?.listener_builder().create().map_err(|e| io(format!("{e:?}")))?;
-        Ok(Input { service: service.to_string(), subscriber, listener })
+        Ok(Input { service: service.to_string(), subscriber, listener: Some(listener) })
+    }
+
+    /// An input without a wake-up listener, for a process that polls on its own schedule (the
+    /// launcher's monitor): publishers then have one listener fewer to notify per sample.
+    pub fn open_polled(node: &Node<Svc>, service: &str) -> Result<Self, RuntimeError> {
+        let subscriber = pubsub::<T>(node, service)?
+            .subscriber_builder()
+            .create()
+            .map_err(|e| RuntimeError::Io { service: service.to_string(), reason: format!("{e:?}") })?;
+        Ok(Input { service: service.to_string(), subscriber, listener: None })
     }
 
     pub fn service(&self) -> &str {
@@ -246,13 +256,18 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Input<T> {
     }
 
     /// The listener to attach to a wait set.
+    ///
+    /// # Panics
+    /// On an input opened with [`Input::open_polled`], which has none: a programming error.
     pub fn listener(&self) -> &Listener<Svc> {
-        &self.listener
+        self.listener.as_ref().expect("a polled input has no listener")
     }
 
     /// Consumes the pending wake-ups and hands every received sample, oldest first, to `f`.
     pub fn drain(&self, mut f: impl FnMut(T)) -> Result<usize, RuntimeError> {
-        let _ = self.listener.try_wait(|_| {});
+        if let Some(l) = &self.listener {
+            let _ = l.try_wait(|_| {});
+        }
         let mut n = 0;
         loop {
             match self.subscriber.receive() {
