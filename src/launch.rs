@@ -75,6 +75,16 @@ pub struct Planned {
 /// The checked graph: the enabled components, their wiring verified.
 pub fn plan(m: &Manifest) -> Result<Vec<Planned>> {
     let l = &m.raw.launch;
+    // SAFETY: sysconf has no preconditions.
+    let ncpu = unsafe { libc::sysconf(libc::_SC_NPROCESSORS_CONF) }.max(1) as usize;
+    if let Some(c) = l.cpus.iter().find(|c| **c >= ncpu) {
+        return Err(m.error("launch", "cpus", format!("CPU {c} does not exist")).into());
+    }
+    if l.realtime_priority > 99 {
+        return Err(m
+            .error("launch", "realtime_priority", format!("must be 0–99, got {}", l.realtime_priority))
+            .into());
+    }
     for name in l.components.keys() {
         if Stage::from_name(name).is_none() {
             let known: Vec<&str> = Stage::ALL.iter().map(|s| s.name()).collect();
@@ -239,6 +249,7 @@ struct SpawnOptions<'a> {
     seed: Option<u64>,
     lockstep: bool,
     rt_priority: i32,
+    cpus: Vec<usize>,
 }
 
 fn spawn(
@@ -273,6 +284,13 @@ fn spawn(
     cmd.env(cabwipe_runtime::GRAPH_ENV, graph.prefix()).env("CABWIPE_GENERATION", generation.to_string());
     cmd.stdin(Stdio::null()).stdout(Stdio::null()).stderr(Stdio::piped());
     let parent = std::process::id() as libc::pid_t;
+    // Built before fork: only the syscall runs in the child.
+    // SAFETY: cpu_set_t is plain data; CPU_ZERO/CPU_SET only write into it.
+    let mut cpuset: libc::cpu_set_t = unsafe { std::mem::zeroed() };
+    for &c in &o.cpus {
+        unsafe { libc::CPU_SET(c, &mut cpuset) };
+    }
+    let pin = !o.cpus.is_empty();
     // SAFETY: only async-signal-safe calls between fork and exec.
     unsafe {
         cmd.pre_exec(move || {
@@ -280,6 +298,9 @@ fn spawn(
             // the graph in order. Die with the launcher, however it dies.
             libc::setpgid(0, 0);
             libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
+            if pin {
+                libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &cpuset);
+            }
             if rt_priority > 0 {
                 // Real-time scheduling where the user may have it; without the privilege the
                 // component runs at normal priority (the summary's missed cycles tell).
@@ -387,6 +408,7 @@ pub fn launch(a: &LaunchArgs) -> Result<ExitCode> {
         seed: a.seed,
         lockstep: a.lockstep,
         rt_priority: m.raw.launch.realtime_priority as i32,
+        cpus: m.raw.launch.cpus.clone(),
     };
     // Everything but the plant first; the plant last, once the others are listening.
     for p in planned.iter().filter(|p| p.stage != Stage::Sim) {

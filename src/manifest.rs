@@ -107,6 +107,10 @@ pub struct LaunchParams {
     /// 0 = normal scheduling.
     #[serde(default)]
     pub realtime_priority: u8,
+    /// CPUs the components are pinned to (empty: no pinning). On small machines pinning the
+    /// whole chain to one core avoids cross-core wake-ups (BENCHMARKS.md).
+    #[serde(default)]
+    pub cpus: Vec<usize>,
 }
 
 fn default_restart() -> Restart {
@@ -127,6 +131,7 @@ impl Default for LaunchParams {
             backoff_ms: default_backoff(),
             components: Default::default(),
             realtime_priority: 0,
+            cpus: Vec::new(),
         }
     }
 }
