@@ -399,11 +399,9 @@ fn actuator_bridge(
         None,
         |w| {
             match w {
-                Wake::Missed(1) => {
-                    if !stopped_by_deadline {
-                        robot_out.send(zero)?;
-                        stopped_by_deadline = true;
-                    }
+                Wake::Missed(1) if !stopped_by_deadline => {
+                    robot_out.send(zero)?;
+                    stopped_by_deadline = true;
                 }
                 Wake::Data(0) => {
                     let mut states = Vec::new();

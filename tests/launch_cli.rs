@@ -203,6 +203,7 @@ fn invalid_graphs_are_rejected_before_anything_starts() {
             vec!["no-such-exe", "launch.components.admittance.command"],
         ),
         ("bad-policy", format!("{good}\n[launch]\nrestart = \"sometimes\"\n"), vec!["sometimes"]),
+        ("bad-cpu", format!("{good}\n[launch]\ncpus = [4096]\n"), vec!["launch.cpus", "4096"]),
     ];
     for (name, text, want) in cases {
         let p = write(&dir, &format!("{name}.toml"), &text);
