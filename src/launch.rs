@@ -242,6 +242,24 @@ struct Proc {
     failed_for_good: bool,
 }
 
+impl Proc {
+    /// Starts generation 0 of a component.
+    fn start(p: &Planned, opts: &SpawnOptions) -> Result<Proc> {
+        let (child, last_error) = spawn(p, opts, 0, None)?;
+        Ok(Proc {
+            plan: p.clone(),
+            pid: child.id(),
+            child: Some(child),
+            generation: 0,
+            restarts: 0,
+            state: "running",
+            last_error,
+            restart_at: None,
+            failed_for_good: false,
+        })
+    }
+}
+
 /// What every component of one launch is started with.
 struct SpawnOptions<'a> {
     manifest: &'a Path,
@@ -412,33 +430,11 @@ pub fn launch(a: &LaunchArgs) -> Result<ExitCode> {
     };
     // Everything but the plant first; the plant last, once the others are listening.
     for p in planned.iter().filter(|p| p.stage != Stage::Sim) {
-        let (child, last) = spawn(p, &opts, 0, None)?;
-        procs.push(Proc {
-            plan: p.clone(),
-            pid: child.id(),
-            child: Some(child),
-            generation: 0,
-            restarts: 0,
-            state: "running",
-            last_error: last,
-            restart_at: None,
-            failed_for_good: false,
-        });
+        procs.push(Proc::start(p, &opts)?);
     }
     wait_for_nodes(&graph, &procs, Duration::from_secs(10))?;
     if let Some(p) = planned.iter().find(|p| p.stage == Stage::Sim) {
-        let (child, last) = spawn(p, &opts, 0, None)?;
-        procs.push(Proc {
-            plan: p.clone(),
-            pid: child.id(),
-            child: Some(child),
-            generation: 0,
-            restarts: 0,
-            state: "running",
-            last_error: last,
-            restart_at: None,
-            failed_for_good: false,
-        });
+        procs.push(Proc::start(p, &opts)?);
     }
 
     let tty = std::io::stderr().is_terminal() && !a.quiet;
