@@ -87,7 +87,7 @@ fn launched_graph_reproduces_the_single_process_run() {
 
 #[test]
 fn a_killed_stage_is_restarted_and_the_run_completes() {
-    for stage in ["ik_solver", "path_tracker", "frame_transform"] {
+    for stage in ["sensor", "frame_transform", "admittance", "path_tracker", "ik_solver", "actuator_bridge"] {
         let child = Command::new(env!("CARGO_BIN_EXE_cabwipe"))
             .args(["launch", "launch/baxter_spiral.toml", "--lockstep", "--json", "--quiet"])
             .current_dir(root())

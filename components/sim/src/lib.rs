@@ -80,6 +80,14 @@ pub struct SimParams {
     pub tool_mass: Option<f64>,
     #[serde(default = "default_gravity")]
     pub gravity: [f64; 3],
+    /// The robot controller's own watchdog, as industrial arms have: with no new set-point for
+    /// this long (s), the servos are commanded to zero velocity.
+    #[serde(default = "default_command_timeout")]
+    pub command_timeout_s: f64,
+}
+
+fn default_command_timeout() -> f64 {
+    0.1
 }
 
 fn default_physics_rate() -> f64 {
@@ -106,6 +114,7 @@ impl SimParams {
             return Err(("physics_rate_hz", format!("must be at least 1000 Hz, got {}", self.physics_rate_hz)));
         }
         pos("servo_time_constant", self.servo_time_constant)?;
+        pos("command_timeout_s", self.command_timeout_s)?;
         let p = &self.pad;
         pos("pad.radius", p.radius)?;
         pos("pad.thickness", p.thickness)?;
@@ -158,6 +167,8 @@ pub struct Truth {
     pub limit_hits: u64,
     /// Largest |q̇| / limit seen (1.0 = at the limit).
     pub max_velocity_ratio: f64,
+    /// Times the robot's own watchdog stopped the servos for want of set-points.
+    pub robot_watchdog_stops: u64,
 }
 
 impl Truth {
@@ -192,6 +203,8 @@ pub struct Plant {
     dt_ns: u64,
     dt: f64,
     servo_alpha: f64,
+    command_timeout_ns: u64,
+    last_command_ns: u64,
     wrench_f: [f64; 6],
     truth: Truth,
     seq: u64,
@@ -246,6 +259,8 @@ impl Plant {
             dt_ns,
             dt,
             servo_alpha: 1.0 - (-dt / p.servo_time_constant).exp(),
+            command_timeout_ns: (p.command_timeout_s * 1e9) as u64,
+            last_command_ns: 0,
             wrench_f: [0.0; 6],
             truth: Truth::default(),
             seq: 0,
@@ -280,6 +295,7 @@ impl Plant {
 
     /// New servo set-points (chain order); missing or non-finite entries stop that joint.
     pub fn set_command(&mut self, v: &[f64]) {
+        self.last_command_ns = self.t_ns;
         for (i, c) in self.qdot_cmd.iter_mut().enumerate() {
             *c = v.get(i).copied().filter(|x| x.is_finite()).unwrap_or(0.0);
         }
@@ -293,6 +309,12 @@ impl Plant {
     }
 
     fn physics_step(&mut self) {
+        if self.t_ns.saturating_sub(self.last_command_ns) > self.command_timeout_ns
+            && self.qdot_cmd.iter().any(|v| *v != 0.0)
+        {
+            self.qdot_cmd.iter_mut().for_each(|v| *v = 0.0);
+            self.truth.robot_watchdog_stops += 1;
+        }
         for i in 0..self.q.len() {
             let l = self.limits[i];
             self.qdot[i] += (self.qdot_cmd[i] - self.qdot[i]) * self.servo_alpha;

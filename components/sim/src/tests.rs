@@ -33,6 +33,8 @@ fn params(pad: PadParams) -> SimParams {
         pad,
         tool_mass: None,
         gravity: [0.0, 0.0, -9.81],
+        // Long enough for the tests that hold one set-point for seconds.
+        command_timeout_s: 10.0,
     }
 }
 
@@ -140,4 +142,20 @@ fn tool_weight_appears_in_the_sensor_frame() {
     for i in 0..6 {
         assert!((w[i] - expect[i]).abs() < 1e-9, "{w:?}");
     }
+}
+
+#[test]
+fn the_robot_stops_itself_when_set_points_stop_coming() {
+    let mut sp = params(pad());
+    sp.command_timeout_s = 0.1;
+    let mut p = Plant::new(chain_at(down_pose(0.5, 0.0)), &tool(), &sp, &[0.0]).unwrap();
+    p.set_command(&[0.2]);
+    p.advance_to(90_000_000);
+    assert!(p.joint_state().velocity[0] > 0.15, "still moving before the timeout");
+    p.advance_to(400_000_000);
+    assert!(p.joint_state().velocity[0].abs() < 1e-3, "stopped after the timeout");
+    assert_eq!(p.truth().robot_watchdog_stops, 1);
+    let q = p.q()[0];
+    p.advance_to(600_000_000);
+    assert!((p.q()[0] - q).abs() < 1e-4, "and stays stopped");
 }
