@@ -13,7 +13,7 @@ use anyhow::{bail, Result};
 use cabwipe_interfaces::services::*;
 use cabwipe_interfaces::*;
 use cabwipe_path_tracker::PathTracker;
-use cabwipe_runtime::{monotonic_ns, CallbackProgression, Graph, Input};
+use cabwipe_runtime::{CallbackProgression, Graph, Input};
 use nalgebra::Point3;
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -765,12 +765,18 @@ fn print_summary(v: &serde_json::Value, m: &Metrics) {
         v["missed_cycles_pct"].as_f64().unwrap_or(0.0)
     );
     let l = &v["latency_sample_to_bridge"];
-    println!("  latency sample→bridge p50 {} µs, p99 {} µs, max {} µs", l["p50_us"], l["p99_us"], l["max_us"]);
+    let us = |k: &str| l[k].as_f64().map_or("–".to_string(), |v| format!("{v:.0}"));
+    println!(
+        "  latency sample→bridge p50 {} µs, p99 {} µs, p99.9 {} µs, max {} µs",
+        us("p50_us"),
+        us("p99_us"),
+        us("p999_us"),
+        us("max_us")
+    );
     if let Some(cs) = v["components"].as_array() {
         let r: Vec<String> =
             cs.iter().map(|c| format!("{} {}", c["name"].as_str().unwrap_or(""), c["restarts"])).collect();
         println!("  restarts             {}", r.join(", "));
     }
     let _ = std::io::stdout().flush();
-    let _ = monotonic_ns();
 }

@@ -207,7 +207,6 @@ fn invalid_graphs_are_rejected_before_anything_starts() {
     ];
     for (name, text, want) in cases {
         let p = write(&dir, &format!("{name}.toml"), &text);
-        let t0 = Instant::now();
         let o = cabwipe(&["launch", p.to_str().unwrap(), "--quiet"]);
         let e = stderr(&o);
         assert_eq!(o.status.code(), Some(2), "{name}: {e}");
@@ -215,7 +214,6 @@ fn invalid_graphs_are_rejected_before_anything_starts() {
         for w in want {
             assert!(e.contains(w), "{name}: `{w}` missing from {e}");
         }
-        let _ = t0;
         // validate says the same, and graph too.
         let o = cabwipe(&["validate", p.to_str().unwrap()]);
         assert_eq!(o.status.code(), Some(2), "{name}");
