@@ -176,6 +176,26 @@ fn serve(
     }
 }
 
+/// The loop of a stage with one input: every sample, oldest first, goes to `f`. The input's
+/// deadline (5 periods) only marks silence; the stage itself has nothing to publish then.
+fn one_input<T: std::fmt::Debug + iceoryx2::prelude::ZeroCopySend + Copy + 'static>(
+    graph: &Graph,
+    input: &Input<T>,
+    rate: f64,
+    mut f: impl FnMut(T) -> Result<()>,
+) -> Result<()> {
+    serve(graph, &[(input.listener(), Some(periods(rate, 5.0)))], None, |w| {
+        if w == Wake::Data(0) {
+            let mut samples = Vec::new();
+            input.drain(|x| samples.push(x))?;
+            for x in samples {
+                f(x)?;
+            }
+        }
+        Ok(true)
+    })
+}
+
 /// `key=value,...` resume state.
 fn resume_value(resume: &Option<String>, key: &str) -> Option<String> {
     resume.as_ref()?.split(',').find_map(|kv| kv.split_once('=').filter(|(k, _)| *k == key).map(|(_, v)| v.to_string()))
@@ -201,18 +221,12 @@ fn run_stage(a: &ComponentArgs, m: &Manifest, graph: &Graph) -> Result<ExitCode>
             // A restarted sensor draws fresh noise rather than replaying its predecessor's.
             let seed = a.seed.unwrap_or(r.run.seed).wrapping_add(a.generation as u64 * 0x9e37_79b9);
             let mut s = SimSensor::new(&r.sensor, seed, a.generation);
-            serve(graph, &[(input.listener(), Some(periods(rate, 5.0)))], None, |w| {
-                if w == Wake::Data(0) {
-                    let mut samples = Vec::new();
-                    input.drain(|t| samples.push((t, monotonic_ns())))?;
-                    for (t, acquired) in samples {
-                        // Rejected samples are counted by the filter and never published.
-                        if let Ok(w) = s.step(&t, acquired) {
-                            out.send(w)?;
-                        }
-                    }
+            one_input(graph, &input, rate, |t| {
+                // Rejected samples are counted by the filter and never published.
+                if let Ok(w) = s.step(&t, monotonic_ns()) {
+                    out.send(w)?;
                 }
-                Ok(true)
+                Ok(())
             })?;
         }
         Stage::FrameTransform => {
@@ -272,17 +286,11 @@ fn run_stage(a: &ComponentArgs, m: &Manifest, graph: &Graph) -> Result<ExitCode>
             let input = Input::<ContactState>::open(&node, CONTACT_STATE)?;
             let out = Output::<ForceTwist>::open(&node, FORCE_TWIST)?;
             let mut st = Admittance::new(&r.admittance, a.generation);
-            serve(graph, &[(input.listener(), Some(periods(rate, 5.0)))], None, |w| {
-                if w == Wake::Data(0) {
-                    let mut cs = Vec::new();
-                    input.drain(|c| cs.push(c))?;
-                    for c in cs {
-                        if let Some(o) = st.step(&c) {
-                            out.send(o)?;
-                        }
-                    }
+            one_input(graph, &input, rate, |c| {
+                if let Some(o) = st.step(&c) {
+                    out.send(o)?;
                 }
-                Ok(true)
+                Ok(())
             })?;
         }
         Stage::PathTracker => {
@@ -299,18 +307,12 @@ fn run_stage(a: &ComponentArgs, m: &Manifest, graph: &Graph) -> Result<ExitCode>
                 };
                 st.resume(phase.parse().context("--resume phase")?, num("theta")?, num("fault")? as u32);
             }
-            serve(graph, &[(input.listener(), Some(periods(rate, 5.0)))], None, |w| {
-                if w == Wake::Data(0) {
-                    let mut cs = Vec::new();
-                    input.drain(|c| cs.push(c))?;
-                    for c in cs {
-                        if let Some((m, s)) = st.step(&c) {
-                            motion.send(m)?;
-                            status.send(s)?;
-                        }
-                    }
+            one_input(graph, &input, rate, |c| {
+                if let Some((m, st_msg)) = st.step(&c) {
+                    motion.send(m)?;
+                    status.send(st_msg)?;
                 }
-                Ok(true)
+                Ok(())
             })?;
         }
         Stage::IkSolver => {
