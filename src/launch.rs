@@ -417,6 +417,7 @@ pub fn launch(a: &LaunchArgs) -> Result<ExitCode> {
     let mut counts: BTreeMap<&'static str, u64> = BTreeMap::new();
     let mut last_counts: BTreeMap<&'static str, u64> = BTreeMap::new();
     let mut rejected = (0u64, 0u64);
+    let mut pauses = 0u64;
 
     let mut procs: Vec<Proc> = Vec::new();
     let start = Instant::now();
@@ -451,6 +452,9 @@ pub fn launch(a: &LaunchArgs) -> Result<ExitCode> {
     let result = ws.wait_and_process(|_| {
         // 1. Drain the monitor's inputs.
         let _ = status_in.drain(|s| {
+            if s.phase == PHASE_PAUSED && last_status.is_some_and(|l| l.phase != PHASE_PAUSED) {
+                pauses += 1;
+            }
             last_status = Some(s);
             statuses.insert(s.header.source_seq, s);
         });
@@ -643,6 +647,7 @@ pub fn launch(a: &LaunchArgs) -> Result<ExitCode> {
         max_joint_velocity_ratio: truth.max_velocity_ratio,
         rejected_inputs: rejected.0,
         limited_commands: 0,
+        force_limit_pauses: pauses,
     };
     let comps: Vec<ComponentSummary> = procs
         .iter()

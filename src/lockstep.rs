@@ -167,6 +167,7 @@ impl Lockstep {
                 + self.ik.rejected
                 + self.bridge.rejected,
             limited_commands: m.limited_commands,
+            force_limit_pauses: self.tracker.pauses,
         }
     }
 }

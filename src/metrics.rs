@@ -227,6 +227,8 @@ pub struct Metrics {
     pub max_joint_velocity_ratio: f64,
     pub rejected_inputs: u64,
     pub limited_commands: u64,
+    /// Times the force limit paused the pattern.
+    pub force_limit_pauses: u64,
 }
 
 #[cfg(test)]

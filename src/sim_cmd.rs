@@ -156,4 +156,5 @@ fn print_table(m: &Manifest, seed: u64, s: &Metrics) {
         "    rejected inputs        {:>7}   commands limited by the solver: {}",
         s.rejected_inputs, s.limited_commands
     );
+    println!("    force-limit pauses     {:>7}", s.force_limit_pauses);
 }

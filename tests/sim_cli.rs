@@ -114,6 +114,24 @@ fn a_pad_too_small_to_align_is_abandoned_safely() {
 }
 
 #[test]
+fn a_tight_force_limit_pauses_the_pattern_which_still_completes() {
+    // 11 N against a 10 N set-point with 0.35 N of noise: the limit is crossed now and then; each
+    // time the tool backs off, then wiping carries on from where it was.
+    let text = std::fs::read_to_string(root().join("launch/baxter_spiral.toml"))
+        .unwrap()
+        .replace("contact_force = -3.0", "contact_force = -3.0\nmax_force = 11.0\nresume_force = 9.5")
+        .replace(
+            "\"../robots/baxter.urdf\"",
+            &format!("{:?}", root().join("robots/baxter.urdf").display().to_string()),
+        );
+    let p = write(&scratch("force-limit"), "m.toml", &text);
+    let (v, o) = sim_json(p.to_str().unwrap(), &[]);
+    assert!(o.status.success(), "{v}");
+    assert!(f(&v, &["force_limit_pauses"]) > 0.0, "{v}");
+    assert!(f(&v, &["coverage_pct"]) >= 95.0, "{v}");
+}
+
+#[test]
 fn human_output_shows_the_table_i_row_beside_the_paper() {
     let o = cabwipe(&["sim", "launch/baxter_spiral.toml", "--quiet"]);
     let s = stdout(&o);

@@ -14,13 +14,16 @@
 //! Ω = diag(1, 1, 0, 0, 0, 1) — the normal force and the tilt are force-controlled. Before that,
 //! the tool moves over the pattern's start (parallel to P), then the approach advances along the tool axis at a set speed (all axes motion-controlled) until the
 //! normal force crosses a threshold, as in the paper; after the pattern, the tool retracts along
-//! its axis and stops.
+//! its axis and stops. A pressing force above `max_force` pauses the pattern (phase `paused`): the
+//! tool backs off along its axis until the force is at or below `resume_force`, then wiping goes on
+//! from the same θ̂.
 
 pub mod pattern;
 
 use cabwipe_interfaces::{
     ContactState, Header, MotionTwist, TrackingStatus, CONTACT_FLAG_TARED, FAULT_CONTACT_LOST, FAULT_NO_SURFACE,
-    FAULT_TILT, FAULT_TRACKING_ERROR, PHASE_ABORTED, PHASE_APPROACH, PHASE_DONE, PHASE_RETRACT, PHASE_WIPING,
+    FAULT_TILT, FAULT_TRACKING_ERROR, PHASE_ABORTED, PHASE_APPROACH, PHASE_DONE, PHASE_PAUSED, PHASE_RETRACT,
+    PHASE_WIPING,
 };
 use nalgebra::{Matrix2, Quaternion, UnitQuaternion, Vector2, Vector3};
 use pattern::{Pattern, PatternParams};
@@ -82,6 +85,13 @@ pub struct PathTrackerParams {
     /// 0 restores the paper's behaviour.
     #[serde(default = "one")]
     pub heading_gain: f64,
+    /// Safety: a pressing force above this (N, magnitude of f_z) pauses the pattern and backs the
+    /// tool off along its axis...
+    #[serde(default = "default_max_force")]
+    pub max_force: f64,
+    /// ... until the force is at or below this again (N); then wiping resumes where it was.
+    #[serde(default = "default_resume_force")]
+    pub resume_force: f64,
     /// Safety: the run is abandoned (retract, then stop in phase `aborted`) when the tracking
     /// error exceeds this (m)...
     #[serde(default = "default_max_tracking_error")]
@@ -124,6 +134,12 @@ fn default_retract_speed() -> f64 {
 fn default_retract_distance() -> f64 {
     0.03
 }
+fn default_max_force() -> f64 {
+    30.0
+}
+fn default_resume_force() -> f64 {
+    15.0
+}
 fn default_max_tracking_error() -> f64 {
     0.03
 }
@@ -154,6 +170,14 @@ impl PathTrackerParams {
         pos("approach_max_travel", self.approach_max_travel)?;
         pos("end_tolerance", self.end_tolerance)?;
         pos("max_tracking_error", self.max_tracking_error)?;
+        pos("max_force", self.max_force)?;
+        pos("resume_force", self.resume_force)?;
+        if self.resume_force >= self.max_force {
+            return Err(("resume_force", format!("must be below max_force ({})", self.max_force)));
+        }
+        if self.max_force <= -self.contact_force {
+            return Err(("max_force", format!("must be above the contact force ({})", -self.contact_force)));
+        }
         pos("contact_loss_timeout_s", self.contact_loss_timeout_s)?;
         if !(self.max_tilt_deg > 0.0 && self.max_tilt_deg <= 180.0) {
             return Err(("max_tilt_deg", format!("must be in (0, 180], got {}", self.max_tilt_deg)));
@@ -272,6 +296,8 @@ pub struct PathTracker {
     last_contact_ns: u64,
     fault: u32,
     resumed: bool,
+    /// Times the force limit paused the pattern.
+    pub pauses: u64,
     seq: u64,
     generation: u32,
     /// Inputs rejected (non-finite values).
@@ -304,6 +330,7 @@ impl PathTracker {
             last_contact_ns: 0,
             fault: 0,
             resumed: false,
+            pauses: 0,
             seq: 0,
             generation,
             rejected: 0,
@@ -429,6 +456,16 @@ impl PathTracker {
             }
             // Not yet tared: hold still while the sensor bias is estimated.
         }
+        if self.phase == PHASE_PAUSED {
+            // Force limit: back off along the tool axis until the force is back in range, then
+            // carry on wiping from the same θ̂.
+            if -fz <= self.p.resume_force {
+                self.phase = PHASE_WIPING;
+            } else {
+                twist = [0.0, 0.0, -self.p.retract_speed, 0.0, 0.0, 0.0];
+                self.last_contact_ns = now;
+            }
+        }
         if self.phase == PHASE_WIPING {
             self.theta = self.pattern.closest_local(&x, self.theta, self.window, self.window);
             let (p_hat, tangent) = self.pattern.eval(self.theta);
@@ -437,7 +474,11 @@ impl PathTracker {
                 self.last_contact_ns = now;
             }
             let tilt = self.approach_axis.map_or(0.0, |a| a.dot(&axis).clamp(-1.0, 1.0).acos().to_degrees());
-            if (x - p_hat).norm() > self.p.max_tracking_error {
+            if -fz > self.p.max_force {
+                self.phase = PHASE_PAUSED;
+                self.pauses += 1;
+                twist = [0.0, 0.0, -self.p.retract_speed, 0.0, 0.0, 0.0];
+            } else if (x - p_hat).norm() > self.p.max_tracking_error {
                 self.abort(FAULT_TRACKING_ERROR);
             } else if now.saturating_sub(self.last_contact_ns) as f64 * 1e-9 > self.p.contact_loss_timeout_s {
                 self.abort(FAULT_CONTACT_LOST);

@@ -1,6 +1,6 @@
 use super::pattern::*;
 use super::*;
-use cabwipe_interfaces::{FAULT_CONTACT_LOST, FAULT_NO_SURFACE, FAULT_TILT, FAULT_TRACKING_ERROR};
+use cabwipe_interfaces::{FAULT_CONTACT_LOST, FAULT_NO_SURFACE, FAULT_TILT, FAULT_TRACKING_ERROR, PHASE_PAUSED};
 use std::f64::consts::PI;
 
 fn raster(w: f64, h: f64, d: f64) -> PatternParams {
@@ -121,6 +121,8 @@ fn params(pattern: PatternParams) -> PathTrackerParams {
         search_window: None,
         heading_gain: 1.0,
         max_tracking_error: 0.03,
+        max_force: 30.0,
+        resume_force: 15.0,
         contact_loss_timeout_s: 1.0,
         max_tilt_deg: 80.0,
         end_tolerance: 1e-3,
@@ -300,4 +302,27 @@ fn resume_continues_from_the_previous_theta() {
     assert_eq!(m.phase, PHASE_WIPING);
     assert!((s.theta_hat - 0.05).abs() < 1e-6, "{}", s.theta_hat);
     assert!((m.twist[0] - 0.02).abs() < 1e-9, "{:?}", m.twist);
+}
+
+#[test]
+fn force_over_the_limit_pauses_backs_off_and_resumes() {
+    let mut t = PathTracker::new(&params(raster(0.2, 0.06, 0.03)), 0).unwrap();
+    let p0 = t.pattern().point(0.0);
+    t.step(&contact_at([p0.x, p0.y, 0.0], down(), -10.0, 0)).unwrap();
+    let (m, s) = t.step(&contact_at([p0.x + 0.001, p0.y, 0.0], down(), -35.0, 10_000_000)).unwrap();
+    assert_eq!(m.phase, PHASE_PAUSED);
+    assert_eq!(m.twist, [0.0, 0.0, -0.02, 0.0, 0.0, 0.0], "backs off along the tool axis");
+    assert_eq!(m.selection, [1.0; 6], "no force control while backing off");
+    let theta = s.theta_hat;
+    // Still too hard (20 N > resume 15 N): keep backing off, for longer than the contact timeout.
+    let (m, _) = t.step(&contact_at([p0.x + 0.001, p0.y, 0.0], down(), -20.0, 2_000_000_000)).unwrap();
+    assert_eq!(m.phase, PHASE_PAUSED);
+    // Back in range: wiping resumes where it was, with no fault.
+    let (m, s) = t.step(&contact_at([p0.x + 0.001, p0.y, 0.0], down(), -12.0, 2_010_000_000)).unwrap();
+    assert_eq!((m.phase, s.fault), (PHASE_WIPING, 0));
+    assert!((s.theta_hat - theta).abs() < 1e-9);
+    assert_eq!(t.pauses, 1);
+    let mut bad = params(raster(0.2, 0.06, 0.03));
+    bad.resume_force = 40.0;
+    assert_eq!(bad.validate().unwrap_err().0, "resume_force");
 }
