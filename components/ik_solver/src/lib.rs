@@ -19,6 +19,7 @@
 use cabwipe_interfaces::{ForceTwist, Header, JointState, JointVelocityCommand, MotionTwist, MAX_JOINTS};
 use cabwipe_kinematics::tool::ToolParams;
 use cabwipe_kinematics::{Chain, ChainWorkspace};
+use cabwipe_params::non_negative;
 use nalgebra::{DVector, Isometry3, Matrix6, Matrix6xX, Vector3, Vector6};
 use serde::Deserialize;
 
@@ -89,17 +90,10 @@ impl Default for IkParams {
 
 impl IkParams {
     pub fn validate(&self) -> Result<(), (&'static str, String)> {
-        let nonneg = |name: &'static str, v: f64| {
-            if v >= 0.0 && v.is_finite() {
-                Ok(())
-            } else {
-                Err((name, format!("must be zero or positive, got {v}")))
-            }
-        };
-        nonneg("damping", self.damping)?;
-        nonneg("posture_gain", self.posture_gain)?;
-        nonneg("limit_margin", self.limit_margin)?;
-        nonneg("limit_zone", self.limit_zone)?;
+        non_negative("damping", self.damping)?;
+        non_negative("posture_gain", self.posture_gain)?;
+        non_negative("limit_margin", self.limit_margin)?;
+        non_negative("limit_zone", self.limit_zone)?;
         if !(self.singular_threshold > 0.0 && self.singular_threshold.is_finite()) {
             return Err(("singular_threshold", "must be positive".into()));
         }

@@ -25,6 +25,7 @@ use cabwipe_interfaces::{
     FAULT_TILT, FAULT_TRACKING_ERROR, PHASE_ABORTED, PHASE_APPROACH, PHASE_DONE, PHASE_PAUSED, PHASE_RETRACT,
     PHASE_WIPING,
 };
+use cabwipe_params::positive;
 use nalgebra::{Matrix2, Quaternion, UnitQuaternion, Vector2, Vector3};
 use pattern::{Pattern, PatternParams};
 use serde::Deserialize;
@@ -155,30 +156,23 @@ fn default_end_tolerance() -> f64 {
 
 impl PathTrackerParams {
     pub fn validate(&self) -> Result<(), (&'static str, String)> {
-        let pos = |name: &'static str, v: f64| {
-            if v > 0.0 && v.is_finite() {
-                Ok(())
-            } else {
-                Err((name, format!("must be positive, got {v}")))
-            }
-        };
-        pos("cv", self.cv)?;
-        pos("approach_speed", self.approach_speed)?;
-        pos("transfer_speed", self.transfer_speed)?;
-        pos("start_tolerance", self.start_tolerance)?;
-        pos("retract_speed", self.retract_speed)?;
-        pos("approach_max_travel", self.approach_max_travel)?;
-        pos("end_tolerance", self.end_tolerance)?;
-        pos("max_tracking_error", self.max_tracking_error)?;
-        pos("max_force", self.max_force)?;
-        pos("resume_force", self.resume_force)?;
+        positive("cv", self.cv)?;
+        positive("approach_speed", self.approach_speed)?;
+        positive("transfer_speed", self.transfer_speed)?;
+        positive("start_tolerance", self.start_tolerance)?;
+        positive("retract_speed", self.retract_speed)?;
+        positive("approach_max_travel", self.approach_max_travel)?;
+        positive("end_tolerance", self.end_tolerance)?;
+        positive("max_tracking_error", self.max_tracking_error)?;
+        positive("max_force", self.max_force)?;
+        positive("resume_force", self.resume_force)?;
         if self.resume_force >= self.max_force {
             return Err(("resume_force", format!("must be below max_force ({})", self.max_force)));
         }
         if self.max_force <= -self.contact_force {
             return Err(("max_force", format!("must be above the contact force ({})", -self.contact_force)));
         }
-        pos("contact_loss_timeout_s", self.contact_loss_timeout_s)?;
+        positive("contact_loss_timeout_s", self.contact_loss_timeout_s)?;
         if !(self.max_tilt_deg > 0.0 && self.max_tilt_deg <= 180.0) {
             return Err(("max_tilt_deg", format!("must be in (0, 180], got {}", self.max_tilt_deg)));
         }
@@ -198,7 +192,7 @@ impl PathTrackerParams {
             return Err(("contact_force", format!("must be negative (a pressing force), got {}", self.contact_force)));
         }
         if let Some(w) = self.search_window {
-            pos("search_window", w)?;
+            positive("search_window", w)?;
         }
         self.pattern.validate().map_err(|(f, why)| (pattern_field(f), why))?;
         Plane::new(&self.plane).map_err(|e| ("plane", e))?;

@@ -1,6 +1,7 @@
 //! Planar patterns p(θ) in the plane P, parametrised by arc length θ ∈ [0, L] so that
 //! |dp/dθ| = 1 everywhere (the paper's requirement for eq. 10).
 
+use cabwipe_params::positive;
 use nalgebra::Vector2;
 use serde::Deserialize;
 use std::f64::consts::PI;
@@ -27,17 +28,10 @@ pub enum PatternParams {
 
 impl PatternParams {
     pub fn validate(&self) -> Result<(), (&'static str, String)> {
-        let pos = |name: &'static str, v: f64| {
-            if v > 0.0 && v.is_finite() {
-                Ok(())
-            } else {
-                Err((name, format!("must be positive, got {v}")))
-            }
-        };
         match self {
             PatternParams::Spiral { pitch, outer_radius, inner_radius } => {
-                pos("pitch", *pitch)?;
-                pos("outer_radius", *outer_radius)?;
+                positive("pitch", *pitch)?;
+                positive("outer_radius", *outer_radius)?;
                 if let Some(r) = inner_radius {
                     if !(*r >= 0.0 && r < outer_radius) {
                         return Err(("inner_radius", format!("must be in [0, outer_radius), got {r}")));
@@ -45,9 +39,9 @@ impl PatternParams {
                 }
             }
             PatternParams::Raster { width, height, spacing } => {
-                pos("width", *width)?;
-                pos("height", *height)?;
-                pos("spacing", *spacing)?;
+                positive("width", *width)?;
+                positive("height", *height)?;
+                positive("spacing", *spacing)?;
                 if spacing > height {
                     return Err(("spacing", format!("{spacing} is larger than height {height}: only one line")));
                 }

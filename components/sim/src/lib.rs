@@ -19,6 +19,7 @@ pub mod surface;
 use cabwipe_interfaces::{Header, JointState, RawWrench, MAX_JOINTS};
 use cabwipe_kinematics::tool::ToolParams;
 use cabwipe_kinematics::{Chain, ChainWorkspace, JointLimits};
+use cabwipe_params::positive;
 use nalgebra::{Isometry3, Point3, Vector3};
 use serde::Deserialize;
 use surface::{Surface, SurfaceParams};
@@ -102,24 +103,17 @@ fn default_gravity() -> [f64; 3] {
 
 impl SimParams {
     pub fn validate(&self) -> Result<(), (&'static str, String)> {
-        let pos = |name: &'static str, v: f64| {
-            if v > 0.0 && v.is_finite() {
-                Ok(())
-            } else {
-                Err((name, format!("must be positive, got {v}")))
-            }
-        };
-        pos("physics_rate_hz", self.physics_rate_hz)?;
+        positive("physics_rate_hz", self.physics_rate_hz)?;
         if self.physics_rate_hz < 1000.0 {
             return Err(("physics_rate_hz", format!("must be at least 1000 Hz, got {}", self.physics_rate_hz)));
         }
-        pos("servo_time_constant", self.servo_time_constant)?;
-        pos("command_timeout_s", self.command_timeout_s)?;
+        positive("servo_time_constant", self.servo_time_constant)?;
+        positive("command_timeout_s", self.command_timeout_s)?;
         let p = &self.pad;
-        pos("pad.radius", p.radius)?;
-        pos("pad.thickness", p.thickness)?;
-        pos("pad.stiffness", p.stiffness)?;
-        pos("pad.friction_velocity", p.friction_velocity)?;
+        positive("pad.radius", p.radius)?;
+        positive("pad.thickness", p.thickness)?;
+        positive("pad.stiffness", p.stiffness)?;
+        positive("pad.friction_velocity", p.friction_velocity)?;
         if !(p.damping >= 0.0 && p.damping.is_finite()) {
             return Err(("pad.damping", "must be zero or positive".into()));
         }

@@ -2,6 +2,7 @@
 //! outward normal.
 
 use cabwipe_kinematics::tool::PoseParams;
+use cabwipe_params::positive;
 use nalgebra::{Isometry3, Point3, Vector3};
 use serde::Deserialize;
 
@@ -24,23 +25,16 @@ pub enum SurfaceParams {
 
 impl SurfaceParams {
     pub fn validate(&self) -> Result<(), (&'static str, String)> {
-        let pos = |name: &'static str, v: f64| {
-            if v > 0.0 && v.is_finite() {
-                Ok(())
-            } else {
-                Err((name, format!("must be positive, got {v}")))
-            }
-        };
         let pose = match self {
             SurfaceParams::Plane { pose } => pose,
             SurfaceParams::Sphere { pose, radius } | SurfaceParams::Cylinder { pose, radius } => {
-                pos("radius", *radius)?;
+                positive("radius", *radius)?;
                 pose
             }
             SurfaceParams::CabFront { pose, nose_radius, side_width, side_slope } => {
-                pos("nose_radius", *nose_radius)?;
-                pos("side_width", *side_width)?;
-                pos("side_slope", *side_slope)?;
+                positive("nose_radius", *nose_radius)?;
+                positive("side_width", *side_width)?;
+                positive("side_slope", *side_slope)?;
                 pose
             }
         };
