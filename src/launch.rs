@@ -8,7 +8,7 @@
 
 use crate::component::Stage;
 use crate::manifest::{Manifest, Restart};
-use crate::metrics::{alignment_deg, Accumulator, Coverage, Metrics, Stats};
+use crate::metrics::{alignment_deg, pattern_completed, Accumulator, Coverage, Metrics, Stats};
 use anyhow::{bail, Result};
 use cabwipe_interfaces::services::*;
 use cabwipe_interfaces::*;
@@ -627,9 +627,7 @@ pub fn launch(a: &LaunchArgs) -> Result<ExitCode> {
 
     // Summary.
     let period = 1.0 / m.raw.run.rate_hz;
-    let completed = last_status
-        .is_some_and(|s| s.phase == PHASE_DONE && s.fault == 0 && s.theta_hat >= s.path_length - 2e-3)
-        && fatal.is_none();
+    let completed = last_status.as_ref().is_some_and(pattern_completed) && fatal.is_none();
     let truth = last_truth.unwrap_or_default();
     let metrics = Metrics {
         completed,

@@ -3,12 +3,12 @@
 //! same result, bit for bit.
 
 use crate::manifest::Manifest;
-use crate::metrics::{alignment_deg, Accumulator, Coverage, Metrics};
+use crate::metrics::{alignment_deg, pattern_completed, Accumulator, Coverage, Metrics};
 use cabwipe_actuator_bridge::ActuatorBridge;
 use cabwipe_admittance::Admittance;
 use cabwipe_frame_transform::FrameTransform;
 use cabwipe_ik_solver::IkSolver;
-use cabwipe_interfaces::{ContactState, TrackingStatus, PHASE_ABORTED, PHASE_DONE, PHASE_WIPING};
+use cabwipe_interfaces::{ContactState, TrackingStatus, PHASE_ABORTED, PHASE_DONE};
 use cabwipe_path_tracker::PathTracker;
 use cabwipe_sensor::SimSensor;
 use cabwipe_sim::Plant;
@@ -37,7 +37,7 @@ pub struct Lockstep {
     cycle: u64,
     max_cycles: u64,
     phase: u32,
-    wiped_to_end: bool,
+    last_status: Option<TrackingStatus>,
     pub metrics: RunningMetrics,
 }
 
@@ -69,7 +69,7 @@ impl Lockstep {
             cycle: 0,
             max_cycles: (r.run.max_duration_s * r.run.rate_hz).ceil() as u64,
             phase: cabwipe_interfaces::PHASE_APPROACH,
-            wiped_to_end: false,
+            last_status: None,
             metrics: RunningMetrics { table: Accumulator::new(coverage), rejected_inputs: 0, limited_commands: 0 },
         })
     }
@@ -113,10 +113,8 @@ impl Lockstep {
         if let Some(sent) = self.bridge.on_command(&cmd, &js.position[..n]) {
             self.plant.set_command(&sent.velocity[..n]);
         }
-        if self.phase == PHASE_WIPING && status.phase != PHASE_WIPING {
-            self.wiped_to_end = status.theta_hat >= status.path_length - self.tracker_end_tolerance();
-        }
         self.phase = status.phase;
+        self.last_status = Some(status);
         let truth = *self.plant.truth();
         let align_deg = alignment_deg(&truth.tool_axis.into(), &truth.surface_normal.into());
         self.metrics.table.push(
@@ -137,18 +135,12 @@ impl Lockstep {
         })
     }
 
-    fn tracker_end_tolerance(&self) -> f64 {
-        // The tracker leaves the wiping phase only at the pattern's end (or on a fault): allow a
-        // little more than its own end tolerance for the closest-point refinement.
-        2e-3
-    }
-
     /// The run's summary.
     pub fn summary(&self) -> Metrics {
         let m = &self.metrics;
         let truth = self.plant.truth();
         Metrics {
-            completed: self.phase == PHASE_DONE && self.wiped_to_end,
+            completed: self.last_status.as_ref().is_some_and(pattern_completed),
             final_phase: cabwipe_interfaces::phase_name(self.phase).to_string(),
             fault: cabwipe_interfaces::fault_name(self.tracker.fault()).to_string(),
             tracking_error_mm: m.table.tracking_error.summary(),

@@ -196,6 +196,13 @@ impl Accumulator {
     }
 }
 
+/// Whether a run whose tracker's last status is `s` completed its pattern: it ended in phase
+/// `done`, without a fault, with θ̂ at the pattern's end (2 mm: a little more than the tracker's
+/// own end tolerance, for the closest-point refinement). Shared by `sim` and `launch`.
+pub fn pattern_completed(s: &cabwipe_interfaces::TrackingStatus) -> bool {
+    s.phase == cabwipe_interfaces::PHASE_DONE && s.fault == 0 && s.theta_hat >= s.path_length - 2e-3
+}
+
 /// Angle (deg) between a tool axis and the inward surface normal.
 pub fn alignment_deg(tool_axis: &[f64; 3], surface_normal: &[f64; 3]) -> f64 {
     let d: f64 = tool_axis.iter().zip(surface_normal.iter()).map(|(a, b)| a * b).sum();
