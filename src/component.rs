@@ -31,6 +31,8 @@ pub enum Stage {
     IkSolver,
     ActuatorBridge,
     Sim,
+    /// Not a stage of the control graph: started by `launch --record`.
+    Recorder,
 }
 
 impl Stage {
@@ -53,6 +55,7 @@ impl Stage {
             Stage::IkSolver => "ik_solver",
             Stage::ActuatorBridge => "actuator_bridge",
             Stage::Sim => "sim",
+            Stage::Recorder => "recorder",
         }
     }
 
@@ -72,6 +75,8 @@ impl Stage {
             }
             Stage::ActuatorBridge => &[(SIM_JOINT_STATE, "JointState"), (JOINT_COMMAND, "JointVelocityCommand")],
             Stage::Sim => &[(SIM_JOINT_COMMAND, "JointVelocityCommand")],
+            // Subscribes to everything; no stage depends on it.
+            Stage::Recorder => &[],
         }
     }
 
@@ -89,6 +94,7 @@ impl Stage {
                 (ACTUATOR_STATUS, "ActuatorStatus"),
             ],
             Stage::Sim => &[(SIM_JOINT_STATE, "JointState"), (SIM_TRUE_WRENCH, "RawWrench"), (SIM_TRUTH, "SimTruth")],
+            Stage::Recorder => &[],
         }
     }
 }
@@ -112,6 +118,9 @@ pub struct ComponentArgs {
     /// sim only: advance one control period per joint command instead of in real time.
     #[arg(long)]
     pub lockstep: bool,
+    /// recorder only: the MCAP file to write.
+    #[arg(long, required_if_eq("stage", "recorder"))]
+    pub out: Option<PathBuf>,
 }
 
 /// How a wake-up of a component's wait loop came about.
@@ -324,6 +333,10 @@ fn run_stage(a: &ComponentArgs, m: &Manifest, graph: &Graph) -> Result<ExitCode>
                 .map_err(anyhow::Error::msg)?;
             // The two twists of one contact state are paired by its sequence number; when the
             // graph falls behind, only the newest complete pair is solved (older ones are stale).
+            // Every wake-up drains all three inputs before pairing, so that what is solved
+            // depends on what has arrived, not on the order the wait set reports the wake-ups
+            // in (which is what lets a replay reproduce the run exactly; the replayer publishes
+            // the joint state, then the force twist, then the motion twist).
             let mut js: Option<JointState> = None;
             let mut forces: BTreeMap<u64, ForceTwist> = BTreeMap::new();
             let mut motions: BTreeMap<u64, MotionTwist> = BTreeMap::new();
@@ -332,22 +345,18 @@ fn run_stage(a: &ComponentArgs, m: &Manifest, graph: &Graph) -> Result<ExitCode>
                 &[(js_in.listener(), None), (f_in.listener(), Some(periods(rate, 5.0))), (m_in.listener(), None)],
                 None,
                 |w| {
-                    match w {
-                        Wake::Data(0) => {
-                            js_in.drain(|x| js = Some(x))?;
-                        }
-                        Wake::Data(1) => {
-                            f_in.drain(|x| {
-                                forces.insert(x.contact_seq, x);
-                            })?;
-                        }
-                        Wake::Data(2) => {
-                            m_in.drain(|x| {
-                                motions.insert(x.contact_seq, x);
-                            })?;
-                        }
-                        _ => return Ok(true),
+                    if !matches!(w, Wake::Data(_)) {
+                        return Ok(true);
                     }
+                    // Twists first, the joint state last: a joint state published before a
+                    // twist that is seen here is seen too.
+                    m_in.drain(|x| {
+                        motions.insert(x.contact_seq, x);
+                    })?;
+                    f_in.drain(|x| {
+                        forces.insert(x.contact_seq, x);
+                    })?;
+                    js_in.drain(|x| js = Some(x))?;
                     let newest = forces.keys().rev().find(|k| motions.contains_key(k)).copied();
                     if let (Some(j), Some(k)) = (js, newest) {
                         if let (Some(f), Some(mo)) = (forces.get(&k), motions.get(&k)) {
@@ -371,6 +380,10 @@ fn run_stage(a: &ComponentArgs, m: &Manifest, graph: &Graph) -> Result<ExitCode>
         }
         Stage::ActuatorBridge => actuator_bridge(m, graph, &node, a)?,
         Stage::Sim => sim(m, graph, &node, a)?,
+        Stage::Recorder => {
+            let out = a.out.as_deref().context("the recorder needs --out FILE.mcap")?;
+            crate::record::run(m, graph, &node, out, a.seed.unwrap_or(r.run.seed), a.lockstep)?
+        }
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -391,7 +404,12 @@ fn actuator_bridge(
     let n = m.chain.dof();
     let mut robot_q = vec![0.0; n];
     let mut seq = 0u64;
-    let zero = JointVelocityCommand { count: n as u32, limited: COMMAND_WATCHDOG_STOP, ..Default::default() };
+    // The stops this wrapper sends (deadline, exit) depend on the wall clock, not on the data.
+    let zero = JointVelocityCommand {
+        count: n as u32,
+        limited: COMMAND_WATCHDOG_STOP | COMMAND_DEADLINE_STOP,
+        ..Default::default()
+    };
     // The command input's deadline is the watchdog: silent for `watchdog_cycles` periods → stop.
     let watchdog = periods(r.run.rate_hz, r.actuator_bridge.watchdog_cycles as f64);
     let mut stopped_by_deadline = false;

@@ -8,13 +8,11 @@
 
 use crate::component::Stage;
 use crate::manifest::{Manifest, Restart};
-use crate::metrics::{alignment_deg, pattern_completed, Accumulator, Coverage, Metrics, Stats};
+use crate::metrics::{GraphMetrics, Metrics, Stats};
 use anyhow::{bail, Result};
 use cabwipe_interfaces::services::*;
 use cabwipe_interfaces::*;
-use cabwipe_path_tracker::PathTracker;
 use cabwipe_runtime::{CallbackProgression, Graph, Input};
-use nalgebra::Point3;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::io::{BufRead, IsTerminal, Write};
@@ -44,6 +42,9 @@ pub struct LaunchArgs {
     /// No live status table.
     #[arg(long, short)]
     quiet: bool,
+    /// Record every service of the graph to this MCAP file (a recorder component).
+    #[arg(long, value_name = "FILE.mcap")]
+    record: Option<PathBuf>,
 }
 
 #[derive(clap::Args)]
@@ -261,16 +262,17 @@ impl Proc {
 }
 
 /// What every component of one launch is started with.
-struct SpawnOptions<'a> {
-    manifest: &'a Path,
-    graph: &'a Graph,
-    seed: Option<u64>,
-    lockstep: bool,
-    rt_priority: i32,
-    cpus: Vec<usize>,
+pub struct SpawnOptions<'a> {
+    pub manifest: &'a Path,
+    pub graph: &'a Graph,
+    pub seed: Option<u64>,
+    pub lockstep: bool,
+    pub rt_priority: i32,
+    pub cpus: Vec<usize>,
+    pub record: Option<PathBuf>,
 }
 
-fn spawn(
+pub fn spawn(
     p: &Planned,
     o: &SpawnOptions,
     generation: u32,
@@ -293,8 +295,11 @@ fn spawn(
             if let Some(s) = seed {
                 c.args(["--seed", &s.to_string()]);
             }
-            if lockstep && p.stage == Stage::Sim {
+            if lockstep && matches!(p.stage, Stage::Sim | Stage::Recorder) {
                 c.arg("--lockstep");
+            }
+            if let (Stage::Recorder, Some(out)) = (p.stage, &o.record) {
+                c.arg("--out").arg(out);
             }
             c
         }
@@ -352,7 +357,7 @@ fn spawn(
     Ok((child, last))
 }
 
-fn signal(pid: u32, sig: i32) {
+pub fn signal(pid: u32, sig: i32) {
     // SAFETY: kill(2) on a pid we spawned.
     unsafe {
         libc::kill(pid as libc::pid_t, sig);
@@ -386,8 +391,6 @@ struct ComponentSummary {
 pub fn launch(a: &LaunchArgs) -> Result<ExitCode> {
     let m = Manifest::load(&a.manifest)?;
     let planned = plan(&m)?;
-    let tracker = PathTracker::new(&m.raw.path_tracker, 0).map_err(anyhow::Error::msg)?;
-    let plane = *tracker.plane();
     let graph = Graph::unique();
     let node = graph.node("launcher")?;
     // The monitor: the launcher's own subscribers (it is not in the data path).
@@ -399,25 +402,11 @@ pub fn launch(a: &LaunchArgs) -> Result<ExitCode> {
     let js_in = Input::<JointState>::open_polled(&node, JOINT_STATE)?;
     let cmd_in = Input::<JointVelocityCommand>::open_polled(&node, JOINT_COMMAND)?;
 
-    let coverage = Coverage::new(
-        tracker.pattern(),
-        m.raw.sim.pad.radius * (std::f64::consts::PI / m.raw.sim.pad.points as f64).sqrt(),
-        m.raw.sim.pad.radius,
-    );
-    let mut acc = Accumulator::new(coverage);
+    let mut gm = GraphMetrics::new(&m)?;
     let mut lat = Latencies::default();
-    let (mut statuses, mut contacts, mut truths): (
-        BTreeMap<u64, TrackingStatus>,
-        BTreeMap<u64, ContactState>,
-        BTreeMap<u64, SimTruth>,
-    ) = Default::default();
-    let mut last_status: Option<TrackingStatus> = None;
-    let mut last_contact: Option<ContactState> = None;
-    let mut last_truth: Option<SimTruth> = None;
     let mut counts: BTreeMap<&'static str, u64> = BTreeMap::new();
     let mut last_counts: BTreeMap<&'static str, u64> = BTreeMap::new();
     let mut rejected = (0u64, 0u64);
-    let mut pauses = 0u64;
 
     let mut procs: Vec<Proc> = Vec::new();
     let start = Instant::now();
@@ -428,8 +417,16 @@ pub fn launch(a: &LaunchArgs) -> Result<ExitCode> {
         lockstep: a.lockstep,
         rt_priority: m.raw.launch.realtime_priority as i32,
         cpus: m.raw.launch.cpus.clone(),
+        record: a.record.clone(),
     };
-    // Everything but the plant first; the plant last, once the others are listening.
+    // The recorder first (it must be subscribed before anything is published), then everything
+    // but the plant, then the plant once the others are listening.
+    if a.record.is_some() {
+        let rec =
+            Planned { stage: Stage::Recorder, command: None, restart: Restart::Never, max_restarts: 0, backoff_ms: 0 };
+        procs.push(Proc::start(&rec, &opts)?);
+        wait_for_nodes(&graph, &procs, Duration::from_secs(10))?;
+    }
     for p in planned.iter().filter(|p| p.stage != Stage::Sim) {
         procs.push(Proc::start(p, &opts)?);
     }
@@ -443,29 +440,15 @@ pub fn launch(a: &LaunchArgs) -> Result<ExitCode> {
     let mut drawn_lines = 0;
     let mut end_reason = "interrupted";
     let mut fatal: Option<String> = None;
+    let mut recorder_error: Option<String> = None;
     let ws = graph.waitset()?;
     let _tick = ws.attach_interval(Duration::from_millis(10)).map_err(|e| anyhow::anyhow!("interval: {e:?}"))?;
     let mut finished = false;
-    // The sample at which the tracker finished: the run's length (the plant runs on a little
-    // while the graph is being stopped).
-    let mut end_sample: Option<(u64, u64)> = None;
     let result = ws.wait_and_process(|_| {
         // 1. Drain the monitor's inputs.
-        let _ = status_in.drain(|s| {
-            if s.phase == PHASE_PAUSED && last_status.is_some_and(|l| l.phase != PHASE_PAUSED) {
-                pauses += 1;
-            }
-            last_status = Some(s);
-            statuses.insert(s.header.source_seq, s);
-        });
-        let _ = contact_in.drain(|c| {
-            last_contact = Some(c);
-            contacts.insert(c.header.source_seq, c);
-        });
-        let _ = truth_in.drain(|t| {
-            last_truth = Some(t);
-            truths.insert(t.header.source_seq, t);
-        });
+        let _ = status_in.drain(|s| gm.status(s));
+        let _ = contact_in.drain(|c| gm.contact(c));
+        let _ = truth_in.drain(|t| gm.truth(t));
         let _ = act_in.drain(|s| {
             if s.latency_ns > 0 {
                 lat.0.push(s.latency_ns);
@@ -480,22 +463,7 @@ pub fn launch(a: &LaunchArgs) -> Result<ExitCode> {
             *counts.entry(name).or_default() += n as u64;
         }
         // 2. Pair status, contact and truth of each sample.
-        let ready: Vec<u64> =
-            statuses.keys().copied().filter(|k| contacts.contains_key(k) && truths.contains_key(k)).collect();
-        for k in ready {
-            let (s, c, t) = (
-                statuses.remove(&k).unwrap_or_default(),
-                contacts.remove(&k).unwrap_or_default(),
-                truths.remove(&k).unwrap_or_default(),
-            );
-            let pts: Vec<Point3<f64>> =
-                t.contact_points[..t.contact_count as usize].iter().map(|p| Point3::new(p[0], p[1], p[2])).collect();
-            acc.push(&plane, &s, c.wrench_s[2], alignment_deg(&t.tool_axis, &t.surface_normal), t.normal_force, &pts);
-        }
-        let newest = last_truth.map_or(0, |t| t.header.source_seq);
-        statuses.retain(|k, _| k + 200 > newest);
-        contacts.retain(|k, _| k + 200 > newest);
-        truths.retain(|k, _| k + 200 > newest);
+        gm.pair();
 
         // 3. Supervise.
         for pr in procs.iter_mut() {
@@ -508,6 +476,11 @@ pub fn launch(a: &LaunchArgs) -> Result<ExitCode> {
                         let delay = pr.plan.backoff_ms.saturating_mul(1 << pr.restarts.min(16));
                         pr.restart_at = Some(Instant::now() + Duration::from_millis(delay));
                         pr.state = "restarting";
+                    } else if pr.plan.stage == Stage::Recorder {
+                        // Losing the recording does not stop the robot's work.
+                        pr.state = "failed";
+                        pr.failed_for_good = true;
+                        recorder_error = Some(if err.is_empty() { format!("{status}") } else { err });
                     } else {
                         pr.state = "failed";
                         pr.failed_for_good = true;
@@ -525,9 +498,9 @@ pub fn launch(a: &LaunchArgs) -> Result<ExitCode> {
                 pr.restarts += 1;
                 let resume = match pr.plan.stage {
                     Stage::PathTracker => {
-                        last_status.map(|s| format!("phase={},theta={},fault={}", s.phase, s.theta_hat, s.fault))
+                        gm.last_status.map(|s| format!("phase={},theta={},fault={}", s.phase, s.theta_hat, s.fault))
                     }
-                    Stage::FrameTransform => last_contact.filter(|c| c.flags & CONTACT_FLAG_TARED != 0).map(|c| {
+                    Stage::FrameTransform => gm.last_contact.filter(|c| c.flags & CONTACT_FLAG_TARED != 0).map(|c| {
                         format!("bias={}", c.bias_f.iter().map(|v| format!("{v:e}")).collect::<Vec<_>>().join(";"))
                     }),
                     _ => None,
@@ -548,9 +521,8 @@ pub fn launch(a: &LaunchArgs) -> Result<ExitCode> {
             }
         }
         // 4. End conditions.
-        if let Some(s) = last_status {
+        if let Some(s) = gm.last_status {
             if s.phase == PHASE_DONE || s.phase == PHASE_ABORTED {
-                end_sample.get_or_insert((s.header.source_seq, s.header.source_stamp_ns));
                 end_reason = if s.phase == PHASE_DONE { "pattern done" } else { "run abandoned" };
                 finished = true;
             }
@@ -559,7 +531,7 @@ pub fn launch(a: &LaunchArgs) -> Result<ExitCode> {
             end_reason = "duration reached";
             finished = true;
         }
-        if let Some(t) = last_truth {
+        if let Some(t) = gm.last_truth {
             if t.header.source_stamp_ns as f64 * 1e-9 >= m.raw.run.max_duration_s {
                 end_reason = "max_duration_s of simulated time reached";
                 finished = true;
@@ -577,8 +549,8 @@ pub fn launch(a: &LaunchArgs) -> Result<ExitCode> {
             if drawn_lines > 0 {
                 out.push_str(&format!("\x1b[{drawn_lines}A"));
             }
-            let phase = last_status.map_or("starting", |s| phase_name(s.phase));
-            let theta = last_status.map_or(0.0, |s| 100.0 * s.theta_hat / s.path_length.max(1e-9));
+            let phase = gm.last_status.map_or("starting", |s| phase_name(s.phase));
+            let theta = gm.last_status.map_or(0.0, |s| 100.0 * s.theta_hat / s.path_length.max(1e-9));
             let rate = |k: &'static str| {
                 (counts.get(k).copied().unwrap_or(0) - last_counts.get(k).copied().unwrap_or(0)) as f64 / dt
             };
@@ -627,26 +599,9 @@ pub fn launch(a: &LaunchArgs) -> Result<ExitCode> {
 
     // Summary.
     let period = 1.0 / m.raw.run.rate_hz;
-    let completed = last_status.as_ref().is_some_and(pattern_completed) && fatal.is_none();
-    let truth = last_truth.unwrap_or_default();
-    let metrics = Metrics {
-        completed,
-        final_phase: last_status.map_or("none", |s| phase_name(s.phase)).to_string(),
-        fault: fault_name(last_status.map_or(0, |s| s.fault)).to_string(),
-        tracking_error_mm: acc.tracking_error.summary(),
-        force_z_n: acc.force_z.summary(),
-        alignment_error_deg: acc.alignment.summary(),
-        true_normal_force_n: acc.true_normal.summary(),
-        coverage_pct: acc.coverage.percent(),
-        duration_s: end_sample.map_or(truth.header.source_stamp_ns, |e| e.1) as f64 * 1e-9,
-        contact_duration_s: acc.force_z.count() as f64 * period,
-        steps: end_sample.map_or(truth.header.source_seq, |e| e.0) + 1,
-        joint_limit_hits: truth.limit_hits,
-        max_joint_velocity_ratio: truth.max_velocity_ratio,
-        rejected_inputs: rejected.0,
-        limited_commands: 0,
-        force_limit_pauses: pauses,
-    };
+    let metrics = gm.metrics(period, rejected.0, fatal.is_some());
+    let completed = metrics.completed;
+    let truth = gm.last_truth.unwrap_or_default();
     let comps: Vec<ComponentSummary> = procs
         .iter()
         .map(|p| ComponentSummary {
@@ -673,6 +628,9 @@ pub fn launch(a: &LaunchArgs) -> Result<ExitCode> {
     }
     if let Some(f) = &fatal {
         v["error"] = serde_json::json!(f);
+    }
+    if let Some(path) = &a.record {
+        v["recording"] = recording_summary(path, recorder_error.as_deref());
     }
     if a.json {
         println!("{}", serde_json::to_string_pretty(&v)?);
@@ -719,13 +677,53 @@ fn stop_all(procs: &mut [Proc]) -> bool {
             clean &= stop_one(p, Duration::from_secs(2));
         }
     }
-    for p in procs.iter().filter(|p| p.child.is_some()) {
+    let rest = |p: &&mut Proc| p.plan.stage != Stage::Recorder;
+    for p in procs.iter().filter(|p| p.child.is_some() && p.plan.stage != Stage::Recorder) {
         signal(p.pid, libc::SIGTERM);
     }
-    for p in procs.iter_mut() {
+    for p in procs.iter_mut().filter(rest) {
         clean &= stop_one(p, Duration::from_secs(3));
     }
+    // The recorder last: it has seen everything the others published, and closes its file.
+    for p in procs.iter_mut().filter(|p| p.plan.stage == Stage::Recorder) {
+        clean &= stop_one(p, Duration::from_secs(10));
+    }
     clean
+}
+
+/// What the recorder wrote, from the file it left: per channel, received and written messages
+/// and the messages lost before they reached it (gaps in the publishers' numbering).
+fn recording_summary(path: &Path, recorder_error: Option<&str>) -> serde_json::Value {
+    let r = match cabwipe_recording::Recording::open(path) {
+        Ok(r) => r,
+        Err(e) => return serde_json::json!({ "file": path.display().to_string(), "error": e.to_string() }),
+    };
+    let mut channels = serde_json::Map::new();
+    let counts = r.counts();
+    let meta = r.metadata.get(cabwipe_recording::META_RECORDER);
+    let get = |k: String| meta.and_then(|m| m.get(&k)).and_then(|v| v.parse::<u64>().ok());
+    for (topic, n) in &counts {
+        let mut c = serde_json::json!({ "in_file": n });
+        if let Some(rx) = get(format!("{topic}.received")) {
+            c["received"] = serde_json::json!(rx);
+            c["written"] = serde_json::json!(get(format!("{topic}.written")));
+            c["lost_before_recorder"] = serde_json::json!(get(format!("{topic}.lost_before_recorder")));
+        }
+        channels.insert(topic.clone(), c);
+    }
+    let mut v = serde_json::json!({
+        "file": path.display().to_string(),
+        "closed_cleanly": r.clean,
+        "messages": r.messages.len(),
+        "channels": channels,
+    });
+    if let Some(p) = &r.problem {
+        v["problem"] = serde_json::json!(p);
+    }
+    if let Some(e) = recorder_error {
+        v["recorder_error"] = serde_json::json!(e);
+    }
+    v
 }
 
 fn stop_one(p: &mut Proc, grace: Duration) -> bool {

@@ -9,6 +9,9 @@ mod launch;
 mod lockstep;
 mod manifest;
 mod metrics;
+mod record;
+mod recorded;
+mod replay;
 mod sim_cmd;
 
 use clap::{Parser, Subcommand};
@@ -37,6 +40,8 @@ enum Command {
     Validate(launch::ValidateArgs),
     /// Show the graph: components, services, message types (`--dot` for Graphviz).
     Graph(launch::GraphArgs),
+    /// Re-run one stage alone on a recording's inputs and compare its outputs with the recorded.
+    Replay(replay::ReplayArgs),
     /// Run one built-in component of a launched graph (started by `cabwipe launch`).
     Component(component::ComponentArgs),
 }
@@ -50,6 +55,7 @@ fn main() -> ExitCode {
         Command::Launch(a) => launch::launch(&a),
         Command::Validate(a) => launch::validate(&a),
         Command::Graph(a) => launch::graph(&a),
+        Command::Replay(a) => replay::run(&a),
     };
     match result {
         Ok(code) => code,

@@ -238,6 +238,121 @@ pub struct Metrics {
     pub force_limit_pauses: u64,
 }
 
+/// The Table I metrics of a process graph from its messages — live (`cabwipe launch`) or
+/// recorded (`cabwipe report`): the tracker's status, the contact state and the plant's truth of
+/// each sample are paired by the sample's sequence number, as they may arrive in any order.
+pub struct GraphMetrics {
+    plane: Plane,
+    acc: Accumulator,
+    statuses: std::collections::BTreeMap<u64, cabwipe_interfaces::TrackingStatus>,
+    contacts: std::collections::BTreeMap<u64, cabwipe_interfaces::ContactState>,
+    truths: std::collections::BTreeMap<u64, cabwipe_interfaces::SimTruth>,
+    pub last_status: Option<cabwipe_interfaces::TrackingStatus>,
+    pub last_contact: Option<cabwipe_interfaces::ContactState>,
+    pub last_truth: Option<cabwipe_interfaces::SimTruth>,
+    /// Times the force limit paused the pattern.
+    pub pauses: u64,
+    /// (sample, stamp) at which the tracker finished: the run's length (the plant runs on a
+    /// little while the graph is being stopped).
+    pub end_sample: Option<(u64, u64)>,
+}
+
+impl GraphMetrics {
+    pub fn new(m: &crate::manifest::Manifest) -> anyhow::Result<Self> {
+        let tracker = cabwipe_path_tracker::PathTracker::new(&m.raw.path_tracker, 0).map_err(anyhow::Error::msg)?;
+        let coverage = Coverage::new(
+            tracker.pattern(),
+            m.raw.sim.pad.radius * (std::f64::consts::PI / m.raw.sim.pad.points as f64).sqrt(),
+            m.raw.sim.pad.radius,
+        );
+        Ok(GraphMetrics {
+            plane: *tracker.plane(),
+            acc: Accumulator::new(coverage),
+            statuses: Default::default(),
+            contacts: Default::default(),
+            truths: Default::default(),
+            last_status: None,
+            last_contact: None,
+            last_truth: None,
+            pauses: 0,
+            end_sample: None,
+        })
+    }
+
+    pub fn status(&mut self, s: cabwipe_interfaces::TrackingStatus) {
+        use cabwipe_interfaces::{PHASE_ABORTED, PHASE_DONE, PHASE_PAUSED};
+        if s.phase == PHASE_PAUSED && self.last_status.is_some_and(|l| l.phase != PHASE_PAUSED) {
+            self.pauses += 1;
+        }
+        if s.phase == PHASE_DONE || s.phase == PHASE_ABORTED {
+            self.end_sample.get_or_insert((s.header.source_seq, s.header.source_stamp_ns));
+        }
+        self.last_status = Some(s);
+        self.statuses.insert(s.header.source_seq, s);
+    }
+
+    pub fn contact(&mut self, c: cabwipe_interfaces::ContactState) {
+        self.last_contact = Some(c);
+        self.contacts.insert(c.header.source_seq, c);
+    }
+
+    pub fn truth(&mut self, t: cabwipe_interfaces::SimTruth) {
+        self.last_truth = Some(t);
+        self.truths.insert(t.header.source_seq, t);
+    }
+
+    /// Accumulates every sample whose three messages are in; forgets unpaired ones 200 samples
+    /// behind the newest truth.
+    pub fn pair(&mut self) {
+        let ready: Vec<u64> = self
+            .statuses
+            .keys()
+            .copied()
+            .filter(|k| self.contacts.contains_key(k) && self.truths.contains_key(k))
+            .collect();
+        for k in ready {
+            let (Some(s), Some(c), Some(t)) =
+                (self.statuses.remove(&k), self.contacts.remove(&k), self.truths.remove(&k))
+            else {
+                continue;
+            };
+            let pts: Vec<Point3<f64>> =
+                t.contact_points[..t.contact_count as usize].iter().map(|p| Point3::new(p[0], p[1], p[2])).collect();
+            let align = alignment_deg(&t.tool_axis, &t.surface_normal);
+            self.acc.push(&self.plane, &s, c.wrench_s[2], align, t.normal_force, &pts);
+        }
+        let newest = self.last_truth.map_or(0, |t| t.header.source_seq);
+        self.statuses.retain(|k, _| k + 200 > newest);
+        self.contacts.retain(|k, _| k + 200 > newest);
+        self.truths.retain(|k, _| k + 200 > newest);
+    }
+
+    /// The summary; `failed`: a component failed for good (the run cannot count as completed).
+    pub fn metrics(&self, period_s: f64, rejected_inputs: u64, failed: bool) -> Metrics {
+        use cabwipe_interfaces::{fault_name, phase_name};
+        let truth = self.last_truth.unwrap_or_default();
+        let acc = &self.acc;
+        Metrics {
+            completed: self.last_status.as_ref().is_some_and(pattern_completed) && !failed,
+            final_phase: self.last_status.map_or("none", |s| phase_name(s.phase)).to_string(),
+            fault: fault_name(self.last_status.map_or(0, |s| s.fault)).to_string(),
+            tracking_error_mm: acc.tracking_error.summary(),
+            force_z_n: acc.force_z.summary(),
+            alignment_error_deg: acc.alignment.summary(),
+            true_normal_force_n: acc.true_normal.summary(),
+            coverage_pct: acc.coverage.percent(),
+            duration_s: self.end_sample.map_or(truth.header.source_stamp_ns, |e| e.1) as f64 * 1e-9,
+            contact_duration_s: acc.force_z.count() as f64 * period_s,
+            steps: self.end_sample.map_or(truth.header.source_seq, |e| e.0) + 1,
+            joint_limit_hits: truth.limit_hits,
+            max_joint_velocity_ratio: truth.max_velocity_ratio,
+            rejected_inputs,
+            limited_commands: 0,
+            force_limit_pauses: self.pauses,
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

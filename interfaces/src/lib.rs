@@ -103,6 +103,10 @@ pub const COMMAND_LIMITED_VELOCITY: u32 = 1;
 pub const COMMAND_LIMITED_POSITION: u32 = 2;
 /// The actuator bridge's watchdog zero-velocity command (not computed by the controller).
 pub const COMMAND_WATCHDOG_STOP: u32 = 4;
+/// With [`COMMAND_WATCHDOG_STOP`]: the stop came from the bridge's wall-clock deadline (no
+/// command for the watchdog time), not from counting robot cycles — it depends on timing, not on
+/// the data, so replay does not expect to reproduce it.
+pub const COMMAND_DEADLINE_STOP: u32 = 8;
 
 /// Contact state from frame_transform: the wrench moved to the contact frame S and the pose of S
 /// in G.

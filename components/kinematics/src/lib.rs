@@ -14,6 +14,7 @@
 //! ([`ChainWorkspace`], a 6×n matrix) and never allocate.
 
 pub mod tool;
+pub mod tree;
 
 use nalgebra::{Isometry3, Matrix6xX, Point3, Rotation3, Translation3, Unit, UnitQuaternion, Vector3};
 use std::collections::HashMap;

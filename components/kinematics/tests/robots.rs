@@ -128,3 +128,34 @@ fn chains_have_the_documented_joints() {
         }
     }
 }
+
+/// The link tree's per-joint transforms (what a 3D view draws), composed from the tip link up to
+/// the base, reproduce the reference tip pose: the two code paths share only the URDF parser.
+#[test]
+fn link_tree_transforms_compose_to_the_reference_tip_pose() {
+    use cabwipe_kinematics::tree::LinkTree;
+    use std::collections::HashMap;
+    for c in &cases() {
+        let path = robots_dir().join(&c.urdf);
+        let text = std::fs::read_to_string(&path).unwrap();
+        let tree = LinkTree::from_urdf_str(&text, &path).unwrap();
+        let chain = Chain::from_urdf_file(&path, &c.base, &c.tip).unwrap();
+        let q: HashMap<&str, f64> = chain.joint_names().zip(c.q.iter().copied()).collect();
+        let by_child: HashMap<String, (String, nalgebra::Isometry3<f64>)> =
+            tree.transforms(|n| q.get(n).copied()).map(|(j, t)| (j.child.clone(), (j.parent.clone(), t))).collect();
+        let mut link = c.tip.clone();
+        let mut t = nalgebra::Isometry3::identity();
+        while link != c.base {
+            let (parent, tj) = by_child.get(&link).unwrap_or_else(|| panic!("{}: no parent of {link}", c.urdf));
+            t = tj * t;
+            link = parent.clone();
+        }
+        let m = t.rotation.to_rotation_matrix();
+        for i in 0..3 {
+            assert!((t.translation.vector[i] - c.tip_position[i]).abs() < 1e-9, "{} {}", c.urdf, c.tip);
+            for k in 0..3 {
+                assert!((m[(i, k)] - c.tip_rotation[3 * i + k]).abs() < 1e-9, "{} rotation", c.urdf);
+            }
+        }
+    }
+}

@@ -206,6 +206,7 @@ fn pubsub<T: Debug + ZeroCopySend + Copy + 'static>(
 /// A typed output: publish, then wake the subscribers.
 pub struct Output<T: Debug + ZeroCopySend + Copy + 'static> {
     service: String,
+    factory: iceoryx2::service::port_factory::publish_subscribe::PortFactory<Svc, T, ()>,
     publisher: Publisher<Svc, T, ()>,
     notifier: Notifier<Svc>,
 }
@@ -213,9 +214,16 @@ pub struct Output<T: Debug + ZeroCopySend + Copy + 'static> {
 impl<T: Debug + ZeroCopySend + Copy + 'static> Output<T> {
     pub fn open(node: &Node<Svc>, service: &str) -> Result<Self, RuntimeError> {
         let io = |reason: String| RuntimeError::Io { service: service.to_string(), reason };
-        let publisher = pubsub::<T>(node, service)?.publisher_builder().create().map_err(|e| io(format!("{e:?}")))?;
+        let factory = pubsub::<T>(node, service)?;
+        let publisher = factory.publisher_builder().create().map_err(|e| io(format!("{e:?}")))?;
         let notifier = event_service(node, service)?.notifier_builder().create().map_err(|e| io(format!("{e:?}")))?;
-        Ok(Output { service: service.to_string(), publisher, notifier })
+        Ok(Output { service: service.to_string(), factory, publisher, notifier })
+    }
+
+    /// Subscribers currently connected to the service (samples are not kept for late ones).
+    pub fn subscribers(&self) -> usize {
+        use iceoryx2::service::port_factory::PortFactory;
+        self.factory.dynamic_config().number_of_subscribers()
     }
 
     pub fn send(&self, value: T) -> Result<(), RuntimeError> {
@@ -261,6 +269,21 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Input<T> {
     /// On an input opened with [`Input::open_polled`], which has none: a programming error.
     pub fn listener(&self) -> &Listener<Svc> {
         self.listener.as_ref().expect("a polled input has no listener")
+    }
+
+    /// Sleeps until a publisher notifies, or `timeout` passes (an input opened with
+    /// [`Input::open_polled`] just sleeps).
+    pub fn wait(&self, timeout: Duration) -> Result<(), RuntimeError> {
+        match &self.listener {
+            Some(l) => l
+                .timed_wait(|_| {}, timeout)
+                .map(|_| ())
+                .map_err(|e| RuntimeError::Io { service: self.service.clone(), reason: format!("wait: {e:?}") }),
+            None => {
+                std::thread::sleep(timeout);
+                Ok(())
+            }
+        }
     }
 
     /// Consumes the pending wake-ups and hands every received sample, oldest first, to `f`.

@@ -1,0 +1,578 @@
+//! The full-fidelity channels: every interface type as a `cabwipe_msgs/msg/...` ros2msg schema
+//! and its CDR encoding, carrying every field (sequence numbers, lineage, generation). These are
+//! what replay and report read; decoding and re-encoding is lossless (f64 bit patterns kept).
+//!
+//! Joint arrays travel as sequences of their `count` valid entries; the unused tail of the fixed
+//! arrays decodes as zeros. `_reserved` fields are not recorded (always zero).
+
+use crate::cdr::{CdrError, CdrReader, CdrWriter};
+use cabwipe_interfaces::*;
+
+/// The line that separates a ros2msg schema from each of its dependencies.
+pub const SEPARATOR: &str = "================================================================================";
+
+/// A message type that can be recorded.
+pub trait Message: Copy + Sized + 'static {
+    /// Schema name, `package/msg/Type`.
+    const SCHEMA_NAME: &'static str;
+    /// The `.msg` definition, without dependencies.
+    const DEFINITION: &'static str;
+    /// Dependencies (`package/Type`, definition).
+    const DEPENDENCIES: &'static [(&'static str, &'static str)] = &[(LINEAGE_NAME, LINEAGE)];
+    fn encode(&self, w: &mut CdrWriter);
+    fn decode(r: &mut CdrReader) -> Result<Self, CdrError>;
+    /// The lineage header.
+    fn header(&self) -> &Header;
+    /// Every recorded field as a number, named as in the schema (`wrench[2]`): for per-field
+    /// differences between two runs.
+    fn fields(&self, f: &mut dyn FnMut(&str, usize, f64));
+}
+
+fn header_fields(h: &Header, f: &mut dyn FnMut(&str, usize, f64)) {
+    f("header.seq", 0, h.seq as f64);
+    f("header.source_seq", 0, h.source_seq as f64);
+    f("header.source_stamp_ns", 0, h.source_stamp_ns as f64);
+    f("header.origin_wall_ns", 0, h.origin_wall_ns as f64);
+    f("header.generation", 0, h.generation as f64);
+}
+
+fn array_fields(name: &str, v: &[f64], f: &mut dyn FnMut(&str, usize, f64)) {
+    for (i, x) in v.iter().enumerate() {
+        f(name, i, *x);
+    }
+}
+
+/// The full ros2msg schema text of `T`: definition, then each dependency after a separator.
+pub fn schema_text(definition: &str, deps: &[(&str, &str)]) -> String {
+    let mut s = definition.trim_end().to_string();
+    s.push('\n');
+    for (name, def) in deps {
+        s.push_str(SEPARATOR);
+        s.push_str("\nMSG: ");
+        s.push_str(name);
+        s.push('\n');
+        s.push_str(def.trim_end());
+        s.push('\n');
+    }
+    s
+}
+
+pub fn schema_of<T: Message>() -> String {
+    schema_text(T::DEFINITION, T::DEPENDENCIES)
+}
+
+/// Encodes one message (a fresh buffer; the recorder reuses one with [`Message::encode`]).
+pub fn to_cdr<T: Message>(m: &T) -> Vec<u8> {
+    let mut w = CdrWriter::new();
+    m.encode(&mut w);
+    w.bytes().to_vec()
+}
+
+pub fn from_cdr<T: Message>(data: &[u8]) -> Result<T, CdrError> {
+    T::decode(&mut CdrReader::new(data)?)
+}
+
+pub const LINEAGE_NAME: &str = "cabwipe_msgs/Lineage";
+pub const LINEAGE: &str = "\
+# Header of every cabwipe message: its own number, and the sensor sample it descends from.
+uint64 seq              # number of this message on its service, from 0 per publisher generation
+uint64 source_seq       # sequence number of the sensor sample it descends from
+uint64 source_stamp_ns  # time of that sample (simulated time in a simulation)
+uint64 origin_wall_ns   # CLOCK_MONOTONIC when the sensor stage acquired it
+uint32 generation       # generation of the publishing process (+1 per restart or swap)
+";
+
+fn put_header(w: &mut CdrWriter, h: &Header) {
+    w.u64(h.seq);
+    w.u64(h.source_seq);
+    w.u64(h.source_stamp_ns);
+    w.u64(h.origin_wall_ns);
+    w.u32(h.generation);
+}
+
+fn get_header(r: &mut CdrReader) -> Result<Header, CdrError> {
+    Ok(Header {
+        seq: r.u64()?,
+        source_seq: r.u64()?,
+        source_stamp_ns: r.u64()?,
+        origin_wall_ns: r.u64()?,
+        generation: r.u32()?,
+        _reserved: 0,
+    })
+}
+
+fn arr<const N: usize>(r: &mut CdrReader) -> Result<[f64; N], CdrError> {
+    let mut a = [0.0; N];
+    r.f64s(&mut a)?;
+    Ok(a)
+}
+
+impl Message for RawWrench {
+    const SCHEMA_NAME: &'static str = "cabwipe_msgs/msg/RawWrench";
+    const DEFINITION: &'static str = "\
+# F/T sample in the sensor frame F: [fx fy fz tx ty tz] (N, N*m).
+cabwipe_msgs/Lineage header
+float64[6] wrench
+";
+    fn encode(&self, w: &mut CdrWriter) {
+        put_header(w, &self.header);
+        w.f64s(&self.wrench);
+    }
+    fn decode(r: &mut CdrReader) -> Result<Self, CdrError> {
+        Ok(RawWrench { header: get_header(r)?, wrench: arr(r)? })
+    }
+    fn header(&self) -> &Header {
+        &self.header
+    }
+    fn fields(&self, f: &mut dyn FnMut(&str, usize, f64)) {
+        header_fields(&self.header, f);
+        array_fields("wrench", &self.wrench, f);
+    }
+}
+
+impl Message for JointState {
+    const SCHEMA_NAME: &'static str = "cabwipe_msgs/msg/JointState";
+    const DEFINITION: &'static str = "\
+# Joint positions (rad or m) and velocities, in chain order.
+cabwipe_msgs/Lineage header
+uint64 stamp_ns
+float64[] position
+float64[] velocity
+";
+    fn encode(&self, w: &mut CdrWriter) {
+        let n = (self.count as usize).min(MAX_JOINTS);
+        put_header(w, &self.header);
+        w.u64(self.stamp_ns);
+        w.f64_seq(&self.position[..n]);
+        w.f64_seq(&self.velocity[..n]);
+    }
+    fn decode(r: &mut CdrReader) -> Result<Self, CdrError> {
+        let mut m = JointState { header: get_header(r)?, stamp_ns: r.u64()?, ..Default::default() };
+        let n = r.f64_seq(&mut m.position)?;
+        if r.f64_seq(&mut m.velocity)? != n {
+            return Err(CdrError::Invalid("position and velocity differ in length".into()));
+        }
+        m.count = n as u32;
+        Ok(m)
+    }
+    fn header(&self) -> &Header {
+        &self.header
+    }
+    fn fields(&self, f: &mut dyn FnMut(&str, usize, f64)) {
+        header_fields(&self.header, f);
+        f("stamp_ns", 0, self.stamp_ns as f64);
+        let n = (self.count as usize).min(MAX_JOINTS);
+        array_fields("position", &self.position[..n], f);
+        array_fields("velocity", &self.velocity[..n], f);
+    }
+}
+
+impl Message for JointVelocityCommand {
+    const SCHEMA_NAME: &'static str = "cabwipe_msgs/msg/JointVelocityCommand";
+    const DEFINITION: &'static str = "\
+# Joint velocity command (rad/s or m/s), in chain order, and the inputs it was computed from.
+cabwipe_msgs/Lineage header
+uint64 joint_state_seq
+uint64 force_twist_seq
+uint64 motion_twist_seq
+uint32 limited          # 1 velocity-scaled, 2 held at a position limit, 4 watchdog stop, 8 deadline stop
+float64[] velocity
+";
+    fn encode(&self, w: &mut CdrWriter) {
+        put_header(w, &self.header);
+        w.u64(self.joint_state_seq);
+        w.u64(self.force_twist_seq);
+        w.u64(self.motion_twist_seq);
+        w.u32(self.limited);
+        w.f64_seq(&self.velocity[..(self.count as usize).min(MAX_JOINTS)]);
+    }
+    fn decode(r: &mut CdrReader) -> Result<Self, CdrError> {
+        let mut m = JointVelocityCommand {
+            header: get_header(r)?,
+            joint_state_seq: r.u64()?,
+            force_twist_seq: r.u64()?,
+            motion_twist_seq: r.u64()?,
+            limited: r.u32()?,
+            ..Default::default()
+        };
+        m.count = r.f64_seq(&mut m.velocity)? as u32;
+        Ok(m)
+    }
+    fn header(&self) -> &Header {
+        &self.header
+    }
+    fn fields(&self, f: &mut dyn FnMut(&str, usize, f64)) {
+        header_fields(&self.header, f);
+        f("joint_state_seq", 0, self.joint_state_seq as f64);
+        f("force_twist_seq", 0, self.force_twist_seq as f64);
+        f("motion_twist_seq", 0, self.motion_twist_seq as f64);
+        f("limited", 0, self.limited as f64);
+        array_fields("velocity", &self.velocity[..(self.count as usize).min(MAX_JOINTS)], f);
+    }
+}
+
+impl Message for ContactState {
+    const SCHEMA_NAME: &'static str = "cabwipe_msgs/msg/ContactState";
+    const DEFINITION: &'static str = "\
+# Wrench at the contact frame S (tool weight and bias compensated) and the pose of S in G.
+cabwipe_msgs/Lineage header
+uint64 wrench_seq
+uint64 joint_state_seq
+float64[6] wrench_s
+float64[3] position_g
+float64[4] orientation_g  # quaternion x y z w
+float64[6] bias_f         # the tared sensor bias, in F
+uint32 flags              # 1 = tared
+";
+    fn encode(&self, w: &mut CdrWriter) {
+        put_header(w, &self.header);
+        w.u64(self.wrench_seq);
+        w.u64(self.joint_state_seq);
+        w.f64s(&self.wrench_s);
+        w.f64s(&self.position_g);
+        w.f64s(&self.orientation_g);
+        w.f64s(&self.bias_f);
+        w.u32(self.flags);
+    }
+    fn decode(r: &mut CdrReader) -> Result<Self, CdrError> {
+        Ok(ContactState {
+            header: get_header(r)?,
+            wrench_seq: r.u64()?,
+            joint_state_seq: r.u64()?,
+            wrench_s: arr(r)?,
+            position_g: arr(r)?,
+            orientation_g: arr(r)?,
+            bias_f: arr(r)?,
+            flags: r.u32()?,
+            _reserved: 0,
+        })
+    }
+    fn header(&self) -> &Header {
+        &self.header
+    }
+    fn fields(&self, f: &mut dyn FnMut(&str, usize, f64)) {
+        header_fields(&self.header, f);
+        f("wrench_seq", 0, self.wrench_seq as f64);
+        f("joint_state_seq", 0, self.joint_state_seq as f64);
+        array_fields("wrench_s", &self.wrench_s, f);
+        array_fields("position_g", &self.position_g, f);
+        array_fields("orientation_g", &self.orientation_g, f);
+        array_fields("bias_f", &self.bias_f, f);
+        f("flags", 0, self.flags as f64);
+    }
+}
+
+impl Message for ForceTwist {
+    const SCHEMA_NAME: &'static str = "cabwipe_msgs/msg/ForceTwist";
+    const DEFINITION: &'static str = "\
+# Admittance twist in S: [vx vy vz wx wy wz].
+cabwipe_msgs/Lineage header
+uint64 contact_seq
+float64[6] twist
+";
+    fn encode(&self, w: &mut CdrWriter) {
+        put_header(w, &self.header);
+        w.u64(self.contact_seq);
+        w.f64s(&self.twist);
+    }
+    fn decode(r: &mut CdrReader) -> Result<Self, CdrError> {
+        Ok(ForceTwist { header: get_header(r)?, contact_seq: r.u64()?, twist: arr(r)? })
+    }
+    fn header(&self) -> &Header {
+        &self.header
+    }
+    fn fields(&self, f: &mut dyn FnMut(&str, usize, f64)) {
+        header_fields(&self.header, f);
+        f("contact_seq", 0, self.contact_seq as f64);
+        array_fields("twist", &self.twist, f);
+    }
+}
+
+impl Message for MotionTwist {
+    const SCHEMA_NAME: &'static str = "cabwipe_msgs/msg/MotionTwist";
+    const DEFINITION: &'static str = "\
+# Path-tracking twist in S, the task selection it wants, and the tracker phase.
+cabwipe_msgs/Lineage header
+uint64 contact_seq
+float64[6] twist
+float64[6] selection
+uint32 phase            # 0 approach, 1 wiping, 2 retract, 3 done, 4 paused, 5 aborted
+";
+    fn encode(&self, w: &mut CdrWriter) {
+        put_header(w, &self.header);
+        w.u64(self.contact_seq);
+        w.f64s(&self.twist);
+        w.f64s(&self.selection);
+        w.u32(self.phase);
+    }
+    fn decode(r: &mut CdrReader) -> Result<Self, CdrError> {
+        Ok(MotionTwist {
+            header: get_header(r)?,
+            contact_seq: r.u64()?,
+            twist: arr(r)?,
+            selection: arr(r)?,
+            phase: r.u32()?,
+            _reserved: 0,
+        })
+    }
+    fn header(&self) -> &Header {
+        &self.header
+    }
+    fn fields(&self, f: &mut dyn FnMut(&str, usize, f64)) {
+        header_fields(&self.header, f);
+        f("contact_seq", 0, self.contact_seq as f64);
+        array_fields("twist", &self.twist, f);
+        array_fields("selection", &self.selection, f);
+        f("phase", 0, self.phase as f64);
+    }
+}
+
+impl Message for TrackingStatus {
+    const SCHEMA_NAME: &'static str = "cabwipe_msgs/msg/TrackingStatus";
+    const DEFINITION: &'static str = "\
+# Path tracker status, in the pattern plane P.
+cabwipe_msgs/Lineage header
+uint64 contact_seq
+uint32 phase
+uint32 fault
+float64 theta_hat       # arc length of the closest path point (m)
+float64 path_length     # (m)
+float64 tracking_error  # epsilon (m)
+float64[2] projected    # projected contact point in P (m)
+float64[2] closest      # closest path point in P (m)
+";
+    fn encode(&self, w: &mut CdrWriter) {
+        put_header(w, &self.header);
+        w.u64(self.contact_seq);
+        w.u32(self.phase);
+        w.u32(self.fault);
+        w.f64(self.theta_hat);
+        w.f64(self.path_length);
+        w.f64(self.tracking_error);
+        w.f64s(&self.projected);
+        w.f64s(&self.closest);
+    }
+    fn decode(r: &mut CdrReader) -> Result<Self, CdrError> {
+        Ok(TrackingStatus {
+            header: get_header(r)?,
+            contact_seq: r.u64()?,
+            phase: r.u32()?,
+            fault: r.u32()?,
+            theta_hat: r.f64()?,
+            path_length: r.f64()?,
+            tracking_error: r.f64()?,
+            projected: arr(r)?,
+            closest: arr(r)?,
+        })
+    }
+    fn header(&self) -> &Header {
+        &self.header
+    }
+    fn fields(&self, f: &mut dyn FnMut(&str, usize, f64)) {
+        header_fields(&self.header, f);
+        f("contact_seq", 0, self.contact_seq as f64);
+        f("phase", 0, self.phase as f64);
+        f("fault", 0, self.fault as f64);
+        f("theta_hat", 0, self.theta_hat);
+        f("path_length", 0, self.path_length);
+        f("tracking_error", 0, self.tracking_error);
+        array_fields("projected", &self.projected, f);
+        array_fields("closest", &self.closest, f);
+    }
+}
+
+impl Message for SimTruth {
+    const SCHEMA_NAME: &'static str = "cabwipe_msgs/msg/SimTruth";
+    const DEFINITION: &'static str = "\
+# Ground truth of the simulated plant (metrics only).
+cabwipe_msgs/Lineage header
+float64 normal_force            # N
+float64[3] surface_normal       # outward, at the centre of pressure, in G
+float64[3] tool_axis            # S z in G
+uint64 limit_hits
+float64 max_velocity_ratio
+uint64 missed_cycles
+geometry_msgs/Point[] contact_points  # the pad's points in contact, in G
+";
+    const DEPENDENCIES: &'static [(&'static str, &'static str)] =
+        &[(LINEAGE_NAME, LINEAGE), ("geometry_msgs/Point", crate::views::POINT)];
+    fn encode(&self, w: &mut CdrWriter) {
+        put_header(w, &self.header);
+        w.f64(self.normal_force);
+        w.f64s(&self.surface_normal);
+        w.f64s(&self.tool_axis);
+        w.u64(self.limit_hits);
+        w.f64(self.max_velocity_ratio);
+        w.u64(self.missed_cycles);
+        let n = (self.contact_count as usize).min(MAX_CONTACT_POINTS);
+        w.u32(n as u32);
+        for p in &self.contact_points[..n] {
+            w.f64s(p);
+        }
+    }
+    fn decode(r: &mut CdrReader) -> Result<Self, CdrError> {
+        let mut m = SimTruth {
+            header: get_header(r)?,
+            normal_force: r.f64()?,
+            surface_normal: arr(r)?,
+            tool_axis: arr(r)?,
+            limit_hits: r.u64()?,
+            max_velocity_ratio: r.f64()?,
+            missed_cycles: r.u64()?,
+            ..Default::default()
+        };
+        let n = r.u32()? as usize;
+        if n > MAX_CONTACT_POINTS {
+            return Err(CdrError::TooLong { len: n, max: MAX_CONTACT_POINTS });
+        }
+        for p in &mut m.contact_points[..n] {
+            r.f64s(p)?;
+        }
+        m.contact_count = n as u32;
+        Ok(m)
+    }
+    fn header(&self) -> &Header {
+        &self.header
+    }
+    fn fields(&self, f: &mut dyn FnMut(&str, usize, f64)) {
+        header_fields(&self.header, f);
+        f("normal_force", 0, self.normal_force);
+        array_fields("surface_normal", &self.surface_normal, f);
+        array_fields("tool_axis", &self.tool_axis, f);
+        f("limit_hits", 0, self.limit_hits as f64);
+        f("max_velocity_ratio", 0, self.max_velocity_ratio);
+        f("missed_cycles", 0, self.missed_cycles as f64);
+        f("contact_count", 0, self.contact_count as f64);
+    }
+}
+
+impl Message for ActuatorStatus {
+    const SCHEMA_NAME: &'static str = "cabwipe_msgs/msg/ActuatorStatus";
+    const DEFINITION: &'static str = "\
+# What the actuator bridge did with a command.
+cabwipe_msgs/Lineage header
+uint64 command_seq
+uint64 latency_ns       # sensor sample -> command at the bridge
+uint64 rejected
+uint64 clamped
+uint64 watchdog_cycles
+";
+    fn encode(&self, w: &mut CdrWriter) {
+        put_header(w, &self.header);
+        w.u64(self.command_seq);
+        w.u64(self.latency_ns);
+        w.u64(self.rejected);
+        w.u64(self.clamped);
+        w.u64(self.watchdog_cycles);
+    }
+    fn decode(r: &mut CdrReader) -> Result<Self, CdrError> {
+        Ok(ActuatorStatus {
+            header: get_header(r)?,
+            command_seq: r.u64()?,
+            latency_ns: r.u64()?,
+            rejected: r.u64()?,
+            clamped: r.u64()?,
+            watchdog_cycles: r.u64()?,
+        })
+    }
+    fn header(&self) -> &Header {
+        &self.header
+    }
+    fn fields(&self, f: &mut dyn FnMut(&str, usize, f64)) {
+        header_fields(&self.header, f);
+        f("command_seq", 0, self.command_seq as f64);
+        f("latency_ns", 0, self.latency_ns as f64);
+        f("rejected", 0, self.rejected as f64);
+        f("clamped", 0, self.clamped as f64);
+        f("watchdog_cycles", 0, self.watchdog_cycles as f64);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn roundtrip<T: Message + PartialEq + std::fmt::Debug>(m: T) {
+        let b = to_cdr(&m);
+        let back: T = from_cdr(&b).unwrap();
+        assert_eq!(back, m);
+        assert_eq!(to_cdr(&back), b);
+        // Every truncation is an error, never a panic or a silently short message.
+        for cut in 0..b.len().saturating_sub(7) {
+            assert!(from_cdr::<T>(&b[..cut]).is_err(), "{} cut at {cut}", T::SCHEMA_NAME);
+        }
+    }
+
+    fn h() -> Header {
+        Header { seq: 7, source_seq: 9, source_stamp_ns: 11, origin_wall_ns: 13, generation: 2, _reserved: 0 }
+    }
+
+    #[test]
+    fn every_type_roundtrips_bit_exactly() {
+        roundtrip(RawWrench { header: h(), wrench: [1.0, -2.0, f64::MIN_POSITIVE, 0.1, -0.0, 1e300] });
+        let mut js = JointState { header: h(), stamp_ns: 5, count: 3, ..Default::default() };
+        js.position[..3].copy_from_slice(&[0.1, 0.2, 0.3]);
+        js.velocity[..3].copy_from_slice(&[-0.1, -0.2, -0.3]);
+        roundtrip(js);
+        let mut c = JointVelocityCommand {
+            header: h(),
+            joint_state_seq: 1,
+            force_twist_seq: 2,
+            motion_twist_seq: 3,
+            count: 7,
+            limited: 5,
+            ..Default::default()
+        };
+        c.velocity[6] = 0.5;
+        roundtrip(c);
+        roundtrip(ContactState {
+            header: h(),
+            wrench_seq: 1,
+            joint_state_seq: 2,
+            wrench_s: [1.0; 6],
+            position_g: [2.0; 3],
+            orientation_g: [0.0, 0.0, 0.0, 1.0],
+            bias_f: [3.0; 6],
+            flags: 1,
+            _reserved: 0,
+        });
+        roundtrip(ForceTwist { header: h(), contact_seq: 4, twist: [0.5; 6] });
+        roundtrip(MotionTwist {
+            header: h(),
+            contact_seq: 4,
+            twist: [0.5; 6],
+            selection: [1.0, 1.0, 0.0, 0.0, 0.0, 1.0],
+            phase: 1,
+            _reserved: 0,
+        });
+        roundtrip(TrackingStatus {
+            header: h(),
+            contact_seq: 1,
+            phase: 1,
+            fault: 0,
+            theta_hat: 0.3,
+            path_length: 2.0,
+            tracking_error: 1e-4,
+            projected: [0.1, 0.2],
+            closest: [0.1, 0.25],
+        });
+        let mut t = SimTruth { header: h(), normal_force: 10.0, contact_count: 2, ..Default::default() };
+        t.contact_points[1] = [1.0, 2.0, 3.0];
+        roundtrip(t);
+        roundtrip(ActuatorStatus {
+            header: h(),
+            command_seq: 3,
+            latency_ns: 150_000,
+            rejected: 1,
+            clamped: 2,
+            watchdog_cycles: 3,
+        });
+    }
+
+    #[test]
+    fn schemas_name_their_dependencies() {
+        let s = schema_of::<SimTruth>();
+        assert!(s.contains("\nMSG: cabwipe_msgs/Lineage\n") && s.contains("\nMSG: geometry_msgs/Point\n"));
+        assert_eq!(s.matches(SEPARATOR).count(), 2);
+    }
+}

@@ -1,0 +1,251 @@
+//! The recorder component (`cabwipe component recorder --out FILE.mcap`, started by
+//! `cabwipe launch --record`): subscribes to every service of the graph and writes each message
+//! to MCAP as it arrives — the full-fidelity `cabwipe_msgs` channel, plus the standard ROS 2
+//! views (joint states, wrenches, twists, TF) for Foxglove. Polls on a 2 ms timer rather than
+//! waking per message, so that it costs the control graph no wake-ups; the subscribers' buffers
+//! (256 samples) hold far more than a poll period at 1 kHz. Chunks are closed every 250 ms, so a
+//! killed recorder loses at most the last 250 ms.
+
+use crate::manifest::Manifest;
+use anyhow::{Context, Result};
+use cabwipe_interfaces::services::*;
+use cabwipe_interfaces::*;
+use cabwipe_kinematics::tree::LinkTree;
+use cabwipe_recording::{realtime_ns, topic_of, views, ChannelId, Message, RecordingInfo, Writer};
+use cabwipe_runtime::{monotonic_ns, CallbackProgression, Graph, Input, RuntimeError};
+use iceoryx2::prelude::ZeroCopySend;
+use std::collections::BTreeMap;
+use std::fmt::Debug;
+use std::path::Path;
+use std::time::Duration;
+
+/// One recorded service.
+struct Tap<T: Debug + ZeroCopySend + Copy + 'static> {
+    input: Input<T>,
+    ch: ChannelId,
+    topic: String,
+    /// Whether the publisher numbers its messages 0, 1, 2, … (then a gap is a lost message).
+    numbered: bool,
+    received: u64,
+    lost: u64,
+    last: Option<(u32, u64)>,
+    batch: Vec<T>,
+}
+
+impl<T: Message + Debug + ZeroCopySend> Tap<T> {
+    fn open(node: &iceoryx2::node::Node<cabwipe_runtime::Svc>, w: &mut Writer, service: &str) -> Result<Self> {
+        let topic = topic_of(service);
+        Ok(Tap {
+            input: Input::open_polled(node, service)?,
+            ch: w.channel::<T>(&topic)?,
+            topic,
+            // The bridge forwards the ik_solver's commands with their numbers, and its stops.
+            numbered: service != SIM_JOINT_COMMAND,
+            received: 0,
+            lost: 0,
+            last: None,
+            batch: Vec::with_capacity(256),
+        })
+    }
+
+    fn drain(&mut self, w: &mut Writer, mut view: impl FnMut(&T, &mut Writer) -> Result<()>) -> Result<usize> {
+        self.batch.clear();
+        let batch = &mut self.batch;
+        self.input.drain(|x| batch.push(x))?;
+        let now = realtime_ns();
+        for m in self.batch.iter() {
+            let h = m.header();
+            if self.numbered {
+                if let Some((g, s)) = self.last {
+                    if g == h.generation && h.seq > s + 1 {
+                        self.lost += h.seq - s - 1;
+                    }
+                }
+                self.last = Some((h.generation, h.seq));
+            }
+            self.received += 1;
+            w.write(self.ch, m, now)?;
+            view(m, w)?;
+        }
+        Ok(self.batch.len())
+    }
+
+    fn counts(&self, written: &BTreeMap<String, u64>, out: &mut BTreeMap<String, String>) {
+        out.insert(format!("{}.received", self.topic), self.received.to_string());
+        out.insert(format!("{}.written", self.topic), written.get(&self.topic).copied().unwrap_or(0).to_string());
+        out.insert(format!("{}.lost_before_recorder", self.topic), self.lost.to_string());
+    }
+}
+
+/// The run's description, stored in the `cabwipe` metadata record.
+fn run_info(m: &Manifest, seed: u64, lockstep: bool, graph: &Graph) -> BTreeMap<String, String> {
+    let mut run = BTreeMap::new();
+    run.insert("format".into(), "cabwipe recording 1".into());
+    run.insert("cabwipe_version".into(), env!("CARGO_PKG_VERSION").into());
+    run.insert("name".into(), m.raw.run.name.clone());
+    run.insert("rate_hz".into(), m.raw.run.rate_hz.to_string());
+    run.insert("seed".into(), seed.to_string());
+    run.insert("mode".into(), if lockstep { "lockstep" } else { "realtime" }.into());
+    run.insert(
+        "manifest_file".into(),
+        m.path.file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default(),
+    );
+    run.insert("urdf_file".into(), m.raw.robot.urdf.display().to_string());
+    run.insert("base".into(), m.raw.robot.base.clone());
+    run.insert("tip".into(), m.raw.robot.tip.clone());
+    run.insert("joints".into(), m.chain.joint_names().collect::<Vec<_>>().join(","));
+    run.insert("graph".into(), graph.prefix().into());
+    run.insert("started_realtime_ns".into(), realtime_ns().to_string());
+    run
+}
+
+pub fn run(
+    m: &Manifest,
+    graph: &Graph,
+    node: &iceoryx2::node::Node<cabwipe_runtime::Svc>,
+    out: &Path,
+    seed: u64,
+    lockstep: bool,
+) -> Result<()> {
+    let urdf_path = m.path.parent().unwrap_or(Path::new(".")).join(&m.raw.robot.urdf);
+    let urdf_text =
+        std::fs::read_to_string(&urdf_path).with_context(|| format!("cannot read {}", urdf_path.display()))?;
+    let tree = LinkTree::from_urdf_str(&urdf_text, &urdf_path)?;
+    let info = RecordingInfo {
+        manifest_text: m.text.clone(),
+        urdf_text: urdf_text.clone(),
+        run: run_info(m, seed, lockstep, graph),
+    };
+    let mut w = Writer::create(out, &info)?;
+
+    let mut raw = Tap::<RawWrench>::open(node, &mut w, RAW_WRENCH)?;
+    let mut js = Tap::<JointState>::open(node, &mut w, JOINT_STATE)?;
+    let mut cmd = Tap::<JointVelocityCommand>::open(node, &mut w, JOINT_COMMAND)?;
+    let mut contact = Tap::<ContactState>::open(node, &mut w, CONTACT_STATE)?;
+    let mut force = Tap::<ForceTwist>::open(node, &mut w, FORCE_TWIST)?;
+    let mut motion = Tap::<MotionTwist>::open(node, &mut w, MOTION_TWIST)?;
+    let mut status = Tap::<TrackingStatus>::open(node, &mut w, TRACKING_STATUS)?;
+    let mut act = Tap::<ActuatorStatus>::open(node, &mut w, ACTUATOR_STATUS)?;
+    let mut truth = Tap::<SimTruth>::open(node, &mut w, SIM_TRUTH)?;
+    let mut sim_w = Tap::<RawWrench>::open(node, &mut w, SIM_TRUE_WRENCH)?;
+    let mut sim_js = Tap::<JointState>::open(node, &mut w, SIM_JOINT_STATE)?;
+    let mut sim_cmd = Tap::<JointVelocityCommand>::open(node, &mut w, SIM_JOINT_COMMAND)?;
+
+    let v_js = w.view_channel("/joint_states", &views::JOINT_STATE)?;
+    let v_tf = w.view_channel("/tf", &views::TF_MESSAGE)?;
+    let v_wf = w.view_channel("/viz/wrench_f", &views::WRENCH_STAMPED)?;
+    let v_ws = w.view_channel("/viz/wrench_s", &views::WRENCH_STAMPED)?;
+    let v_tfo = w.view_channel("/viz/twist_force", &views::TWIST_STAMPED)?;
+    let v_tmo = w.view_channel("/viz/twist_motion", &views::TWIST_STAMPED)?;
+    let v_desc = w.view_channel("/robot_description", &views::STRING)?;
+    w.write_view(v_desc, realtime_ns(), 0, |c| views::string(c, &urdf_text))?;
+    w.flush()?;
+
+    let names: Vec<String> = m.chain.joint_names().map(String::from).collect();
+    let n_t_f = m.raw.tool.n_t_f();
+    let n_t_s = m.raw.tool.n_t_s();
+    let tip = m.raw.robot.tip.clone();
+    // The 3D views at most 50 Hz (TF of a whole URDF is large), the joint states at most 100 Hz.
+    let every = |hz: f64| (m.raw.run.rate_hz / hz).ceil().max(1.0) as u64;
+    let (tf_every, js_every) = (every(50.0), every(100.0));
+    let mut js_count = 0u64;
+
+    let ws = graph.waitset()?;
+    let timer = cabwipe_runtime::PeriodicTimer::new(monotonic_ns() + 2_000_000, Duration::from_millis(2))?;
+    let timer_guard = ws.attach_notification(&timer).map_err(|e| RuntimeError::WaitSet(format!("attach: {e:?}")))?;
+    let mut last_flush = monotonic_ns();
+    let mut failure: Option<anyhow::Error> = None;
+    let mut poll = |w: &mut Writer| -> Result<()> {
+        raw.drain(w, |m, w| {
+            Ok(w.write_view(v_wf, realtime_ns(), m.header.source_stamp_ns, |c| {
+                views::stamped6(c, m.header.source_stamp_ns, "F", &m.wrench)
+            })?)
+        })?;
+        js.drain(w, |m, w| {
+            let stamp = m.header.source_stamp_ns;
+            let n = (m.count as usize).min(names.len());
+            if js_count.is_multiple_of(js_every) {
+                w.write_view(v_js, realtime_ns(), stamp, |c| {
+                    views::joint_state(c, stamp, &names[..n], &m.position[..n], &m.velocity[..n])
+                })?;
+            }
+            if js_count.is_multiple_of(tf_every) {
+                let q = |name: &str| names.iter().position(|x| x == name).filter(|i| *i < n).map(|i| m.position[i]);
+                let mut list: Vec<(&str, &str, nalgebra::Isometry3<f64>)> =
+                    tree.transforms(q).map(|(j, t)| (j.parent.as_str(), j.child.as_str(), t)).collect();
+                list.push((tip.as_str(), "F", n_t_f));
+                list.push((tip.as_str(), "S", n_t_s));
+                w.write_view(v_tf, realtime_ns(), stamp, |c| views::tf(c, stamp, list.into_iter()))?;
+            }
+            js_count += 1;
+            Ok(())
+        })?;
+        cmd.drain(w, |_, _| Ok(()))?;
+        contact.drain(w, |m, w| {
+            Ok(w.write_view(v_ws, realtime_ns(), m.header.source_stamp_ns, |c| {
+                views::stamped6(c, m.header.source_stamp_ns, "S", &m.wrench_s)
+            })?)
+        })?;
+        force.drain(w, |m, w| {
+            Ok(w.write_view(v_tfo, realtime_ns(), m.header.source_stamp_ns, |c| {
+                views::stamped6(c, m.header.source_stamp_ns, "S", &m.twist)
+            })?)
+        })?;
+        motion.drain(w, |m, w| {
+            Ok(w.write_view(v_tmo, realtime_ns(), m.header.source_stamp_ns, |c| {
+                views::stamped6(c, m.header.source_stamp_ns, "S", &m.twist)
+            })?)
+        })?;
+        status.drain(w, |_, _| Ok(()))?;
+        act.drain(w, |_, _| Ok(()))?;
+        truth.drain(w, |_, _| Ok(()))?;
+        sim_w.drain(w, |_, _| Ok(()))?;
+        sim_js.drain(w, |_, _| Ok(()))?;
+        sim_cmd.drain(w, |_, _| Ok(()))?;
+        Ok(())
+    };
+    let result = ws.wait_and_process(|id| {
+        if !id.has_event_from(&timer_guard) {
+            return CallbackProgression::Continue;
+        }
+        timer.expirations();
+        let mut step = || -> Result<()> {
+            poll(&mut w)?;
+            if monotonic_ns() - last_flush >= 250_000_000 {
+                w.flush()?;
+                last_flush = monotonic_ns();
+            }
+            Ok(())
+        };
+        match step() {
+            Ok(()) => CallbackProgression::Continue,
+            Err(e) => {
+                failure = Some(e);
+                CallbackProgression::Stop
+            }
+        }
+    });
+    // Stopped (SIGTERM from the launcher, after every other component): take what is left.
+    poll(&mut w)?;
+    result.map_err(|e| RuntimeError::WaitSet(format!("wait: {e:?}")))?;
+    if let Some(e) = failure {
+        return Err(e);
+    }
+    let mut counts = BTreeMap::new();
+    let written = w.written().clone();
+    raw.counts(&written, &mut counts);
+    js.counts(&written, &mut counts);
+    cmd.counts(&written, &mut counts);
+    contact.counts(&written, &mut counts);
+    force.counts(&written, &mut counts);
+    motion.counts(&written, &mut counts);
+    status.counts(&written, &mut counts);
+    act.counts(&written, &mut counts);
+    truth.counts(&written, &mut counts);
+    sim_w.counts(&written, &mut counts);
+    sim_js.counts(&written, &mut counts);
+    sim_cmd.counts(&written, &mut counts);
+    counts.insert("stopped_realtime_ns".into(), realtime_ns().to_string());
+    w.finish(counts)?;
+    Ok(())
+}
