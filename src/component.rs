@@ -227,6 +227,45 @@ fn run_stage(a: &ComponentArgs, m: &Manifest, graph: &Graph) -> Result<ExitCode>
         Stage::Sensor => {
             let input = Input::<RawWrench>::open(&node, SIM_TRUE_WRENCH)?;
             let out = Output::<RawWrench>::open(&node, RAW_WRENCH)?;
+            if r.sensor.backend == "replay" {
+                // The graph's sample clock (sim/wrench) paces the recorded stream.
+                let file = m
+                    .path
+                    .parent()
+                    .unwrap_or(std::path::Path::new("."))
+                    .join(r.sensor.replay_file.as_deref().unwrap_or(std::path::Path::new("")));
+                let rec = cabwipe_recording::Recording::open(&file)?;
+                let samples: Vec<[f64; 6]> = rec
+                    .topic::<RawWrench>(&cabwipe_recording::topic_of(RAW_WRENCH))?
+                    .iter()
+                    .map(|s| s.msg.wrench)
+                    .collect();
+                if samples.is_empty() {
+                    bail!(
+                        "{}: the recording has no {} messages to replay",
+                        file.display(),
+                        cabwipe_recording::topic_of(RAW_WRENCH)
+                    );
+                }
+                let mut s = cabwipe_sensor::ReplaySensor::new(&r.sensor, samples, a.generation);
+                if let Some(n) = resume_value(&a.resume, "played").and_then(|v| v.parse().ok()) {
+                    s.skip(n);
+                }
+                let mut told = false;
+                one_input(graph, &input, rate, |t| {
+                    match s.step(&t, monotonic_ns()) {
+                        Some(Ok(w)) => out.send(w)?,
+                        Some(Err(_)) => {}
+                        None if !told => {
+                            eprintln!("sensor: {} exhausted; no more samples", file.display());
+                            told = true;
+                        }
+                        None => {}
+                    }
+                    Ok(())
+                })?;
+                return Ok(ExitCode::SUCCESS);
+            }
             // A restarted sensor draws fresh noise rather than replaying its predecessor's.
             let seed = a.seed.unwrap_or(r.run.seed).wrapping_add(a.generation as u64 * 0x9e37_79b9);
             let mut s = SimSensor::new(&r.sensor, seed, a.generation);

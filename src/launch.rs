@@ -310,10 +310,17 @@ pub fn spawn(
     // Built before fork: only the syscall runs in the child.
     // SAFETY: cpu_set_t is plain data; CPU_ZERO/CPU_SET only write into it.
     let mut cpuset: libc::cpu_set_t = unsafe { std::mem::zeroed() };
-    for &c in &o.cpus {
+    // The recorder is not real-time: it runs at normal priority, on the CPUs the control graph
+    // was not given (all of them when the graph is not pinned or has every CPU).
+    let recorder = p.stage == Stage::Recorder;
+    // SAFETY: sysconf has no preconditions.
+    let ncpu = unsafe { libc::sysconf(libc::_SC_NPROCESSORS_CONF) }.max(1) as usize;
+    let cpus: Vec<usize> = if recorder { (0..ncpu).filter(|c| !o.cpus.contains(c)).collect() } else { o.cpus.clone() };
+    for &c in &cpus {
         unsafe { libc::CPU_SET(c, &mut cpuset) };
     }
-    let pin = !o.cpus.is_empty();
+    let pin = !(cpus.is_empty() || recorder && o.cpus.is_empty());
+    let rt_priority = if recorder { 0 } else { rt_priority };
     // SAFETY: only async-signal-safe calls between fork and exec.
     unsafe {
         cmd.pre_exec(move || {
@@ -402,7 +409,7 @@ pub fn launch(a: &LaunchArgs) -> Result<ExitCode> {
     let js_in = Input::<JointState>::open_polled(&node, JOINT_STATE)?;
     let cmd_in = Input::<JointVelocityCommand>::open_polled(&node, JOINT_COMMAND)?;
 
-    let mut gm = GraphMetrics::new(&m)?;
+    let mut gm = GraphMetrics::new(&m, planned.iter().any(|p| p.stage == Stage::Sim))?;
     let mut lat = Latencies::default();
     let mut counts: BTreeMap<&'static str, u64> = BTreeMap::new();
     let mut last_counts: BTreeMap<&'static str, u64> = BTreeMap::new();
@@ -500,6 +507,7 @@ pub fn launch(a: &LaunchArgs) -> Result<ExitCode> {
                     Stage::PathTracker => {
                         gm.last_status.map(|s| format!("phase={},theta={},fault={}", s.phase, s.theta_hat, s.fault))
                     }
+                    Stage::Sensor => counts.get("wrench").map(|n| format!("played={n}")),
                     Stage::FrameTransform => gm.last_contact.filter(|c| c.flags & CONTACT_FLAG_TARED != 0).map(|c| {
                         format!("bias={}", c.bias_f.iter().map(|v| format!("{v:e}")).collect::<Vec<_>>().join(";"))
                     }),

@@ -12,6 +12,7 @@ mod metrics;
 mod record;
 mod recorded;
 mod replay;
+mod report;
 mod sim_cmd;
 
 use clap::{Parser, Subcommand};
@@ -42,6 +43,8 @@ enum Command {
     Graph(launch::GraphArgs),
     /// Re-run one stage alone on a recording's inputs and compare its outputs with the recorded.
     Replay(replay::ReplayArgs),
+    /// The Table I row and the paper's figures of a recorded run (PNG, SVG, Markdown).
+    Report(report::ReportArgs),
     /// Run one built-in component of a launched graph (started by `cabwipe launch`).
     Component(component::ComponentArgs),
 }
@@ -56,6 +59,7 @@ fn main() -> ExitCode {
         Command::Validate(a) => launch::validate(&a),
         Command::Graph(a) => launch::graph(&a),
         Command::Replay(a) => replay::run(&a),
+        Command::Report(a) => report::run(&a),
     };
     match result {
         Ok(code) => code,

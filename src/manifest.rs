@@ -301,6 +301,11 @@ impl Manifest {
         check("sim", raw.sim.validate())?;
 
         let dir = path.parent().unwrap_or(Path::new("."));
+        if let Some(f) = &raw.sensor.replay_file {
+            if raw.sensor.backend == "replay" && !dir.join(f).is_file() {
+                return Err(at("sensor", "replay_file", format!("{} is not a file", dir.join(f).display())));
+            }
+        }
         let urdf_path = dir.join(&raw.robot.urdf);
         let chain = Chain::from_urdf_file(&urdf_path, &raw.robot.base, &raw.robot.tip).map_err(|e| {
             let field = match &e {

@@ -190,8 +190,13 @@ impl Accumulator {
         }
         self.tracking_error.push(status.tracking_error * 1e3);
         self.force_z.push(fz);
-        self.alignment.push(alignment_deg);
-        self.true_normal.push(true_normal_force);
+        // Truths only a simulation knows: NaN on a real robot, and then not accumulated.
+        if alignment_deg.is_finite() {
+            self.alignment.push(alignment_deg);
+        }
+        if true_normal_force.is_finite() {
+            self.true_normal.push(true_normal_force);
+        }
         self.coverage.stamp(plane, contact_points);
     }
 }
@@ -255,10 +260,13 @@ pub struct GraphMetrics {
     /// (sample, stamp) at which the tracker finished: the run's length (the plant runs on a
     /// little while the graph is being stopped).
     pub end_sample: Option<(u64, u64)>,
+    /// Whether the plant's truth comes (a simulation); without it, status and contact are paired
+    /// alone and the truth-only figures stay empty.
+    with_truth: bool,
 }
 
 impl GraphMetrics {
-    pub fn new(m: &crate::manifest::Manifest) -> anyhow::Result<Self> {
+    pub fn new(m: &crate::manifest::Manifest, with_truth: bool) -> anyhow::Result<Self> {
         let tracker = cabwipe_path_tracker::PathTracker::new(&m.raw.path_tracker, 0).map_err(anyhow::Error::msg)?;
         let coverage = Coverage::new(
             tracker.pattern(),
@@ -276,6 +284,7 @@ impl GraphMetrics {
             last_truth: None,
             pauses: 0,
             end_sample: None,
+            with_truth,
         })
     }
 
@@ -308,20 +317,27 @@ impl GraphMetrics {
             .statuses
             .keys()
             .copied()
-            .filter(|k| self.contacts.contains_key(k) && self.truths.contains_key(k))
+            .filter(|k| self.contacts.contains_key(k) && (self.truths.contains_key(k) || !self.with_truth))
             .collect();
         for k in ready {
-            let (Some(s), Some(c), Some(t)) =
-                (self.statuses.remove(&k), self.contacts.remove(&k), self.truths.remove(&k))
-            else {
-                continue;
-            };
-            let pts: Vec<Point3<f64>> =
-                t.contact_points[..t.contact_count as usize].iter().map(|p| Point3::new(p[0], p[1], p[2])).collect();
-            let align = alignment_deg(&t.tool_axis, &t.surface_normal);
-            self.acc.push(&self.plane, &s, c.wrench_s[2], align, t.normal_force, &pts);
+            let (Some(s), Some(c)) = (self.statuses.remove(&k), self.contacts.remove(&k)) else { continue };
+            match self.truths.remove(&k) {
+                Some(t) => {
+                    let pts: Vec<Point3<f64>> = t.contact_points[..t.contact_count as usize]
+                        .iter()
+                        .map(|p| Point3::new(p[0], p[1], p[2]))
+                        .collect();
+                    let align = alignment_deg(&t.tool_axis, &t.surface_normal);
+                    self.acc.push(&self.plane, &s, c.wrench_s[2], align, t.normal_force, &pts);
+                }
+                None => self.acc.push(&self.plane, &s, c.wrench_s[2], f64::NAN, f64::NAN, &[]),
+            }
         }
-        let newest = self.last_truth.map_or(0, |t| t.header.source_seq);
+        let newest = if self.with_truth {
+            self.last_truth.map_or(0, |t| t.header.source_seq)
+        } else {
+            self.last_contact.map_or(0, |c| c.header.source_seq)
+        };
         self.statuses.retain(|k, _| k + 200 > newest);
         self.contacts.retain(|k, _| k + 200 > newest);
         self.truths.retain(|k, _| k + 200 > newest);

@@ -515,8 +515,13 @@ pub fn run(a: &ReplayArgs) -> Result<ExitCode> {
                         None => unresolved += 1,
                     }
                 }
-                // Wait for this output (1 s, then it counts as missing).
-                let deadline = Instant::now() + Duration::from_secs(1);
+                // Wait for this output (1 s, then it counts as missing). A stage may hold an
+                // input until a later one comes (frame_transform releases a wrench whose joint
+                // state never came when the next wrench arrives): after 50 ms without an answer,
+                // the next recorded input is published, and so on every 50 ms.
+                let waiting = Instant::now();
+                let deadline = waiting + Duration::from_secs(1);
+                let mut nudged = 0u32;
                 loop {
                     for s in sinks.iter_mut() {
                         s.drain()?;
@@ -527,6 +532,26 @@ pub fn run(a: &ReplayArgs) -> Result<ExitCode> {
                     if Instant::now() >= deadline {
                         timeouts += 1;
                         break;
+                    }
+                    if waiting.elapsed() > Duration::from_millis(50) * (nudged + 1) {
+                        nudged += 1;
+                        // The input that released it is one the next output needs: the first of
+                        // those, in the order the stage's outputs name them; else the earliest.
+                        let needed = expected.get(k + 1).and_then(|n| {
+                            n.deps.iter().find_map(|(service, seq)| {
+                                let fi = feeds.iter().position(|f| f.service() == *service)?;
+                                (cursor[fi] < feeds[fi].len() && feeds[fi].seq(cursor[fi]) <= *seq).then_some(fi)
+                            })
+                        });
+                        let next = needed.or_else(|| {
+                            (0..feeds.len())
+                                .filter(|&fi| cursor[fi] < feeds[fi].len())
+                                .min_by_key(|&fi| feeds[fi].time(cursor[fi]))
+                        });
+                        if let Some(fi) = next {
+                            feeds[fi].publish(cursor[fi])?;
+                            cursor[fi] += 1;
+                        }
                     }
                     // Spin for the first 2 ms (an answer takes tens of µs; a wake-up from a
                     // blocking wait costs as much again), then block.

@@ -105,7 +105,7 @@ pub fn run(a: &SimArgs) -> Result<ExitCode> {
     Ok(if s.completed { ExitCode::SUCCESS } else { ExitCode::from(1) })
 }
 
-fn print_table(m: &Manifest, seed: u64, s: &Metrics) {
+pub fn print_table(m: &Manifest, seed: u64, s: &Metrics) {
     let r = &m.raw;
     let outcome = if s.completed {
         "pattern completed".to_string()

@@ -113,5 +113,29 @@ fn contact_model(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, kinematics, ik, closest_point, contact_model);
+/// One recorder write: a ContactState encoded as CDR and appended to the open zstd chunk (the
+/// chunk is closed every 1000 writes, as the recorder closes one every 250 ms at 1 kHz x 4).
+fn recorder_write(c: &mut Criterion) {
+    use cabwipe_recording::{RecordingInfo, Writer};
+    let path = std::env::temp_dir().join(format!("cabwipe-bench-{}.mcap", std::process::id()));
+    let mut w = Writer::create(&path, &RecordingInfo::default()).unwrap();
+    let ch = w.channel::<cabwipe_interfaces::ContactState>("/contact/state").unwrap();
+    let mut m = cabwipe_interfaces::ContactState { wrench_s: [0.1, -0.2, -9.9, 0.01, 0.02, 0.0], ..Default::default() };
+    let mut n = 0u64;
+    c.bench_function("recorder_write_contact_state", |b| {
+        b.iter(|| {
+            m.header.seq = n;
+            m.wrench_s[2] = -10.0 + (n % 97) as f64 * 1e-3;
+            w.write(ch, black_box(&m), n).unwrap();
+            n += 1;
+            if n.is_multiple_of(1000) {
+                w.flush().unwrap();
+            }
+        })
+    });
+    drop(w);
+    let _ = std::fs::remove_file(&path);
+}
+
+criterion_group!(benches, kinematics, ik, closest_point, contact_model, recorder_write);
 criterion_main!(benches);

@@ -1,7 +1,9 @@
 """Decodes a cabwipe recording with Foxglove's own Python MCAP reader and ROS 2 decoder
 (PyPI: mcap, mcap-ros2-support), independently of cabwipe's code: every message of every
 channel must decode from the schema text in the file. Prints JSON: per topic, the schema, the
-message count and the first and last message as plain values."""
+message count and the first and last message as plain values; and, from the last /tf message
+alone, the origin of the contact frame S in the chain's base frame, composed here from the
+transforms (with the contact state of the same sample, to compare)."""
 import json
 import sys
 
@@ -23,6 +25,35 @@ def plain(x):
     return str(x)
 
 
+def quat_mul(a, b):
+    ax, ay, az, aw = a
+    bx, by, bz, bw = b
+    return (aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+            aw * bw - ax * bx - ay * by - az * bz)
+
+
+def rotate(q, v):
+    x, y, z, w = q
+    p = quat_mul(quat_mul(q, (v[0], v[1], v[2], 0.0)), (-x, -y, -z, w))
+    return p[:3]
+
+
+def origin_in(tf, frame, base):
+    """Origin of `frame` in `base`, composing parent <- child transforms."""
+    parent = {t.child_frame_id: t for t in tf.transforms}
+    p = (0.0, 0.0, 0.0)
+    while frame != base:
+        t = parent[frame]
+        r = t.transform.rotation
+        tr = t.transform.translation
+        q = rotate((r.x, r.y, r.z, r.w), p)
+        p = (q[0] + tr.x, q[1] + tr.y, q[2] + tr.z)
+        frame = t.header.frame_id
+    return p
+
+
 def main(path):
     out = {}
     with open(path, "rb") as f:
@@ -38,6 +69,24 @@ def main(path):
             t["last"] = plain(decoded)
             t["count"] += 1
         out["_summary_channels"] = len(summary.channels) if summary else 0
+    base = None
+    with open(path, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for m in reader.iter_metadata():
+            if m.name == "cabwipe":
+                base = m.metadata["base"]
+    last_tf = None
+    contacts = {}
+    with open(path, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for schema, channel, message, decoded in reader.iter_decoded_messages(topics=["/tf", "/contact/state"], log_time_order=False):
+            if channel.topic == "/tf":
+                last_tf = (decoded, message.publish_time)
+            else:
+                contacts[decoded.header.source_stamp_ns] = list(decoded.position_g)
+    if last_tf is not None:
+        tf, stamp = last_tf
+        out["_tf_check"] = {"s_origin_from_tf": origin_in(tf, "S", base), "contact_position_g": contacts.get(stamp)}
     json.dump(out, sys.stdout)
 
 

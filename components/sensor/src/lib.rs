@@ -3,7 +3,8 @@
 //! One sample per control cycle, at the manifest's `[run] rate_hz`.
 //!
 //! Backends: `sim` (the simulated sensor: the plant's noise-free wrench at F plus a bias and
-//! seeded Gaussian noise) — real devices and a `replay` backend plug in behind the same
+//! seeded Gaussian noise) and `replay` (a recorded F/T stream played into a live graph, one
+//! recorded sample per sample tick of the graph); real devices plug in behind the same
 //! [`SampleFilter`], which every backend shares: samples with non-finite values, out-of-range
 //! values, or a timestamp not after the previous one are rejected and counted, never published.
 
@@ -17,9 +18,13 @@ use serde::Deserialize;
 #[derive(Debug, Clone, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct SensorParams {
-    /// Acquisition backend: `sim`.
+    /// Acquisition backend: `sim` or `replay`.
     #[serde(default = "default_backend")]
     pub backend: String,
+    /// `replay` backend: the recording (MCAP, relative to the manifest) whose `/wrench/raw`
+    /// stream is played.
+    #[serde(default)]
+    pub replay_file: Option<std::path::PathBuf>,
     /// Standard deviation of the force noise (N), per axis.
     #[serde(default = "default_force_noise")]
     pub noise_force_std: f64,
@@ -54,12 +59,15 @@ fn default_torque_range() -> f64 {
 }
 
 /// Known backends.
-pub const BACKENDS: &[&str] = &["sim"];
+pub const BACKENDS: &[&str] = &["sim", "replay"];
 
 impl SensorParams {
     pub fn validate(&self) -> Result<(), (&'static str, String)> {
         if !BACKENDS.contains(&self.backend.as_str()) {
             return Err(("backend", format!("unknown backend `{}` (known: {})", self.backend, BACKENDS.join(", "))));
+        }
+        if self.backend == "replay" && self.replay_file.is_none() {
+            return Err(("replay_file", "the replay backend needs replay_file = \"run.mcap\"".into()));
         }
         if !(self.noise_force_std >= 0.0 && self.noise_force_std.is_finite()) {
             return Err(("noise_force_std", "must be zero or positive".into()));
@@ -190,13 +198,62 @@ impl SimSensor {
     }
 }
 
+/// The `replay` backend: a recorded stream of F/T samples, played one per sample tick of the
+/// graph (the tick's time and number become the sample's, so the rest of the graph pairs it
+/// with the joint state of the same tick). When the recording is exhausted, nothing more is
+/// published: the graph then stops the robot as it would for a dead sensor.
+#[derive(Debug, Clone)]
+pub struct ReplaySensor {
+    samples: Vec<[f64; 6]>,
+    next: usize,
+    pub filter: SampleFilter,
+}
+
+impl ReplaySensor {
+    pub fn new(p: &SensorParams, samples: Vec<[f64; 6]>, generation: u32) -> Self {
+        ReplaySensor { samples, next: 0, filter: SampleFilter::new(p, generation) }
+    }
+
+    /// Skips `n` samples (a restarted replay sensor resumes where its predecessor was).
+    pub fn skip(&mut self, n: usize) {
+        self.next = (self.next + n).min(self.samples.len());
+    }
+
+    pub fn remaining(&self) -> usize {
+        self.samples.len() - self.next
+    }
+
+    /// The next recorded sample at `tick`'s time, or `None` when the recording is exhausted.
+    pub fn step(&mut self, tick: &RawWrench, acquired_wall_ns: u64) -> Option<Result<RawWrench, Rejection>> {
+        let w = *self.samples.get(self.next)?;
+        self.next += 1;
+        Some(self.filter.accept(w, tick.header.source_stamp_ns, Some(tick.header.seq), acquired_wall_ns))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
+    #[test]
+    fn replay_plays_the_recorded_samples_in_order_on_the_graph_ticks_then_stops() {
+        let rec = vec![[1.0, 0.0, 0.0, 0.0, 0.0, 0.0], [f64::NAN; 6], [3.0, 0.0, 0.0, 0.0, 0.0, 0.0]];
+        let mut s = ReplaySensor::new(&params(), rec, 0);
+        let tick = |seq: u64| RawWrench {
+            header: Header { seq, source_stamp_ns: 100 + seq, ..Default::default() },
+            wrench: [9.0; 6],
+        };
+        let a = s.step(&tick(5), 0).unwrap().unwrap();
+        assert_eq!((a.wrench[0], a.header.source_seq, a.header.source_stamp_ns), (1.0, 5, 105), "the tick's lineage");
+        assert_eq!(s.step(&tick(6), 0), Some(Err(Rejection::NonFinite)), "a bad recorded sample is still rejected");
+        assert_eq!(s.step(&tick(7), 0).unwrap().unwrap().wrench[0], 3.0);
+        assert_eq!(s.step(&tick(8), 0), None, "exhausted");
+    }
+
     fn params() -> SensorParams {
         SensorParams {
             backend: "sim".into(),
+            replay_file: None,
             noise_force_std: 0.35,
             noise_torque_std: 0.01,
             bias: [1.0, -2.0, 0.5, 0.01, 0.02, -0.03],

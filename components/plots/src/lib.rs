@@ -1,0 +1,222 @@
+//! The run's figures, as the paper draws them (Fig. 7–11): the contact path on the pattern plane
+//! P against the reference path, the contact path in 3D, and time series (f_z against its
+//! set-point, tracking error, alignment). Each figure is written as `NAME.png` and `NAME.svg`.
+//!
+//! Pure: data in, files out. Text in PNGs uses an embedded DejaVu Sans, so no system font
+//! libraries are needed.
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use std::path::{Path, PathBuf};
+
+#[derive(Debug, thiserror::Error)]
+#[error("{path}: cannot draw: {reason}")]
+pub struct PlotError {
+    pub path: PathBuf,
+    pub reason: String,
+}
+
+const W: u32 = 900;
+const H: u32 = 600;
+
+fn register_font() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, dejavu::sans::regular());
+    });
+}
+
+/// Draws `f` onto a PNG and an SVG beside each other: `base.png`, `base.svg`.
+fn both(
+    base: &Path,
+    f_png: impl Fn(&DrawingArea<BitMapBackend, Shift>) -> Result<(), String>,
+    f_svg: impl Fn(&DrawingArea<SVGBackend, Shift>) -> Result<(), String>,
+) -> Result<Vec<PathBuf>, PlotError> {
+    register_font();
+    let png = base.with_extension("png");
+    let svg = base.with_extension("svg");
+    let err = |p: &Path, reason: String| PlotError { path: p.to_path_buf(), reason };
+    {
+        let root = BitMapBackend::new(&png, (W, H)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| err(&png, e.to_string()))?;
+        f_png(&root).map_err(|e| err(&png, e))?;
+        root.present().map_err(|e| err(&png, e.to_string()))?;
+    }
+    {
+        let root = SVGBackend::new(&svg, (W, H)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| err(&svg, e.to_string()))?;
+        f_svg(&root).map_err(|e| err(&svg, e))?;
+        root.present().map_err(|e| err(&svg, e.to_string()))?;
+    }
+    Ok(vec![png, svg])
+}
+
+fn range(values: impl Iterator<Item = f64>, margin: f64) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for v in values.filter(|v| v.is_finite()) {
+        lo = lo.min(v);
+        hi = hi.max(v);
+    }
+    if !lo.is_finite() {
+        return (0.0, 1.0);
+    }
+    let pad = ((hi - lo) * margin).max(1e-6);
+    (lo - pad, hi + pad)
+}
+
+/// Same scale on both axes (a path in a plane must not look squashed).
+fn square(x: (f64, f64), y: (f64, f64)) -> ((f64, f64), (f64, f64)) {
+    let (cx, cy) = ((x.0 + x.1) / 2.0, (y.0 + y.1) / 2.0);
+    let half = ((x.1 - x.0) * H as f64 / W as f64).max(y.1 - y.0) / 2.0;
+    let hx = half * W as f64 / H as f64;
+    ((cx - hx, cx + hx), (cy - half, cy + half))
+}
+
+/// A named line of a figure.
+pub struct Series<'a> {
+    pub name: &'a str,
+    pub points: &'a [(f64, f64)],
+    pub color: RGBColor,
+}
+
+pub const BLUE_LINE: RGBColor = RGBColor(31, 119, 180);
+pub const ORANGE_LINE: RGBColor = RGBColor(255, 127, 14);
+pub const GREEN_LINE: RGBColor = RGBColor(44, 160, 44);
+pub const RED_LINE: RGBColor = RGBColor(214, 39, 40);
+pub const GREY_LINE: RGBColor = RGBColor(120, 120, 120);
+
+/// Lines on x–y axes; `equal_axes` for paths in a plane (m), else a time series.
+pub fn lines(
+    base: &Path,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[Series],
+    equal_axes: bool,
+) -> Result<Vec<PathBuf>, PlotError> {
+    let xr = range(series.iter().flat_map(|s| s.points.iter().map(|p| p.0)), 0.03);
+    let yr = range(series.iter().flat_map(|s| s.points.iter().map(|p| p.1)), 0.08);
+    let (xr, yr) = if equal_axes { square(xr, yr) } else { (xr, yr) };
+    let labels = (title, x_label, y_label);
+    both(base, |r| draw_lines(r, labels, series, xr, yr), |r| draw_lines(r, labels, series, xr, yr))
+}
+
+fn draw_lines<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    (title, x_label, y_label): (&str, &str, &str),
+    series: &[Series],
+    xr: (f64, f64),
+    yr: (f64, f64),
+) -> Result<(), String> {
+    {
+        let mut chart = ChartBuilder::on(root)
+            .caption(title, ("sans-serif", 22))
+            .margin(15)
+            .x_label_area_size(45)
+            .y_label_area_size(70)
+            .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
+            .map_err(|e| e.to_string())?;
+        chart
+            .configure_mesh()
+            .x_desc(x_label)
+            .y_desc(y_label)
+            .label_style(("sans-serif", 14))
+            .light_line_style(RGBColor(235, 235, 235))
+            .draw()
+            .map_err(|e| e.to_string())?;
+        // Later series are drawn thinner, on top (a reference over a measured path stays visible).
+        for (i, s) in series.iter().enumerate() {
+            let c = s.color;
+            let width = if i == 0 { 2 } else { 1 };
+            chart
+                .draw_series(LineSeries::new(s.points.iter().copied(), c.stroke_width(width)))
+                .map_err(|e| e.to_string())?
+                .label(s.name)
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+        }
+        chart
+            .configure_series_labels()
+            .label_font(("sans-serif", 14))
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .position(SeriesLabelPosition::UpperRight)
+            .draw()
+            .map_err(|e| e.to_string())?;
+        Ok(())
+    }
+}
+
+/// A path in 3D (m), e.g. the contact point in G.
+pub fn path_3d(base: &Path, title: &str, points: &[(f64, f64, f64)]) -> Result<Vec<PathBuf>, PlotError> {
+    let xr = range(points.iter().map(|p| p.0), 0.05);
+    let yr = range(points.iter().map(|p| p.1), 0.05);
+    let zr = range(points.iter().map(|p| p.2), 0.05);
+    let r = (xr, yr, zr);
+    both(base, |root| draw_3d(root, title, points, r), |root| draw_3d(root, title, points, r))
+}
+
+type Ranges3 = ((f64, f64), (f64, f64), (f64, f64));
+
+fn draw_3d<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    title: &str,
+    points: &[(f64, f64, f64)],
+    (xr, yr, zr): Ranges3,
+) -> Result<(), String> {
+    {
+        let mut chart = ChartBuilder::on(root)
+            .caption(title, ("sans-serif", 22))
+            .margin(15)
+            .build_cartesian_3d(xr.0..xr.1, zr.0..zr.1, yr.0..yr.1)
+            .map_err(|e| e.to_string())?;
+        chart.with_projection(|mut p| {
+            p.pitch = 0.5;
+            p.yaw = 0.6;
+            p.scale = 0.85;
+            p.into_matrix()
+        });
+        chart
+            .configure_axes()
+            .label_style(("sans-serif", 12))
+            .light_grid_style(RGBColor(235, 235, 235))
+            .max_light_lines(3)
+            .draw()
+            .map_err(|e| e.to_string())?;
+        // Axes: x, z (up), y — plotters draws its second axis vertically.
+        chart
+            .draw_series(LineSeries::new(points.iter().map(|p| (p.0, p.2, p.1)), BLUE_LINE.stroke_width(2)))
+            .map_err(|e| e.to_string())?;
+        root.draw(&Text::new("x, y, z in G (m); z up", (20, H as i32 - 30), ("sans-serif", 14)))
+            .map_err(|e| e.to_string())?;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn writes_a_png_and_an_svg_that_show_the_data() {
+        let dir = std::env::temp_dir().join(format!("cabwipe-plots-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let pts: Vec<(f64, f64)> = (0..100).map(|i| (i as f64 * 0.01, (i as f64 * 0.1).sin())).collect();
+        let files = lines(
+            &dir.join("sine"),
+            "A sine",
+            "t (s)",
+            "y",
+            &[Series { name: "sin", points: &pts, color: BLUE_LINE }],
+            false,
+        )
+        .unwrap();
+        let png = std::fs::read(&files[0]).unwrap();
+        assert_eq!(&png[1..4], b"PNG");
+        let svg = std::fs::read_to_string(&files[1]).unwrap();
+        assert!(svg.contains("<svg") && svg.contains("A sine") && svg.contains("polyline"));
+        let p3: Vec<(f64, f64, f64)> = (0..50).map(|i| (i as f64, 1.0, i as f64 * 0.5)).collect();
+        let files = path_3d(&dir.join("p3"), "3D", &p3).unwrap();
+        assert!(std::fs::metadata(&files[0]).unwrap().len() > 1000);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
