@@ -10,7 +10,10 @@
 //! answer before going on (lockstep, as fast as the stage answers); with `--speed X` the inputs
 //! are published at their samples' recorded times scaled by 1/X, without waiting.
 //!
-//! Comparison. Outputs are compared per channel, in order, as CDR bytes: bit-identical or not.
+//! Comparison. Outputs are matched per channel by the sensor sample they descend from (in order
+//! within a sample) and compared as CDR bytes: bit-identical or not. Lockstep (`--fast`) replay
+//! with unchanged parameters is bit-identical; at recorded timing a stage may skip stale inputs
+//! as in any run (the IK solves only the newest pair), which then shows as differences.
 //! Fields that are clock readings are not compared (the sensor's acquisition time
 //! `header.origin_wall_ns`, the bridge's `latency_ns`), nor the actuator bridge's deadline stops
 //! (`COMMAND_DEADLINE_STOP`: sent because the wall clock ran, not because of the data).
@@ -190,7 +193,19 @@ impl<T: Message + Debug + ZeroCopySend> Sink for SinkOf<T> {
         Ok(self.input.wait(t)?)
     }
     fn compare(&self) -> ChannelReport {
-        let n = self.recorded.len().min(self.replayed.len());
+        // Outputs are matched by the sensor sample they descend from (in order within one
+        // sample): an output the replayed stage skipped, or added, does not shift the others.
+        let mut by_sample: std::collections::HashMap<u64, std::collections::VecDeque<usize>> = Default::default();
+        for (i, (_, m)) in self.replayed.iter().enumerate() {
+            by_sample.entry(m.header().source_seq).or_default().push_back(i);
+        }
+        let mut pairs = Vec::with_capacity(self.recorded.len());
+        for (i, m) in self.recorded.iter().enumerate() {
+            if let Some(j) = by_sample.get_mut(&m.msg.header().source_seq).and_then(|q| q.pop_front()) {
+                pairs.push((i, j));
+            }
+        }
+        let n = pairs.len();
         let mut r = ChannelReport {
             recorded: self.recorded.len(),
             replayed: self.replayed.len(),
@@ -200,8 +215,8 @@ impl<T: Message + Debug + ZeroCopySend> Sink for SinkOf<T> {
             not_compared: (self.recorded_skipped, self.replayed_skipped),
             ..Default::default()
         };
-        for i in 0..n {
-            let (mut a, mut b) = (self.recorded[i].msg, self.replayed[i].1);
+        for (i, j) in pairs {
+            let (mut a, mut b) = (self.recorded[i].msg, self.replayed[j].1);
             (self.mask)(&mut a);
             (self.mask)(&mut b);
             if to_cdr(&a) == to_cdr(&b) {
@@ -673,7 +688,9 @@ pub fn run(a: &ReplayArgs) -> Result<ExitCode> {
     } else {
         print_result(&v, &channels);
     }
-    Ok(if a.sets.is_empty() && !all_identical { ExitCode::from(1) } else { ExitCode::SUCCESS })
+    // Bit identity is what lockstep replay guarantees; at recorded timing the stage may, as in any
+    // run, skip stale inputs, and the report says what that changed.
+    Ok(if a.sets.is_empty() && a.fast && !all_identical { ExitCode::from(1) } else { ExitCode::SUCCESS })
 }
 
 fn print_result(v: &serde_json::Value, channels: &BTreeMap<String, ChannelReport>) {
