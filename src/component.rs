@@ -187,22 +187,37 @@ fn serve(
 
 /// The loop of a stage with one input: every sample, oldest first, goes to `f`. The input's
 /// deadline (5 periods) only marks silence; the stage itself has nothing to publish then.
-fn one_input<T: std::fmt::Debug + iceoryx2::prelude::ZeroCopySend + Copy + 'static>(
+fn one_input<T: std::fmt::Debug + iceoryx2::prelude::ZeroCopySend + Copy + HasHeader + 'static>(
     graph: &Graph,
     input: &Input<T>,
     rate: f64,
     mut f: impl FnMut(T) -> Result<()>,
 ) -> Result<()> {
+    let mut fresh = Freshness::default();
     serve(graph, &[(input.listener(), Some(periods(rate, 5.0)))], None, |w| {
         if w == Wake::Data(0) {
             let mut samples = Vec::new();
-            input.drain(|x| samples.push(x))?;
+            drain_fresh(input, &mut fresh, |x| samples.push(x))?;
             for x in samples {
                 f(x)?;
             }
         }
         Ok(true)
     })
+}
+
+/// Drains `input`, handing on only fresh messages (see [`Freshness`]): while a swapped
+/// component's replacement and its predecessor both publish, each sample is seen once, in order.
+fn drain_fresh<T: std::fmt::Debug + iceoryx2::prelude::ZeroCopySend + Copy + HasHeader + 'static>(
+    input: &Input<T>,
+    fresh: &mut Freshness,
+    mut f: impl FnMut(T),
+) -> Result<usize> {
+    Ok(input.drain(|x| {
+        if fresh.accept(x.header()) {
+            f(x)
+        }
+    })?)
 }
 
 /// `key=value,...` resume state.
@@ -290,6 +305,7 @@ fn run_stage(a: &ComponentArgs, m: &Manifest, graph: &Graph) -> Result<ExitCode>
             // A wrench waits for the joint state of its own sample (both come from one plant
             // sample in a simulation) — or for the next wrench, whichever is first.
             let mut pending: Option<RawWrench> = None;
+            let (mut fresh_js, mut fresh_w) = (Freshness::default(), Freshness::default());
             let mut latest_js: Option<JointState> = None;
             let emit = |ft: &mut FrameTransform, w: &RawWrench| -> Result<()> {
                 if let Some(c) = ft.step(w) {
@@ -300,7 +316,7 @@ fn run_stage(a: &ComponentArgs, m: &Manifest, graph: &Graph) -> Result<ExitCode>
             serve(graph, &[(js_in.listener(), None), (w_in.listener(), Some(periods(rate, 5.0)))], None, |wake| {
                 match wake {
                     Wake::Data(0) => {
-                        js_in.drain(|js| {
+                        drain_fresh(&js_in, &mut fresh_js, |js| {
                             ft.on_joint_state(&js);
                             latest_js = Some(js);
                         })?;
@@ -313,7 +329,7 @@ fn run_stage(a: &ComponentArgs, m: &Manifest, graph: &Graph) -> Result<ExitCode>
                     }
                     Wake::Data(1) => {
                         let mut ws = Vec::new();
-                        w_in.drain(|w| ws.push(w))?;
+                        drain_fresh(&w_in, &mut fresh_w, |w| ws.push(w))?;
                         for w in ws {
                             if let Some(old) = pending.take() {
                                 emit(&mut ft, &old)?;
@@ -377,6 +393,7 @@ fn run_stage(a: &ComponentArgs, m: &Manifest, graph: &Graph) -> Result<ExitCode>
             // in (which is what lets a replay reproduce the run exactly; the replayer publishes
             // the joint state, then the force twist, then the motion twist).
             let mut js: Option<JointState> = None;
+            let (mut fresh_js, mut fresh_f, mut fresh_m) = Default::default();
             let mut forces: BTreeMap<u64, ForceTwist> = BTreeMap::new();
             let mut motions: BTreeMap<u64, MotionTwist> = BTreeMap::new();
             serve(
@@ -389,13 +406,13 @@ fn run_stage(a: &ComponentArgs, m: &Manifest, graph: &Graph) -> Result<ExitCode>
                     }
                     // Twists first, the joint state last: a joint state published before a
                     // twist that is seen here is seen too.
-                    m_in.drain(|x| {
+                    drain_fresh(&m_in, &mut fresh_m, |x| {
                         motions.insert(x.contact_seq, x);
                     })?;
-                    f_in.drain(|x| {
+                    drain_fresh(&f_in, &mut fresh_f, |x| {
                         forces.insert(x.contact_seq, x);
                     })?;
-                    js_in.drain(|x| js = Some(x))?;
+                    drain_fresh(&js_in, &mut fresh_js, |x| js = Some(x))?;
                     let newest = forces.keys().rev().find(|k| motions.contains_key(k)).copied();
                     if let (Some(j), Some(k)) = (js, newest) {
                         if let (Some(f), Some(mo)) = (forces.get(&k), motions.get(&k)) {
@@ -452,6 +469,7 @@ fn actuator_bridge(
     // The command input's deadline is the watchdog: silent for `watchdog_cycles` periods → stop.
     let watchdog = periods(r.run.rate_hz, r.actuator_bridge.watchdog_cycles as f64);
     let mut stopped_by_deadline = false;
+    let mut fresh_cmd = Freshness::default();
     let result = serve(
         graph,
         &[(robot_in.listener(), Some(periods(r.run.rate_hz, 5.0))), (cmd_in.listener(), Some(watchdog))],
@@ -478,7 +496,7 @@ fn actuator_bridge(
                 Wake::Data(1) => {
                     stopped_by_deadline = false;
                     let mut cmds = Vec::new();
-                    cmd_in.drain(|c| cmds.push(c))?;
+                    drain_fresh(&cmd_in, &mut fresh_cmd, |c| cmds.push(c))?;
                     for c in cmds {
                         let latency_ns = cabwipe_runtime::latency_ns(&c.header);
                         if let Some(sent) = b.on_command(&c, &robot_q) {

@@ -241,6 +241,8 @@ struct Proc {
     last_error: Arc<Mutex<String>>,
     restart_at: Option<Instant>,
     failed_for_good: bool,
+    /// The manifest a swap gave this component (restarts keep it), in its own directory.
+    swapped: Option<(PathBuf, crate::recorded::TempDir)>,
 }
 
 impl Proc {
@@ -257,6 +259,7 @@ impl Proc {
             last_error,
             restart_at: None,
             failed_for_good: false,
+            swapped: None,
         })
     }
 }
@@ -270,6 +273,21 @@ pub struct SpawnOptions<'a> {
     pub rt_priority: i32,
     pub cpus: Vec<usize>,
     pub record: Option<PathBuf>,
+}
+
+impl SpawnOptions<'_> {
+    /// The same options with another manifest (a swapped component's).
+    fn with_manifest<'b>(&'b self, manifest: &'b Path) -> SpawnOptions<'b> {
+        SpawnOptions {
+            manifest,
+            graph: self.graph,
+            seed: self.seed,
+            lockstep: self.lockstep,
+            rt_priority: self.rt_priority,
+            cpus: self.cpus.clone(),
+            record: self.record.clone(),
+        }
+    }
 }
 
 pub fn spawn(
@@ -408,6 +426,18 @@ pub fn launch(a: &LaunchArgs) -> Result<ExitCode> {
     let wrench_in = Input::<RawWrench>::open_polled(&node, RAW_WRENCH)?;
     let js_in = Input::<JointState>::open_polled(&node, JOINT_STATE)?;
     let cmd_in = Input::<JointVelocityCommand>::open_polled(&node, JOINT_COMMAND)?;
+    let force_in = Input::<ForceTwist>::open_polled(&node, FORCE_TWIST)?;
+    let control = cabwipe_runtime::ControlServer::open(&node)?;
+    let _announced = crate::swap::Announcement::new(&crate::swap::Announced {
+        graph: graph.prefix().to_string(),
+        pid: std::process::id(),
+        manifest: m.path.display().to_string(),
+        name: m.raw.run.name.clone(),
+    })?;
+    let mut witness = Witness::default();
+    let mut swap: Option<SwapInProgress> = None;
+    let mut swaps: Vec<serde_json::Value> = Vec::new();
+    let mut retiring: Vec<(Child, Instant)> = Vec::new();
 
     let mut gm = GraphMetrics::new(&m, planned.iter().any(|p| p.stage == Stage::Sim))?;
     let mut lat = Latencies::default();
@@ -453,8 +483,14 @@ pub fn launch(a: &LaunchArgs) -> Result<ExitCode> {
     let mut finished = false;
     let result = ws.wait_and_process(|_| {
         // 1. Drain the monitor's inputs.
-        let _ = status_in.drain(|s| gm.status(s));
-        let _ = contact_in.drain(|c| gm.contact(c));
+        let _ = status_in.drain(|s| {
+            witness.observe(TRACKING_STATUS, &s.header);
+            gm.status(s)
+        });
+        let _ = contact_in.drain(|c| {
+            witness.observe(CONTACT_STATE, &c.header);
+            gm.contact(c)
+        });
         let _ = truth_in.drain(|t| gm.truth(t));
         let _ = act_in.drain(|s| {
             if s.latency_ns > 0 {
@@ -462,10 +498,11 @@ pub fn launch(a: &LaunchArgs) -> Result<ExitCode> {
             }
             rejected = (s.rejected, s.clamped);
         });
+        let _ = force_in.drain(|f| witness.observe(FORCE_TWIST, &f.header));
         for (name, n) in [
-            ("wrench", wrench_in.drain(|_| {}).unwrap_or(0)),
-            ("joint_state", js_in.drain(|_| {}).unwrap_or(0)),
-            ("command", cmd_in.drain(|_| {}).unwrap_or(0)),
+            ("wrench", wrench_in.drain(|w| witness.observe(RAW_WRENCH, &w.header)).unwrap_or(0)),
+            ("joint_state", js_in.drain(|j| witness.observe(JOINT_STATE, &j.header)).unwrap_or(0)),
+            ("command", cmd_in.drain(|c| witness.observe(JOINT_COMMAND, &c.header)).unwrap_or(0)),
         ] {
             *counts.entry(name).or_default() += n as u64;
         }
@@ -503,17 +540,12 @@ pub fn launch(a: &LaunchArgs) -> Result<ExitCode> {
                 pr.restart_at = None;
                 pr.generation += 1;
                 pr.restarts += 1;
-                let resume = match pr.plan.stage {
-                    Stage::PathTracker => {
-                        gm.last_status.map(|s| format!("phase={},theta={},fault={}", s.phase, s.theta_hat, s.fault))
-                    }
-                    Stage::Sensor => counts.get("wrench").map(|n| format!("played={n}")),
-                    Stage::FrameTransform => gm.last_contact.filter(|c| c.flags & CONTACT_FLAG_TARED != 0).map(|c| {
-                        format!("bias={}", c.bias_f.iter().map(|v| format!("{v:e}")).collect::<Vec<_>>().join(";"))
-                    }),
-                    _ => None,
+                let resume = resume_state(pr.plan.stage, &gm, &counts);
+                let o = match &pr.swapped {
+                    Some((path, _)) => opts.with_manifest(path),
+                    None => opts.with_manifest(opts.manifest),
                 };
-                match spawn(&pr.plan, &opts, pr.generation, resume) {
+                match spawn(&pr.plan, &o, pr.generation, resume) {
                     Ok((child, last)) => {
                         pr.pid = child.id();
                         pr.child = Some(child);
@@ -527,6 +559,40 @@ pub fn launch(a: &LaunchArgs) -> Result<ExitCode> {
                     }
                 }
             }
+        }
+        // 3b. Hot swaps (one at a time) and the processes they retire.
+        retiring.retain_mut(|(c, since)| match c.try_wait() {
+            Ok(Some(_)) => false,
+            _ if since.elapsed() > Duration::from_secs(3) => {
+                let _ = c.kill();
+                let _ = c.wait();
+                false
+            }
+            _ => true,
+        });
+        if let Some(req) = control.receive() {
+            if swap.is_some() {
+                cabwipe_runtime::answer(
+                    req,
+                    swap_failure(None, "another swap is in progress; try again when it is done"),
+                );
+            } else {
+                match start_swap(req, &mut procs, &opts, &m, &gm, &counts, &mut witness) {
+                    Ok(s) => swap = Some(s),
+                    Err(refused) => {
+                        let (req, e) = *refused;
+                        let name = field_text(&req.payload().component);
+                        swaps.push(serde_json::json!({ "component": name, "ok": false, "message": e }));
+                        cabwipe_runtime::answer(req, swap_failure(None, &e))
+                    }
+                }
+            }
+        }
+        if let Some(done) = swap.as_mut().and_then(|s| s.progress(&mut procs, &witness, &mut retiring)) {
+            let s = swap.take().expect("a swap in progress");
+            swaps.push(done.summary(s.stage));
+            graph.cleanup_dead_nodes();
+            cabwipe_runtime::answer(s.request, done.response);
         }
         // 4. End conditions.
         if let Some(s) = gm.last_status {
@@ -599,9 +665,20 @@ pub fn launch(a: &LaunchArgs) -> Result<ExitCode> {
     if result.is_err() || !finished {
         end_reason = "interrupted";
     }
+    if let Some(mut s) = swap.take() {
+        if let Some(mut c) = s.child.take() {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+        cabwipe_runtime::answer(s.request, swap_failure(Some(s.generation), "the launch stopped during the swap"));
+    }
+    for (mut c, _) in retiring.drain(..) {
+        let _ = c.kill();
+        let _ = c.wait();
+    }
     let stopped_cleanly = stop_all(&mut procs);
     drop(_tick);
-    drop((ws, status_in, contact_in, truth_in, act_in, wrench_in, js_in, cmd_in));
+    drop((ws, status_in, contact_in, truth_in, act_in, wrench_in, js_in, cmd_in, force_in, control));
     drop(node);
     graph.release();
 
@@ -640,6 +717,7 @@ pub fn launch(a: &LaunchArgs) -> Result<ExitCode> {
     if let Some(path) = &a.record {
         v["recording"] = recording_summary(path, recorder_error.as_deref());
     }
+    v["swaps"] = serde_json::json!(swaps);
     if a.json {
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
@@ -788,4 +866,272 @@ fn print_summary(v: &serde_json::Value, m: &Metrics) {
         println!("  restarts             {}", r.join(", "));
     }
     let _ = std::io::stdout().flush();
+}
+
+/// What a restarted or swapped-in component resumes from: the tracker's phase, θ̂ and fault;
+/// frame_transform's tare; the replay sensor's position in its recording.
+fn resume_state(stage: Stage, gm: &GraphMetrics, counts: &BTreeMap<&'static str, u64>) -> Option<String> {
+    match stage {
+        Stage::PathTracker => {
+            gm.last_status.map(|s| format!("phase={},theta={},fault={}", s.phase, s.theta_hat, s.fault))
+        }
+        Stage::Sensor => counts.get("wrench").map(|n| format!("played={n}")),
+        Stage::FrameTransform => gm
+            .last_contact
+            .filter(|c| c.flags & CONTACT_FLAG_TARED != 0)
+            .map(|c| format!("bias={}", c.bias_f.iter().map(|v| format!("{v:e}")).collect::<Vec<_>>().join(";"))),
+        _ => None,
+    }
+}
+
+/// Per monitored service: the newest publisher generation seen, and the largest run of samples
+/// skipped (consecutive messages whose sample numbers are not consecutive) since `track`.
+#[derive(Default)]
+struct Witness {
+    /// Messages seen per service.
+    seen: BTreeMap<&'static str, u64>,
+    newest_generation: BTreeMap<&'static str, u32>,
+    last_sample: BTreeMap<&'static str, u64>,
+    max_skip: BTreeMap<&'static str, u64>,
+}
+
+impl Witness {
+    fn observe(&mut self, service: &'static str, h: &Header) {
+        *self.seen.entry(service).or_default() += 1;
+        let g = self.newest_generation.entry(service).or_default();
+        *g = (*g).max(h.generation);
+        if let Some(last) = self.last_sample.get(service) {
+            if h.source_seq > *last {
+                let skip = h.source_seq - last - 1;
+                if let Some(m) = self.max_skip.get_mut(service) {
+                    *m = (*m).max(skip);
+                }
+            }
+        }
+        let l = self.last_sample.entry(service).or_insert(h.source_seq);
+        *l = (*l).max(h.source_seq);
+    }
+
+    /// Starts measuring the skips of `service`.
+    fn track(&mut self, service: &'static str) {
+        self.max_skip.insert(service, 0);
+    }
+
+    fn skip(&self, service: &'static str) -> u64 {
+        self.max_skip.get(service).copied().unwrap_or(0)
+    }
+}
+
+/// The service that shows a component is publishing, and whose samples tell whether the swap
+/// left a control cycle without a fresh sample downstream: the sensor's is the contact state
+/// (what frame_transform made of the samples it accepted).
+fn witness_of(stage: Stage) -> (&'static str, &'static str) {
+    match stage {
+        Stage::Sensor => (RAW_WRENCH, CONTACT_STATE),
+        Stage::FrameTransform => (CONTACT_STATE, CONTACT_STATE),
+        Stage::Admittance => (FORCE_TWIST, FORCE_TWIST),
+        Stage::PathTracker => (TRACKING_STATUS, TRACKING_STATUS),
+        Stage::IkSolver => (JOINT_COMMAND, JOINT_COMMAND),
+        _ => (JOINT_STATE, JOINT_STATE),
+    }
+}
+
+fn swap_failure(generation: Option<u32>, why: &str) -> SwapResponse {
+    SwapResponse {
+        ok: 0,
+        old_generation: 0,
+        new_generation: generation.unwrap_or(0),
+        old_pid: 0,
+        new_pid: 0,
+        _reserved: 0,
+        gap_cycles: 0,
+        duration_us: 0,
+        message: text_field(why),
+    }
+}
+
+/// A replacement started and not yet in charge.
+struct SwapInProgress {
+    request: cabwipe_runtime::ControlRequest,
+    stage: Stage,
+    index: usize,
+    /// The replacement's process, until it moves into the component's `Proc`.
+    child: Option<Child>,
+    pid: u32,
+    generation: u32,
+    last_error: Arc<Mutex<String>>,
+    manifest: Option<(PathBuf, crate::recorded::TempDir)>,
+    started: Instant,
+    deadline: Instant,
+    /// When the old process was stopped (and the downstream messages seen by then), the old
+    /// generation and pid.
+    handed_over: Option<(Instant, u64, u32, u32)>,
+}
+
+struct SwapDone {
+    response: SwapResponse,
+}
+
+impl SwapDone {
+    fn summary(&self, stage: Stage) -> serde_json::Value {
+        let r = &self.response;
+        serde_json::json!({
+            "component": stage.name(),
+            "ok": r.ok == 1,
+            "old_generation": r.old_generation,
+            "new_generation": r.new_generation,
+            "gap_cycles": r.gap_cycles,
+            "duration_ms": r.duration_us as f64 / 1e3,
+            "message": field_text(&r.message),
+        })
+    }
+}
+
+type Refused = Box<(cabwipe_runtime::ControlRequest, String)>;
+
+/// Starts the replacement a request asks for; on a bad request, gives the request back with why.
+fn start_swap(
+    req: cabwipe_runtime::ControlRequest,
+    procs: &mut [Proc],
+    opts: &SpawnOptions,
+    m: &Manifest,
+    gm: &GraphMetrics,
+    counts: &BTreeMap<&'static str, u64>,
+    witness: &mut Witness,
+) -> std::result::Result<SwapInProgress, Refused> {
+    let r = *req.payload();
+    let name = field_text(&r.component);
+    let Some(stage) = Stage::from_name(&name).filter(|s| !matches!(s, Stage::Sim | Stage::Recorder)) else {
+        return Err(Box::new((req, format!("`{name}` is not a component that can be swapped (sensor, frame_transform, admittance, path_tracker, ik_solver, actuator_bridge)"))));
+    };
+    let Some(index) = procs.iter().position(|p| p.plan.stage == stage) else {
+        return Err(Box::new((req, format!("`{name}` is not running in this launch"))));
+    };
+    if procs[index].child.is_none() {
+        return Err(Box::new((req, format!("`{name}` is not running now ({})", procs[index].state))));
+    }
+    let sets: Vec<String> = field_text(&r.sets).lines().filter(|l| !l.trim().is_empty()).map(String::from).collect();
+    let backend = field_text(&r.backend);
+    let manifest = if sets.is_empty() && backend.is_empty() {
+        procs[index].swapped.as_ref().map(|(p, _)| p.clone()).map(|p| (p, None))
+    } else {
+        let dir = match crate::recorded::TempDir::new("swap") {
+            Ok(d) => d,
+            Err(e) => return Err(Box::new((req, e.to_string()))),
+        };
+        let original = procs[index].swapped.as_ref().map_or(m.path.clone(), |(p, _)| p.clone());
+        let backend = (!backend.is_empty()).then_some(backend.as_str());
+        match crate::swap::override_manifest(&original, &sets, backend, stage.name(), &dir.0) {
+            Ok(p) => Some((p, Some(dir))),
+            Err(e) => return Err(Box::new((req, format!("{e:#}")))),
+        }
+    };
+    let generation = procs[index].generation + 1;
+    // A replacement with other settings starts afresh where its settings are its state (a replay
+    // sensor given a recording plays it from the start); the tracker and the tare carry over.
+    let changed = !(sets.is_empty() && backend.is_empty());
+    let resume = resume_state(stage, gm, counts).filter(|r| !(changed && r.starts_with("played=")));
+    let o = match &manifest {
+        Some((p, _)) => opts.with_manifest(p),
+        None => opts.with_manifest(opts.manifest),
+    };
+    let (child, last_error) = match spawn(&procs[index].plan, &o, generation, resume) {
+        Ok(x) => x,
+        Err(e) => return Err(Box::new((req, format!("cannot start the replacement: {e}")))),
+    };
+    witness.track(witness_of(stage).1);
+    let timeout = Duration::from_millis(u64::from(r.timeout_ms.max(100)));
+    Ok(SwapInProgress {
+        request: req,
+        stage,
+        index,
+        pid: child.id(),
+        child: Some(child),
+        generation,
+        last_error,
+        manifest: manifest.and_then(|(p, d)| d.map(|d| (p, d))),
+        started: Instant::now(),
+        deadline: Instant::now() + timeout,
+        handed_over: None,
+    })
+}
+
+impl SwapInProgress {
+    /// One supervision tick; `Some` when the swap is over (done or abandoned).
+    fn progress(
+        &mut self,
+        procs: &mut [Proc],
+        witness: &Witness,
+        retiring: &mut Vec<(Child, Instant)>,
+    ) -> Option<SwapDone> {
+        let (own, downstream) = witness_of(self.stage);
+        if let Some((t, seen, old_gen, old_pid)) = self.handed_over {
+            // Watch 20 more samples downstream (or 2 s) before reporting the gap.
+            let now_seen = witness.seen.get(downstream).copied().unwrap_or(0);
+            if now_seen < seen + 20 && t.elapsed() < Duration::from_secs(2) {
+                return None;
+            }
+            return Some(SwapDone {
+                response: SwapResponse {
+                    ok: 1,
+                    old_generation: old_gen,
+                    new_generation: self.generation,
+                    old_pid,
+                    new_pid: self.pid,
+                    _reserved: 0,
+                    gap_cycles: witness.skip(downstream),
+                    duration_us: (t - self.started).as_micros() as u64,
+                    message: text_field(&format!("{} swapped", self.stage.name())),
+                },
+            });
+        }
+        if let Some(Ok(Some(status))) = self.child.as_mut().map(|c| c.try_wait()) {
+            let err = self.last_error.lock().map(|e| e.clone()).unwrap_or_default();
+            return Some(SwapDone {
+                response: swap_failure(
+                    Some(self.generation),
+                    &format!(
+                        "the replacement exited ({status}) before taking over: {err}; the old process keeps running"
+                    ),
+                ),
+            });
+        }
+        if witness.newest_generation.get(own).is_some_and(|g| *g >= self.generation) {
+            // The replacement publishes: it takes over, the old process goes.
+            let pr = &mut procs[self.index];
+            let old_gen = pr.generation;
+            let old_pid = pr.pid;
+            if let Some(old) = pr.child.take() {
+                signal(old_pid, libc::SIGTERM);
+                retiring.push((old, Instant::now()));
+            }
+            pr.child = self.child.take();
+            pr.pid = self.pid;
+            pr.generation = self.generation;
+            pr.last_error = self.last_error.clone();
+            pr.state = "running";
+            if let Some(mf) = self.manifest.take() {
+                pr.swapped = Some(mf);
+            }
+            self.handed_over =
+                Some((Instant::now(), witness.seen.get(downstream).copied().unwrap_or(0), old_gen, old_pid));
+            return None;
+        }
+        if Instant::now() > self.deadline {
+            if let Some(mut c) = self.child.take() {
+                let _ = c.kill();
+                let _ = c.wait();
+            }
+            return Some(SwapDone {
+                response: swap_failure(
+                    Some(self.generation),
+                    &format!(
+                        "the replacement did not publish within {:.1} s; abandoned, the old process keeps running",
+                        (self.deadline - self.started).as_secs_f64()
+                    ),
+                ),
+            });
+        }
+        None
+    }
 }

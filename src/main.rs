@@ -14,6 +14,7 @@ mod recorded;
 mod replay;
 mod report;
 mod sim_cmd;
+mod swap;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -45,6 +46,8 @@ enum Command {
     Replay(replay::ReplayArgs),
     /// The Table I row and the paper's figures of a recorded run (PNG, SVG, Markdown).
     Report(report::ReportArgs),
+    /// Replace a component of a running launch (make-before-break), e.g. the simulated sensor.
+    Swap(swap::SwapArgs),
     /// Run one built-in component of a launched graph (started by `cabwipe launch`).
     Component(component::ComponentArgs),
 }
@@ -60,6 +63,7 @@ fn main() -> ExitCode {
         Command::Graph(a) => launch::graph(&a),
         Command::Replay(a) => replay::run(&a),
         Command::Report(a) => report::run(&a),
+        Command::Swap(a) => swap::run(&a),
     };
     match result {
         Ok(code) => code,

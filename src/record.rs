@@ -3,7 +3,7 @@
 //! to MCAP as it arrives — the full-fidelity `cabwipe_msgs` channel, plus the standard ROS 2
 //! views (joint states, wrenches, twists, TF) for Foxglove. Polls on a 2 ms timer rather than
 //! waking per message, so that it costs the control graph no wake-ups; the subscribers' buffers
-//! (256 samples) hold far more than a poll period at 1 kHz. Chunks are closed every 250 ms, so a
+//! (1024 samples) hold far more than a poll period at 1 kHz. Chunks are closed every 250 ms, so a
 //! killed recorder loses at most the last 250 ms.
 
 use crate::manifest::Manifest;

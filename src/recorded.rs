@@ -56,15 +56,12 @@ fn parse_set(kv: &str) -> Result<(Vec<String>, toml::Value)> {
     Ok((path, value))
 }
 
-/// The recording's manifest, with `sets` applied, loaded from `dir` (with the URDF beside it).
-pub fn manifest(rec: &Recording, sets: &[String], dir: &Path) -> Result<Manifest> {
-    let text = rec.attachment_text(ATTACH_MANIFEST)?;
-    let urdf = rec.attachment_text(ATTACH_URDF)?;
-    let mut table: toml::Table = toml::from_str(&text)
-        .with_context(|| format!("{}: the recorded manifest does not parse", rec.path.display()))?;
+/// Applies `key=value` overrides to a manifest table (sections created as needed; whether the
+/// key exists is checked when the manifest is loaded).
+pub fn apply_sets(table: &mut toml::Table, sets: &[String]) -> Result<()> {
     for kv in sets {
         let (path, value) = parse_set(kv)?;
-        let mut t = &mut table;
+        let mut t = &mut *table;
         for p in &path[..path.len() - 1] {
             let entry = t.entry(p.clone()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
             t = match entry {
@@ -74,6 +71,16 @@ pub fn manifest(rec: &Recording, sets: &[String], dir: &Path) -> Result<Manifest
         }
         t.insert(path[path.len() - 1].clone(), value);
     }
+    Ok(())
+}
+
+/// The recording's manifest, with `sets` applied, loaded from `dir` (with the URDF beside it).
+pub fn manifest(rec: &Recording, sets: &[String], dir: &Path) -> Result<Manifest> {
+    let text = rec.attachment_text(ATTACH_MANIFEST)?;
+    let urdf = rec.attachment_text(ATTACH_URDF)?;
+    let mut table: toml::Table = toml::from_str(&text)
+        .with_context(|| format!("{}: the recorded manifest does not parse", rec.path.display()))?;
+    apply_sets(&mut table, sets)?;
     let robot = table.entry("robot").or_insert_with(|| toml::Value::Table(toml::Table::new()));
     if let toml::Value::Table(r) = robot {
         r.insert("urdf".into(), toml::Value::String("robot.urdf".into()));

@@ -88,8 +88,10 @@ fn launched_graph_reproduces_the_single_process_run() {
 #[test]
 fn a_killed_stage_is_restarted_and_the_run_completes() {
     for stage in ["sensor", "frame_transform", "admittance", "path_tracker", "ik_solver", "actuator_bridge"] {
+        let rec = scratch(&format!("kill-{stage}")).join("run.mcap");
         let child = Command::new(env!("CARGO_BIN_EXE_cabwipe"))
-            .args(["launch", "launch/baxter_spiral.toml", "--lockstep", "--json", "--quiet"])
+            .args(["launch", "launch/baxter_spiral.toml", "--lockstep", "--json", "--quiet", "--record"])
+            .arg(&rec)
             .current_dir(root())
             .stdout(Stdio::piped())
             .stderr(Stdio::piped())
@@ -116,6 +118,16 @@ fn a_killed_stage_is_restarted_and_the_run_completes() {
         assert!(f(&v, &["tracking_error_mm", "mean"]) < 2.44, "{stage}: {v}");
         assert!((f(&v, &["force_z_n", "mean"]) + 10.0).abs() < 0.3, "{stage}: {v}");
         assert!(f(&v, &["coverage_pct"]) > 95.0, "{stage}: {v}");
+        // The recording lost nothing but what the dead process never produced, and reads back.
+        let r = &v["recording"];
+        assert_eq!(r["closed_cleanly"], true, "{stage}: {r}");
+        for (topic, c) in r["channels"].as_object().unwrap().iter().filter(|(_, c)| c.get("received").is_some()) {
+            assert_eq!(c["received"], c["written"], "{stage} {topic}");
+            assert_eq!(c["lost_before_recorder"], 0, "{stage} {topic}");
+        }
+        if stage != "actuator_bridge" {
+            stops_within_watchdog(&rec, stage);
+        }
     }
 }
 
@@ -279,4 +291,58 @@ fn a_stage_that_keeps_crashing_stops_the_graph_with_its_error() {
     let e = stderr(&o);
     assert!(e.contains("admittance") && e.contains("cannot open the F/T device"), "{e}");
     assert_eq!(v["stopped_cleanly"], true);
+}
+
+/// While controller commands were missing (more than watchdog_cycles = 3 robot samples), the
+/// bridge stopped the robot: a zero-velocity stop within 3 + 1 samples of the last command.
+/// Returns how many such gaps there were.
+fn stops_within_watchdog(rec: &std::path::Path, what: &str) -> usize {
+    use cabwipe_interfaces::{JointVelocityCommand, COMMAND_WATCHDOG_STOP};
+    let cmds =
+        cabwipe_recording::Recording::open(rec).unwrap().topic::<JointVelocityCommand>("/sim/joint_command").unwrap();
+    let stop =
+        |c: &JointVelocityCommand| c.limited & COMMAND_WATCHDOG_STOP != 0 && c.velocity.iter().all(|v| *v == 0.0);
+    let controller: Vec<u64> = cmds.iter().filter(|c| !stop(&c.msg)).map(|c| c.msg.header.source_seq).collect();
+    let gaps: Vec<&[u64]> = controller.windows(2).filter(|w| w[1] > w[0] + 4).collect();
+    for w in &gaps {
+        assert!(
+            cmds.iter().any(|c| stop(&c.msg) && c.msg.header.source_seq > w[0] && c.msg.header.source_seq <= w[0] + 4),
+            "{what}: commands missing from sample {} to {}, and no stop by sample {}",
+            w[0],
+            w[1],
+            w[0] + 4
+        );
+    }
+    gaps.len()
+}
+
+/// In real time, a killed ik_solver leaves the bridge without commands for many cycles (the
+/// restart takes its backoff plus a process start): the robot is stopped within the watchdog
+/// time, the stage comes back and commands resume.
+#[test]
+fn a_killed_stage_in_real_time_leaves_the_robot_stopped_until_it_is_back() {
+    let rec = scratch("kill-realtime").join("run.mcap");
+    let child = Command::new(env!("CARGO_BIN_EXE_cabwipe"))
+        .args(["launch", "launch/baxter_spiral.toml", "--duration", "5", "--json", "--quiet", "--record"])
+        .arg(&rec)
+        .current_dir(root())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let t0 = Instant::now();
+    let pid = loop {
+        if let Some(p) = children(child.id(), "component ik_solver").first() {
+            break *p;
+        }
+        assert!(t0.elapsed() < Duration::from_secs(20), "ik_solver never started");
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    std::thread::sleep(Duration::from_millis(2500));
+    unsafe { libc::kill(pid as i32, libc::SIGKILL) };
+    let out = child.wait_with_output().unwrap();
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let c = v["components"].as_array().unwrap().iter().find(|c| c["name"] == "ik_solver").unwrap().clone();
+    assert_eq!(c["restarts"], 1, "{v}");
+    assert_eq!(stops_within_watchdog(&rec, "ik_solver"), 1, "exactly one gap in the commands: the restart");
 }

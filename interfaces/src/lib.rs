@@ -56,6 +56,35 @@ impl Header {
     }
 }
 
+/// Messages with a [`Header`].
+pub trait HasHeader {
+    fn header(&self) -> &Header;
+}
+
+/// What a stage must not see twice, or out of order: while two publishers of one service
+/// overlap (a swap: the replacement publishes before the old one stops) or after a restart.
+/// A message is dropped when it comes from an older publisher generation than one already
+/// accepted, or does not descend from a newer sensor sample than the last one accepted.
+#[derive(Debug, Clone, Default)]
+pub struct Freshness {
+    newest_generation: u32,
+    last_sample: Option<u64>,
+    /// Messages dropped as duplicates or stale.
+    pub dropped: u64,
+}
+
+impl Freshness {
+    pub fn accept(&mut self, h: &Header) -> bool {
+        if h.generation < self.newest_generation || self.last_sample.is_some_and(|s| h.source_seq <= s) {
+            self.dropped += 1;
+            return false;
+        }
+        self.newest_generation = h.generation;
+        self.last_sample = Some(h.source_seq);
+        true
+    }
+}
+
 /// Raw wrench as measured by the F/T sensor, in frame F: the wrench the environment and the tool
 /// exert on the sensor, `[fx, fy, fz, tx, ty, tz]` (N, N·m).
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
@@ -316,6 +345,83 @@ impl Default for JointVelocityCommand {
     }
 }
 
+macro_rules! has_header {
+    ($($t:ty),*) => {$(
+        impl HasHeader for $t {
+            fn header(&self) -> &Header {
+                &self.header
+            }
+        }
+    )*};
+}
+has_header!(
+    RawWrench,
+    JointState,
+    JointVelocityCommand,
+    ContactState,
+    ForceTwist,
+    MotionTwist,
+    TrackingStatus,
+    SimTruth,
+    ActuatorStatus
+);
+
+/// Capacity of the text fields of the launch's control messages (bytes, UTF-8, NUL-padded).
+pub const CONTROL_TEXT: usize = 1024;
+
+/// `cabwipe swap` → the launcher: replace a running component (make-before-break).
+#[derive(Debug, Clone, Copy, ZeroCopySend)]
+#[repr(C)]
+#[type_name("cabwipe/v1/SwapRequest")]
+pub struct SwapRequest {
+    /// The component's name (`sensor`, …), NUL-padded.
+    pub component: [u8; 32],
+    /// `--backend` (empty: unchanged).
+    pub backend: [u8; 32],
+    /// `--set key=value` overrides, one per line.
+    pub sets: [u8; CONTROL_TEXT],
+    /// How long the replacement may take to publish (ms).
+    pub timeout_ms: u32,
+    pub _reserved: u32,
+}
+
+/// The launcher's answer to a [`SwapRequest`], sent when the swap is over.
+#[derive(Debug, Clone, Copy, ZeroCopySend)]
+#[repr(C)]
+#[type_name("cabwipe/v1/SwapResponse")]
+pub struct SwapResponse {
+    /// 1: the replacement runs and the old process is stopped; 0: nothing changed.
+    pub ok: u32,
+    pub old_generation: u32,
+    pub new_generation: u32,
+    pub old_pid: u32,
+    pub new_pid: u32,
+    pub _reserved: u32,
+    /// Control cycles during the swap without a fresh sample downstream of the component.
+    pub gap_cycles: u64,
+    /// From the request to the old process being stopped (µs).
+    pub duration_us: u64,
+    /// Why it failed, or what was done.
+    pub message: [u8; CONTROL_TEXT],
+}
+
+/// A NUL-padded text field from a string (cut at the capacity, on a character boundary).
+pub fn text_field<const N: usize>(s: &str) -> [u8; N] {
+    let mut out = [0u8; N];
+    let mut n = s.len().min(N);
+    while !s.is_char_boundary(n) {
+        n -= 1;
+    }
+    out[..n].copy_from_slice(&s.as_bytes()[..n]);
+    out
+}
+
+/// The string in a NUL-padded text field.
+pub fn field_text(b: &[u8]) -> String {
+    let end = b.iter().position(|c| *c == 0).unwrap_or(b.len());
+    String::from_utf8_lossy(&b[..end]).into_owned()
+}
+
 /// Service names, relative to a graph's own prefix (the runtime prepends it so that two graphs
 /// on one machine never see each other's services).
 pub mod services {
@@ -346,6 +452,9 @@ pub mod services {
     /// actuator_bridge (sim backend) → sim plant: the servo set-points
     /// ([`super::JointVelocityCommand`]).
     pub const SIM_JOINT_COMMAND: &str = "sim/joint_command";
+    /// The launcher's control service (request-response: [`super::SwapRequest`] →
+    /// [`super::SwapResponse`]).
+    pub const CONTROL: &str = "launch/control";
 }
 
 #[cfg(test)]
@@ -354,6 +463,27 @@ mod tests {
 
     fn assert_zero_copy<T: ZeroCopySend>() -> &'static str {
         unsafe { <T as ZeroCopySend>::type_name() }
+    }
+
+    #[test]
+    fn freshness_drops_duplicates_old_generations_and_going_back() {
+        let h = |generation, source_seq| Header { generation, source_seq, ..Default::default() };
+        let mut f = Freshness::default();
+        assert!(f.accept(&h(0, 1)));
+        assert!(!f.accept(&h(1, 1)), "the same sample from the replacement: a duplicate");
+        assert!(f.accept(&h(1, 2)), "the replacement's next sample");
+        assert!(!f.accept(&h(0, 3)), "the old publisher, once the new one was accepted");
+        assert!(f.accept(&h(1, 5)), "a gap is not a reason to drop");
+        assert!(!f.accept(&h(1, 4)), "out of order");
+        assert_eq!(f.dropped, 3);
+    }
+
+    #[test]
+    fn text_fields_round_trip_and_cut_on_character_boundaries() {
+        let t: [u8; 8] = text_field("sensor");
+        assert_eq!(field_text(&t), "sensor");
+        let t: [u8; 4] = text_field("aé€x");
+        assert_eq!(field_text(&t), "aé");
     }
 
     #[test]

@@ -35,13 +35,14 @@ pub struct Qos {
     pub max_publishers: usize,
     /// Subscribers per service: the consumer, the launcher's monitor, a recorder, spares.
     pub max_subscribers: usize,
-    /// Samples a subscriber holds before the oldest is overwritten (1 kHz × 256 ms: room for a
-    /// monitor that is descheduled for a while).
+    /// Samples a subscriber holds before the oldest is overwritten: 1 s at 1 kHz, room for the
+    /// recorder or the monitor being descheduled for a while (or for a lockstep run going several
+    /// times faster than real time on a loaded machine). Shared pages are only touched as used.
     pub buffer: usize,
     pub max_nodes: usize,
 }
 
-pub const QOS: Qos = Qos { max_publishers: 4, max_subscribers: 8, buffer: 256, max_nodes: 24 };
+pub const QOS: Qos = Qos { max_publishers: 4, max_subscribers: 8, buffer: 1024, max_nodes: 24 };
 
 /// Runtime errors, each naming the service or node concerned.
 #[derive(Debug, thiserror::Error)]
@@ -378,6 +379,101 @@ pub fn latency_ns(h: &Header) -> u64 {
 /// A deadline for "this input should have arrived by now", from a rate and a number of periods.
 pub fn periods(rate_hz: f64, n: f64) -> Duration {
     Duration::from_secs_f64((n / rate_hz).max(1e-4))
+}
+
+/// A request in progress on a [`ControlServer`]: answer it when the work is done.
+pub type ControlRequest = iceoryx2::active_request::ActiveRequest<
+    Svc,
+    cabwipe_interfaces::SwapRequest,
+    (),
+    cabwipe_interfaces::SwapResponse,
+    (),
+>;
+
+fn control_service(
+    node: &Node<Svc>,
+) -> Result<
+    iceoryx2::service::port_factory::request_response::PortFactory<
+        Svc,
+        cabwipe_interfaces::SwapRequest,
+        (),
+        cabwipe_interfaces::SwapResponse,
+        (),
+    >,
+    RuntimeError,
+> {
+    let service = cabwipe_interfaces::services::CONTROL;
+    node.service_builder(&service_name(service)?)
+        .request_response::<cabwipe_interfaces::SwapRequest, cabwipe_interfaces::SwapResponse>()
+        .max_clients(4)
+        .max_servers(1)
+        .max_nodes(QOS.max_nodes)
+        .open_or_create()
+        .map_err(|e| RuntimeError::Service { service: service.to_string(), reason: format!("{e:?}") })
+}
+
+/// The launcher's end of its control service.
+pub struct ControlServer {
+    server:
+        iceoryx2::port::server::Server<Svc, cabwipe_interfaces::SwapRequest, (), cabwipe_interfaces::SwapResponse, ()>,
+}
+
+impl ControlServer {
+    pub fn open(node: &Node<Svc>) -> Result<Self, RuntimeError> {
+        let server = control_service(node)?.server_builder().create().map_err(|e| RuntimeError::Io {
+            service: cabwipe_interfaces::services::CONTROL.into(),
+            reason: format!("{e:?}"),
+        })?;
+        Ok(ControlServer { server })
+    }
+
+    /// A request that has arrived, if any (polled).
+    pub fn receive(&self) -> Option<ControlRequest> {
+        self.server.receive().ok().flatten()
+    }
+}
+
+/// Answers a control request (the client may have gone; then nobody hears it).
+pub fn answer(request: ControlRequest, response: cabwipe_interfaces::SwapResponse) {
+    let _ = request.send_copy(response);
+}
+
+/// Sends a request to the launcher of this graph and waits up to `timeout` for its answer.
+pub fn control_call(
+    graph: &Graph,
+    request: cabwipe_interfaces::SwapRequest,
+    timeout: Duration,
+) -> Result<cabwipe_interfaces::SwapResponse, RuntimeError> {
+    let io = |reason: String| RuntimeError::Io { service: cabwipe_interfaces::services::CONTROL.into(), reason };
+    let node = graph.node("swap")?;
+    let service = control_service(&node)?;
+    let client = service.client_builder().create().map_err(|e| io(format!("{e:?}")))?;
+    let t0 = std::time::Instant::now();
+    // A fresh client connects to the server on its first send.
+    while {
+        use iceoryx2::service::port_factory::PortFactory;
+        service.dynamic_config().number_of_servers() == 0
+    } {
+        if t0.elapsed() > Duration::from_secs(2) {
+            return Err(io("no launcher is serving this graph".into()));
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let pending = client.send_copy(request).map_err(|e| io(format!("send: {e:?}")))?;
+    loop {
+        match pending.receive() {
+            Ok(Some(r)) => return Ok(*r.payload()),
+            Ok(None) => {}
+            Err(e) => return Err(io(format!("receive: {e:?}"))),
+        }
+        if t0.elapsed() > timeout {
+            return Err(io(format!("no answer within {timeout:?}")));
+        }
+        if !pending.is_connected() {
+            return Err(io("the launcher went away before answering".into()));
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
 }
 
 #[cfg(test)]

@@ -1,0 +1,225 @@
+//! Hot swap: `cabwipe swap COMPONENT [--set key=value ...] [--backend NAME]` asks a running
+//! `cabwipe launch` (over its iceoryx2 request-response control service, whose shared memory is
+//! the user's own: iceoryx2 creates it owner-only) to replace a component while the graph runs.
+//! Make-before-break: the replacement starts with the next generation and runs beside the old
+//! process until it is seen publishing; then the old one is stopped. Downstream stages accept
+//! each sample once, in order, preferring the newer generation (`interfaces::Freshness`), so
+//! the overlap is invisible to them. A replacement that dies or does not publish within the
+//! timeout is abandoned and the old process keeps running.
+//!
+//! Launches announce themselves in a per-user directory (`$TMPDIR/cabwipe-<uid>/`, mode 0700),
+//! so `swap` finds the running launch without being told its graph.
+
+use anyhow::{bail, Context, Result};
+use cabwipe_interfaces::{field_text, text_field, SwapRequest, SwapResponse, CONTROL_TEXT};
+use cabwipe_runtime::Graph;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Duration;
+
+#[derive(clap::Args)]
+pub struct SwapArgs {
+    /// The component to replace (sensor, frame_transform, admittance, path_tracker, ik_solver,
+    /// actuator_bridge).
+    #[arg(required_unless_present = "list")]
+    component: Option<String>,
+    /// Change a manifest parameter for the replacement (repeatable), e.g. `sensor.noise_force_std=1.0`.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    sets: Vec<String>,
+    /// Another backend for the replacement (e.g. `--backend replay` for the sensor, with
+    /// `--set sensor.replay_file=run.mcap`).
+    #[arg(long)]
+    backend: Option<String>,
+    /// The launch's graph (see `cabwipe swap --list`); needed only when several run.
+    #[arg(long)]
+    graph: Option<String>,
+    /// Seconds the replacement may take to start publishing.
+    #[arg(long, default_value_t = 5.0)]
+    timeout: f64,
+    /// List the running launches and exit.
+    #[arg(long)]
+    list: bool,
+    #[arg(long)]
+    json: bool,
+}
+
+/// The per-user directory where running launches announce themselves.
+pub fn registry_dir() -> PathBuf {
+    // SAFETY: getuid has no preconditions.
+    let uid = unsafe { libc::getuid() };
+    std::env::temp_dir().join(format!("cabwipe-{uid}"))
+}
+
+/// A running launch, as announced.
+#[derive(Debug, serde::Serialize, serde::Deserialize)]
+pub struct Announced {
+    pub graph: String,
+    pub pid: u32,
+    pub manifest: String,
+    pub name: String,
+}
+
+/// Announces a launch; the file is removed by [`Announcement`]'s drop.
+pub struct Announcement(PathBuf);
+
+impl Announcement {
+    pub fn new(a: &Announced) -> Result<Announcement> {
+        use std::os::unix::fs::DirBuilderExt;
+        let dir = registry_dir();
+        std::fs::DirBuilder::new()
+            .recursive(true)
+            .mode(0o700)
+            .create(&dir)
+            .with_context(|| format!("cannot create {}", dir.display()))?;
+        let p = dir.join(format!("{}.json", a.graph));
+        std::fs::write(&p, serde_json::to_string(a)?).with_context(|| format!("cannot write {}", p.display()))?;
+        Ok(Announcement(p))
+    }
+}
+
+impl Drop for Announcement {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.0);
+    }
+}
+
+fn alive(pid: u32) -> bool {
+    // SAFETY: signal 0 only checks that the process exists.
+    unsafe { libc::kill(pid as libc::pid_t, 0) == 0 }
+}
+
+/// The launches running now (announcements of dead launchers are removed).
+pub fn running() -> Vec<Announced> {
+    let mut out = Vec::new();
+    let Ok(rd) = std::fs::read_dir(registry_dir()) else { return out };
+    for e in rd.flatten() {
+        let p = e.path();
+        let Some(a) = std::fs::read_to_string(&p).ok().and_then(|t| serde_json::from_str::<Announced>(&t).ok()) else {
+            continue;
+        };
+        if alive(a.pid) {
+            out.push(a);
+        } else {
+            let _ = std::fs::remove_file(&p);
+        }
+    }
+    out
+}
+
+/// The manifest a replacement runs with: the launch's, with `sets` and `backend` applied, written
+/// to `dir` with its relative paths made absolute. Checked like any manifest.
+pub fn override_manifest(
+    original: &Path,
+    sets: &[String],
+    backend: Option<&str>,
+    stage: &str,
+    dir: &Path,
+) -> Result<PathBuf> {
+    let text = std::fs::read_to_string(original).with_context(|| format!("cannot read {}", original.display()))?;
+    let mut table: toml::Table =
+        toml::from_str(&text).with_context(|| format!("{} does not parse", original.display()))?;
+    let base = original.parent().unwrap_or(Path::new("."));
+    let mut all: Vec<String> = sets.to_vec();
+    if let Some(b) = backend {
+        all.push(format!("{stage}.backend=\"{b}\""));
+    }
+    crate::recorded::apply_sets(&mut table, &all)?;
+    let absolute = |t: &mut toml::Table, section: &str, key: &str| {
+        if let Some(toml::Value::Table(s)) = t.get_mut(section) {
+            if let Some(toml::Value::String(p)) = s.get_mut(key) {
+                *p = base.join(&*p).display().to_string();
+            }
+        }
+    };
+    absolute(&mut table, "robot", "urdf");
+    absolute(&mut table, "sensor", "replay_file");
+    let out = dir.join("manifest.toml");
+    std::fs::write(&out, toml::to_string(&table)?).with_context(|| format!("cannot write {}", out.display()))?;
+    crate::manifest::Manifest::load(&out).map_err(|e| {
+        let what = match &e.field {
+            Some(f) => format!("field `{f}`: {}", e.reason),
+            None => e.reason.clone(),
+        };
+        anyhow::anyhow!("the replacement's manifest ({}) is invalid: {what}", all.join(", "))
+    })?;
+    Ok(out)
+}
+
+pub fn run(a: &SwapArgs) -> Result<ExitCode> {
+    let launches = running();
+    if a.list {
+        if a.json {
+            println!("{}", serde_json::to_string_pretty(&launches)?);
+        } else {
+            for l in &launches {
+                println!("{}  pid {}  {}  ({})", l.graph, l.pid, l.name, l.manifest);
+            }
+        }
+        return Ok(ExitCode::SUCCESS);
+    }
+    let component = a.component.clone().unwrap_or_default();
+    if !(a.timeout > 0.0 && a.timeout.is_finite()) {
+        bail!("--timeout {}: must be a positive number of seconds", a.timeout);
+    }
+    let target = match &a.graph {
+        Some(g) => launches
+            .iter()
+            .find(|l| &l.graph == g)
+            .with_context(|| format!("--graph {g}: no such launch is running"))?,
+        None => match launches.as_slice() {
+            [one] => one,
+            [] => bail!("no `cabwipe launch` is running (for this user)"),
+            many => bail!(
+                "{} launches are running; choose one with --graph ({})",
+                many.len(),
+                many.iter().map(|l| l.graph.as_str()).collect::<Vec<_>>().join(", ")
+            ),
+        },
+    };
+    let sets = a.sets.join("\n");
+    if sets.len() >= CONTROL_TEXT {
+        bail!("--set: {} bytes of overrides, at most {} fit", sets.len(), CONTROL_TEXT - 1);
+    }
+    let req = SwapRequest {
+        component: text_field(&component),
+        backend: text_field(a.backend.as_deref().unwrap_or("")),
+        sets: text_field(&sets),
+        timeout_ms: (a.timeout * 1000.0) as u32,
+        _reserved: 0,
+    };
+    let graph = Graph::new(&target.graph)?;
+    let r: SwapResponse = cabwipe_runtime::control_call(&graph, req, Duration::from_secs_f64(a.timeout + 10.0))
+        .with_context(|| format!("launch {} (pid {})", target.graph, target.pid))?;
+    let message = field_text(&r.message);
+    let v = serde_json::json!({
+        "graph": target.graph,
+        "component": component,
+        "ok": r.ok == 1,
+        "old_generation": r.old_generation,
+        "new_generation": r.new_generation,
+        "old_pid": r.old_pid,
+        "new_pid": r.new_pid,
+        "gap_cycles": r.gap_cycles,
+        "duration_ms": r.duration_us as f64 / 1e3,
+        "message": message,
+    });
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    } else if r.ok == 1 {
+        println!(
+            "{}: generation {} (pid {}) replaced generation {} (pid {}) in {:.0} ms; {} control cycles without a fresh sample",
+            component,
+            r.new_generation,
+            r.new_pid,
+            r.old_generation,
+            r.old_pid,
+            r.duration_us as f64 / 1e3,
+            r.gap_cycles
+        );
+    }
+    if r.ok != 1 {
+        eprintln!("error: swap of `{component}` failed: {message}");
+        return Ok(ExitCode::from(1));
+    }
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,204 @@
+//! `cabwipe swap` end to end: make-before-break replacement of components of a running launch.
+mod common;
+use cabwipe_interfaces::{ContactState, RawWrench};
+use cabwipe_recording::Recording;
+use common::*;
+use serde_json::Value;
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+fn start_launch(args: &[&str], record: &Path) -> Child {
+    Command::new(env!("CARGO_BIN_EXE_cabwipe"))
+        .arg("launch")
+        .args(args)
+        .args(["--json", "--quiet", "--record"])
+        .arg(record)
+        .current_dir(root())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+/// Waits until the launch is announced (its control service is up) and its sensor publishes.
+fn graph_of(launcher: u32) -> String {
+    let t0 = Instant::now();
+    loop {
+        let o = cabwipe(&["swap", "--list", "--json"]);
+        let v: Value = serde_json::from_str(&stdout(&o)).unwrap_or(Value::Null);
+        if let Some(l) = v.as_array().and_then(|a| a.iter().find(|l| l["pid"] == launcher)) {
+            std::thread::sleep(Duration::from_millis(300));
+            return l["graph"].as_str().unwrap().to_string();
+        }
+        assert!(t0.elapsed() < Duration::from_secs(20), "the launch never announced itself");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+fn swap(graph: &str, args: &[&str]) -> (Value, std::process::Output) {
+    let mut all = vec!["swap", "--graph", graph, "--json"];
+    all.extend_from_slice(args);
+    let o = cabwipe(&all);
+    (serde_json::from_str(&stdout(&o)).unwrap_or(Value::Null), o)
+}
+
+fn finish(child: Child) -> Value {
+    let o = child.wait_with_output().unwrap();
+    serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("{e}: {}", String::from_utf8_lossy(&o.stderr)))
+}
+
+fn f(v: &Value, path: &[&str]) -> f64 {
+    let mut x = v;
+    for p in path {
+        x = &x[*p];
+    }
+    x.as_f64().unwrap_or_else(|| panic!("{path:?} missing in {v}"))
+}
+
+/// 20 swaps of the simulated sensor during one run, alternating its noise between 0.35 N and
+/// 0.6 N: every swap succeeds with at most one control cycle without a fresh sample; the other
+/// stages are never restarted; frame_transform sees every sample once and in order; the noise
+/// of each generation's samples (recorded sample − the plant's noise-free wrench − bias) is the
+/// one that generation was given; the run meets the Table I acceptance bounds.
+#[test]
+fn twenty_sensor_swaps_during_a_run_keep_every_guarantee() {
+    let dir = scratch("twenty-swaps");
+    let rec = dir.join("run.mcap");
+    let child = start_launch(&["launch/baxter_raster_3cm.toml", "--lockstep"], &rec);
+    let graph = graph_of(child.id());
+    let mut noise = BTreeMap::new();
+    noise.insert(0u32, 0.35);
+    let t0 = Instant::now();
+    for i in 0..20 {
+        let n = if i % 2 == 0 { 0.6 } else { 0.35 };
+        let (v, o) = swap(&graph, &["sensor", "--set", &format!("sensor.noise_force_std={n}")]);
+        assert!(o.status.success(), "swap {i}: {v} {}", stderr(&o));
+        assert_eq!(v["ok"], true, "swap {i}: {v}");
+        assert!(v["gap_cycles"].as_u64().unwrap() <= 1, "swap {i}: {v}");
+        noise.insert(v["new_generation"].as_u64().unwrap() as u32, n);
+    }
+    eprintln!("20 swaps in {:.2} s", t0.elapsed().as_secs_f64());
+    let v = finish(child);
+    eprintln!("run: {} s of wall time", v["wall_time_s"]);
+    assert_eq!(v["completed"], true, "{v}");
+    let swaps = v["swaps"].as_array().unwrap();
+    assert_eq!(swaps.len(), 20);
+    assert!(swaps.iter().all(|s| s["ok"] == true && s["gap_cycles"].as_u64().unwrap() <= 1), "{v}");
+    for c in v["components"].as_array().unwrap() {
+        assert_eq!(c["restarts"], 0, "{c}: nothing was restarted");
+    }
+    // Table I acceptance bounds for this row (paper: 3.92 / 3.36 mm, s_fz 1.45 N).
+    assert!(f(&v, &["tracking_error_mm", "mean"]) < 3.92 && f(&v, &["tracking_error_mm", "std"]) < 3.36, "{v}");
+    assert!((f(&v, &["force_z_n", "mean"]) + 10.0).abs() <= 0.3 && f(&v, &["force_z_n", "std"]) < 1.45, "{v}");
+    assert!(f(&v, &["coverage_pct"]) >= 95.0, "{v}");
+    assert_eq!(v["joint_limit_hits"], 0, "the plant's truth: no joint reached a hard stop");
+    assert!(f(&v, &["max_joint_velocity_ratio"]) <= 1.0, "{v}");
+
+    let r = Recording::open(&rec).unwrap();
+    let contacts = r.topic::<ContactState>("/contact/state").unwrap();
+    for w in contacts.windows(2) {
+        let (a, b) = (w[0].msg.header.source_seq, w[1].msg.header.source_seq);
+        assert!(b > a, "frame_transform saw sample {b} after {a}: a duplicate or out of order");
+        assert!(b - a <= 2, "a gap of {} samples downstream of the sensor at sample {a}", b - a - 1);
+    }
+    // Both generations published during each overlap (make-before-break), and each
+    // generation's noise is the one asked for.
+    let truth: BTreeMap<u64, [f64; 6]> =
+        r.topic::<RawWrench>("/sim/wrench").unwrap().iter().map(|m| (m.msg.header.seq, m.msg.wrench)).collect();
+    let bias = [1.2, -0.8, 2.5];
+    let mut per_gen: BTreeMap<u32, Vec<f64>> = BTreeMap::new();
+    let mut samples_per_gen: BTreeMap<u64, Vec<u32>> = BTreeMap::new();
+    for m in r.topic::<RawWrench>("/wrench/raw").unwrap() {
+        let h = m.msg.header;
+        samples_per_gen.entry(h.source_seq).or_default().push(h.generation);
+        if let Some(t) = truth.get(&h.source_seq) {
+            for i in 0..3 {
+                per_gen.entry(h.generation).or_default().push(m.msg.wrench[i] - t[i] - bias[i]);
+            }
+        }
+    }
+    let overlapped = samples_per_gen.values().filter(|g| g.len() > 1).count();
+    assert!(overlapped >= 20, "samples published by two generations: {overlapped}");
+    for (g, e) in &per_gen {
+        if e.len() < 300 {
+            continue;
+        }
+        let mean = e.iter().sum::<f64>() / e.len() as f64;
+        let std = (e.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (e.len() - 1) as f64).sqrt();
+        let want = noise[g];
+        assert!((std / want - 1.0).abs() < 0.15, "generation {g}: noise {std:.3} N, asked {want} N");
+    }
+}
+
+/// A replacement that cannot start, and one that never publishes, are abandoned with a clear
+/// error and the old process keeps running; then the simulated sensor is swapped for the replay
+/// backend playing a recorded F/T stream, and the wiping goes on.
+#[test]
+fn failed_replacements_are_abandoned_and_the_sensor_can_become_a_replay() {
+    let dir = scratch("failed-swaps");
+    // A short recording to replay: 3 s of the spiral.
+    let first = dir.join("first.mcap");
+    let o = cabwipe(&[
+        "launch",
+        "launch/baxter_spiral.toml",
+        "--duration",
+        "3",
+        "--quiet",
+        "--record",
+        first.to_str().unwrap(),
+    ]);
+    assert!(first.is_file(), "{}", stderr(&o));
+    let rec = dir.join("run.mcap");
+    let child = start_launch(&["launch/baxter_spiral.toml", "--duration", "8"], &rec);
+    let graph = graph_of(child.id());
+    let garbage = write(&dir, "garbage.mcap", "not an mcap file");
+    let (v, o) = swap(
+        &graph,
+        &["sensor", "--backend", "replay", "--set", &format!("sensor.replay_file={:?}", garbage.display().to_string())],
+    );
+    assert_eq!(o.status.code(), Some(1), "{v}");
+    assert_eq!(v["ok"], false);
+    let msg = v["message"].as_str().unwrap();
+    assert!(
+        msg.contains("exited") && msg.contains("not an MCAP") && msg.contains("old process keeps running"),
+        "{msg}"
+    );
+    // All samples out of range: it runs but never publishes.
+    let (v, o) = swap(&graph, &["sensor", "--set", "sensor.force_range=0.001", "--timeout", "1"]);
+    assert_eq!(o.status.code(), Some(1), "{v}");
+    assert!(v["message"].as_str().unwrap().contains("did not publish within 1.0 s"), "{v}");
+    let (v, o) = swap(&graph, &["sensor", "--set", "sensor.nope=1"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(v["message"].as_str().unwrap().contains("nope"), "{v}");
+    // The replay backend takes over.
+    let (v, o) = swap(
+        &graph,
+        &["sensor", "--backend", "replay", "--set", &format!("sensor.replay_file={:?}", first.display().to_string())],
+    );
+    assert!(o.status.success(), "{v} {}", stderr(&o));
+    assert!(v["gap_cycles"].as_u64().unwrap() <= 1, "{v}");
+    let v = finish(child);
+    assert_eq!(v["end"], "duration reached", "{v}");
+    let swaps = v["swaps"].as_array().unwrap();
+    assert_eq!(swaps.iter().map(|s| s["ok"] == true).collect::<Vec<_>>(), [false, false, false, true], "{v}");
+    assert!(swaps[2]["message"].as_str().unwrap().contains("nope"), "{v}");
+    for c in v["components"].as_array().unwrap() {
+        assert_eq!(c["restarts"], 0, "{c}");
+    }
+    // The sensor kept publishing throughout: no gap downstream longer than a cycle or two.
+    let r = Recording::open(&rec).unwrap();
+    let contacts = r.topic::<ContactState>("/contact/state").unwrap();
+    let worst = contacts.windows(2).map(|w| w[1].msg.header.source_seq - w[0].msg.header.source_seq).max().unwrap();
+    assert!(worst <= 3, "a gap of {worst} samples");
+}
+
+#[test]
+fn swap_errors_are_clear() {
+    let o = cabwipe(&["swap", "sensor", "--graph", "cwnosuchgraph_"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("no such launch"), "{}", stderr(&o));
+    let o = cabwipe(&["swap", "sensor", "--timeout", "-1"]);
+    assert_eq!(o.status.code(), Some(2));
+}
