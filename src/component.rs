@@ -4,6 +4,8 @@
 //! end the loop; ports are released on the way out. Started by `cabwipe launch`.
 
 use crate::manifest::Manifest;
+use crate::stats::{InputTally, StatsOut};
+use crate::transport::{attach, In, Out, Ports, Transport, Wakeup};
 use anyhow::{bail, Context, Result};
 use cabwipe_actuator_bridge::ActuatorBridge;
 use cabwipe_admittance::Admittance;
@@ -12,7 +14,8 @@ use cabwipe_ik_solver::IkSolver;
 use cabwipe_interfaces::services::*;
 use cabwipe_interfaces::*;
 use cabwipe_path_tracker::PathTracker;
-use cabwipe_runtime::{monotonic_ns, periods, CallbackProgression, Graph, Input, Output, RuntimeError};
+use cabwipe_recording::Message;
+use cabwipe_runtime::{monotonic_ns, periods, CallbackProgression, Graph, RuntimeError};
 use cabwipe_sensor::SimSensor;
 use cabwipe_sim::Plant;
 use std::collections::BTreeMap;
@@ -118,6 +121,10 @@ pub struct ComponentArgs {
     /// sim only: advance one control period per joint command instead of in real time.
     #[arg(long)]
     pub lockstep: bool,
+    /// Carry the data over Unix-domain sockets in this directory instead of iceoryx2 (for
+    /// `cabwipe bench`).
+    #[arg(long)]
+    pub uds_dir: Option<PathBuf>,
     /// recorder only: the MCAP file to write.
     #[arg(long, required_if_eq("stage", "recorder"))]
     pub out: Option<PathBuf>,
@@ -135,19 +142,14 @@ enum Wake {
 /// interval, until SIGINT/SIGTERM or until `on` returns `Ok(false)` or an error.
 fn serve(
     graph: &Graph,
-    inputs: &[(&iceoryx2::port::listener::Listener<cabwipe_runtime::Svc>, Option<Duration>)],
+    inputs: &[(Wakeup, Option<Duration>)],
     interval: Option<Duration>,
     mut on: impl FnMut(Wake) -> Result<bool>,
 ) -> Result<()> {
     let ws = graph.waitset()?;
     let mut guards = Vec::new();
-    for (l, deadline) in inputs {
-        let g = match deadline {
-            Some(d) => ws.attach_deadline(*l, *d),
-            None => ws.attach_notification(*l),
-        }
-        .map_err(|e| RuntimeError::WaitSet(format!("attach: {e:?}")))?;
-        guards.push(g);
+    for (w, deadline) in inputs {
+        guards.push(attach(&ws, w, *deadline)?);
     }
     let tick = match interval {
         Some(i) => Some(ws.attach_interval(i).map_err(|e| RuntimeError::WaitSet(format!("interval: {e:?}")))?),
@@ -187,37 +189,43 @@ fn serve(
 
 /// The loop of a stage with one input: every sample, oldest first, goes to `f`. The input's
 /// deadline (5 periods) only marks silence; the stage itself has nothing to publish then.
-fn one_input<T: std::fmt::Debug + iceoryx2::prelude::ZeroCopySend + Copy + HasHeader + 'static>(
+/// `f` says whether it could use the sample (false: rejected, counted in the stats).
+fn one_input<T: std::fmt::Debug + iceoryx2::prelude::ZeroCopySend + Message + HasHeader>(
     graph: &Graph,
-    input: &Input<T>,
+    input: &In<T>,
     rate: f64,
-    mut f: impl FnMut(T) -> Result<()>,
+    stats: &mut StatsOut,
+    mut f: impl FnMut(T) -> Result<bool>,
 ) -> Result<()> {
-    let mut fresh = Freshness::default();
-    serve(graph, &[(input.listener(), Some(periods(rate, 5.0)))], None, |w| {
+    let mut tally = InputTally::default();
+    let mut rejected = 0u64;
+    let r = serve(graph, &[(input.wakeup(), Some(periods(rate, 5.0)))], None, |w| {
         if w == Wake::Data(0) {
             let mut samples = Vec::new();
-            drain_fresh(input, &mut fresh, |x| samples.push(x))?;
+            drain_fresh(input, &mut tally, |x| samples.push(x))?;
             for x in samples {
-                f(x)?;
+                rejected += !f(x)? as u64;
             }
         }
+        stats.tick(&[&tally], rejected)?;
         Ok(true)
-    })
+    });
+    stats.finish(&[&tally], rejected);
+    r
 }
 
 /// Drains `input`, handing on only fresh messages (see [`Freshness`]): while a swapped
 /// component's replacement and its predecessor both publish, each sample is seen once, in order.
-fn drain_fresh<T: std::fmt::Debug + iceoryx2::prelude::ZeroCopySend + Copy + HasHeader + 'static>(
-    input: &Input<T>,
-    fresh: &mut Freshness,
+fn drain_fresh<T: std::fmt::Debug + iceoryx2::prelude::ZeroCopySend + Message + HasHeader>(
+    input: &In<T>,
+    tally: &mut InputTally,
     mut f: impl FnMut(T),
 ) -> Result<usize> {
-    Ok(input.drain(|x| {
-        if fresh.accept(x.header()) {
+    input.drain(|x| {
+        if tally.accept(HasHeader::header(&x)) {
             f(x)
         }
-    })?)
+    })
 }
 
 /// `key=value,...` resume state.
@@ -236,12 +244,18 @@ pub fn run(a: &ComponentArgs) -> Result<ExitCode> {
 
 fn run_stage(a: &ComponentArgs, m: &Manifest, graph: &Graph) -> Result<ExitCode> {
     let node = graph.node(a.stage.name())?;
+    let mut stats = StatsOut::open(&node, a.stage.name(), a.generation)?;
+    let transport = match &a.uds_dir {
+        Some(d) => Transport::UnixSockets(d.clone()),
+        None => Transport::Iceoryx2,
+    };
+    let ports = Ports { node: &node, transport: &transport, me: a.stage.name() };
     let rate = m.raw.run.rate_hz;
     let r = &m.raw;
     match a.stage {
         Stage::Sensor => {
-            let input = Input::<RawWrench>::open(&node, SIM_TRUE_WRENCH)?;
-            let out = Output::<RawWrench>::open(&node, RAW_WRENCH)?;
+            let input = In::<RawWrench>::open(&ports, SIM_TRUE_WRENCH)?;
+            let out = Out::<RawWrench>::open(&ports, RAW_WRENCH)?;
             if r.sensor.backend == "replay" {
                 // The graph's sample clock (sim/wrench) paces the recorded stream.
                 let file = m
@@ -267,35 +281,38 @@ fn run_stage(a: &ComponentArgs, m: &Manifest, graph: &Graph) -> Result<ExitCode>
                     s.skip(n);
                 }
                 let mut told = false;
-                one_input(graph, &input, rate, |t| {
+                one_input(graph, &input, rate, &mut stats, |t| {
                     match s.step(&t, monotonic_ns()) {
                         Some(Ok(w)) => out.send(w)?,
-                        Some(Err(_)) => {}
+                        Some(Err(_)) => return Ok(false),
                         None if !told => {
                             eprintln!("sensor: {} exhausted; no more samples", file.display());
                             told = true;
                         }
                         None => {}
                     }
-                    Ok(())
+                    Ok(true)
                 })?;
                 return Ok(ExitCode::SUCCESS);
             }
             // A restarted sensor draws fresh noise rather than replaying its predecessor's.
             let seed = a.seed.unwrap_or(r.run.seed).wrapping_add(a.generation as u64 * 0x9e37_79b9);
             let mut s = SimSensor::new(&r.sensor, seed, a.generation);
-            one_input(graph, &input, rate, |t| {
-                // Rejected samples are counted by the filter and never published.
-                if let Ok(w) = s.step(&t, monotonic_ns()) {
-                    out.send(w)?;
+            one_input(graph, &input, rate, &mut stats, |t| {
+                // Rejected samples are counted and never published.
+                match s.step(&t, monotonic_ns()) {
+                    Ok(w) => {
+                        out.send(w)?;
+                        Ok(true)
+                    }
+                    Err(_) => Ok(false),
                 }
-                Ok(())
             })?;
         }
         Stage::FrameTransform => {
-            let js_in = Input::<JointState>::open(&node, JOINT_STATE)?;
-            let w_in = Input::<RawWrench>::open(&node, RAW_WRENCH)?;
-            let out = Output::<ContactState>::open(&node, CONTACT_STATE)?;
+            let js_in = In::<JointState>::open(&ports, JOINT_STATE)?;
+            let w_in = In::<RawWrench>::open(&ports, RAW_WRENCH)?;
+            let out = Out::<ContactState>::open(&ports, CONTACT_STATE)?;
             let mut ft = FrameTransform::new(m.chain.clone(), &r.tool, &r.frame_transform, a.generation);
             if let Some(b) = resume_value(&a.resume, "bias") {
                 let v = crate::kin::parse_list(&b.replace(';', ","), "--resume bias")?;
@@ -305,7 +322,7 @@ fn run_stage(a: &ComponentArgs, m: &Manifest, graph: &Graph) -> Result<ExitCode>
             // A wrench waits for the joint state of its own sample (both come from one plant
             // sample in a simulation) — or for the next wrench, whichever is first.
             let mut pending: Option<RawWrench> = None;
-            let (mut fresh_js, mut fresh_w) = (Freshness::default(), Freshness::default());
+            let (mut fresh_js, mut fresh_w) = (InputTally::default(), InputTally::default());
             let mut latest_js: Option<JointState> = None;
             let emit = |ft: &mut FrameTransform, w: &RawWrench| -> Result<()> {
                 if let Some(c) = ft.step(w) {
@@ -313,7 +330,7 @@ fn run_stage(a: &ComponentArgs, m: &Manifest, graph: &Graph) -> Result<ExitCode>
                 }
                 Ok(())
             };
-            serve(graph, &[(js_in.listener(), None), (w_in.listener(), Some(periods(rate, 5.0)))], None, |wake| {
+            let r = serve(graph, &[(js_in.wakeup(), None), (w_in.wakeup(), Some(periods(rate, 5.0)))], None, |wake| {
                 match wake {
                     Wake::Data(0) => {
                         drain_fresh(&js_in, &mut fresh_js, |js| {
@@ -343,24 +360,28 @@ fn run_stage(a: &ComponentArgs, m: &Manifest, graph: &Graph) -> Result<ExitCode>
                     }
                     _ => {}
                 }
+                stats.tick(&[&fresh_w, &fresh_js], ft.rejected)?;
                 Ok(true)
-            })?;
+            });
+            stats.finish(&[&fresh_w, &fresh_js], ft.rejected);
+            r?;
         }
         Stage::Admittance => {
-            let input = Input::<ContactState>::open(&node, CONTACT_STATE)?;
-            let out = Output::<ForceTwist>::open(&node, FORCE_TWIST)?;
+            let input = In::<ContactState>::open(&ports, CONTACT_STATE)?;
+            let out = Out::<ForceTwist>::open(&ports, FORCE_TWIST)?;
             let mut st = Admittance::new(&r.admittance, a.generation);
-            one_input(graph, &input, rate, |c| {
-                if let Some(o) = st.step(&c) {
+            one_input(graph, &input, rate, &mut stats, |c| match st.step(&c) {
+                Some(o) => {
                     out.send(o)?;
+                    Ok(true)
                 }
-                Ok(())
+                None => Ok(false),
             })?;
         }
         Stage::PathTracker => {
-            let input = Input::<ContactState>::open(&node, CONTACT_STATE)?;
-            let motion = Output::<MotionTwist>::open(&node, MOTION_TWIST)?;
-            let status = Output::<TrackingStatus>::open(&node, TRACKING_STATUS)?;
+            let input = In::<ContactState>::open(&ports, CONTACT_STATE)?;
+            let motion = Out::<MotionTwist>::open(&ports, MOTION_TWIST)?;
+            let status = Out::<TrackingStatus>::open(&ports, TRACKING_STATUS)?;
             let mut st = PathTracker::new(&r.path_tracker, a.generation).map_err(anyhow::Error::msg)?;
             if let Some(phase) = resume_value(&a.resume, "phase") {
                 let num = |k: &str| -> Result<f64> {
@@ -371,19 +392,20 @@ fn run_stage(a: &ComponentArgs, m: &Manifest, graph: &Graph) -> Result<ExitCode>
                 };
                 st.resume(phase.parse().context("--resume phase")?, num("theta")?, num("fault")? as u32);
             }
-            one_input(graph, &input, rate, |c| {
+            one_input(graph, &input, rate, &mut stats, |c| {
                 if let Some((m, st_msg)) = st.step(&c) {
                     motion.send(m)?;
                     status.send(st_msg)?;
                 }
-                Ok(())
+                // The tracker counts what it rejects (and holds a sample back while paused).
+                Ok(true)
             })?;
         }
         Stage::IkSolver => {
-            let js_in = Input::<JointState>::open(&node, JOINT_STATE)?;
-            let f_in = Input::<ForceTwist>::open(&node, FORCE_TWIST)?;
-            let m_in = Input::<MotionTwist>::open(&node, MOTION_TWIST)?;
-            let out = Output::<JointVelocityCommand>::open(&node, JOINT_COMMAND)?;
+            let js_in = In::<JointState>::open(&ports, JOINT_STATE)?;
+            let f_in = In::<ForceTwist>::open(&ports, FORCE_TWIST)?;
+            let m_in = In::<MotionTwist>::open(&ports, MOTION_TWIST)?;
+            let out = Out::<JointVelocityCommand>::open(&ports, JOINT_COMMAND)?;
             let mut ik = IkSolver::new(m.chain.clone(), &r.tool, &m.posture, &r.ik_solver, a.generation)
                 .map_err(anyhow::Error::msg)?;
             // The two twists of one contact state are paired by its sequence number; when the
@@ -393,15 +415,17 @@ fn run_stage(a: &ComponentArgs, m: &Manifest, graph: &Graph) -> Result<ExitCode>
             // in (which is what lets a replay reproduce the run exactly; the replayer publishes
             // the joint state, then the force twist, then the motion twist).
             let mut js: Option<JointState> = None;
-            let (mut fresh_js, mut fresh_f, mut fresh_m) = Default::default();
+            let (mut fresh_js, mut fresh_f, mut fresh_m) =
+                (InputTally::default(), InputTally::default(), InputTally::default());
             let mut forces: BTreeMap<u64, ForceTwist> = BTreeMap::new();
             let mut motions: BTreeMap<u64, MotionTwist> = BTreeMap::new();
-            serve(
+            let r = serve(
                 graph,
-                &[(js_in.listener(), None), (f_in.listener(), Some(periods(rate, 5.0))), (m_in.listener(), None)],
+                &[(js_in.wakeup(), None), (f_in.wakeup(), Some(periods(rate, 5.0))), (m_in.wakeup(), None)],
                 None,
                 |w| {
                     if !matches!(w, Wake::Data(_)) {
+                        stats.tick(&[&fresh_f, &fresh_m, &fresh_js], ik.rejected)?;
                         return Ok(true);
                     }
                     // Twists first, the joint state last: a joint state published before a
@@ -430,32 +454,34 @@ fn run_stage(a: &ComponentArgs, m: &Manifest, graph: &Graph) -> Result<ExitCode>
                     while motions.len() > 64 {
                         motions.pop_first();
                     }
+                    stats.tick(&[&fresh_f, &fresh_m, &fresh_js], ik.rejected)?;
                     Ok(true)
                 },
-            )?;
+            );
+            stats.finish(&[&fresh_f, &fresh_m, &fresh_js], ik.rejected);
+            r?;
         }
-        Stage::ActuatorBridge => actuator_bridge(m, graph, &node, a)?,
-        Stage::Sim => sim(m, graph, &node, a)?,
+        Stage::ActuatorBridge => actuator_bridge(m, graph, &ports, a, &mut stats)?,
+        Stage::Sim => sim(m, graph, &ports, a)?,
         Stage::Recorder => {
             let out = a.out.as_deref().context("the recorder needs --out FILE.mcap")?;
             crate::record::run(m, graph, &node, out, a.seed.unwrap_or(r.run.seed), a.lockstep)?
         }
     }
+    if matches!(a.stage, Stage::Sim | Stage::Recorder) {
+        // Their CPU time, for the graph's total.
+        stats.finish(&[], 0);
+    }
     Ok(ExitCode::SUCCESS)
 }
 
-fn actuator_bridge(
-    m: &Manifest,
-    graph: &Graph,
-    node: &iceoryx2::node::Node<cabwipe_runtime::Svc>,
-    a: &ComponentArgs,
-) -> Result<()> {
+fn actuator_bridge(m: &Manifest, graph: &Graph, ports: &Ports, a: &ComponentArgs, stats: &mut StatsOut) -> Result<()> {
     let r = &m.raw;
-    let robot_in = Input::<JointState>::open(node, SIM_JOINT_STATE)?;
-    let cmd_in = Input::<JointVelocityCommand>::open(node, JOINT_COMMAND)?;
-    let js_out = Output::<JointState>::open(node, JOINT_STATE)?;
-    let robot_out = Output::<JointVelocityCommand>::open(node, SIM_JOINT_COMMAND)?;
-    let status_out = Output::<ActuatorStatus>::open(node, ACTUATOR_STATUS)?;
+    let robot_in = In::<JointState>::open(ports, SIM_JOINT_STATE)?;
+    let cmd_in = In::<JointVelocityCommand>::open(ports, JOINT_COMMAND)?;
+    let js_out = Out::<JointState>::open(ports, JOINT_STATE)?;
+    let robot_out = Out::<JointVelocityCommand>::open(ports, SIM_JOINT_COMMAND)?;
+    let status_out = Out::<ActuatorStatus>::open(ports, ACTUATOR_STATUS)?;
     let mut b = ActuatorBridge::new(m.chain.limits().copied().collect(), &r.actuator_bridge, a.generation);
     let n = m.chain.dof();
     let mut robot_q = vec![0.0; n];
@@ -469,10 +495,10 @@ fn actuator_bridge(
     // The command input's deadline is the watchdog: silent for `watchdog_cycles` periods → stop.
     let watchdog = periods(r.run.rate_hz, r.actuator_bridge.watchdog_cycles as f64);
     let mut stopped_by_deadline = false;
-    let mut fresh_cmd = Freshness::default();
+    let mut fresh_cmd = InputTally::default();
     let result = serve(
         graph,
-        &[(robot_in.listener(), Some(periods(r.run.rate_hz, 5.0))), (cmd_in.listener(), Some(watchdog))],
+        &[(robot_in.wakeup(), Some(periods(r.run.rate_hz, 5.0))), (cmd_in.wakeup(), Some(watchdog))],
         None,
         |w| {
             match w {
@@ -515,28 +541,25 @@ fn actuator_bridge(
                 }
                 _ => {}
             }
+            stats.tick(&[&fresh_cmd], b.rejected)?;
             Ok(true)
         },
     );
     // Whatever ended the loop — a signal, an error — the robot is commanded to stop.
     let _ = robot_out.send(zero);
+    stats.finish(&[&fresh_cmd], b.rejected);
     result
 }
 
-fn sim(
-    m: &Manifest,
-    graph: &Graph,
-    node: &iceoryx2::node::Node<cabwipe_runtime::Svc>,
-    a: &ComponentArgs,
-) -> Result<()> {
+fn sim(m: &Manifest, graph: &Graph, ports: &Ports, a: &ComponentArgs) -> Result<()> {
     let r = &m.raw;
     if a.generation > 0 {
         bail!("the sim plant is the robot: it cannot be restarted in the middle of a run");
     }
-    let cmd_in = Input::<JointVelocityCommand>::open(node, SIM_JOINT_COMMAND)?;
-    let js_out = Output::<JointState>::open(node, SIM_JOINT_STATE)?;
-    let w_out = Output::<RawWrench>::open(node, SIM_TRUE_WRENCH)?;
-    let truth_out = Output::<SimTruth>::open(node, SIM_TRUTH)?;
+    let cmd_in = In::<JointVelocityCommand>::open(ports, SIM_JOINT_COMMAND)?;
+    let js_out = Out::<JointState>::open(ports, SIM_JOINT_STATE)?;
+    let w_out = Out::<RawWrench>::open(ports, SIM_TRUE_WRENCH)?;
+    let truth_out = Out::<SimTruth>::open(ports, SIM_TRUTH)?;
     let mut plant = Plant::new(m.chain.clone(), &r.tool, &r.sim, &r.robot.q0).map_err(anyhow::Error::msg)?;
     let period_ns = (1e9 / r.run.rate_hz).round() as u64;
     let n = m.chain.dof();
@@ -586,7 +609,7 @@ fn sim(
     if a.lockstep {
         // One period per answered sample; a sample left unanswered for 50 ms counts as missed and
         // time goes on (the actuator bridge's watchdog then stops the arm).
-        serve(graph, &[(cmd_in.listener(), Some(Duration::from_millis(50)))], None, |w| {
+        serve(graph, &[(cmd_in.wakeup(), Some(Duration::from_millis(50)))], None, |w| {
             match w {
                 Wake::Data(0) => {
                     let mut got = false;
@@ -613,7 +636,7 @@ fn sim(
         // that passed while the machine was busy is skipped and counts as a missed cycle.
         let ws = graph.waitset()?;
         let attach = |e| RuntimeError::WaitSet(format!("attach: {e:?}"));
-        let cmd_guard = ws.attach_notification(cmd_in.listener()).map_err(attach)?;
+        let cmd_guard = crate::transport::attach(&ws, &cmd_in.wakeup(), None)?;
         let timer = cabwipe_runtime::PeriodicTimer::new(monotonic_ns() + period_ns, Duration::from_nanos(period_ns))?;
         let timer_guard = ws.attach_notification(&timer).map_err(attach)?;
         let mut failure: Option<anyhow::Error> = None;

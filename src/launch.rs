@@ -9,6 +9,7 @@
 use crate::component::Stage;
 use crate::manifest::{Manifest, Restart};
 use crate::metrics::{GraphMetrics, Metrics, Stats};
+use crate::transport::In;
 use anyhow::{bail, Result};
 use cabwipe_interfaces::services::*;
 use cabwipe_interfaces::*;
@@ -45,6 +46,10 @@ pub struct LaunchArgs {
     /// Record every service of the graph to this MCAP file (a recorder component).
     #[arg(long, value_name = "FILE.mcap")]
     record: Option<PathBuf>,
+    /// Carry the data over Unix-domain sockets, serialized (CDR), instead of iceoryx2 shared
+    /// memory — the usual alternative, for `cabwipe bench` to compare with.
+    #[arg(long, conflicts_with = "record")]
+    unix_sockets: bool,
 }
 
 #[derive(clap::Args)]
@@ -273,6 +278,7 @@ pub struct SpawnOptions<'a> {
     pub rt_priority: i32,
     pub cpus: Vec<usize>,
     pub record: Option<PathBuf>,
+    pub uds_dir: Option<PathBuf>,
 }
 
 impl SpawnOptions<'_> {
@@ -286,6 +292,7 @@ impl SpawnOptions<'_> {
             rt_priority: self.rt_priority,
             cpus: self.cpus.clone(),
             record: self.record.clone(),
+            uds_dir: self.uds_dir.clone(),
         }
     }
 }
@@ -318,6 +325,9 @@ pub fn spawn(
             }
             if let (Stage::Recorder, Some(out)) = (p.stage, &o.record) {
                 c.arg("--out").arg(out);
+            }
+            if let Some(d) = &o.uds_dir {
+                c.arg("--uds-dir").arg(d);
             }
             c
         }
@@ -411,6 +421,14 @@ struct ComponentSummary {
     restarts: u32,
     state: &'static str,
     last_error: String,
+    /// Inputs rejected (non-finite, out of range, wrong size) and dropped (duplicate or stale),
+    /// over all generations.
+    rejected_inputs: u64,
+    dropped_inputs: u64,
+    cpu_s: f64,
+    /// Per input (in the component's order), latency from the sensor sample to arrival here,
+    /// of the last generation: `{count, p50_us, p99_us, p999_us, max_us}`.
+    input_latency: Vec<serde_json::Value>,
 }
 
 pub fn launch(a: &LaunchArgs) -> Result<ExitCode> {
@@ -418,15 +436,24 @@ pub fn launch(a: &LaunchArgs) -> Result<ExitCode> {
     let planned = plan(&m)?;
     let graph = Graph::unique();
     let node = graph.node("launcher")?;
+    let uds = if a.unix_sockets { Some(crate::recorded::TempDir::new("uds")?) } else { None };
+    let transport = match &uds {
+        Some(d) => crate::transport::Transport::UnixSockets(d.0.clone()),
+        None => crate::transport::Transport::Iceoryx2,
+    };
+    let ports = crate::transport::Ports { node: &node, transport: &transport, me: "launcher" };
     // The monitor: the launcher's own subscribers (it is not in the data path).
-    let status_in = Input::<TrackingStatus>::open_polled(&node, TRACKING_STATUS)?;
-    let contact_in = Input::<ContactState>::open_polled(&node, CONTACT_STATE)?;
-    let truth_in = Input::<SimTruth>::open_polled(&node, SIM_TRUTH)?;
-    let act_in = Input::<ActuatorStatus>::open_polled(&node, ACTUATOR_STATUS)?;
-    let wrench_in = Input::<RawWrench>::open_polled(&node, RAW_WRENCH)?;
-    let js_in = Input::<JointState>::open_polled(&node, JOINT_STATE)?;
-    let cmd_in = Input::<JointVelocityCommand>::open_polled(&node, JOINT_COMMAND)?;
-    let force_in = Input::<ForceTwist>::open_polled(&node, FORCE_TWIST)?;
+    let status_in = In::<TrackingStatus>::open_polled(&ports, TRACKING_STATUS)?;
+    let contact_in = In::<ContactState>::open_polled(&ports, CONTACT_STATE)?;
+    let truth_in = In::<SimTruth>::open_polled(&ports, SIM_TRUTH)?;
+    let act_in = In::<ActuatorStatus>::open_polled(&ports, ACTUATOR_STATUS)?;
+    let wrench_in = In::<RawWrench>::open_polled(&ports, RAW_WRENCH)?;
+    let js_in = In::<JointState>::open_polled(&ports, JOINT_STATE)?;
+    let cmd_in = In::<JointVelocityCommand>::open_polled(&ports, JOINT_COMMAND)?;
+    let force_in = In::<ForceTwist>::open_polled(&ports, FORCE_TWIST)?;
+    let stats_in = Input::<ComponentStats>::open_polled(&node, COMPONENT_STATS)?;
+    // The last account of every (component, generation).
+    let mut accounts: BTreeMap<(String, u32), ComponentStats> = BTreeMap::new();
     let control = cabwipe_runtime::ControlServer::open(&node)?;
     let _announced = crate::swap::Announcement::new(&crate::swap::Announced {
         graph: graph.prefix().to_string(),
@@ -455,6 +482,7 @@ pub fn launch(a: &LaunchArgs) -> Result<ExitCode> {
         rt_priority: m.raw.launch.realtime_priority as i32,
         cpus: m.raw.launch.cpus.clone(),
         record: a.record.clone(),
+        uds_dir: uds.as_ref().map(|d| d.0.clone()),
     };
     // The recorder first (it must be subscribed before anything is published), then everything
     // but the plant, then the plant once the others are listening.
@@ -499,6 +527,9 @@ pub fn launch(a: &LaunchArgs) -> Result<ExitCode> {
             rejected = (s.rejected, s.clamped);
         });
         let _ = force_in.drain(|f| witness.observe(FORCE_TWIST, &f.header));
+        let _ = stats_in.drain(|s| {
+            accounts.insert((field_text(&s.component), s.header.generation), s);
+        });
         for (name, n) in [
             ("wrench", wrench_in.drain(|w| witness.observe(RAW_WRENCH, &w.header)).unwrap_or(0)),
             ("joint_state", js_in.drain(|j| witness.observe(JOINT_STATE, &j.header)).unwrap_or(0)),
@@ -677,23 +708,51 @@ pub fn launch(a: &LaunchArgs) -> Result<ExitCode> {
         let _ = c.wait();
     }
     let stopped_cleanly = stop_all(&mut procs);
+    // The components' last accounts, sent as they stopped.
+    let _ = stats_in.drain(|s| {
+        accounts.insert((field_text(&s.component), s.header.generation), s);
+    });
     drop(_tick);
-    drop((ws, status_in, contact_in, truth_in, act_in, wrench_in, js_in, cmd_in, force_in, control));
+    drop((ws, status_in, contact_in, truth_in, act_in, wrench_in, js_in, cmd_in, force_in, control, stats_in));
     drop(node);
     graph.release();
 
     // Summary.
     let period = 1.0 / m.raw.run.rate_hz;
-    let metrics = gm.metrics(period, rejected.0, fatal.is_some());
+    let account = |name: &str| {
+        let mine: Vec<&ComponentStats> = accounts.iter().filter(|((n, _), _)| n == name).map(|(_, s)| s).collect();
+        let sum = |f: fn(&ComponentStats) -> u64| mine.iter().map(|s| f(s)).sum::<u64>();
+        (sum(|s| s.rejected), sum(|s| s.dropped), sum(|s| s.cpu_ns), mine.last().copied().copied())
+    };
+    let rejected_all: u64 = Stage::ALL.iter().map(|s| account(s.name()).0).sum();
+    let metrics = gm.metrics(period, rejected_all.max(rejected.0), fatal.is_some());
     let completed = metrics.completed;
     let truth = gm.last_truth.unwrap_or_default();
     let comps: Vec<ComponentSummary> = procs
         .iter()
-        .map(|p| ComponentSummary {
-            name: p.plan.stage.name(),
-            restarts: p.restarts,
-            state: if p.failed_for_good { "failed" } else { "stopped" },
-            last_error: p.last_error.lock().map(|e| e.clone()).unwrap_or_default(),
+        .map(|p| {
+            let (rejected_inputs, dropped_inputs, cpu, last) = account(p.plan.stage.name());
+            let input_latency = last
+                .map(|s| {
+                    (0..STATS_INPUTS)
+                        .filter(|i| s.input_count[*i] > 0)
+                        .map(|i| {
+                            let l = s.input_latency_ns[i];
+                            serde_json::json!({ "count": s.input_count[i], "p50_us": l[0] as f64 / 1e3, "p99_us": l[1] as f64 / 1e3, "p999_us": l[2] as f64 / 1e3, "max_us": l[3] as f64 / 1e3 })
+                        })
+                        .collect()
+                })
+                .unwrap_or_default();
+            ComponentSummary {
+                name: p.plan.stage.name(),
+                restarts: p.restarts,
+                state: if p.failed_for_good { "failed" } else { "stopped" },
+                last_error: p.last_error.lock().map(|e| e.clone()).unwrap_or_default(),
+                rejected_inputs,
+                dropped_inputs,
+                cpu_s: cpu as f64 * 1e-9,
+                input_latency,
+            }
         })
         .collect();
     let steps = metrics.steps.max(1);
@@ -701,12 +760,15 @@ pub fn launch(a: &LaunchArgs) -> Result<ExitCode> {
     v["name"] = serde_json::json!(m.raw.run.name);
     v["end"] = serde_json::json!(end_reason);
     v["mode"] = serde_json::json!(if a.lockstep { "lockstep" } else { "realtime" });
+    v["transport"] = serde_json::json!(if a.unix_sockets { "unix-sockets" } else { "iceoryx2" });
     v["wall_time_s"] = serde_json::json!(start.elapsed().as_secs_f64());
     v["components"] = serde_json::to_value(&comps)?;
     v["missed_cycles"] = serde_json::json!(truth.missed_cycles);
     v["missed_cycles_pct"] = serde_json::json!(100.0 * truth.missed_cycles as f64 / steps as f64);
     v["latency_sample_to_bridge"] = lat.summary();
     v["clamped_joint_commands"] = serde_json::json!(rejected.1);
+    let cpu_total: f64 = comps.iter().map(|c| c.cpu_s).sum();
+    v["cpu_us_per_cycle"] = serde_json::json!(cpu_total * 1e6 / steps as f64);
     v["stopped_cleanly"] = serde_json::json!(stopped_cleanly);
     if let Some(r) = &m.raw.run.reference {
         v["paper"] = serde_json::to_value(r)?;

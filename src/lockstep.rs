@@ -39,6 +39,11 @@ pub struct Lockstep {
     phase: u32,
     last_status: Option<TrackingStatus>,
     pub metrics: RunningMetrics,
+    /// With `timed`, CLOCK_MONOTONIC at each hand-over of the last cycle (`cabwipe bench`): the
+    /// sample taken, then after sensor, frame_transform, admittance, path_tracker, ik_solver and
+    /// actuator_bridge.
+    pub timed: bool,
+    pub hops: [u64; 7],
 }
 
 /// What the run gathers besides the Table I statistics.
@@ -71,6 +76,8 @@ impl Lockstep {
             phase: cabwipe_interfaces::PHASE_APPROACH,
             last_status: None,
             metrics: RunningMetrics { table: Accumulator::new(coverage), rejected_inputs: 0, limited_commands: 0 },
+            timed: false,
+            hops: [0; 7],
         })
     }
 
@@ -95,17 +102,29 @@ impl Lockstep {
             self.plant.set_command(&stop.velocity[..stop.count as usize]);
         }
         let js = tick.joint_state;
+        let timed = self.timed;
+        let stamp = |hops: &mut [u64; 7], i: usize| {
+            if timed {
+                hops[i] = cabwipe_runtime::monotonic_ns();
+            }
+        };
         // sensor → frame_transform → admittance, path_tracker → ik_solver → actuator_bridge.
         let truth_w = self.plant.true_wrench();
+        stamp(&mut self.hops, 0);
         let Ok(w) = self.sensor.step(&truth_w, 0) else {
             self.metrics.rejected_inputs += 1;
             return None;
         };
+        stamp(&mut self.hops, 1);
         self.ft.on_joint_state(&js);
         let contact = self.ft.step(&w)?;
+        stamp(&mut self.hops, 2);
         let force = self.adm.step(&contact)?;
+        stamp(&mut self.hops, 3);
         let (motion, status) = self.tracker.step(&contact)?;
+        stamp(&mut self.hops, 4);
         let cmd = self.ik.step(&js, &force, &motion)?;
+        stamp(&mut self.hops, 5);
         if cmd.limited != 0 {
             self.metrics.limited_commands += 1;
         }
@@ -113,6 +132,7 @@ impl Lockstep {
         if let Some(sent) = self.bridge.on_command(&cmd, &js.position[..n]) {
             self.plant.set_command(&sent.velocity[..n]);
         }
+        stamp(&mut self.hops, 6);
         self.phase = status.phase;
         self.last_status = Some(status);
         let truth = *self.plant.truth();

@@ -3,6 +3,7 @@
 //! Every user error (bad file, bad argument, bad manifest) is reported as one `error:` line on
 //! stderr naming what and where, with exit code 2; no panics.
 
+mod bench;
 mod component;
 mod kin;
 mod launch;
@@ -14,7 +15,9 @@ mod recorded;
 mod replay;
 mod report;
 mod sim_cmd;
+mod stats;
 mod swap;
+mod transport;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -48,6 +51,8 @@ enum Command {
     Report(report::ReportArgs),
     /// Replace a component of a running launch (make-before-break), e.g. the simulated sensor.
     Swap(swap::SwapArgs),
+    /// What the process graph costs: the same stages in one process and as the iceoryx2 graph.
+    Bench(bench::BenchArgs),
     /// Run one built-in component of a launched graph (started by `cabwipe launch`).
     Component(component::ComponentArgs),
 }
@@ -64,6 +69,7 @@ fn main() -> ExitCode {
         Command::Replay(a) => replay::run(&a),
         Command::Report(a) => report::run(&a),
         Command::Swap(a) => swap::run(&a),
+        Command::Bench(a) => bench::run(&a),
     };
     match result {
         Ok(code) => code,

@@ -470,6 +470,7 @@ pub fn run(a: &ReplayArgs) -> Result<ExitCode> {
         rt_priority: 0,
         cpus: Vec::new(),
         record: None,
+        uds_dir: None,
     };
     let (mut child, last_error) = spawn(&planned, &opts, 0, None)?;
     let pid = child.id();

@@ -346,3 +346,26 @@ fn a_killed_stage_in_real_time_leaves_the_robot_stopped_until_it_is_back() {
     assert_eq!(c["restarts"], 1, "{v}");
     assert_eq!(stops_within_watchdog(&rec, "ik_solver"), 1, "exactly one gap in the commands: the restart");
 }
+
+/// `cabwipe bench`: the three variants run on the same manifest and report every figure.
+#[test]
+fn bench_reports_all_three_variants() {
+    let o = cabwipe(&["bench", "launch/baxter_spiral.toml", "--rate", "100", "--seconds", "1.5", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: Value = serde_json::from_str(&stdout(&o)).unwrap();
+    for k in ["in_process", "iceoryx2_graph", "unix_socket_graph"] {
+        let w = &v[k];
+        assert!(w["cycles"].as_u64().unwrap() >= 100, "{k}: {w}");
+        let l = &w["latency_sample_to_bridge"];
+        let (p50, p99, max) = (f(l, &["p50_us"]), f(l, &["p99_us"]), f(l, &["max_us"]));
+        assert!(p50 > 0.0 && p50 <= p99 && p99 <= max, "{k}: {l}");
+        assert_eq!(w["hops"].as_array().unwrap().len(), 6, "{k}");
+        // Arrival at the bridge is the end-to-end latency: the last hop's median is the same
+        // figure measured by another stage (the bridge's own input tally vs its status).
+        assert!(f(w, &["cpu_us_per_cycle"]) > 0.0, "{k}");
+    }
+    assert!(f(&v, &["ratio_iceoryx2_to_in_process", "p50"]) > 1.0, "{v}");
+    assert!(f(&v, &["ratio_unix_sockets_to_iceoryx2", "p50"]) > 0.0, "{v}");
+    let o = cabwipe(&["bench", "--rate", "0"]);
+    assert_eq!(o.status.code(), Some(2));
+}

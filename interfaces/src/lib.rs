@@ -363,8 +363,36 @@ has_header!(
     MotionTwist,
     TrackingStatus,
     SimTruth,
-    ActuatorStatus
+    ActuatorStatus,
+    ComponentStats
 );
+
+/// Inputs of one component whose arrival latency [`ComponentStats`] reports.
+pub const STATS_INPUTS: usize = 3;
+
+/// A component's own account, published about once a second and when it stops: how many inputs
+/// it rejected (non-finite, out of range, wrong size) and dropped (duplicate or stale, see
+/// [`Freshness`]), its CPU time, and per input the latency from the sensor sample to the
+/// message's arrival here.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("cabwipe/v1/ComponentStats")]
+pub struct ComponentStats {
+    pub header: Header,
+    /// The component's name, NUL-padded.
+    pub component: [u8; 32],
+    pub rejected: u64,
+    pub dropped: u64,
+    /// User + system CPU time of the process so far (ns).
+    pub cpu_ns: u64,
+    /// Messages taken per input, and the latency percentiles (p50, p99, p99.9, max; ns) of their
+    /// arrival after the sensor sample they descend from.
+    pub input_count: [u64; STATS_INPUTS],
+    pub input_latency_ns: [[u64; 4]; STATS_INPUTS],
+    /// 1 in the last message, sent as the component stops.
+    pub last: u32,
+    pub _reserved: u32,
+}
 
 /// Capacity of the text fields of the launch's control messages (bytes, UTF-8, NUL-padded).
 pub const CONTROL_TEXT: usize = 1024;
@@ -455,6 +483,8 @@ pub mod services {
     /// The launcher's control service (request-response: [`super::SwapRequest`] →
     /// [`super::SwapResponse`]).
     pub const CONTROL: &str = "launch/control";
+    /// [`super::ComponentStats`] from every component.
+    pub const COMPONENT_STATS: &str = "component/stats";
 }
 
 #[cfg(test)]

@@ -166,6 +166,15 @@ impl Graph {
     }
 }
 
+/// Publishers a service admits: [`QOS`]'s, except for the one every component publishes on.
+fn max_publishers(service: &str) -> usize {
+    if service.starts_with(cabwipe_interfaces::services::COMPONENT_STATS) {
+        QOS.max_nodes
+    } else {
+        QOS.max_publishers
+    }
+}
+
 fn service_name(service: &str) -> Result<ServiceName, RuntimeError> {
     ServiceName::new(&format!("cabwipe/{service}"))
         .map_err(|e| RuntimeError::Service { service: service.to_string(), reason: format!("{e:?}") })
@@ -177,7 +186,7 @@ fn event_service(
 ) -> Result<iceoryx2::service::port_factory::event::PortFactory<Svc>, RuntimeError> {
     node.service_builder(&service_name(&format!("{service}/event"))?)
         .event()
-        .max_notifiers(QOS.max_publishers * 2)
+        .max_notifiers(max_publishers(service) * 2)
         .max_listeners(QOS.max_subscribers)
         .max_nodes(QOS.max_nodes)
         .open_or_create()
@@ -190,7 +199,7 @@ fn pubsub<T: Debug + ZeroCopySend + Copy + 'static>(
 ) -> Result<iceoryx2::service::port_factory::publish_subscribe::PortFactory<Svc, T, ()>, RuntimeError> {
     node.service_builder(&service_name(service)?)
         .publish_subscribe::<T>()
-        .max_publishers(QOS.max_publishers)
+        .max_publishers(max_publishers(service))
         .max_subscribers(QOS.max_subscribers)
         .subscriber_max_buffer_size(QOS.buffer)
         .history_size(0)
@@ -338,6 +347,20 @@ impl PeriodicTimer {
         Ok(PeriodicTimer { fd })
     }
 
+    /// Sleeps until the timer has expired at least once; returns the expirations (more than 1:
+    /// periods were overrun).
+    pub fn wait(&self) -> u64 {
+        loop {
+            let n = self.expirations();
+            if n > 0 {
+                return n;
+            }
+            // SAFETY: our own open descriptor, in one valid pollfd.
+            let mut p = libc::pollfd { fd: unsafe { self.fd.native_handle() }, events: libc::POLLIN, revents: 0 };
+            unsafe { libc::poll(&mut p, 1, 1000) };
+        }
+    }
+
     /// Expirations since the last call (more than 1: periods were overrun); 0 if none.
     pub fn expirations(&self) -> u64 {
         let mut n: u64 = 0;
@@ -380,6 +403,43 @@ pub fn latency_ns(h: &Header) -> u64 {
 pub fn periods(rate_hz: f64, n: f64) -> Duration {
     Duration::from_secs_f64((n / rate_hz).max(1e-4))
 }
+
+use iceoryx2_bb_posix::file_descriptor::{FileDescriptor, FileDescriptorBased};
+
+/// A bound, non-blocking Unix-domain datagram socket a wait set can sleep on (the Unix-socket
+/// transport `cabwipe bench` compares with).
+#[derive(Debug)]
+pub struct DatagramSocket {
+    sock: std::os::unix::net::UnixDatagram,
+    fd: FileDescriptor,
+}
+
+impl DatagramSocket {
+    pub fn bind(path: &std::path::Path) -> Result<DatagramSocket, RuntimeError> {
+        let io = |reason: String| RuntimeError::Io { service: path.display().to_string(), reason };
+        let _ = std::fs::remove_file(path);
+        let sock = std::os::unix::net::UnixDatagram::bind(path).map_err(|e| io(format!("bind: {e}")))?;
+        sock.set_nonblocking(true).map_err(|e| io(e.to_string()))?;
+        // SAFETY: the descriptor stays owned by `sock`; FileDescriptor only borrows it for the
+        // wait set (non-owning).
+        let raw = std::os::fd::AsRawFd::as_raw_fd(&sock);
+        let fd = FileDescriptor::non_owning_new(raw).ok_or_else(|| io("descriptor".into()))?;
+        Ok(DatagramSocket { sock, fd })
+    }
+
+    /// One datagram into `buf` (non-blocking: `WouldBlock` when none is waiting).
+    pub fn recv(&self, buf: &mut [u8]) -> std::io::Result<usize> {
+        self.sock.recv(buf)
+    }
+}
+
+impl FileDescriptorBased for DatagramSocket {
+    fn file_descriptor(&self) -> &FileDescriptor {
+        &self.fd
+    }
+}
+
+impl iceoryx2_bb_posix::file_descriptor_set::SynchronousMultiplexing for DatagramSocket {}
 
 /// A request in progress on a [`ControlServer`]: answer it when the work is done.
 pub type ControlRequest = iceoryx2::active_request::ActiveRequest<

@@ -1,0 +1,243 @@
+//! `cabwipe bench`: what splitting the controller into processes costs. The same six stages and
+//! the sim plant, on the same manifest and seed, at the same rate, for the same time:
+//!
+//! 1. **in one process** (the floor): the step functions called in order on a timerfd schedule;
+//! 2. **the launched iceoryx2 process graph** (`cabwipe launch`, real time);
+//! 3. **the same process graph over Unix-domain sockets**, every message serialized as CDR
+//!    (`cabwipe launch --unix-sockets`): what a team would otherwise build, ROS-2-like.
+//!
+//! For each: end-to-end latency from the sensor sample to the joint command at the actuator
+//! bridge, and the latency at each hop (arrival at every stage, counted from the sample), as
+//! p50 / p99 / p99.9 / max; missed control cycles; CPU time per control cycle (all processes).
+//! All times are CLOCK_MONOTONIC. The variants run one after the other, on the same manifest and
+//! seed (so on the same inputs: the same plant, pattern and sensor noise stream).
+
+use crate::lockstep::Lockstep;
+use crate::manifest::Manifest;
+use crate::stats::Latency;
+use anyhow::{bail, Context, Result};
+use cabwipe_runtime::{monotonic_ns, PeriodicTimer};
+use serde_json::{json, Value};
+use std::path::PathBuf;
+use std::process::{Command, ExitCode};
+use std::time::Duration;
+
+#[derive(clap::Args)]
+pub struct BenchArgs {
+    /// The manifest to run (its rate is replaced by --rate).
+    #[arg(default_value = "launch/baxter_spiral.toml")]
+    manifest: PathBuf,
+    /// Control rate (Hz).
+    #[arg(long, default_value_t = 1000.0)]
+    rate: f64,
+    /// Seconds of each variant.
+    #[arg(long, default_value_t = 10.0)]
+    seconds: f64,
+    #[arg(long)]
+    json: bool,
+}
+
+/// The hops, as `Lockstep::hops` and the graph's components name them.
+const HOPS: [&str; 6] = [
+    "sensor→frame_transform",
+    "→admittance",
+    "→path_tracker",
+    "→ik_solver (force twist)",
+    "→ik_solver (motion twist)",
+    "→actuator_bridge (command)",
+];
+
+fn us(l: &Latency) -> Value {
+    let p = l.percentiles();
+    json!({ "count": l.count(), "p50_us": p[0] as f64 / 1e3, "p99_us": p[1] as f64 / 1e3, "p999_us": p[2] as f64 / 1e3, "max_us": p[3] as f64 / 1e3 })
+}
+
+fn cpu_ns() -> u64 {
+    // SAFETY: getrusage writes into the struct we pass.
+    let mut u: libc::rusage = unsafe { std::mem::zeroed() };
+    unsafe { libc::getrusage(libc::RUSAGE_SELF, &mut u) };
+    let t = |tv: libc::timeval| tv.tv_sec as u64 * 1_000_000_000 + tv.tv_usec as u64 * 1000;
+    t(u.ru_utime) + t(u.ru_stime)
+}
+
+/// Variant 1: every step function in this process, one cycle per timer expiry.
+fn in_process(m: &Manifest, rate: f64, seconds: f64) -> Result<Value> {
+    let mut ls = Lockstep::new(m, m.raw.run.seed).map_err(anyhow::Error::msg)?;
+    ls.timed = true;
+    let period = Duration::from_secs_f64(1.0 / rate);
+    let timer = PeriodicTimer::new(monotonic_ns() + period.as_nanos() as u64, period)?;
+    let cycles = (seconds * rate).round() as u64;
+    let mut e2e = Latency::default();
+    let mut hops: Vec<Latency> = (0..HOPS.len()).map(|_| Latency::default()).collect();
+    let mut missed = 0u64;
+    let cpu0 = cpu_ns();
+    let mut done = 0u64;
+    while done < cycles && !ls.finished() {
+        let expired = timer.wait();
+        missed += expired - 1;
+        done += expired;
+        if ls.step().is_none() {
+            continue;
+        }
+        let h = ls.hops;
+        // Arrival at each stage = the previous stage done; the IK's two twists arrive when
+        // admittance and path_tracker are done.
+        let at = [h[1], h[2], h[3], h[3], h[4], h[5]];
+        for (k, t) in at.iter().enumerate() {
+            hops[k].record(t - h[0]);
+        }
+        e2e.record(h[6] - h[0]);
+        if monotonic_ns() - h[0] > period.as_nanos() as u64 {
+            missed += 1;
+        }
+    }
+    let cpu = cpu_ns() - cpu0;
+    Ok(json!({
+        "cycles": done,
+        "latency_sample_to_bridge": us(&e2e),
+        "hops": HOPS.iter().zip(&hops).map(|(n, l)| json!({ "hop": n, "latency": us(l) })).collect::<Vec<_>>(),
+        "missed_cycles": missed,
+        "missed_cycles_pct": 100.0 * missed as f64 / done.max(1) as f64,
+        "cpu_us_per_cycle": cpu as f64 / 1e3 / done.max(1) as f64,
+    }))
+}
+
+/// Variants 2 and 3: `cabwipe launch` of the same manifest in real time.
+fn process_graph(manifest: &std::path::Path, seconds: f64, unix_sockets: bool) -> Result<Value> {
+    let mut cmd = Command::new(std::env::current_exe()?);
+    cmd.args(["launch"]).arg(manifest).args(["--duration", &format!("{}", seconds + 1.0), "--json", "--quiet"]);
+    if unix_sockets {
+        cmd.arg("--unix-sockets");
+    }
+    let out = cmd.output().context("cannot run cabwipe launch")?;
+    let v: Value = serde_json::from_slice(&out.stdout)
+        .with_context(|| format!("cabwipe launch gave no summary: {}", String::from_utf8_lossy(&out.stderr)))?;
+    let comp = |name: &str, input: usize| -> Value {
+        v["components"]
+            .as_array()
+            .and_then(|cs| cs.iter().find(|c| c["name"] == name))
+            .map(|c| c["input_latency"][input].clone())
+            .unwrap_or(Value::Null)
+    };
+    // The components' inputs in their order: frame_transform (wrench, joint state), admittance,
+    // path_tracker (contact), ik_solver (force, motion, joint state), actuator_bridge (command).
+    let at = [
+        comp("frame_transform", 0),
+        comp("admittance", 0),
+        comp("path_tracker", 0),
+        comp("ik_solver", 0),
+        comp("ik_solver", 1),
+        comp("actuator_bridge", 0),
+    ];
+    Ok(json!({
+        "cycles": v["steps"],
+        "latency_sample_to_bridge": v["latency_sample_to_bridge"],
+        "hops": HOPS.iter().zip(at).map(|(n, l)| json!({ "hop": n, "latency": l })).collect::<Vec<_>>(),
+        "missed_cycles": v["missed_cycles"],
+        "missed_cycles_pct": v["missed_cycles_pct"],
+        "cpu_us_per_cycle": v["cpu_us_per_cycle"],
+        "completed_cleanly": v["stopped_cleanly"],
+    }))
+}
+
+fn ratio(a: &Value, b: &Value, k: &str) -> Value {
+    match (a["latency_sample_to_bridge"][k].as_f64(), b["latency_sample_to_bridge"][k].as_f64()) {
+        (Some(x), Some(y)) if y > 0.0 => json!(x / y),
+        _ => Value::Null,
+    }
+}
+
+pub fn run(a: &BenchArgs) -> Result<ExitCode> {
+    if !(a.rate > 0.0 && a.rate <= 10_000.0) {
+        bail!("--rate {}: must be in (0, 10000] Hz", a.rate);
+    }
+    if !(a.seconds > 0.0 && a.seconds.is_finite()) {
+        bail!("--seconds {}: must be positive", a.seconds);
+    }
+    let original = Manifest::load(&a.manifest)?;
+    let dir = crate::recorded::TempDir::new("bench")?;
+    let physics = original.raw.sim.physics_rate_hz.max(a.rate);
+    let sets = [
+        format!("run.rate_hz={}", a.rate),
+        format!("sim.physics_rate_hz={physics}"),
+        format!("run.max_duration_s={}", a.seconds * 10.0 + 60.0),
+    ];
+    let path = crate::swap::override_manifest(&original.path, &sets, None, "", &dir.0)?;
+    let m = Manifest::load(&path)?;
+    if !a.json {
+        eprintln!("bench: {} at {} Hz, {} s per variant: in one process …", m.raw.run.name, a.rate, a.seconds);
+    }
+    let one = in_process(&m, a.rate, a.seconds)?;
+    if !a.json {
+        eprintln!("bench: … the iceoryx2 process graph …");
+    }
+    let graph = process_graph(&path, a.seconds, false)?;
+    if !a.json {
+        eprintln!("bench: … the same graph over Unix sockets …");
+    }
+    let sockets = process_graph(&path, a.seconds, true)?;
+    let v = json!({
+        "manifest": original.path.display().to_string(),
+        "rate_hz": a.rate,
+        "seconds": a.seconds,
+        "machine": { "cpus": unsafe { libc::sysconf(libc::_SC_NPROCESSORS_ONLN) } },
+        "in_process": one,
+        "iceoryx2_graph": graph,
+        "unix_socket_graph": sockets,
+        "ratio_iceoryx2_to_in_process": { "p50": ratio(&graph, &one, "p50_us"), "p99": ratio(&graph, &one, "p99_us") },
+        "ratio_unix_sockets_to_iceoryx2": { "p50": ratio(&sockets, &graph, "p50_us"), "p99": ratio(&sockets, &graph, "p99_us") },
+    });
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    } else {
+        print_table(&v);
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn print_table(v: &Value) {
+    let f = |x: &Value| x.as_f64().map_or("–".to_string(), |x| format!("{x:.0}"));
+    println!("{} Hz for {} s", v["rate_hz"], v["seconds"]);
+    println!(
+        "{:<28} {:>10} {:>10} {:>10} {:>10} {:>10} {:>12}",
+        "", "p50 µs", "p99 µs", "p99.9 µs", "max µs", "missed %", "CPU µs/cycle"
+    );
+    for (name, k) in [
+        ("in one process", "in_process"),
+        ("iceoryx2 process graph", "iceoryx2_graph"),
+        ("Unix-socket process graph", "unix_socket_graph"),
+    ] {
+        let w = &v[k];
+        let l = &w["latency_sample_to_bridge"];
+        println!(
+            "{:<28} {:>10} {:>10} {:>10} {:>10} {:>10.3} {:>12}",
+            name,
+            f(&l["p50_us"]),
+            f(&l["p99_us"]),
+            f(&l["p999_us"]),
+            f(&l["max_us"]),
+            w["missed_cycles_pct"].as_f64().unwrap_or(0.0),
+            f(&w["cpu_us_per_cycle"])
+        );
+        if let Some(hops) = w["hops"].as_array() {
+            for h in hops {
+                let l = &h["latency"];
+                println!(
+                    "    {:<24} {:>10} {:>10} {:>10} {:>10}",
+                    h["hop"].as_str().unwrap_or(""),
+                    f(&l["p50_us"]),
+                    f(&l["p99_us"]),
+                    f(&l["p999_us"]),
+                    f(&l["max_us"])
+                );
+            }
+        }
+    }
+    for (what, k) in [
+        ("iceoryx2 / in one process", "ratio_iceoryx2_to_in_process"),
+        ("Unix sockets / iceoryx2", "ratio_unix_sockets_to_iceoryx2"),
+    ] {
+        let r = &v[k];
+        println!("{what}: p50 ×{:.2}, p99 ×{:.2}", r["p50"].as_f64().unwrap_or(0.0), r["p99"].as_f64().unwrap_or(0.0));
+    }
+}

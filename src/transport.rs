@@ -1,0 +1,178 @@
+//! The data plane under the component wrappers: iceoryx2 zero-copy shared memory (the default),
+//! or — for `cabwipe bench`, to measure what the usual alternative costs — Unix-domain datagram
+//! sockets carrying each message serialized as CDR, as ROS 2 middlewares do. Same wrappers, same
+//! step functions, same wait loop: only how a message travels differs. The control plane (stats,
+//! swap requests) stays on iceoryx2.
+//!
+//! Unix-socket layout: every input of every component is its own bound socket
+//! `DIR/<component>-<service>.sock`; a publisher sends one datagram to each consumer of its
+//! service (the stages whose inputs list it, and the launcher's monitor), best effort: a consumer
+//! not there yet, or whose receive buffer is full, loses the message.
+
+use crate::component::Stage;
+use anyhow::{Context, Result};
+use cabwipe_recording::cdr::{CdrReader, CdrWriter};
+use cabwipe_recording::Message;
+use cabwipe_runtime::{DatagramSocket as Socket, Input, Output, RuntimeError, Svc, WaitSet, WaitSetGuard};
+use iceoryx2::port::listener::Listener;
+use iceoryx2::prelude::ZeroCopySend;
+use std::cell::RefCell;
+use std::fmt::Debug;
+use std::os::unix::net::UnixDatagram;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+/// How messages travel between the components of a graph.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Transport {
+    Iceoryx2,
+    UnixSockets(PathBuf),
+}
+
+/// Services the launcher's monitor subscribes to (it is a consumer on Unix sockets too).
+pub const MONITORED: &[&str] = &[
+    cabwipe_interfaces::services::TRACKING_STATUS,
+    cabwipe_interfaces::services::CONTACT_STATE,
+    cabwipe_interfaces::services::SIM_TRUTH,
+    cabwipe_interfaces::services::ACTUATOR_STATUS,
+    cabwipe_interfaces::services::RAW_WRENCH,
+    cabwipe_interfaces::services::JOINT_STATE,
+    cabwipe_interfaces::services::JOINT_COMMAND,
+    cabwipe_interfaces::services::FORCE_TWIST,
+];
+
+fn socket_path(dir: &Path, consumer: &str, service: &str) -> PathBuf {
+    dir.join(format!("{consumer}-{}.sock", service.replace('/', "_")))
+}
+
+/// Where a component opens its ports.
+pub struct Ports<'a> {
+    pub node: &'a iceoryx2::node::Node<Svc>,
+    pub transport: &'a Transport,
+    /// The component's name (its sockets' prefix).
+    pub me: &'a str,
+}
+
+/// What a wait set sleeps on for one input.
+pub enum Wakeup<'a> {
+    Iceoryx2(&'a Listener<Svc>),
+    Socket(&'a Socket),
+}
+
+/// Attaches a wake-up to a wait set (with a deadline: a silent input then wakes it too).
+pub fn attach<'w, 'a: 'w>(
+    ws: &'w WaitSet<Svc>,
+    w: &Wakeup<'a>,
+    deadline: Option<Duration>,
+) -> Result<WaitSetGuard<'w, 'a, Svc>, RuntimeError> {
+    let e = |e| RuntimeError::WaitSet(format!("attach: {e:?}"));
+    match (w, deadline) {
+        (Wakeup::Iceoryx2(l), Some(d)) => ws.attach_deadline(*l, d).map_err(e),
+        (Wakeup::Iceoryx2(l), None) => ws.attach_notification(*l).map_err(e),
+        (Wakeup::Socket(s), Some(d)) => ws.attach_deadline(*s, d).map_err(e),
+        (Wakeup::Socket(s), None) => ws.attach_notification(*s).map_err(e),
+    }
+}
+
+/// An input.
+pub enum In<T: Message + Debug + ZeroCopySend> {
+    Iceoryx2(Box<Input<T>>),
+    Socket { service: String, socket: Socket, buf: RefCell<Vec<u8>> },
+}
+
+impl<T: Message + Debug + ZeroCopySend> In<T> {
+    pub fn open(p: &Ports, service: &str) -> Result<Self> {
+        Self::open_as(p, service, false)
+    }
+
+    /// Without a wake-up (the launcher polls).
+    pub fn open_polled(p: &Ports, service: &str) -> Result<Self> {
+        Self::open_as(p, service, true)
+    }
+
+    fn open_as(p: &Ports, service: &str, polled: bool) -> Result<Self> {
+        Ok(match p.transport {
+            Transport::Iceoryx2 if polled => In::Iceoryx2(Box::new(Input::open_polled(p.node, service)?)),
+            Transport::Iceoryx2 => In::Iceoryx2(Box::new(Input::open(p.node, service)?)),
+            Transport::UnixSockets(dir) => In::Socket {
+                service: service.to_string(),
+                socket: Socket::bind(&socket_path(dir, p.me, service))?,
+                buf: RefCell::new(vec![0u8; 65536]),
+            },
+        })
+    }
+
+    pub fn wakeup(&self) -> Wakeup<'_> {
+        match self {
+            In::Iceoryx2(i) => Wakeup::Iceoryx2(i.listener()),
+            In::Socket { socket, .. } => Wakeup::Socket(socket),
+        }
+    }
+
+    /// Every message received since the last call, oldest first.
+    pub fn drain(&self, mut f: impl FnMut(T)) -> Result<usize> {
+        match self {
+            In::Iceoryx2(i) => Ok(i.drain(f)?),
+            In::Socket { service, socket, buf } => {
+                let mut buf = buf.borrow_mut();
+                let mut n = 0;
+                loop {
+                    match socket.recv(&mut buf) {
+                        Ok(len) => {
+                            let m = T::decode(&mut CdrReader::new(&buf[..len])?)
+                                .with_context(|| format!("{service}: a message that does not decode"))?;
+                            f(m);
+                            n += 1;
+                        }
+                        Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => return Ok(n),
+                        Err(e) => return Err(e).with_context(|| format!("{service}: receive")),
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// An output.
+pub enum Out<T: Message + Debug + ZeroCopySend> {
+    Iceoryx2(Box<Output<T>>),
+    Socket { sock: UnixDatagram, consumers: Vec<PathBuf>, buf: RefCell<CdrWriter> },
+}
+
+impl<T: Message + Debug + ZeroCopySend> Out<T> {
+    pub fn open(p: &Ports, service: &str) -> Result<Self> {
+        Ok(match p.transport {
+            Transport::Iceoryx2 => Out::Iceoryx2(Box::new(Output::open(p.node, service)?)),
+            Transport::UnixSockets(dir) => {
+                let mut consumers: Vec<PathBuf> = Stage::ALL
+                    .iter()
+                    .filter(|s| s.inputs().iter().any(|(i, _)| *i == service))
+                    .map(|s| socket_path(dir, s.name(), service))
+                    .collect();
+                if MONITORED.contains(&service) {
+                    consumers.push(socket_path(dir, "launcher", service));
+                }
+                let sock = UnixDatagram::unbound()?;
+                sock.set_nonblocking(true)?;
+                Out::Socket { sock, consumers, buf: RefCell::new(CdrWriter::new()) }
+            }
+        })
+    }
+
+    pub fn send(&self, v: T) -> Result<()> {
+        match self {
+            Out::Iceoryx2(o) => Ok(o.send(v)?),
+            Out::Socket { sock, consumers, buf } => {
+                let mut w = buf.borrow_mut();
+                w.reset();
+                v.encode(&mut w);
+                for c in consumers {
+                    // Best effort, as a datagram middleware: a consumer not there (yet), or
+                    // whose buffer is full, loses this message.
+                    let _ = sock.send_to(w.bytes(), c);
+                }
+                Ok(())
+            }
+        }
+    }
+}
