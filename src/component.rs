@@ -393,12 +393,12 @@ fn run_stage(a: &ComponentArgs, m: &Manifest, graph: &Graph) -> Result<ExitCode>
                 st.resume(phase.parse().context("--resume phase")?, num("theta")?, num("fault")? as u32);
             }
             one_input(graph, &input, rate, &mut stats, |c| {
+                let before = st.rejected;
                 if let Some((m, st_msg)) = st.step(&c) {
                     motion.send(m)?;
                     status.send(st_msg)?;
                 }
-                // The tracker counts what it rejects (and holds a sample back while paused).
-                Ok(true)
+                Ok(st.rejected == before)
             })?;
         }
         Stage::IkSolver => {
@@ -632,8 +632,11 @@ fn sim(m: &Manifest, graph: &Graph, ports: &Ports, a: &ComponentArgs) -> Result<
         })?;
     } else {
         // Samples on an absolute schedule of the wall clock, as a real sensor samples: the wait
-        // set sleeps until the next sample is due (a timerfd) or a command arrives. A sample slot
+        // set sleeps until the next sample is due (a timerfd) or a command arrives.
+        // `k - 1` periods is the time of the sample published last (sample 0 is at one period,
+        // as in lockstep), so the next tick publishes sample 1 at two periods. A sample slot
         // that passed while the machine was busy is skipped and counts as a missed cycle.
+        k = 2;
         let ws = graph.waitset()?;
         let attach = |e| RuntimeError::WaitSet(format!("attach: {e:?}"));
         let cmd_guard = crate::transport::attach(&ws, &cmd_in.wakeup(), None)?;

@@ -436,10 +436,11 @@ pub fn run(a: &ReplayArgs) -> Result<ExitCode> {
         }
     }
     let rec = crate::recorded::open(&a.file)?;
+    let counts = rec.counts();
     for (service, _) in stage.inputs().iter().chain(stage.outputs()) {
-        if rec.channel_of(&topic_of(service)).is_none() {
+        if counts.get(&topic_of(service)).copied().unwrap_or(0) == 0 {
             bail!(
-                "{}: component `{}` is not in the recording (no channel {})",
+                "{}: component `{}` is not in the recording (no messages on {})",
                 a.file.display(),
                 stage.name(),
                 topic_of(service)

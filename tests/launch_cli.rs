@@ -369,3 +369,30 @@ fn bench_reports_all_three_variants() {
     let o = cabwipe(&["bench", "--rate", "0"]);
     assert_eq!(o.status.code(), Some(2));
 }
+
+/// A sensor whose range is below some contact samples (6 N): the samples it rejects are counted
+/// in the summary, and the recording agrees — every plant sample either became a published raw
+/// wrench or was rejected.
+#[test]
+fn rejected_inputs_are_counted_in_the_summary() {
+    let dir = scratch("rejected");
+    let text = std::fs::read_to_string(root().join("launch/baxter_spiral.toml"))
+        .unwrap()
+        .replace("\"../robots/baxter.urdf\"", &format!("{:?}", root().join("robots/baxter.urdf").display().to_string()))
+        .replacen("[sensor]\n", "[sensor]\nforce_range = 6.0\n", 1);
+    let m = write(&dir, "m.toml", &text);
+    let rec = dir.join("run.mcap");
+    let (v, o) = launch_json(&[m.to_str().unwrap(), "--lockstep", "--record", rec.to_str().unwrap()]);
+    assert!(o.status.success(), "{v}");
+    let sensor = v["components"].as_array().unwrap().iter().find(|c| c["name"] == "sensor").unwrap().clone();
+    let rejected = sensor["rejected_inputs"].as_u64().unwrap();
+    assert!(rejected > 0, "{sensor}");
+    let total: u64 = v["components"].as_array().unwrap().iter().map(|c| c["rejected_inputs"].as_u64().unwrap()).sum();
+    assert_eq!(v["rejected_inputs"].as_u64().unwrap(), total);
+    let r = cabwipe_recording::Recording::open(&rec).unwrap();
+    let plant = r.topic::<cabwipe_interfaces::RawWrench>("/sim/wrench").unwrap();
+    let raw = r.topic::<cabwipe_interfaces::RawWrench>("/wrench/raw").unwrap();
+    let last = raw.last().unwrap().msg.header.source_seq;
+    let offered = plant.iter().filter(|p| p.msg.header.seq <= last).count() as u64;
+    assert_eq!(raw.len() as u64 + rejected, offered, "published + rejected = samples offered");
+}

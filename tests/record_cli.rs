@@ -222,6 +222,14 @@ fn bad_recordings_and_arguments_are_clear_errors() {
     let cut = write_bytes(&dir, "cut.mcap", &bytes[..200]);
     expect_error(&["report", cut.to_str().unwrap()], &["cut.mcap"]);
     expect_error(&["replay", f, "--component", "sim"], &["`sim`", "not a stage"]);
+    // A replay's own recording holds one stage's outputs only.
+    let only = dir.join("only_admittance.mcap");
+    let o = cabwipe(&["replay", f, "--component", "admittance", "--fast", "--quiet", "--out", only.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    expect_error(
+        &["replay", only.to_str().unwrap(), "--component", "ik_solver"],
+        &["only_admittance.mcap", "`ik_solver` is not in the recording"],
+    );
     expect_error(&["replay", f, "--component", "nope"], &["`nope`", "not a stage"]);
     expect_error(&["replay", f, "--component", "admittance", "--set", "admittance.kzz=1"], &["admittance.kzz", "kzz"]);
     expect_error(&["replay", f, "--component", "admittance", "--set", "nosuch.x=1"], &["nosuch"]);
