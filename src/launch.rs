@@ -541,13 +541,18 @@ pub fn launch(a: &LaunchArgs) -> Result<ExitCode> {
         gm.pair();
 
         // 3. Supervise.
-        for pr in procs.iter_mut() {
+        let swapping = swap.as_ref().map(|s| s.index);
+        for (index, pr) in procs.iter_mut().enumerate() {
             if let Some(child) = pr.child.as_mut() {
                 if let Ok(Some(status)) = child.try_wait() {
                     pr.child = None;
                     graph.cleanup_dead_nodes();
                     let err = pr.last_error.lock().map(|e| e.clone()).unwrap_or_default();
-                    if pr.plan.restart == Restart::OnFailure && pr.restarts < pr.plan.max_restarts {
+                    if swapping == Some(index) {
+                        // Its replacement is starting: it takes over (or, if it fails, this one
+                        // is restarted then) — a restart now would collide with its generation.
+                        pr.state = "swapping";
+                    } else if pr.plan.restart == Restart::OnFailure && pr.restarts < pr.plan.max_restarts {
                         let delay = pr.plan.backoff_ms.saturating_mul(1 << pr.restarts.min(16));
                         pr.restart_at = Some(Instant::now() + Duration::from_millis(delay));
                         pr.state = "restarting";
@@ -621,6 +626,14 @@ pub fn launch(a: &LaunchArgs) -> Result<ExitCode> {
         }
         if let Some(done) = swap.as_mut().and_then(|s| s.progress(&mut procs, &witness, &mut retiring)) {
             let s = swap.take().expect("a swap in progress");
+            let pr = &mut procs[s.index];
+            if done.response.ok == 0 && pr.child.is_none() && !pr.failed_for_good {
+                // The old process died during a swap that then failed: restart it as usual, its
+                // generation past the abandoned replacement's.
+                pr.generation = pr.generation.max(s.generation);
+                pr.restart_at = Some(Instant::now());
+                pr.state = "restarting";
+            }
             swaps.push(done.summary(s.stage));
             graph.cleanup_dead_nodes();
             cabwipe_runtime::answer(s.request, done.response);

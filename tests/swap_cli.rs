@@ -202,3 +202,49 @@ fn swap_errors_are_clear() {
     let o = cabwipe(&["swap", "sensor", "--timeout", "-1"]);
     assert_eq!(o.status.code(), Some(2));
 }
+
+/// The old process dies while its replacement is starting, and the replacement never publishes:
+/// nothing is restarted during the swap (that would collide with the replacement's generation);
+/// once the swap is abandoned, the old component is restarted as after any crash and the graph
+/// goes on.
+#[test]
+fn a_component_that_dies_during_a_failing_swap_is_restarted_after_it() {
+    let dir = scratch("die-during-swap");
+    let rec = dir.join("run.mcap");
+    let child = start_launch(&["launch/baxter_spiral.toml", "--duration", "7"], &rec);
+    let graph = graph_of(child.id());
+    let old = pids_of("component sensor", child.id());
+    assert_eq!(old.len(), 1);
+    let g = graph.clone();
+    let swapper =
+        std::thread::spawn(move || swap(&g, &["sensor", "--set", "sensor.force_range=0.001", "--timeout", "1.5"]));
+    std::thread::sleep(Duration::from_millis(400));
+    assert!(Command::new("kill").args(["-KILL", &old[0].to_string()]).status().unwrap().success());
+    let (v, o) = swapper.join().unwrap();
+    assert_eq!(o.status.code(), Some(1), "{v}");
+    let v = finish(child);
+    let sensor = v["components"].as_array().unwrap().iter().find(|c| c["name"] == "sensor").unwrap().clone();
+    assert_eq!(sensor["restarts"], 1, "{v}");
+    // Samples reached frame_transform again after the restart.
+    let r = Recording::open(&rec).unwrap();
+    let gens: std::collections::BTreeSet<u32> =
+        r.topic::<RawWrench>("/wrench/raw").unwrap().iter().map(|m| m.msg.header.generation).collect();
+    assert!(gens.iter().any(|g| *g >= 2), "the restarted sensor (past the abandoned generation 1) published: {gens:?}");
+}
+
+/// Children of `parent` whose command line contains `needle`.
+fn pids_of(needle: &str, parent: u32) -> Vec<u32> {
+    let mut out = Vec::new();
+    for e in std::fs::read_dir("/proc").unwrap().flatten() {
+        let Ok(pid) = e.file_name().to_string_lossy().parse::<u32>() else { continue };
+        let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).unwrap_or_default();
+        let ppid =
+            stat.rsplit(')').next().and_then(|r| r.split_whitespace().nth(1)).and_then(|p| p.parse::<u32>().ok());
+        let cmd = String::from_utf8_lossy(&std::fs::read(format!("/proc/{pid}/cmdline")).unwrap_or_default())
+            .replace('\0', " ");
+        if ppid == Some(parent) && cmd.contains(needle) {
+            out.push(pid);
+        }
+    }
+    out
+}
