@@ -51,7 +51,7 @@ enum Command {
     Report(report::ReportArgs),
     /// Replace a component of a running launch (make-before-break), e.g. the simulated sensor.
     Swap(swap::SwapArgs),
-    /// What the process graph costs: the same stages in one process and as the iceoryx2 graph.
+    /// What the process graph costs: the stages in one process, over iceoryx2, over Unix sockets.
     Bench(bench::BenchArgs),
     /// Run one built-in component of a launched graph (started by `cabwipe launch`).
     Component(component::ComponentArgs),
