@@ -14,7 +14,7 @@
 
 use crate::lockstep::Lockstep;
 use crate::manifest::Manifest;
-use crate::stats::Latency;
+use crate::stats::{cpu_ns, Latency};
 use anyhow::{bail, Context, Result};
 use cabwipe_runtime::{monotonic_ns, PeriodicTimer};
 use serde_json::{json, Value};
@@ -50,14 +50,6 @@ const HOPS: [&str; 6] = [
 fn us(l: &Latency) -> Value {
     let p = l.percentiles();
     json!({ "count": l.count(), "p50_us": p[0] as f64 / 1e3, "p99_us": p[1] as f64 / 1e3, "p999_us": p[2] as f64 / 1e3, "max_us": p[3] as f64 / 1e3 })
-}
-
-fn cpu_ns() -> u64 {
-    // SAFETY: getrusage writes into the struct we pass.
-    let mut u: libc::rusage = unsafe { std::mem::zeroed() };
-    unsafe { libc::getrusage(libc::RUSAGE_SELF, &mut u) };
-    let t = |tv: libc::timeval| tv.tv_sec as u64 * 1_000_000_000 + tv.tv_usec as u64 * 1000;
-    t(u.ru_utime) + t(u.ru_stime)
 }
 
 /// Variant 1: every step function in this process, one cycle per timer expiry.

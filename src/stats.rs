@@ -76,7 +76,8 @@ impl InputTally {
     }
 }
 
-fn cpu_ns() -> u64 {
+/// User + system CPU time of this process so far (ns).
+pub fn cpu_ns() -> u64 {
     // SAFETY: getrusage writes into the struct we pass.
     let mut u: libc::rusage = unsafe { std::mem::zeroed() };
     unsafe { libc::getrusage(libc::RUSAGE_SELF, &mut u) };
