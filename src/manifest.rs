@@ -193,6 +193,17 @@ impl fmt::Display for ManifestError {
 
 impl std::error::Error for ManifestError {}
 
+impl ManifestError {
+    /// The field and the reason, without the file: for a manifest cabwipe wrote itself (a
+    /// recording's, a swap's), whose temporary file means nothing to the user.
+    pub fn what(&self) -> String {
+        match &self.field {
+            Some(f) => format!("field `{f}`: {}", self.reason),
+            None => self.reason.clone(),
+        }
+    }
+}
+
 /// 1-based line of a byte offset.
 fn line_of(text: &str, offset: usize) -> usize {
     text[..offset.min(text.len())].bytes().filter(|b| *b == b'\n').count() + 1

@@ -89,10 +89,7 @@ pub fn manifest(rec: &Recording, sets: &[String], dir: &Path) -> Result<Manifest
     std::fs::write(&mpath, toml::to_string(&table)?).with_context(|| format!("cannot write {}", mpath.display()))?;
     std::fs::write(dir.join("robot.urdf"), urdf).with_context(|| format!("cannot write into {}", dir.display()))?;
     Manifest::load(&mpath).map_err(|e| {
-        let what = match &e.field {
-            Some(f) => format!("field `{f}`: {}", e.reason),
-            None => e.reason.clone(),
-        };
+        let what = e.what();
         if sets.is_empty() {
             anyhow::anyhow!("{}: the recorded manifest is invalid: {what}", rec.path.display())
         } else {

@@ -135,13 +135,8 @@ pub fn override_manifest(
     absolute(&mut table, "sensor", "replay_file");
     let out = dir.join("manifest.toml");
     std::fs::write(&out, toml::to_string(&table)?).with_context(|| format!("cannot write {}", out.display()))?;
-    crate::manifest::Manifest::load(&out).map_err(|e| {
-        let what = match &e.field {
-            Some(f) => format!("field `{f}`: {}", e.reason),
-            None => e.reason.clone(),
-        };
-        anyhow::anyhow!("the replacement's manifest ({}) is invalid: {what}", all.join(", "))
-    })?;
+    crate::manifest::Manifest::load(&out)
+        .map_err(|e| anyhow::anyhow!("the replacement's manifest ({}) is invalid: {}", all.join(", "), e.what()))?;
     Ok(out)
 }
 
