@@ -231,8 +231,10 @@ impl<T: Message + Debug + ZeroCopySend> Sink for SinkOf<T> {
             for ((name, k, va), vb) in fa.into_iter().zip(fb) {
                 let d = (va - vb).abs();
                 if d > 0.0 || (va.is_nan() != vb.is_nan()) {
-                    let key =
-                        if name.ends_with(']') || k == 0 && !is_array(&name) { name } else { format!("{name}[{k}]") };
+                    let key = match k {
+                        Some(i) => format!("{name}[{i}]"),
+                        None => name,
+                    };
                     let e = r.fields.entry(key).or_default();
                     e.max_abs = e.max_abs.max(if d.is_nan() { f64::INFINITY } else { d });
                     e.sum_sq += d * d;
@@ -252,26 +254,6 @@ impl<T: Message + Debug + ZeroCopySend> Sink for SinkOf<T> {
         }
         Ok(())
     }
-}
-
-/// Whether a field name of [`Message::fields`] is an array (its index is part of its name).
-fn is_array(name: &str) -> bool {
-    [
-        "wrench",
-        "position",
-        "velocity",
-        "wrench_s",
-        "position_g",
-        "orientation_g",
-        "bias_f",
-        "twist",
-        "selection",
-        "projected",
-        "closest",
-        "surface_normal",
-        "tool_axis",
-    ]
-    .contains(&name)
 }
 
 fn never<T>(_: &T) -> bool {

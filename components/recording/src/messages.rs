@@ -23,22 +23,22 @@ pub trait Message: Copy + Sized + 'static {
     fn decode(r: &mut CdrReader) -> Result<Self, CdrError>;
     /// The lineage header.
     fn header(&self) -> &Header;
-    /// Every recorded field as a number, named as in the schema (`wrench[2]`): for per-field
-    /// differences between two runs.
-    fn fields(&self, f: &mut dyn FnMut(&str, usize, f64));
+    /// Every recorded field as a number, named as in the schema, with its index for array
+    /// fields (`wrench`, `Some(2)`): for per-field differences between two runs.
+    fn fields(&self, f: &mut dyn FnMut(&str, Option<usize>, f64));
 }
 
-fn header_fields(h: &Header, f: &mut dyn FnMut(&str, usize, f64)) {
-    f("header.seq", 0, h.seq as f64);
-    f("header.source_seq", 0, h.source_seq as f64);
-    f("header.source_stamp_ns", 0, h.source_stamp_ns as f64);
-    f("header.origin_wall_ns", 0, h.origin_wall_ns as f64);
-    f("header.generation", 0, h.generation as f64);
+fn header_fields(h: &Header, f: &mut dyn FnMut(&str, Option<usize>, f64)) {
+    f("header.seq", None, h.seq as f64);
+    f("header.source_seq", None, h.source_seq as f64);
+    f("header.source_stamp_ns", None, h.source_stamp_ns as f64);
+    f("header.origin_wall_ns", None, h.origin_wall_ns as f64);
+    f("header.generation", None, h.generation as f64);
 }
 
-fn array_fields(name: &str, v: &[f64], f: &mut dyn FnMut(&str, usize, f64)) {
+fn array_fields(name: &str, v: &[f64], f: &mut dyn FnMut(&str, Option<usize>, f64)) {
     for (i, x) in v.iter().enumerate() {
-        f(name, i, *x);
+        f(name, Some(i), *x);
     }
 }
 
@@ -124,7 +124,7 @@ float64[6] wrench
     fn header(&self) -> &Header {
         &self.header
     }
-    fn fields(&self, f: &mut dyn FnMut(&str, usize, f64)) {
+    fn fields(&self, f: &mut dyn FnMut(&str, Option<usize>, f64)) {
         header_fields(&self.header, f);
         array_fields("wrench", &self.wrench, f);
     }
@@ -158,9 +158,9 @@ float64[] velocity
     fn header(&self) -> &Header {
         &self.header
     }
-    fn fields(&self, f: &mut dyn FnMut(&str, usize, f64)) {
+    fn fields(&self, f: &mut dyn FnMut(&str, Option<usize>, f64)) {
         header_fields(&self.header, f);
-        f("stamp_ns", 0, self.stamp_ns as f64);
+        f("stamp_ns", None, self.stamp_ns as f64);
         let n = (self.count as usize).min(MAX_JOINTS);
         array_fields("position", &self.position[..n], f);
         array_fields("velocity", &self.velocity[..n], f);
@@ -201,12 +201,12 @@ float64[] velocity
     fn header(&self) -> &Header {
         &self.header
     }
-    fn fields(&self, f: &mut dyn FnMut(&str, usize, f64)) {
+    fn fields(&self, f: &mut dyn FnMut(&str, Option<usize>, f64)) {
         header_fields(&self.header, f);
-        f("joint_state_seq", 0, self.joint_state_seq as f64);
-        f("force_twist_seq", 0, self.force_twist_seq as f64);
-        f("motion_twist_seq", 0, self.motion_twist_seq as f64);
-        f("limited", 0, self.limited as f64);
+        f("joint_state_seq", None, self.joint_state_seq as f64);
+        f("force_twist_seq", None, self.force_twist_seq as f64);
+        f("motion_twist_seq", None, self.motion_twist_seq as f64);
+        f("limited", None, self.limited as f64);
         array_fields("velocity", &self.velocity[..(self.count as usize).min(MAX_JOINTS)], f);
     }
 }
@@ -250,15 +250,15 @@ uint32 flags              # 1 = tared
     fn header(&self) -> &Header {
         &self.header
     }
-    fn fields(&self, f: &mut dyn FnMut(&str, usize, f64)) {
+    fn fields(&self, f: &mut dyn FnMut(&str, Option<usize>, f64)) {
         header_fields(&self.header, f);
-        f("wrench_seq", 0, self.wrench_seq as f64);
-        f("joint_state_seq", 0, self.joint_state_seq as f64);
+        f("wrench_seq", None, self.wrench_seq as f64);
+        f("joint_state_seq", None, self.joint_state_seq as f64);
         array_fields("wrench_s", &self.wrench_s, f);
         array_fields("position_g", &self.position_g, f);
         array_fields("orientation_g", &self.orientation_g, f);
         array_fields("bias_f", &self.bias_f, f);
-        f("flags", 0, self.flags as f64);
+        f("flags", None, self.flags as f64);
     }
 }
 
@@ -281,9 +281,9 @@ float64[6] twist
     fn header(&self) -> &Header {
         &self.header
     }
-    fn fields(&self, f: &mut dyn FnMut(&str, usize, f64)) {
+    fn fields(&self, f: &mut dyn FnMut(&str, Option<usize>, f64)) {
         header_fields(&self.header, f);
-        f("contact_seq", 0, self.contact_seq as f64);
+        f("contact_seq", None, self.contact_seq as f64);
         array_fields("twist", &self.twist, f);
     }
 }
@@ -318,12 +318,12 @@ uint32 phase            # 0 approach, 1 wiping, 2 retract, 3 done, 4 paused, 5 a
     fn header(&self) -> &Header {
         &self.header
     }
-    fn fields(&self, f: &mut dyn FnMut(&str, usize, f64)) {
+    fn fields(&self, f: &mut dyn FnMut(&str, Option<usize>, f64)) {
         header_fields(&self.header, f);
-        f("contact_seq", 0, self.contact_seq as f64);
+        f("contact_seq", None, self.contact_seq as f64);
         array_fields("twist", &self.twist, f);
         array_fields("selection", &self.selection, f);
-        f("phase", 0, self.phase as f64);
+        f("phase", None, self.phase as f64);
     }
 }
 
@@ -368,14 +368,14 @@ float64[2] closest      # closest path point in P (m)
     fn header(&self) -> &Header {
         &self.header
     }
-    fn fields(&self, f: &mut dyn FnMut(&str, usize, f64)) {
+    fn fields(&self, f: &mut dyn FnMut(&str, Option<usize>, f64)) {
         header_fields(&self.header, f);
-        f("contact_seq", 0, self.contact_seq as f64);
-        f("phase", 0, self.phase as f64);
-        f("fault", 0, self.fault as f64);
-        f("theta_hat", 0, self.theta_hat);
-        f("path_length", 0, self.path_length);
-        f("tracking_error", 0, self.tracking_error);
+        f("contact_seq", None, self.contact_seq as f64);
+        f("phase", None, self.phase as f64);
+        f("fault", None, self.fault as f64);
+        f("theta_hat", None, self.theta_hat);
+        f("path_length", None, self.path_length);
+        f("tracking_error", None, self.tracking_error);
         array_fields("projected", &self.projected, f);
         array_fields("closest", &self.closest, f);
     }
@@ -434,15 +434,15 @@ geometry_msgs/Point[] contact_points  # the pad's points in contact, in G
     fn header(&self) -> &Header {
         &self.header
     }
-    fn fields(&self, f: &mut dyn FnMut(&str, usize, f64)) {
+    fn fields(&self, f: &mut dyn FnMut(&str, Option<usize>, f64)) {
         header_fields(&self.header, f);
-        f("normal_force", 0, self.normal_force);
+        f("normal_force", None, self.normal_force);
         array_fields("surface_normal", &self.surface_normal, f);
         array_fields("tool_axis", &self.tool_axis, f);
-        f("limit_hits", 0, self.limit_hits as f64);
-        f("max_velocity_ratio", 0, self.max_velocity_ratio);
-        f("missed_cycles", 0, self.missed_cycles as f64);
-        f("contact_count", 0, self.contact_count as f64);
+        f("limit_hits", None, self.limit_hits as f64);
+        f("max_velocity_ratio", None, self.max_velocity_ratio);
+        f("missed_cycles", None, self.missed_cycles as f64);
+        f("contact_count", None, self.contact_count as f64);
     }
 }
 
@@ -478,13 +478,13 @@ uint64 watchdog_cycles
     fn header(&self) -> &Header {
         &self.header
     }
-    fn fields(&self, f: &mut dyn FnMut(&str, usize, f64)) {
+    fn fields(&self, f: &mut dyn FnMut(&str, Option<usize>, f64)) {
         header_fields(&self.header, f);
-        f("command_seq", 0, self.command_seq as f64);
-        f("latency_ns", 0, self.latency_ns as f64);
-        f("rejected", 0, self.rejected as f64);
-        f("clamped", 0, self.clamped as f64);
-        f("watchdog_cycles", 0, self.watchdog_cycles as f64);
+        f("command_seq", None, self.command_seq as f64);
+        f("latency_ns", None, self.latency_ns as f64);
+        f("rejected", None, self.rejected as f64);
+        f("clamped", None, self.clamped as f64);
+        f("watchdog_cycles", None, self.watchdog_cycles as f64);
     }
 }
 
