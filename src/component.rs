@@ -685,13 +685,7 @@ fn sim(m: &Manifest, graph: &Graph, ports: &Ports, a: &ComponentArgs) -> Result<
                 }
                 Ok(())
             };
-            match step() {
-                Ok(()) => CallbackProgression::Continue,
-                Err(e) => {
-                    failure = Some(e);
-                    CallbackProgression::Stop
-                }
-            }
+            cabwipe_runtime::keep_going(step(), &mut failure)
         })
         .map_err(|e| RuntimeError::WaitSet(format!("wait: {e:?}")))?;
         if let Some(e) = failure {

@@ -217,13 +217,7 @@ pub fn run(
             }
             Ok(())
         };
-        match step() {
-            Ok(()) => CallbackProgression::Continue,
-            Err(e) => {
-                failure = Some(e);
-                CallbackProgression::Stop
-            }
-        }
+        cabwipe_runtime::keep_going(step(), &mut failure)
     });
     // Stopped (SIGTERM from the launcher, after every other component): take what is left.
     poll(&mut w)?;

@@ -317,6 +317,18 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Input<T> {
     }
 }
 
+/// A wait-set callback's verdict on one fallible step: go on, or stop with the error kept in
+/// `failure` for the caller to return once the wait loop has ended.
+pub fn keep_going<E>(step: Result<(), E>, failure: &mut Option<E>) -> CallbackProgression {
+    match step {
+        Ok(()) => CallbackProgression::Continue,
+        Err(e) => {
+            *failure = Some(e);
+            CallbackProgression::Stop
+        }
+    }
+}
+
 /// A periodic timer on an absolute CLOCK_MONOTONIC schedule (a Linux timerfd), attachable to a
 /// [`WaitSet`] like a listener. The wait set's own timeouts and intervals have millisecond
 /// resolution; a sensor sampling at 1 kHz needs better.
