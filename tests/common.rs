@@ -1,8 +1,10 @@
 //! Helpers shared by the end-to-end tests: run the built `cabwipe` binary as a user would.
 #![allow(dead_code)]
 
+use serde_json::Value;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
 
 pub fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -39,4 +41,63 @@ pub fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
     let p = dir.join(name);
     std::fs::write(&p, text).unwrap();
     p
+}
+
+/// `cabwipe` started in the background, its output piped (for tests that act while it runs).
+pub fn spawn_cabwipe<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> Child {
+    Command::new(env!("CARGO_BIN_EXE_cabwipe"))
+        .args(args)
+        .current_dir(root())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start cabwipe")
+}
+
+/// The one JSON object a command printed.
+pub fn json(o: &Output) -> Value {
+    serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("{e}: {}\n{}", stdout(o), stderr(o)))
+}
+
+/// A number at `path` in a JSON object.
+pub fn f(v: &Value, path: &[&str]) -> f64 {
+    let mut x = v;
+    for p in path {
+        x = &x[*p];
+    }
+    x.as_f64().unwrap_or_else(|| panic!("{path:?} missing in {v}"))
+}
+
+/// Processes whose parent is `ppid` and whose command line contains `needle`.
+pub fn children(ppid: u32, needle: &str) -> Vec<u32> {
+    let mut out = Vec::new();
+    for e in std::fs::read_dir("/proc").unwrap().flatten() {
+        let Ok(pid) = e.file_name().to_string_lossy().parse::<u32>() else { continue };
+        let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).unwrap_or_default();
+        let ppid_of =
+            stat.rsplit(')').next().and_then(|r| r.split_whitespace().nth(1)).and_then(|p| p.parse::<u32>().ok());
+        let cmd = std::fs::read(format!("/proc/{pid}/cmdline")).unwrap_or_default();
+        let cmd = String::from_utf8_lossy(&cmd).replace('\0', " ");
+        if ppid_of == Some(ppid) && cmd.contains(needle) {
+            out.push(pid);
+        }
+    }
+    out
+}
+
+/// Waits (up to 20 s) for a child of `ppid` whose command line contains `needle`.
+pub fn wait_for_child(ppid: u32, needle: &str) -> u32 {
+    let t0 = Instant::now();
+    loop {
+        if let Some(p) = children(ppid, needle).first() {
+            return *p;
+        }
+        assert!(t0.elapsed() < Duration::from_secs(20), "`{needle}` never started");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// SIGKILL.
+pub fn kill9(pid: u32) {
+    assert!(Command::new("kill").args(["-KILL", &pid.to_string()]).status().unwrap().success());
 }

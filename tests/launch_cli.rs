@@ -5,14 +5,6 @@ use serde_json::Value;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-fn f(v: &Value, path: &[&str]) -> f64 {
-    let mut x = v;
-    for p in path {
-        x = &x[*p];
-    }
-    x.as_f64().unwrap_or_else(|| panic!("{path:?} missing in {v}"))
-}
-
 fn launch_json(args: &[&str]) -> (Value, std::process::Output) {
     let mut all = vec!["launch"];
     all.extend_from_slice(args);
@@ -20,23 +12,6 @@ fn launch_json(args: &[&str]) -> (Value, std::process::Output) {
     let o = cabwipe(&all);
     let v: Value = serde_json::from_str(&stdout(&o)).unwrap_or_else(|e| panic!("{e}: {}\n{}", stdout(&o), stderr(&o)));
     (v, o)
-}
-
-/// Processes whose parent is `ppid` and whose command line contains `needle`.
-fn children(ppid: u32, needle: &str) -> Vec<u32> {
-    let mut out = Vec::new();
-    for e in std::fs::read_dir("/proc").unwrap().flatten() {
-        let Ok(pid) = e.file_name().to_string_lossy().parse::<u32>() else { continue };
-        let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).unwrap_or_default();
-        let ppid_of =
-            stat.rsplit(')').next().and_then(|r| r.split_whitespace().nth(1)).and_then(|p| p.parse::<u32>().ok());
-        let cmd = std::fs::read(format!("/proc/{pid}/cmdline")).unwrap_or_default();
-        let cmd = String::from_utf8_lossy(&cmd).replace('\0', " ");
-        if ppid_of == Some(ppid) && cmd.contains(needle) {
-            out.push(pid);
-        }
-    }
-    out
 }
 
 /// Live processes whose environment names this graph.
@@ -89,23 +64,18 @@ fn launched_graph_reproduces_the_single_process_run() {
 fn a_killed_stage_is_restarted_and_the_run_completes() {
     for stage in ["sensor", "frame_transform", "admittance", "path_tracker", "ik_solver", "actuator_bridge"] {
         let rec = scratch(&format!("kill-{stage}")).join("run.mcap");
-        let child = Command::new(env!("CARGO_BIN_EXE_cabwipe"))
-            .args(["launch", "launch/baxter_spiral.toml", "--lockstep", "--json", "--quiet", "--record"])
-            .arg(&rec)
-            .current_dir(root())
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap();
+        let rec_arg = rec.to_str().unwrap();
+        let child = spawn_cabwipe(&[
+            "launch",
+            "launch/baxter_spiral.toml",
+            "--lockstep",
+            "--json",
+            "--quiet",
+            "--record",
+            rec_arg,
+        ]);
         // Wait until the stage runs and the pattern is under way, then SIGKILL it.
-        let t0 = Instant::now();
-        let pid = loop {
-            if let Some(p) = children(child.id(), &format!("component {stage}")).first() {
-                break *p;
-            }
-            assert!(t0.elapsed() < Duration::from_secs(20), "{stage} never started");
-            std::thread::sleep(Duration::from_millis(20));
-        };
+        let pid = wait_for_child(child.id(), &format!("component {stage}"));
         std::thread::sleep(Duration::from_millis(900));
         unsafe { libc::kill(pid as i32, libc::SIGKILL) };
         let out = child.wait_with_output().unwrap();
@@ -174,14 +144,7 @@ fn killing_the_launcher_leaves_no_process_behind() {
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
-    let t0 = Instant::now();
-    let sim = loop {
-        if let Some(p) = children(child.id(), "component sim").first() {
-            break *p;
-        }
-        assert!(t0.elapsed() < Duration::from_secs(20), "graph never started");
-        std::thread::sleep(Duration::from_millis(20));
-    };
+    let sim = wait_for_child(child.id(), "component sim");
     let prefix = graph_prefix_of(sim);
     assert_eq!(graph_processes(&prefix).len(), 7, "seven components running");
     std::thread::sleep(Duration::from_millis(500));
@@ -322,22 +285,10 @@ fn stops_within_watchdog(rec: &std::path::Path, what: &str) -> usize {
 #[test]
 fn a_killed_stage_in_real_time_leaves_the_robot_stopped_until_it_is_back() {
     let rec = scratch("kill-realtime").join("run.mcap");
-    let child = Command::new(env!("CARGO_BIN_EXE_cabwipe"))
-        .args(["launch", "launch/baxter_spiral.toml", "--duration", "5", "--json", "--quiet", "--record"])
-        .arg(&rec)
-        .current_dir(root())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let t0 = Instant::now();
-    let pid = loop {
-        if let Some(p) = children(child.id(), "component ik_solver").first() {
-            break *p;
-        }
-        assert!(t0.elapsed() < Duration::from_secs(20), "ik_solver never started");
-        std::thread::sleep(Duration::from_millis(20));
-    };
+    let r = rec.to_str().unwrap();
+    let child =
+        spawn_cabwipe(&["launch", "launch/baxter_spiral.toml", "--duration", "5", "--json", "--quiet", "--record", r]);
+    let pid = wait_for_child(child.id(), "component ik_solver");
     std::thread::sleep(Duration::from_millis(2500));
     unsafe { libc::kill(pid as i32, libc::SIGKILL) };
     let out = child.wait_with_output().unwrap();

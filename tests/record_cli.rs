@@ -8,10 +8,6 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::OnceLock;
 
-fn json(o: &std::process::Output) -> Value {
-    serde_json::from_str(&stdout(o)).unwrap_or_else(|e| panic!("{e}: {}\n{}", stdout(o), stderr(o)))
-}
-
 /// One recorded lockstep run of the spiral, shared by the tests (57 s simulated in ~3 s), with
 /// the launcher's summary.
 fn recording() -> &'static (PathBuf, Value) {
@@ -253,19 +249,20 @@ fn write_bytes(dir: &Path, name: &str, b: &[u8]) -> PathBuf {
 fn a_killed_recorder_leaves_a_readable_file_and_the_run_goes_on() {
     let dir = scratch("killed-recorder");
     let file = dir.join("cut.mcap");
-    let child = Command::new(env!("CARGO_BIN_EXE_cabwipe"))
-        .args(["launch", "launch/baxter_spiral.toml", "--duration", "4", "--json", "--quiet", "--record"])
-        .arg(&file)
-        .current_dir(root())
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
+    let child = spawn_cabwipe(&[
+        "launch",
+        "launch/baxter_spiral.toml",
+        "--duration",
+        "4",
+        "--json",
+        "--quiet",
+        "--record",
+        file.to_str().unwrap(),
+    ]);
     std::thread::sleep(std::time::Duration::from_millis(2500));
-    let needle = format!("--out {}", file.display());
-    let pids = pids_with(&needle);
+    let pids = children(child.id(), &format!("--out {}", file.display()));
     assert_eq!(pids.len(), 1, "the recorder process");
-    unsafe_kill(pids[0]);
+    kill9(pids[0]);
     let o = child.wait_with_output().unwrap();
     let v = json(&o);
     assert_eq!(v["end"], "duration reached", "{v}");
@@ -281,21 +278,4 @@ fn a_killed_recorder_leaves_a_readable_file_and_the_run_goes_on() {
     let o = cabwipe(&["report", file.to_str().unwrap(), "--out", dir.join("rep").to_str().unwrap(), "--json"]);
     assert!(stderr(&o).contains("not closed cleanly"), "{}", stderr(&o));
     assert!(dir.join("rep/force_z.png").is_file(), "{}", stderr(&o));
-}
-
-fn pids_with(needle: &str) -> Vec<u32> {
-    let mut out = Vec::new();
-    for e in std::fs::read_dir("/proc").unwrap().flatten() {
-        let Ok(pid) = e.file_name().to_string_lossy().parse::<u32>() else { continue };
-        let cmd = std::fs::read(format!("/proc/{pid}/cmdline")).unwrap_or_default();
-        if String::from_utf8_lossy(&cmd).replace('\0', " ").contains(needle) {
-            out.push(pid);
-        }
-    }
-    out
-}
-
-fn unsafe_kill(pid: u32) {
-    let o = Command::new("kill").args(["-KILL", &pid.to_string()]).output().unwrap();
-    assert!(o.status.success());
 }

@@ -12,14 +12,6 @@ fn sim_json(manifest: &str, extra: &[&str]) -> (Value, std::process::Output) {
     (v, o)
 }
 
-fn f(v: &Value, path: &[&str]) -> f64 {
-    let mut x = v;
-    for p in path {
-        x = &x[*p];
-    }
-    x.as_f64().unwrap_or_else(|| panic!("{path:?} missing in {v}"))
-}
-
 /// The acceptance bounds of the control-stages issue, for one Table I experiment.
 fn check_table_i_row(manifest: &str, fz_setpoint: f64) {
     let (v, o) = sim_json(manifest, &[]);

@@ -6,20 +6,14 @@ use common::*;
 use serde_json::Value;
 use std::collections::BTreeMap;
 use std::path::Path;
-use std::process::{Child, Command, Stdio};
+use std::process::Child;
 use std::time::{Duration, Instant};
 
 fn start_launch(args: &[&str], record: &Path) -> Child {
-    Command::new(env!("CARGO_BIN_EXE_cabwipe"))
-        .arg("launch")
-        .args(args)
-        .args(["--json", "--quiet", "--record"])
-        .arg(record)
-        .current_dir(root())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap()
+    let mut all = vec!["launch"];
+    all.extend_from_slice(args);
+    all.extend_from_slice(&["--json", "--quiet", "--record", record.to_str().unwrap()]);
+    spawn_cabwipe(&all)
 }
 
 /// Waits until the launch is announced (its control service is up) and its sensor publishes.
@@ -45,16 +39,7 @@ fn swap(graph: &str, args: &[&str]) -> (Value, std::process::Output) {
 }
 
 fn finish(child: Child) -> Value {
-    let o = child.wait_with_output().unwrap();
-    serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("{e}: {}", String::from_utf8_lossy(&o.stderr)))
-}
-
-fn f(v: &Value, path: &[&str]) -> f64 {
-    let mut x = v;
-    for p in path {
-        x = &x[*p];
-    }
-    x.as_f64().unwrap_or_else(|| panic!("{path:?} missing in {v}"))
+    json(&child.wait_with_output().unwrap())
 }
 
 /// 20 swaps of the simulated sensor during one run, alternating its noise between 0.35 N and
@@ -213,13 +198,13 @@ fn a_component_that_dies_during_a_failing_swap_is_restarted_after_it() {
     let rec = dir.join("run.mcap");
     let child = start_launch(&["launch/baxter_spiral.toml", "--duration", "7"], &rec);
     let graph = graph_of(child.id());
-    let old = pids_of("component sensor", child.id());
+    let old = children(child.id(), "component sensor");
     assert_eq!(old.len(), 1);
     let g = graph.clone();
     let swapper =
         std::thread::spawn(move || swap(&g, &["sensor", "--set", "sensor.force_range=0.001", "--timeout", "1.5"]));
     std::thread::sleep(Duration::from_millis(400));
-    assert!(Command::new("kill").args(["-KILL", &old[0].to_string()]).status().unwrap().success());
+    kill9(old[0]);
     let (v, o) = swapper.join().unwrap();
     assert_eq!(o.status.code(), Some(1), "{v}");
     let v = finish(child);
@@ -230,21 +215,4 @@ fn a_component_that_dies_during_a_failing_swap_is_restarted_after_it() {
     let gens: std::collections::BTreeSet<u32> =
         r.topic::<RawWrench>("/wrench/raw").unwrap().iter().map(|m| m.msg.header.generation).collect();
     assert!(gens.iter().any(|g| *g >= 2), "the restarted sensor (past the abandoned generation 1) published: {gens:?}");
-}
-
-/// Children of `parent` whose command line contains `needle`.
-fn pids_of(needle: &str, parent: u32) -> Vec<u32> {
-    let mut out = Vec::new();
-    for e in std::fs::read_dir("/proc").unwrap().flatten() {
-        let Ok(pid) = e.file_name().to_string_lossy().parse::<u32>() else { continue };
-        let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).unwrap_or_default();
-        let ppid =
-            stat.rsplit(')').next().and_then(|r| r.split_whitespace().nth(1)).and_then(|p| p.parse::<u32>().ok());
-        let cmd = String::from_utf8_lossy(&std::fs::read(format!("/proc/{pid}/cmdline")).unwrap_or_default())
-            .replace('\0', " ");
-        if ppid == Some(parent) && cmd.contains(needle) {
-            out.push(pid);
-        }
-    }
-    out
 }
