@@ -48,7 +48,8 @@ impl<T: Message + Debug + ZeroCopySend> Tap<T> {
         })
     }
 
-    fn drain(&mut self, w: &mut Writer, mut view: impl FnMut(&T, &mut Writer) -> Result<()>) -> Result<usize> {
+    /// `view` writes the message's standard views, with the same receive time.
+    fn drain(&mut self, w: &mut Writer, mut view: impl FnMut(&T, u64, &mut Writer) -> Result<()>) -> Result<usize> {
         self.batch.clear();
         let batch = &mut self.batch;
         self.input.drain(|x| batch.push(x))?;
@@ -65,7 +66,7 @@ impl<T: Message + Debug + ZeroCopySend> Tap<T> {
             }
             self.received += 1;
             w.write(self.ch, m, now)?;
-            view(m, w)?;
+            view(m, now, w)?;
         }
         Ok(self.batch.len())
     }
@@ -156,16 +157,16 @@ pub fn run(
     let mut last_flush = monotonic_ns();
     let mut failure: Option<anyhow::Error> = None;
     let mut poll = |w: &mut Writer| -> Result<()> {
-        raw.drain(w, |m, w| {
-            Ok(w.write_view(v_wf, realtime_ns(), m.header.source_stamp_ns, |c| {
+        raw.drain(w, |m, now, w| {
+            Ok(w.write_view(v_wf, now, m.header.source_stamp_ns, |c| {
                 views::stamped6(c, m.header.source_stamp_ns, "F", &m.wrench)
             })?)
         })?;
-        js.drain(w, |m, w| {
+        js.drain(w, |m, now, w| {
             let stamp = m.header.source_stamp_ns;
             let n = (m.count as usize).min(names.len());
             if js_count.is_multiple_of(js_every) {
-                w.write_view(v_js, realtime_ns(), stamp, |c| {
+                w.write_view(v_js, now, stamp, |c| {
                     views::joint_state(c, stamp, &names[..n], &m.position[..n], &m.velocity[..n])
                 })?;
             }
@@ -175,33 +176,33 @@ pub fn run(
                     tree.transforms(q).map(|(j, t)| (j.parent.as_str(), j.child.as_str(), t)).collect();
                 list.push((tip.as_str(), "F", n_t_f));
                 list.push((tip.as_str(), "S", n_t_s));
-                w.write_view(v_tf, realtime_ns(), stamp, |c| views::tf(c, stamp, list.into_iter()))?;
+                w.write_view(v_tf, now, stamp, |c| views::tf(c, stamp, list.into_iter()))?;
             }
             js_count += 1;
             Ok(())
         })?;
-        cmd.drain(w, |_, _| Ok(()))?;
-        contact.drain(w, |m, w| {
-            Ok(w.write_view(v_ws, realtime_ns(), m.header.source_stamp_ns, |c| {
+        cmd.drain(w, |_, _, _| Ok(()))?;
+        contact.drain(w, |m, now, w| {
+            Ok(w.write_view(v_ws, now, m.header.source_stamp_ns, |c| {
                 views::stamped6(c, m.header.source_stamp_ns, "S", &m.wrench_s)
             })?)
         })?;
-        force.drain(w, |m, w| {
-            Ok(w.write_view(v_tfo, realtime_ns(), m.header.source_stamp_ns, |c| {
+        force.drain(w, |m, now, w| {
+            Ok(w.write_view(v_tfo, now, m.header.source_stamp_ns, |c| {
                 views::stamped6(c, m.header.source_stamp_ns, "S", &m.twist)
             })?)
         })?;
-        motion.drain(w, |m, w| {
-            Ok(w.write_view(v_tmo, realtime_ns(), m.header.source_stamp_ns, |c| {
+        motion.drain(w, |m, now, w| {
+            Ok(w.write_view(v_tmo, now, m.header.source_stamp_ns, |c| {
                 views::stamped6(c, m.header.source_stamp_ns, "S", &m.twist)
             })?)
         })?;
-        status.drain(w, |_, _| Ok(()))?;
-        act.drain(w, |_, _| Ok(()))?;
-        truth.drain(w, |_, _| Ok(()))?;
-        sim_w.drain(w, |_, _| Ok(()))?;
-        sim_js.drain(w, |_, _| Ok(()))?;
-        sim_cmd.drain(w, |_, _| Ok(()))?;
+        status.drain(w, |_, _, _| Ok(()))?;
+        act.drain(w, |_, _, _| Ok(()))?;
+        truth.drain(w, |_, _, _| Ok(()))?;
+        sim_w.drain(w, |_, _, _| Ok(()))?;
+        sim_js.drain(w, |_, _, _| Ok(()))?;
+        sim_cmd.drain(w, |_, _, _| Ok(()))?;
         Ok(())
     };
     let result = ws.wait_and_process(|id| {
