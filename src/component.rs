@@ -156,7 +156,7 @@ fn serve(
         None => None,
     };
     let mut failure = None;
-    ws.wait_and_process(|id| {
+    cabwipe_runtime::run_waitset(&ws, |id| {
         let mut wakes = Vec::with_capacity(2);
         for (i, g) in guards.iter().enumerate() {
             if id.has_event_from(g) {
@@ -179,8 +179,7 @@ fn serve(
             }
         }
         CallbackProgression::Continue
-    })
-    .map_err(|e| RuntimeError::WaitSet(format!("wait: {e:?}")))?;
+    })?;
     match failure {
         Some(e) => Err(e),
         None => Ok(()),
@@ -236,20 +235,20 @@ fn resume_value(resume: &Option<String>, key: &str) -> Option<String> {
 pub fn run(a: &ComponentArgs) -> Result<ExitCode> {
     let m = Manifest::load(&a.manifest)?;
     let graph = Graph::from_env()?;
-    let result = run_stage(a, &m, &graph);
-    // The last process of a graph (e.g. when the launcher was killed) removes its shared files.
-    graph.release();
-    result
+    // The last process of a graph (e.g. when the launcher was killed) removes its shared files,
+    // also when the stage fails or panics.
+    let _release = cabwipe_runtime::ReleaseOnDrop(graph.clone());
+    run_stage(a, &m, &graph)
 }
 
 fn run_stage(a: &ComponentArgs, m: &Manifest, graph: &Graph) -> Result<ExitCode> {
     let node = graph.node(a.stage.name())?;
-    let mut stats = StatsOut::open(&node, a.stage.name(), a.generation)?;
+    let mut stats = StatsOut::open(&node, graph, a.stage.name(), a.generation)?;
     let transport = match &a.uds_dir {
         Some(d) => Transport::UnixSockets(d.clone()),
         None => Transport::Iceoryx2,
     };
-    let ports = Ports { node: &node, transport: &transport, me: a.stage.name() };
+    let ports = Ports { node: &node, graph, transport: &transport, me: a.stage.name() };
     let rate = m.raw.run.rate_hz;
     let r = &m.raw;
     match a.stage {
@@ -551,6 +550,11 @@ fn actuator_bridge(m: &Manifest, graph: &Graph, ports: &Ports, a: &ComponentArgs
     result
 }
 
+/// How long the lockstep plant waits for the answer to a sample before it counts the cycle as
+/// missed and moves on. Long against any scheduling delay on a loaded machine (a lockstep cycle
+/// takes well under a millisecond), short against the launcher's restart of a dead component.
+const LOCKSTEP_GIVE_UP: Duration = Duration::from_millis(500);
+
 fn sim(m: &Manifest, graph: &Graph, ports: &Ports, a: &ComponentArgs) -> Result<()> {
     let r = &m.raw;
     if a.generation > 0 {
@@ -607,9 +611,11 @@ fn sim(m: &Manifest, graph: &Graph, ports: &Ports, a: &ComponentArgs) -> Result<
     let apply =
         |plant: &mut Plant, c: &JointVelocityCommand| plant.set_command(&c.velocity[..(c.count as usize).min(n)]);
     if a.lockstep {
-        // One period per answered sample; a sample left unanswered for 50 ms counts as missed and
-        // time goes on (the actuator bridge's watchdog then stops the arm).
-        serve(graph, &[(cmd_in.wakeup(), Some(Duration::from_millis(50)))], None, |w| {
+        // One period per answered sample: the run depends on the data only, not on how busy the
+        // machine is. Only a sample left unanswered for LOCKSTEP_GIVE_UP — a component died or
+        // hangs, far beyond any scheduling delay — counts as missed, and time goes on (the
+        // actuator bridge's watchdog then stops the arm while the launcher restarts it).
+        serve(graph, &[(cmd_in.wakeup(), Some(LOCKSTEP_GIVE_UP))], None, |w| {
             match w {
                 Wake::Data(0) => {
                     let mut got = false;
@@ -662,7 +668,7 @@ fn sim(m: &Manifest, graph: &Graph, ports: &Ports, a: &ComponentArgs) -> Result<
             })?;
             Ok(())
         };
-        ws.wait_and_process(|id| {
+        cabwipe_runtime::run_waitset(&ws, |id| {
             let mut step = || -> Result<()> {
                 if id.has_event_from(&cmd_guard) {
                     on_command(&mut plant, &mut answered, &mut warm, k, sample, tick_wall)?;
@@ -686,8 +692,7 @@ fn sim(m: &Manifest, graph: &Graph, ports: &Ports, a: &ComponentArgs) -> Result<
                 Ok(())
             };
             cabwipe_runtime::keep_going(step(), &mut failure)
-        })
-        .map_err(|e| RuntimeError::WaitSet(format!("wait: {e:?}")))?;
+        })?;
         if let Some(e) = failure {
             return Err(e);
         }

@@ -246,6 +246,8 @@ struct Proc {
     last_error: Arc<Mutex<String>>,
     restart_at: Option<Instant>,
     failed_for_good: bool,
+    /// Times it was found hung (alive, inputs flowing, no output) and killed.
+    stalls: u32,
     /// The manifest a swap gave this component (restarts keep it), in its own directory.
     swapped: Option<(PathBuf, crate::recorded::TempDir)>,
 }
@@ -264,6 +266,7 @@ impl Proc {
             last_error,
             restart_at: None,
             failed_for_good: false,
+            stalls: 0,
             swapped: None,
         })
     }
@@ -332,7 +335,8 @@ pub fn spawn(
             c
         }
     };
-    cmd.env(cabwipe_runtime::GRAPH_ENV, graph.prefix()).env("CABWIPE_GENERATION", generation.to_string());
+    cmd.env(cabwipe_runtime::GRAPH_ENV, graph.prefix())
+        .env(cabwipe_runtime::LOSSLESS_ENV, if graph.lossless() { "1" } else { "0" }).env("CABWIPE_GENERATION", generation.to_string());
     cmd.stdin(Stdio::null()).stdout(Stdio::null()).stderr(Stdio::piped());
     let parent = std::process::id() as libc::pid_t;
     // Built before fork: only the syscall runs in the child.
@@ -419,6 +423,8 @@ impl Latencies {
 struct ComponentSummary {
     name: &'static str,
     restarts: u32,
+    /// Times it was found hung and killed (each then counts as a failure for the restart policy).
+    hangs: u32,
     state: &'static str,
     last_error: String,
     /// Inputs rejected (non-finite, out of range, wrong size) and dropped (duplicate or stale),
@@ -434,14 +440,25 @@ struct ComponentSummary {
 pub fn launch(a: &LaunchArgs) -> Result<ExitCode> {
     let m = Manifest::load(&a.manifest)?;
     let planned = plan(&m)?;
-    let graph = Graph::unique();
+    if let Some(d) = a.duration {
+        if !(d > 0.0 && d.is_finite()) {
+            bail!("--duration {d}: must be a positive number of seconds");
+        }
+    }
+    if let Some(path) = &a.record {
+        check_record_path(path)?;
+    }
+    let graph = Graph::unique().with_lossless(a.lockstep);
+    // Declared before the node and the ports: on any way out — a component that cannot be
+    // started, an error, a panic — they are dropped first and then the graph's files removed.
+    let _release = cabwipe_runtime::ReleaseOnDrop(graph.clone());
     let node = graph.node("launcher")?;
     let uds = if a.unix_sockets { Some(crate::recorded::TempDir::new("uds")?) } else { None };
     let transport = match &uds {
         Some(d) => crate::transport::Transport::UnixSockets(d.0.clone()),
         None => crate::transport::Transport::Iceoryx2,
     };
-    let ports = crate::transport::Ports { node: &node, transport: &transport, me: "launcher" };
+    let ports = crate::transport::Ports { node: &node, graph: &graph, transport: &transport, me: "launcher" };
     // The monitor: the launcher's own subscribers (it is not in the data path).
     let status_in = In::<TrackingStatus>::open_polled(&ports, TRACKING_STATUS)?;
     let contact_in = In::<ContactState>::open_polled(&ports, CONTACT_STATE)?;
@@ -451,7 +468,7 @@ pub fn launch(a: &LaunchArgs) -> Result<ExitCode> {
     let js_in = In::<JointState>::open_polled(&ports, JOINT_STATE)?;
     let cmd_in = In::<JointVelocityCommand>::open_polled(&ports, JOINT_COMMAND)?;
     let force_in = In::<ForceTwist>::open_polled(&ports, FORCE_TWIST)?;
-    let stats_in = Input::<ComponentStats>::open_polled(&node, COMPONENT_STATS)?;
+    let stats_in = Input::<ComponentStats>::open_polled(&node, &graph, COMPONENT_STATS)?;
     // The last account of every (component, generation).
     let mut accounts: BTreeMap<(String, u32), ComponentStats> = BTreeMap::new();
     let control = cabwipe_runtime::ControlServer::open(&node)?;
@@ -500,6 +517,16 @@ pub fn launch(a: &LaunchArgs) -> Result<ExitCode> {
         procs.push(Proc::start(p, &opts)?);
     }
 
+    let lp = &m.raw.launch;
+    let mut live = crate::liveness::Liveness::new(Duration::from_secs_f64(lp.stall_timeout_s));
+    let mut missed_window =
+        crate::liveness::MissedWindow::new(Duration::from_secs_f64(lp.missed_window_s), lp.max_missed_pct);
+    for pr in &procs {
+        live.started(pr.plan.stage, Instant::now());
+    }
+    let mut last_iteration = Instant::now();
+    // Set with `fatal` when the run ends for a reason other than a component failing for good.
+    let mut fatal_end: Option<&'static str> = None;
     let tty = std::io::stderr().is_terminal() && !a.quiet;
     let mut last_table = Instant::now();
     let mut drawn_lines = 0;
@@ -509,33 +536,58 @@ pub fn launch(a: &LaunchArgs) -> Result<ExitCode> {
     let ws = graph.waitset()?;
     let _tick = ws.attach_interval(Duration::from_millis(10)).map_err(|e| anyhow::anyhow!("interval: {e:?}"))?;
     let mut finished = false;
-    let result = ws.wait_and_process(|_| {
+    let result = cabwipe_runtime::run_waitset(&ws, |_| {
+        let now = Instant::now();
+        if now.duration_since(last_iteration) > Duration::from_millis(250) {
+            // The launcher itself was stopped or starved: what it did not watch is not judged.
+            live.resume(now);
+            missed_window.reset();
+        }
+        last_iteration = now;
         // 1. Drain the monitor's inputs.
-        let _ = status_in.drain(|s| {
-            witness.observe(TRACKING_STATUS, &s.header);
-            gm.status(s)
-        });
-        let _ = contact_in.drain(|c| {
-            witness.observe(CONTACT_STATE, &c.header);
-            gm.contact(c)
-        });
-        let _ = truth_in.drain(|t| gm.truth(t));
-        let _ = act_in.drain(|s| {
-            if s.latency_ns > 0 {
-                lat.0.push(s.latency_ns);
-            }
-            rejected = (s.rejected, s.clamped);
-        });
-        let _ = force_in.drain(|f| witness.observe(FORCE_TWIST, &f.header));
+        let mut too_many_missed = None;
+        let n = status_in
+            .drain(|s| {
+                witness.observe(TRACKING_STATUS, &s.header);
+                gm.status(s)
+            })
+            .unwrap_or(0);
+        live.seen(TRACKING_STATUS, n, now);
+        let n = contact_in
+            .drain(|c| {
+                witness.observe(CONTACT_STATE, &c.header);
+                gm.contact(c)
+            })
+            .unwrap_or(0);
+        live.seen(CONTACT_STATE, n, now);
+        let n = truth_in
+            .drain(|t| {
+                too_many_missed = too_many_missed.or(missed_window.observe(now, t.header.seq, t.missed_cycles));
+                gm.truth(t)
+            })
+            .unwrap_or(0);
+        live.seen(SIM_TRUTH, n, now);
+        let n = act_in
+            .drain(|s| {
+                if s.latency_ns > 0 {
+                    lat.0.push(s.latency_ns);
+                }
+                rejected = (s.rejected, s.clamped);
+            })
+            .unwrap_or(0);
+        live.seen(ACTUATOR_STATUS, n, now);
+        let n = force_in.drain(|f| witness.observe(FORCE_TWIST, &f.header)).unwrap_or(0);
+        live.seen(FORCE_TWIST, n, now);
         let _ = stats_in.drain(|s| {
             accounts.insert((field_text(&s.component), s.header.generation), s);
         });
-        for (name, n) in [
-            ("wrench", wrench_in.drain(|w| witness.observe(RAW_WRENCH, &w.header)).unwrap_or(0)),
-            ("joint_state", js_in.drain(|j| witness.observe(JOINT_STATE, &j.header)).unwrap_or(0)),
-            ("command", cmd_in.drain(|c| witness.observe(JOINT_COMMAND, &c.header)).unwrap_or(0)),
+        for (name, service, n) in [
+            ("wrench", RAW_WRENCH, wrench_in.drain(|w| witness.observe(RAW_WRENCH, &w.header)).unwrap_or(0)),
+            ("joint_state", JOINT_STATE, js_in.drain(|j| witness.observe(JOINT_STATE, &j.header)).unwrap_or(0)),
+            ("command", JOINT_COMMAND, cmd_in.drain(|c| witness.observe(JOINT_COMMAND, &c.header)).unwrap_or(0)),
         ] {
             *counts.entry(name).or_default() += n as u64;
+            live.seen(service, n, now);
         }
         // 2. Pair status, contact and truth of each sample.
         gm.pair();
@@ -574,6 +626,8 @@ pub fn launch(a: &LaunchArgs) -> Result<ExitCode> {
             }
             if pr.restart_at.is_some_and(|t| Instant::now() >= t) {
                 pr.restart_at = None;
+                live.started(pr.plan.stage, now);
+                missed_window.reset();
                 pr.generation += 1;
                 pr.restarts += 1;
                 let resume = resume_state(pr.plan.stage, &gm, &counts);
@@ -595,6 +649,51 @@ pub fn launch(a: &LaunchArgs) -> Result<ExitCode> {
                     }
                 }
             }
+        }
+        // 3a. Alive but silent: a hung component is killed, and the restart policy takes over.
+        let judged: Vec<Stage> = procs
+            .iter()
+            .enumerate()
+            .filter(|(i, p)| p.child.is_some() && swapping != Some(*i))
+            // A replayed stream that has run out is silent by design.
+            .filter(|(_, p)| !(p.plan.stage == Stage::Sensor && m.raw.sensor.backend == "replay"))
+            .map(|(_, p)| p.plan.stage)
+            .collect();
+        if let Some(h) = live.hung(&judged, now) {
+            if let Some(pr) = procs.iter_mut().find(|p| p.plan.stage == h.stage) {
+                let why = format!(
+                    "hung: published nothing for {:.1} s while its inputs flowed (launch.stall_timeout_s = {})",
+                    h.silent_for.as_secs_f64(),
+                    lp.stall_timeout_s
+                );
+                if !a.quiet {
+                    eprintln!("launch: `{}` {why}; killed", h.stage.name());
+                }
+                if let Ok(mut e) = pr.last_error.lock() {
+                    *e = why;
+                }
+                pr.stalls += 1;
+                signal(pr.pid, libc::SIGKILL);
+                // Judged again only once it has been restarted and given its time.
+                live.started(h.stage, now);
+            }
+        }
+        if let Some(silent) = live.plant_stalled(now) {
+            if fatal.is_none() {
+                fatal = Some(format!(
+                    "the plant published no sample for {:.1} s: the graph is stalled (launch.stall_timeout_s = {})",
+                    silent.as_secs_f64(),
+                    lp.stall_timeout_s
+                ));
+                fatal_end = Some("graph stalled");
+            }
+        }
+        if let (Some(pct), None) = (too_many_missed, &fatal) {
+            fatal = Some(format!(
+                "missed {pct:.1} % of the control cycles over the last {} s (launch.max_missed_pct = {} %)",
+                lp.missed_window_s, lp.max_missed_pct
+            ));
+            fatal_end = Some("missed cycles over the limit");
         }
         // 3b. Hot swaps (one at a time) and the processes they retire.
         retiring.retain_mut(|(c, since)| match c.try_wait() {
@@ -619,7 +718,7 @@ pub fn launch(a: &LaunchArgs) -> Result<ExitCode> {
                         let (req, e) = *refused;
                         let name = field_text(&req.payload().component);
                         swaps.push(serde_json::json!({ "component": name, "ok": false, "message": e }));
-                        cabwipe_runtime::answer(req, swap_failure(None, &e))
+                        cabwipe_runtime::answer(req, SwapResponse { refused: 1, ..swap_failure(None, &e) })
                     }
                 }
             }
@@ -635,6 +734,8 @@ pub fn launch(a: &LaunchArgs) -> Result<ExitCode> {
                 pr.state = "restarting";
             }
             swaps.push(done.summary(s.stage));
+            live.started(s.stage, now);
+            missed_window.reset();
             graph.cleanup_dead_nodes();
             cabwipe_runtime::answer(s.request, done.response);
         }
@@ -656,7 +757,7 @@ pub fn launch(a: &LaunchArgs) -> Result<ExitCode> {
             }
         }
         if fatal.is_some() {
-            end_reason = "a component failed for good";
+            end_reason = fatal_end.unwrap_or("a component failed for good");
             finished = true;
         }
         // 5. Status table.
@@ -759,6 +860,7 @@ pub fn launch(a: &LaunchArgs) -> Result<ExitCode> {
             ComponentSummary {
                 name: p.plan.stage.name(),
                 restarts: p.restarts,
+                hangs: p.stalls,
                 state: if p.failed_for_good { "failed" } else { "stopped" },
                 last_error: p.last_error.lock().map(|e| e.clone()).unwrap_or_default(),
                 rejected_inputs,
@@ -800,6 +902,11 @@ pub fn launch(a: &LaunchArgs) -> Result<ExitCode> {
     }
     if let Some(f) = fatal {
         eprintln!("error: {f}");
+    }
+    if !recording_complete(&v) {
+        eprintln!("error: the recording {} is incomplete", a.record.as_deref().unwrap_or(Path::new("")).display());
+        // The run may have completed; its record did not: a status of its own (README).
+        return Ok(ExitCode::from(if completed { 3 } else { 1 }));
     }
     Ok(if completed { ExitCode::SUCCESS } else { ExitCode::from(1) })
 }
@@ -940,7 +1047,37 @@ fn print_summary(v: &serde_json::Value, m: &Metrics) {
             cs.iter().map(|c| format!("{} {}", c["name"].as_str().unwrap_or(""), c["restarts"])).collect();
         println!("  restarts             {}", r.join(", "));
     }
+    let rec = &v["recording"];
+    if !rec.is_null() {
+        let file = rec["file"].as_str().unwrap_or("");
+        match (rec["recorder_error"].as_str(), rec["error"].as_str(), rec["closed_cleanly"].as_bool()) {
+            (Some(e), _, _) => println!("  recording            INCOMPLETE: {file}: {e}"),
+            (None, Some(e), _) => println!("  recording            UNREADABLE: {file}: {e}"),
+            (None, None, Some(false)) => println!("  recording            {file} (not closed cleanly)"),
+            _ => println!("  recording            {file}, {} messages", rec["messages"]),
+        }
+    }
     let _ = std::io::stdout().flush();
+}
+
+/// Whether the launch summary's recording is whole: written to the end and closed cleanly.
+fn recording_complete(v: &serde_json::Value) -> bool {
+    let r = &v["recording"];
+    r.is_null() || (r["recorder_error"].is_null() && r["error"].is_null() && r["closed_cleanly"] == true)
+}
+
+/// Before anything starts: the recording's file can be created where asked.
+fn check_record_path(path: &Path) -> Result<()> {
+    if path.is_dir() {
+        return Err(anyhow::anyhow!("--record {}: is a directory", path.display()));
+    }
+    std::fs::OpenOptions::new()
+        .write(true)
+        .create(true)
+        .truncate(true)
+        .open(path)
+        .map(|_| ())
+        .map_err(|e| anyhow::anyhow!("--record {}: cannot create the file: {e}", path.display()))
 }
 
 /// What a restarted or swapped-in component resumes from: the tracker's phase, θ̂ and fault;
@@ -1018,7 +1155,7 @@ fn swap_failure(generation: Option<u32>, why: &str) -> SwapResponse {
         new_generation: generation.unwrap_or(0),
         old_pid: 0,
         new_pid: 0,
-        _reserved: 0,
+        refused: 0,
         gap_cycles: 0,
         duration_us: 0,
         message: text_field(why),
@@ -1153,7 +1290,7 @@ impl SwapInProgress {
                     new_generation: self.generation,
                     old_pid,
                     new_pid: self.pid,
-                    _reserved: 0,
+                    refused: 0,
                     gap_cycles: witness.skip(downstream),
                     duration_us: (t - self.started).as_micros() as u64,
                     message: text_field(&format!("{} swapped", self.stage.name())),

@@ -7,6 +7,7 @@ mod bench;
 mod component;
 mod kin;
 mod launch;
+mod liveness;
 mod lockstep;
 mod manifest;
 mod metrics;

@@ -111,6 +111,16 @@ pub struct LaunchParams {
     /// whole chain to one core avoids cross-core wake-ups (BENCHMARKS.md).
     #[serde(default)]
     pub cpus: Vec<usize>,
+    /// A running component whose inputs flow but which publishes nothing for this long (s) is
+    /// hung: it is killed and the restart policy applies. A plant silent this long stalls the run.
+    #[serde(default = "default_stall_timeout")]
+    pub stall_timeout_s: f64,
+    /// A run that misses more than this share of its control cycles (%) over `missed_window_s`
+    /// ends with a named fault (windows with a restart or a swap in them are not judged).
+    #[serde(default = "default_max_missed_pct")]
+    pub max_missed_pct: f64,
+    #[serde(default = "default_missed_window")]
+    pub missed_window_s: f64,
 }
 
 fn default_restart() -> Restart {
@@ -122,6 +132,15 @@ fn default_max_restarts() -> u32 {
 fn default_backoff() -> u64 {
     100
 }
+fn default_stall_timeout() -> f64 {
+    2.0
+}
+fn default_max_missed_pct() -> f64 {
+    10.0
+}
+fn default_missed_window() -> f64 {
+    5.0
+}
 
 impl Default for LaunchParams {
     fn default() -> Self {
@@ -132,6 +151,9 @@ impl Default for LaunchParams {
             components: Default::default(),
             realtime_priority: 0,
             cpus: Vec::new(),
+            stall_timeout_s: default_stall_timeout(),
+            max_missed_pct: default_max_missed_pct(),
+            missed_window_s: default_missed_window(),
         }
     }
 }
@@ -289,12 +311,17 @@ impl Manifest {
         };
         let check = |section: &str, r: Result<(), (&'static str, String)>| r.map_err(|(f, why)| at(section, f, why));
         let run = &raw.run;
-        if !(run.rate_hz > 0.0 && run.rate_hz.is_finite()) {
-            return Err(at("run", "rate_hz", format!("must be positive, got {}", run.rate_hz)));
+        use cabwipe_params::within;
+        check("run", within("rate_hz", run.rate_hz, 1.0, 10_000.0, "Hz"))?;
+        check("run", within("max_duration_s", run.max_duration_s, 1e-3, 86_400.0, "s"))?;
+        if let Some(r) = &run.reference {
+            let v = [r.tracking_error_mean_mm, r.tracking_error_std_mm, r.force_z_mean_n, r.force_z_std_n];
+            check("run.reference", cabwipe_params::finite("", &v).map_err(|(_, why)| ("", why)))?;
         }
-        if !(run.max_duration_s > 0.0 && run.max_duration_s.is_finite()) {
-            return Err(at("run", "max_duration_s", format!("must be positive, got {}", run.max_duration_s)));
-        }
+        let l = &raw.launch;
+        check("launch", within("stall_timeout_s", l.stall_timeout_s, 0.1, 3600.0, "s"))?;
+        check("launch", within("max_missed_pct", l.max_missed_pct, 0.0, 100.0, "%"))?;
+        check("launch", within("missed_window_s", l.missed_window_s, 0.1, 3600.0, "s"))?;
         if raw.sim.physics_rate_hz < run.rate_hz {
             return Err(at(
                 "sim",
@@ -358,6 +385,17 @@ impl Manifest {
         let posture = raw.robot.posture.clone().unwrap_or_else(|| raw.robot.q0.clone());
         if posture.len() != n || !posture.iter().all(|v| v.is_finite()) {
             return Err(at("robot", "posture", format!("needs {n} finite values, got {}", posture.len())));
+        }
+        // Unlimited joints still have a posture of a few turns at most.
+        for (i, (q, l)) in posture.iter().zip(chain.limits()).enumerate() {
+            let (lo, hi) = (l.lower.max(-100.0), l.upper.min(100.0));
+            if !(*q >= lo && *q <= hi) {
+                return Err(at(
+                    "robot",
+                    "posture",
+                    format!("value {} ({q}) is outside joint `{}`'s range [{lo}, {hi}]", i + 1, chain.joints()[i].name),
+                ));
+            }
         }
         if n > cabwipe_interfaces::MAX_JOINTS {
             return Err(at(

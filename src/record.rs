@@ -33,10 +33,10 @@ struct Tap<T: Debug + ZeroCopySend + Copy + 'static> {
 }
 
 impl<T: Message + Debug + ZeroCopySend> Tap<T> {
-    fn open(node: &iceoryx2::node::Node<cabwipe_runtime::Svc>, w: &mut Writer, service: &str) -> Result<Self> {
+    fn open(node: &iceoryx2::node::Node<cabwipe_runtime::Svc>, graph: &Graph, w: &mut Writer, service: &str) -> Result<Self> {
         let topic = topic_of(service);
         Ok(Tap {
-            input: Input::open_polled(node, service)?,
+            input: Input::open_polled(node, graph, service)?,
             ch: w.channel::<T>(&topic)?,
             topic,
             // The bridge forwards the ik_solver's commands with their numbers, and its stops.
@@ -119,18 +119,18 @@ pub fn run(
     };
     let mut w = Writer::create(out, &info)?;
 
-    let mut raw = Tap::<RawWrench>::open(node, &mut w, RAW_WRENCH)?;
-    let mut js = Tap::<JointState>::open(node, &mut w, JOINT_STATE)?;
-    let mut cmd = Tap::<JointVelocityCommand>::open(node, &mut w, JOINT_COMMAND)?;
-    let mut contact = Tap::<ContactState>::open(node, &mut w, CONTACT_STATE)?;
-    let mut force = Tap::<ForceTwist>::open(node, &mut w, FORCE_TWIST)?;
-    let mut motion = Tap::<MotionTwist>::open(node, &mut w, MOTION_TWIST)?;
-    let mut status = Tap::<TrackingStatus>::open(node, &mut w, TRACKING_STATUS)?;
-    let mut act = Tap::<ActuatorStatus>::open(node, &mut w, ACTUATOR_STATUS)?;
-    let mut truth = Tap::<SimTruth>::open(node, &mut w, SIM_TRUTH)?;
-    let mut sim_w = Tap::<RawWrench>::open(node, &mut w, SIM_TRUE_WRENCH)?;
-    let mut sim_js = Tap::<JointState>::open(node, &mut w, SIM_JOINT_STATE)?;
-    let mut sim_cmd = Tap::<JointVelocityCommand>::open(node, &mut w, SIM_JOINT_COMMAND)?;
+    let mut raw = Tap::<RawWrench>::open(node, graph, &mut w, RAW_WRENCH)?;
+    let mut js = Tap::<JointState>::open(node, graph, &mut w, JOINT_STATE)?;
+    let mut cmd = Tap::<JointVelocityCommand>::open(node, graph, &mut w, JOINT_COMMAND)?;
+    let mut contact = Tap::<ContactState>::open(node, graph, &mut w, CONTACT_STATE)?;
+    let mut force = Tap::<ForceTwist>::open(node, graph, &mut w, FORCE_TWIST)?;
+    let mut motion = Tap::<MotionTwist>::open(node, graph, &mut w, MOTION_TWIST)?;
+    let mut status = Tap::<TrackingStatus>::open(node, graph, &mut w, TRACKING_STATUS)?;
+    let mut act = Tap::<ActuatorStatus>::open(node, graph, &mut w, ACTUATOR_STATUS)?;
+    let mut truth = Tap::<SimTruth>::open(node, graph, &mut w, SIM_TRUTH)?;
+    let mut sim_w = Tap::<RawWrench>::open(node, graph, &mut w, SIM_TRUE_WRENCH)?;
+    let mut sim_js = Tap::<JointState>::open(node, graph, &mut w, SIM_JOINT_STATE)?;
+    let mut sim_cmd = Tap::<JointVelocityCommand>::open(node, graph, &mut w, SIM_JOINT_COMMAND)?;
 
     let v_js = w.view_channel("/joint_states", &views::JOINT_STATE)?;
     let v_tf = w.view_channel("/tf", &views::TF_MESSAGE)?;
@@ -205,7 +205,7 @@ pub fn run(
         sim_cmd.drain(w, |_, _, _| Ok(()))?;
         Ok(())
     };
-    let result = ws.wait_and_process(|id| {
+    let result = cabwipe_runtime::run_waitset(&ws, |id| {
         if !id.has_event_from(&timer_guard) {
             return CallbackProgression::Continue;
         }
@@ -220,12 +220,14 @@ pub fn run(
         };
         cabwipe_runtime::keep_going(step(), &mut failure)
     });
-    // Stopped (SIGTERM from the launcher, after every other component): take what is left.
-    poll(&mut w)?;
-    result.map_err(|e| RuntimeError::WaitSet(format!("wait: {e:?}")))?;
+    // The first failure is the one to report (later writes only say that an earlier one failed).
+    let on = || format!("recording to {}", out.display());
     if let Some(e) = failure {
-        return Err(e);
+        return Err(e.context(on()));
     }
+    result?;
+    // Stopped (SIGTERM from the launcher, after every other component): take what is left.
+    poll(&mut w).with_context(on)?;
     let mut counts = BTreeMap::new();
     let written = w.written().clone();
     raw.counts(&written, &mut counts);
@@ -241,6 +243,6 @@ pub fn run(
     sim_js.counts(&written, &mut counts);
     sim_cmd.counts(&written, &mut counts);
     counts.insert("stopped_realtime_ns".into(), realtime_ns().to_string());
-    w.finish(counts)?;
+    w.finish(counts).with_context(on)?;
     Ok(())
 }

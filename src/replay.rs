@@ -128,6 +128,9 @@ struct ChannelReport {
     differing: usize,
     missing: usize,
     extra: usize,
+    /// Recorded outputs whose inputs are not in the recording (it was cut off before them):
+    /// they cannot be replayed, and are neither compared nor missing.
+    unreplayable: usize,
     /// Outputs not compared (deadline stops), recorded / replayed.
     not_compared: (usize, usize),
     fields: BTreeMap<String, FieldDiff>,
@@ -142,6 +145,8 @@ trait Sink {
     fn wait(&self, t: Duration) -> Result<()>;
     fn compare(&self) -> ChannelReport;
     fn write(&self, w: &mut Writer) -> Result<()>;
+    /// The recorded output `index` cannot be replayed: its inputs were cut off.
+    fn unreplayable(&mut self, index: usize);
 }
 
 struct SinkOf<T: Message + Debug + ZeroCopySend> {
@@ -151,6 +156,7 @@ struct SinkOf<T: Message + Debug + ZeroCopySend> {
     recorded_skipped: usize,
     replayed: Vec<(u64, T)>,
     replayed_skipped: usize,
+    unreplayable: std::collections::HashSet<usize>,
     input: Input<T>,
     /// The inputs a message was computed from.
     deps: fn(&T) -> Vec<(&'static str, u64)>,
@@ -201,6 +207,9 @@ impl<T: Message + Debug + ZeroCopySend> Sink for SinkOf<T> {
         }
         let mut pairs = Vec::with_capacity(self.recorded.len());
         for (i, m) in self.recorded.iter().enumerate() {
+            if self.unreplayable.contains(&i) {
+                continue;
+            }
             if let Some(j) = by_sample.get_mut(&m.msg.header().source_seq).and_then(|q| q.pop_front()) {
                 pairs.push((i, j));
             }
@@ -210,7 +219,8 @@ impl<T: Message + Debug + ZeroCopySend> Sink for SinkOf<T> {
             recorded: self.recorded.len(),
             replayed: self.replayed.len(),
             compared: n,
-            missing: self.recorded.len() - n,
+            missing: self.recorded.len() - self.unreplayable.len() - n,
+            unreplayable: self.unreplayable.len(),
             extra: self.replayed.len() - n,
             not_compared: (self.recorded_skipped, self.replayed_skipped),
             ..Default::default()
@@ -247,6 +257,9 @@ impl<T: Message + Debug + ZeroCopySend> Sink for SinkOf<T> {
         }
         r
     }
+    fn unreplayable(&mut self, index: usize) {
+        self.unreplayable.insert(index);
+    }
     fn write(&self, w: &mut Writer) -> Result<()> {
         let ch = w.channel::<T>(&topic_of(self.service))?;
         for (t, m) in &self.replayed {
@@ -263,6 +276,7 @@ fn keep<T>(_: &mut T) {}
 
 fn sink<T: Message + Debug + ZeroCopySend>(
     node: &iceoryx2::node::Node<cabwipe_runtime::Svc>,
+    graph: &cabwipe_runtime::Graph,
     rec: &Recording,
     service: &'static str,
     rank: u32,
@@ -279,7 +293,8 @@ fn sink<T: Message + Debug + ZeroCopySend>(
         recorded_skipped: skipped.len(),
         replayed: Vec::new(),
         replayed_skipped: 0,
-        input: Input::open(node, service)?,
+        unreplayable: Default::default(),
+        input: Input::open(node, graph, service)?,
         deps,
         timing,
         mask,
@@ -288,10 +303,11 @@ fn sink<T: Message + Debug + ZeroCopySend>(
 
 fn feed<T: Message + Debug + ZeroCopySend>(
     node: &iceoryx2::node::Node<cabwipe_runtime::Svc>,
+    graph: &cabwipe_runtime::Graph,
     rec: &Recording,
     service: &'static str,
 ) -> Result<Box<dyn Feed>> {
-    Ok(Box::new(FeedOf { service, msgs: rec.topic::<T>(&topic_of(service))?, out: Output::<T>::open(node, service)? }))
+    Ok(Box::new(FeedOf { service, msgs: rec.topic::<T>(&topic_of(service))?, out: Output::<T>::open(node, graph, service)? }))
 }
 
 fn deadline_stop(c: &JointVelocityCommand) -> bool {
@@ -301,16 +317,21 @@ fn deadline_stop(c: &JointVelocityCommand) -> bool {
 type Ports = (Vec<Box<dyn Feed>>, Vec<Box<dyn Sink>>);
 
 /// The stage's recorded inputs, and its outputs with what each was computed from.
-fn ports(stage: Stage, node: &iceoryx2::node::Node<cabwipe_runtime::Svc>, rec: &Recording) -> Result<Ports> {
+fn ports(
+    stage: Stage,
+    node: &iceoryx2::node::Node<cabwipe_runtime::Svc>,
+    graph: &cabwipe_runtime::Graph,
+    rec: &Recording,
+) -> Result<Ports> {
     let mut feeds: Vec<Box<dyn Feed>> = Vec::new();
     for (service, _) in stage.inputs() {
         feeds.push(match *service {
-            RAW_WRENCH | SIM_TRUE_WRENCH => feed::<RawWrench>(node, rec, service)?,
-            JOINT_STATE | SIM_JOINT_STATE => feed::<JointState>(node, rec, service)?,
-            JOINT_COMMAND => feed::<JointVelocityCommand>(node, rec, service)?,
-            CONTACT_STATE => feed::<ContactState>(node, rec, service)?,
-            FORCE_TWIST => feed::<ForceTwist>(node, rec, service)?,
-            MOTION_TWIST => feed::<MotionTwist>(node, rec, service)?,
+            RAW_WRENCH | SIM_TRUE_WRENCH => feed::<RawWrench>(node, graph, rec, service)?,
+            JOINT_STATE | SIM_JOINT_STATE => feed::<JointState>(node, graph, rec, service)?,
+            JOINT_COMMAND => feed::<JointVelocityCommand>(node, graph, rec, service)?,
+            CONTACT_STATE => feed::<ContactState>(node, graph, rec, service)?,
+            FORCE_TWIST => feed::<ForceTwist>(node, graph, rec, service)?,
+            MOTION_TWIST => feed::<MotionTwist>(node, graph, rec, service)?,
             other => bail!("replay cannot feed `{other}`"),
         });
     }
@@ -318,6 +339,7 @@ fn ports(stage: Stage, node: &iceoryx2::node::Node<cabwipe_runtime::Svc>, rec: &
     let sinks: Vec<Box<dyn Sink>> = match stage {
         Stage::Sensor => vec![sink::<RawWrench>(
             node,
+            graph,
             rec,
             RAW_WRENCH,
             0,
@@ -325,14 +347,15 @@ fn ports(stage: Stage, node: &iceoryx2::node::Node<cabwipe_runtime::Svc>, rec: &
             never,
             |m| m.header.origin_wall_ns = 0,
         )?],
-        Stage::FrameTransform => vec![sink::<ContactState>(node, rec, CONTACT_STATE, 0, contact, never, keep)?],
+        Stage::FrameTransform => vec![sink::<ContactState>(node, graph, rec, CONTACT_STATE, 0, contact, never, keep)?],
         Stage::Admittance => {
-            vec![sink::<ForceTwist>(node, rec, FORCE_TWIST, 0, |m| vec![(CONTACT_STATE, m.contact_seq)], never, keep)?]
+            vec![sink::<ForceTwist>(node, graph, rec, FORCE_TWIST, 0, |m| vec![(CONTACT_STATE, m.contact_seq)], never, keep)?]
         }
         Stage::PathTracker => vec![
-            sink::<MotionTwist>(node, rec, MOTION_TWIST, 0, |m| vec![(CONTACT_STATE, m.contact_seq)], never, keep)?,
+            sink::<MotionTwist>(node, graph, rec, MOTION_TWIST, 0, |m| vec![(CONTACT_STATE, m.contact_seq)], never, keep)?,
             sink::<TrackingStatus>(
                 node,
+            graph,
                 rec,
                 TRACKING_STATUS,
                 2,
@@ -343,6 +366,7 @@ fn ports(stage: Stage, node: &iceoryx2::node::Node<cabwipe_runtime::Svc>, rec: &
         ],
         Stage::IkSolver => vec![sink::<JointVelocityCommand>(
             node,
+            graph,
             rec,
             JOINT_COMMAND,
             0,
@@ -361,6 +385,7 @@ fn ports(stage: Stage, node: &iceoryx2::node::Node<cabwipe_runtime::Svc>, rec: &
             // of that sample comes later (it needs the joint state), then its status.
             sink::<JointState>(
                 node,
+            graph,
                 rec,
                 JOINT_STATE,
                 1,
@@ -370,6 +395,7 @@ fn ports(stage: Stage, node: &iceoryx2::node::Node<cabwipe_runtime::Svc>, rec: &
             )?,
             sink::<JointVelocityCommand>(
                 node,
+            graph,
                 rec,
                 SIM_JOINT_COMMAND,
                 2,
@@ -385,6 +411,7 @@ fn ports(stage: Stage, node: &iceoryx2::node::Node<cabwipe_runtime::Svc>, rec: &
             )?,
             sink::<ActuatorStatus>(
                 node,
+            graph,
                 rec,
                 ACTUATOR_STATUS,
                 4,
@@ -417,6 +444,11 @@ pub fn run(a: &ReplayArgs) -> Result<ExitCode> {
             bail!("--speed {s}: must be a positive number");
         }
     }
+    if let Some(out) = &a.out {
+        if same_file(out, &a.file) {
+            bail!("--out {}: that is the recording being replayed; write the replay elsewhere", out.display());
+        }
+    }
     let rec = crate::recorded::open(&a.file)?;
     let counts = rec.counts();
     for (service, _) in stage.inputs().iter().chain(stage.outputs()) {
@@ -435,8 +467,10 @@ pub fn run(a: &ReplayArgs) -> Result<ExitCode> {
         rec.metadata[cabwipe_recording::META_RUN].get("seed").and_then(|s| s.parse().ok()).unwrap_or(m.raw.run.seed);
 
     let graph = Graph::unique();
+    // Declared before the node and the ports: dropped after them, on every way out.
+    let _release = cabwipe_runtime::ReleaseOnDrop(graph.clone());
     let node = graph.node("replay")?;
-    let (feeds, mut sinks) = ports(stage, &node, &rec)?;
+    let (feeds, mut sinks) = ports(stage, &node, &graph, &rec)?;
     let mut expected = Vec::new();
     for (i, s) in sinks.iter().enumerate() {
         s.expected(i, &mut expected);
@@ -495,12 +529,14 @@ pub fn run(a: &ReplayArgs) -> Result<ExitCode> {
     };
     let mut cursor = vec![0usize; feeds.len()];
     let mut unresolved = 0usize;
+    let mut unreplayable = 0usize;
     let mut timeouts = 0usize;
     let mut unpublished = 0usize;
     let start = Instant::now();
     let result = (|| -> Result<()> {
         if a.fast {
             for (k, e) in expected.iter().enumerate() {
+                let mut cut_off = false;
                 for (service, seq) in &e.deps {
                     let Some(fi) = feeds.iter().position(|f| f.service() == *service) else { continue };
                     let f = &feeds[fi];
@@ -511,8 +547,15 @@ pub fn run(a: &ReplayArgs) -> Result<ExitCode> {
                             }
                             cursor[fi] = last + 1;
                         }
+                        // Beyond the last recorded input: the recording ends before it.
+                        None if f.len() == 0 || *seq > f.seq(f.len() - 1) => cut_off = true,
                         None => unresolved += 1,
                     }
+                }
+                if cut_off {
+                    sinks[e.sink].unreplayable(e.index);
+                    unreplayable += 1;
+                    continue;
                 }
                 // Wait for this output (1 s, then it counts as missing). A stage may hold an
                 // input until a later one comes (frame_transform releases a wrench whose joint
@@ -659,6 +702,7 @@ pub fn run(a: &ReplayArgs) -> Result<ExitCode> {
         "sets": a.sets,
         "inputs_published": total_inputs,
         "unresolved_inputs": unresolved,
+        "unreplayable_outputs": unreplayable,
         "inputs_not_published": unpublished,
         "bit_identical": all_identical,
         "channels": channels,
@@ -677,6 +721,16 @@ pub fn run(a: &ReplayArgs) -> Result<ExitCode> {
     Ok(if a.sets.is_empty() && a.fast && !all_identical { ExitCode::from(1) } else { ExitCode::SUCCESS })
 }
 
+/// Whether two paths name the same file (also through links): an `--out` must not overwrite the
+/// recording it is made from.
+fn same_file(a: &std::path::Path, b: &std::path::Path) -> bool {
+    use std::os::unix::fs::MetadataExt;
+    match (std::fs::metadata(a), std::fs::metadata(b)) {
+        (Ok(x), Ok(y)) => x.dev() == y.dev() && x.ino() == y.ino(),
+        _ => false,
+    }
+}
+
 fn print_result(v: &serde_json::Value, channels: &BTreeMap<String, ChannelReport>) {
     println!(
         "replay of {} from {} ({}): {:.1} s of recording in {:.2} s ({:.0}x)",
@@ -689,8 +743,13 @@ fn print_result(v: &serde_json::Value, channels: &BTreeMap<String, ChannelReport
     );
     for (topic, r) in channels {
         println!(
-            "  {topic:<20} compared {:>6}  identical {:>6}  differing {:>6}  missing {:>4}  extra {:>4}",
-            r.compared, r.identical, r.differing, r.missing, r.extra
+            "  {topic:<20} compared {:>6}  identical {:>6}  differing {:>6}  missing {:>4}  extra {:>4}{}",
+            r.compared,
+            r.identical,
+            r.differing,
+            r.missing,
+            r.extra,
+            if r.unreplayable > 0 { format!("  not replayable (inputs cut off) {}", r.unreplayable) } else { String::new() }
         );
         let mut f: Vec<(&String, &FieldDiff)> = r.fields.iter().collect();
         f.sort_by(|a, b| b.1.max_abs.total_cmp(&a.1.max_abs));

@@ -95,9 +95,14 @@ pub struct StatsOut {
 }
 
 impl StatsOut {
-    pub fn open(node: &iceoryx2::node::Node<cabwipe_runtime::Svc>, name: &str, generation: u32) -> Result<Self> {
+    pub fn open(
+        node: &iceoryx2::node::Node<cabwipe_runtime::Svc>,
+        graph: &cabwipe_runtime::Graph,
+        name: &str,
+        generation: u32,
+    ) -> Result<Self> {
         Ok(StatsOut {
-            out: Output::open(node, cabwipe_interfaces::services::COMPONENT_STATS)?,
+            out: Output::open(node, graph, cabwipe_interfaces::services::COMPONENT_STATS)?,
             name: text_field(name),
             generation,
             seq: 0,

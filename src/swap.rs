@@ -43,11 +43,51 @@ pub struct SwapArgs {
     json: bool,
 }
 
-/// The per-user directory where running launches announce themselves.
+/// The per-user directory where running launches announce themselves: `$XDG_RUNTIME_DIR/cabwipe`
+/// where the session has one (private to the user by definition), else `$TMPDIR/cabwipe-<uid>`.
 pub fn registry_dir() -> PathBuf {
     // SAFETY: getuid has no preconditions.
     let uid = unsafe { libc::getuid() };
-    std::env::temp_dir().join(format!("cabwipe-{uid}"))
+    match std::env::var_os("XDG_RUNTIME_DIR").map(PathBuf::from) {
+        Some(d) if d.is_absolute() && d.is_dir() => d.join("cabwipe"),
+        _ => std::env::temp_dir().join(format!("cabwipe-{uid}")),
+    }
+}
+
+/// The registry directory, created owner-only if it is not there; refused if someone else owns
+/// it or may write to it (they could then remove or forge announcements: `swap` would not find
+/// the launch, or would talk to theirs).
+pub fn checked_registry_dir() -> Result<PathBuf> {
+    use std::os::unix::fs::{DirBuilderExt, MetadataExt};
+    let dir = registry_dir();
+    if !dir.exists() {
+        std::fs::DirBuilder::new()
+            .recursive(true)
+            .mode(0o700)
+            .create(&dir)
+            .with_context(|| format!("cannot create {}", dir.display()))?;
+    }
+    let meta = std::fs::symlink_metadata(&dir).with_context(|| format!("cannot read {}", dir.display()))?;
+    // SAFETY: getuid has no preconditions.
+    let uid = unsafe { libc::getuid() };
+    if !meta.is_dir() {
+        bail!("launch registry {} is not a directory (remove it)", dir.display());
+    }
+    if meta.uid() != uid {
+        bail!(
+            "launch registry {} belongs to uid {}, not to you (uid {uid}): refusing to use it (remove it, or set TMPDIR)",
+            dir.display(),
+            meta.uid()
+        );
+    }
+    if meta.mode() & 0o022 != 0 {
+        bail!(
+            "launch registry {} is writable by others (mode {:o}): refusing to use it (chmod 700 it)",
+            dir.display(),
+            meta.mode() & 0o777
+        );
+    }
+    Ok(dir)
 }
 
 /// A running launch, as announced.
@@ -64,13 +104,7 @@ pub struct Announcement(PathBuf);
 
 impl Announcement {
     pub fn new(a: &Announced) -> Result<Announcement> {
-        use std::os::unix::fs::DirBuilderExt;
-        let dir = registry_dir();
-        std::fs::DirBuilder::new()
-            .recursive(true)
-            .mode(0o700)
-            .create(&dir)
-            .with_context(|| format!("cannot create {}", dir.display()))?;
+        let dir = checked_registry_dir()?;
         let p = dir.join(format!("{}.json", a.graph));
         std::fs::write(&p, serde_json::to_string(a)?).with_context(|| format!("cannot write {}", p.display()))?;
         Ok(Announcement(p))
@@ -89,9 +123,12 @@ fn alive(pid: u32) -> bool {
 }
 
 /// The launches running now (announcements of dead launchers are removed).
-pub fn running() -> Vec<Announced> {
+pub fn running() -> Result<Vec<Announced>> {
     let mut out = Vec::new();
-    let Ok(rd) = std::fs::read_dir(registry_dir()) else { return out };
+    if !registry_dir().exists() {
+        return Ok(out);
+    }
+    let Ok(rd) = std::fs::read_dir(checked_registry_dir()?) else { return Ok(out) };
     for e in rd.flatten() {
         let p = e.path();
         let Some(a) = std::fs::read_to_string(&p).ok().and_then(|t| serde_json::from_str::<Announced>(&t).ok()) else {
@@ -103,7 +140,7 @@ pub fn running() -> Vec<Announced> {
             let _ = std::fs::remove_file(&p);
         }
     }
-    out
+    Ok(out)
 }
 
 /// The manifest a replacement runs with: the launch's, with `sets` and `backend` applied, written
@@ -141,7 +178,7 @@ pub fn override_manifest(
 }
 
 pub fn run(a: &SwapArgs) -> Result<ExitCode> {
-    let launches = running();
+    let launches = running()?;
     if a.list {
         if a.json {
             println!("{}", serde_json::to_string_pretty(&launches)?);
@@ -197,6 +234,7 @@ pub fn run(a: &SwapArgs) -> Result<ExitCode> {
         "gap_cycles": r.gap_cycles,
         "duration_ms": r.duration_us as f64 / 1e3,
         "message": message,
+        "refused": r.refused == 1,
     });
     if a.json {
         println!("{}", serde_json::to_string_pretty(&v)?);
@@ -214,7 +252,8 @@ pub fn run(a: &SwapArgs) -> Result<ExitCode> {
     }
     if r.ok != 1 {
         eprintln!("error: swap of `{component}` failed: {message}");
-        return Ok(ExitCode::from(1));
+        // A request the launcher refused (bad component, bad override) is the caller's error.
+        return Ok(ExitCode::from(if r.refused == 1 { 2 } else { 1 }));
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -48,6 +48,7 @@ fn socket_path(dir: &Path, consumer: &str, service: &str) -> PathBuf {
 /// Where a component opens its ports.
 pub struct Ports<'a> {
     pub node: &'a iceoryx2::node::Node<Svc>,
+    pub graph: &'a cabwipe_runtime::Graph,
     pub transport: &'a Transport,
     /// The component's name (its sockets' prefix).
     pub me: &'a str,
@@ -92,8 +93,8 @@ impl<T: Message + Debug + ZeroCopySend> In<T> {
 
     fn open_as(p: &Ports, service: &str, polled: bool) -> Result<Self> {
         Ok(match p.transport {
-            Transport::Iceoryx2 if polled => In::Iceoryx2(Box::new(Input::open_polled(p.node, service)?)),
-            Transport::Iceoryx2 => In::Iceoryx2(Box::new(Input::open(p.node, service)?)),
+            Transport::Iceoryx2 if polled => In::Iceoryx2(Box::new(Input::open_polled(p.node, p.graph, service)?)),
+            Transport::Iceoryx2 => In::Iceoryx2(Box::new(Input::open(p.node, p.graph, service)?)),
             Transport::UnixSockets(dir) => In::Socket {
                 service: service.to_string(),
                 socket: Socket::bind(&socket_path(dir, p.me, service))?,
@@ -142,7 +143,7 @@ pub enum Out<T: Message + Debug + ZeroCopySend> {
 impl<T: Message + Debug + ZeroCopySend> Out<T> {
     pub fn open(p: &Ports, service: &str) -> Result<Self> {
         Ok(match p.transport {
-            Transport::Iceoryx2 => Out::Iceoryx2(Box::new(Output::open(p.node, service)?)),
+            Transport::Iceoryx2 => Out::Iceoryx2(Box::new(Output::open(p.node, p.graph, service)?)),
             Transport::UnixSockets(dir) => {
                 let mut consumers: Vec<PathBuf> = Stage::ALL
                     .iter()

@@ -101,3 +101,22 @@ pub fn wait_for_child(ppid: u32, needle: &str) -> u32 {
 pub fn kill9(pid: u32) {
     assert!(Command::new("kill").args(["-KILL", &pid.to_string()]).status().unwrap().success());
 }
+
+/// python3 with the test-only packages on its path: the README's test command installs them
+/// with `pip install --target target/pydeps` (no virtual environment, and allowed on systems
+/// whose Python is externally managed, PEP 668).
+pub fn python() -> Command {
+    let mut c = Command::new("python3");
+    let deps = root().join("target/pydeps");
+    let path = match std::env::var_os("PYTHONPATH") {
+        Some(p) if !p.is_empty() => {
+            let mut v = deps.into_os_string();
+            v.push(":");
+            v.push(p);
+            v
+        }
+        _ => deps.into_os_string(),
+    };
+    c.env("PYTHONPATH", path);
+    c
+}

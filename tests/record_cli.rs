@@ -59,10 +59,10 @@ fn every_message_is_recorded_and_the_launch_summary_says_so() {
 fn the_ros2_tooling_decodes_every_channel_without_cabwipe() {
     let (file, _) = recording();
     let o =
-        Command::new("python3").arg(root().join("tests/reference/decode_mcap.py")).arg(file).output().expect("python3");
+        python().arg(root().join("tests/reference/decode_mcap.py")).arg(file).output().expect("python3");
     assert!(
         o.status.success(),
-        "the decoder failed (needs `pip install mcap==1.6.0 mcap-ros2-support==0.6.0`, as .ci/run does): {}",
+        "the decoder failed (needs the packages of tests/reference/requirements.txt in target/pydeps, as the README's test command installs them): {}",
         stderr(&o)
     );
     let py: Value = serde_json::from_str(&stdout(&o)).unwrap();

@@ -292,6 +292,9 @@ pub const FAULT_CONTACT_LOST: u32 = 2;
 pub const FAULT_TILT: u32 = 3;
 /// The approach travelled its maximum distance without finding the surface.
 pub const FAULT_NO_SURFACE: u32 = 4;
+/// While in contact, θ̂ did not advance by `stall_distance` within `stall_timeout_s` (the arm
+/// cannot follow the pattern there: a joint limit, a singularity, an obstacle).
+pub const FAULT_STALLED: u32 = 5;
 
 /// Human-readable name of a fault value.
 pub fn fault_name(fault: u32) -> &'static str {
@@ -301,6 +304,7 @@ pub fn fault_name(fault: u32) -> &'static str {
         FAULT_CONTACT_LOST => "contact lost",
         FAULT_TILT => "tool tilted over its limit",
         FAULT_NO_SURFACE => "no surface within the approach travel",
+        FAULT_STALLED => "pattern stalled: the tool stopped advancing along the pattern",
         _ => "unknown",
     }
 }
@@ -424,7 +428,9 @@ pub struct SwapResponse {
     pub new_generation: u32,
     pub old_pid: u32,
     pub new_pid: u32,
-    pub _reserved: u32,
+    /// 1: the request itself was refused as invalid (unknown component, bad override): nothing
+    /// was started. The caller's error, not the replacement's.
+    pub refused: u32,
     /// Control cycles during the swap without a fresh sample downstream of the component.
     pub gap_cycles: u64,
     /// From the request to the old process being stopped (µs).

@@ -52,8 +52,10 @@ impl AdmittanceParams {
     /// Checks values a manifest can get wrong; returns the field and the reason.
     pub fn validate(&self) -> Result<(), (&'static str, String)> {
         let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
-        if !finite(&[self.kz, self.kxy, self.fz]) {
-            return Err(("kz", "gains and set-point must be finite".into()));
+        for (name, v) in [("kz", self.kz), ("kxy", self.kxy), ("fz", self.fz)] {
+            if !v.is_finite() {
+                return Err((name, format!("must be finite, got {v}")));
+            }
         }
         if self.gains.is_some_and(|g| !finite(&g)) {
             return Err(("gains", "must be finite".into()));

@@ -41,6 +41,12 @@ pub enum KinematicsError {
     TwoParents { path: PathBuf, link: String, first: String, second: String },
     #[error("{path}: joint `{joint}` has a non-finite origin")]
     BadOrigin { path: PathBuf, joint: String },
+    #[error("{path}: two {kind}s are named `{name}`")]
+    DuplicateName { path: PathBuf, kind: &'static str, name: String },
+    #[error("{path}: the joints form a cycle through link `{link}`: a URDF must be a tree")]
+    Cycle { path: PathBuf, link: String },
+    #[error("{path}: joint `{joint}` on the chain: {reason}")]
+    BadLimit { path: PathBuf, joint: String, reason: String },
 }
 
 /// Motion type of a movable joint.
@@ -141,6 +147,19 @@ impl Chain {
             }
         }
         // Link names and joint names live in separate maps: URDFs such as Baxter's reuse names.
+        // Within each, a name is unique.
+        let mut names = std::collections::HashSet::new();
+        for l in &robot.links {
+            if !names.insert(l.name.as_str()) {
+                return Err(KinematicsError::DuplicateName { path: p(), kind: "link", name: l.name.clone() });
+            }
+        }
+        names.clear();
+        for j in &robot.joints {
+            if !names.insert(j.name.as_str()) {
+                return Err(KinematicsError::DuplicateName { path: p(), kind: "joint", name: j.name.clone() });
+            }
+        }
         let mut parent_joint: HashMap<&str, &urdf_rs::Joint> = HashMap::new();
         for j in &robot.joints {
             if let Some(prev) = parent_joint.insert(j.child.link.as_str(), j) {
@@ -150,6 +169,19 @@ impl Chain {
                     first: prev.name.clone(),
                     second: j.name.clone(),
                 });
+            }
+        }
+        // A tree: walking up from any link ends at a root within as many steps as there are joints.
+        for start in robot.links.iter().map(|l| l.name.as_str()) {
+            let mut link = start;
+            for _ in 0..=robot.joints.len() {
+                match parent_joint.get(link) {
+                    Some(j) => link = j.parent.link.as_str(),
+                    None => break,
+                }
+            }
+            if parent_joint.contains_key(link) {
+                return Err(KinematicsError::Cycle { path: p(), link: link.to_string() });
             }
         }
         // Walk from the tip up to the base.
@@ -198,6 +230,22 @@ impl Chain {
             let norm = a.norm();
             if !(norm.is_finite() && norm > 1e-12) {
                 return Err(KinematicsError::BadAxis { path: p(), joint: j.name.clone() });
+            }
+            // URDF requires <limit> with a positive velocity on revolute and prismatic joints; the
+            // IK and the bridge clamp to it, so a missing or non-positive one is an error here.
+            let bad = |reason: String| KinematicsError::BadLimit { path: p(), joint: j.name.clone(), reason };
+            let v = j.limit.velocity;
+            if j.joint_type != urdf_rs::JointType::Continuous && !(v > 0.0 && v.is_finite()) {
+                return Err(bad(format!(
+                    "velocity limit {v} is not positive (a {} joint needs <limit velocity=\"...\"> in rad/s or m/s)",
+                    format!("{:?}", j.joint_type).to_lowercase()
+                )));
+            }
+            if !(j.limit.lower.is_finite() && j.limit.upper.is_finite()) || j.limit.lower > j.limit.upper {
+                return Err(bad(format!(
+                    "position limits [{}, {}] are not a finite interval",
+                    j.limit.lower, j.limit.upper
+                )));
             }
             let limits = if j.joint_type == urdf_rs::JointType::Continuous {
                 JointLimits { lower: f64::NEG_INFINITY, upper: f64::INFINITY, velocity: vel_limit(j.limit.velocity) }

@@ -132,3 +132,63 @@ fn wrong_number_of_joints_is_refused_without_panic() {
     assert!(c.forward(&[0.0], &mut ws).is_none());
     assert!(c.forward(&[0.0; 3], &mut ws).is_none());
 }
+
+/// What a hostile or careless URDF does: each is refused with the file and the culprit named.
+#[test]
+fn urdfs_that_are_not_usable_trees_are_refused() {
+    let robot = |body: &str| format!(r#"<robot name="r"><link name="a"/><link name="b"/><link name="t"/>{body}</robot>"#);
+    let rev = |name: &str, parent: &str, child: &str, limit: &str| {
+        format!(
+            r#"<joint name="{name}" type="revolute"><parent link="{parent}"/><child link="{child}"/><axis xyz="0 0 1"/>{limit}</joint>"#
+        )
+    };
+    let ok_limit = r#"<limit lower="-1" upper="1" velocity="1" effort="1"/>"#;
+    let fixed = r#"<joint name="f" type="fixed"><parent link="b"/><child link="t"/></joint>"#;
+    // The well-formed one loads.
+    let good = robot(&format!("{}{fixed}", rev("j", "a", "b", ok_limit)));
+    assert!(Chain::from_urdf_str(&good, p(), "a", "t").is_ok());
+    // A velocity limit of 0 or -3, or none at all on a revolute joint.
+    for limit in [
+        r#"<limit lower="-1" upper="1" velocity="0" effort="1"/>"#,
+        r#"<limit lower="-1" upper="1" velocity="-3" effort="1"/>"#,
+        "",
+    ] {
+        let e = Chain::from_urdf_str(&robot(&format!("{}{fixed}", rev("j", "a", "b", limit))), p(), "a", "t")
+            .unwrap_err();
+        assert!(matches!(&e, KinematicsError::BadLimit { joint, .. } if joint == "j"), "{e}");
+        assert!(e.to_string().contains("test.urdf") && e.to_string().contains("velocity"), "{e}");
+    }
+    // Inverted position limits.
+    let e = Chain::from_urdf_str(
+        &robot(&format!("{}{fixed}", rev("j", "a", "b", r#"<limit lower="1" upper="-1" velocity="1"/>"#))),
+        p(),
+        "a",
+        "t",
+    )
+    .unwrap_err();
+    assert!(matches!(e, KinematicsError::BadLimit { .. }), "{e}");
+    // Two joints of one name; two links of one name.
+    let e = Chain::from_urdf_str(
+        &robot(&format!(
+            "{}{}",
+            rev("j", "a", "b", ok_limit),
+            r#"<joint name="j" type="fixed"><parent link="b"/><child link="t"/></joint>"#
+        )),
+        p(),
+        "a",
+        "t",
+    )
+    .unwrap_err();
+    assert!(matches!(&e, KinematicsError::DuplicateName { kind: "joint", name, .. } if name == "j"), "{e}");
+    let dup = format!(r#"<robot name="r"><link name="a"/><link name="a"/><link name="t"/>{}</robot>"#, rev("j", "a", "t", ok_limit));
+    let e = Chain::from_urdf_str(&dup, p(), "a", "t").unwrap_err();
+    assert!(matches!(&e, KinematicsError::DuplicateName { kind: "link", .. }), "{e}");
+    // A cycle through the base link: t → a closes the loop a → b → t → a.
+    let cyc = robot(&format!(
+        "{}{fixed}{}",
+        rev("j", "a", "b", ok_limit),
+        r#"<joint name="back" type="fixed"><parent link="t"/><child link="a"/></joint>"#
+    ));
+    let e = Chain::from_urdf_str(&cyc, p(), "a", "t").unwrap_err();
+    assert!(matches!(e, KinematicsError::Cycle { .. }), "{e}");
+}

@@ -22,10 +22,10 @@ pub mod pattern;
 
 use cabwipe_interfaces::{
     ContactState, Header, MotionTwist, TrackingStatus, CONTACT_FLAG_TARED, FAULT_CONTACT_LOST, FAULT_NO_SURFACE,
-    FAULT_TILT, FAULT_TRACKING_ERROR, PHASE_ABORTED, PHASE_APPROACH, PHASE_DONE, PHASE_PAUSED, PHASE_RETRACT,
+    FAULT_STALLED, FAULT_TILT, FAULT_TRACKING_ERROR, PHASE_ABORTED, PHASE_APPROACH, PHASE_DONE, PHASE_PAUSED, PHASE_RETRACT,
     PHASE_WIPING,
 };
-use cabwipe_params::positive;
+use cabwipe_params::{positive, within};
 use nalgebra::{Matrix2, Quaternion, UnitQuaternion, Vector2, Vector3};
 use pattern::{Pattern, PatternParams};
 use serde::Deserialize;
@@ -106,6 +106,14 @@ pub struct PathTrackerParams {
     /// The pattern ends when θ̂ is within this arc length of its end (m).
     #[serde(default = "default_end_tolerance")]
     pub end_tolerance: f64,
+    /// Safety: while in contact (wiping or paused by the force limit), θ̂ must advance by
+    /// `stall_distance` (m of arc length) within `stall_timeout_s` (s); otherwise the arm cannot
+    /// follow the pattern there and the run is abandoned (retract, fault `pattern stalled`)
+    /// instead of pressing in place until the time limit.
+    #[serde(default = "default_stall_distance")]
+    pub stall_distance: f64,
+    #[serde(default = "default_stall_timeout")]
+    pub stall_timeout_s: f64,
 }
 
 fn one() -> f64 {
@@ -153,10 +161,19 @@ fn default_max_tilt() -> f64 {
 fn default_end_tolerance() -> f64 {
     1e-3
 }
+fn default_stall_distance() -> f64 {
+    0.005
+}
+fn default_stall_timeout() -> f64 {
+    10.0
+}
 
 impl PathTrackerParams {
     pub fn validate(&self) -> Result<(), (&'static str, String)> {
-        positive("cv", self.cv)?;
+        if !(self.contact_force < 0.0 && self.contact_force.is_finite()) {
+            return Err(("contact_force", format!("must be negative (a pressing force), got {}", self.contact_force)));
+        }
+        within("cv", self.cv, 1e-4, 1.0, "m/s")?;
         positive("approach_speed", self.approach_speed)?;
         positive("transfer_speed", self.transfer_speed)?;
         positive("start_tolerance", self.start_tolerance)?;
@@ -173,6 +190,8 @@ impl PathTrackerParams {
             return Err(("max_force", format!("must be above the contact force ({})", -self.contact_force)));
         }
         positive("contact_loss_timeout_s", self.contact_loss_timeout_s)?;
+        positive("stall_distance", self.stall_distance)?;
+        positive("stall_timeout_s", self.stall_timeout_s)?;
         if !(self.max_tilt_deg > 0.0 && self.max_tilt_deg <= 180.0) {
             return Err(("max_tilt_deg", format!("must be in (0, 180], got {}", self.max_tilt_deg)));
         }
@@ -187,9 +206,6 @@ impl PathTrackerParams {
         }
         if !(self.retract_distance >= 0.0 && self.retract_distance.is_finite()) {
             return Err(("retract_distance", "must be zero or positive".into()));
-        }
-        if !(self.contact_force < 0.0 && self.contact_force.is_finite()) {
-            return Err(("contact_force", format!("must be negative (a pressing force), got {}", self.contact_force)));
         }
         if let Some(w) = self.search_window {
             positive("search_window", w)?;
@@ -288,6 +304,8 @@ pub struct PathTracker {
     descending: bool,
     approach_axis: Option<Vector3<f64>>,
     last_contact_ns: u64,
+    /// θ̂ and time of the last advance by `stall_distance` while in contact.
+    progress: Option<(f64, u64)>,
     fault: u32,
     resumed: bool,
     /// Times the force limit paused the pattern.
@@ -322,6 +340,7 @@ impl PathTracker {
             descending: false,
             approach_axis: None,
             last_contact_ns: 0,
+            progress: None,
             fault: 0,
             resumed: false,
             pauses: 0,
@@ -408,6 +427,7 @@ impl PathTracker {
             self.resumed = false;
             self.approach_axis.get_or_insert(axis);
             self.last_contact_ns = now;
+            self.progress = None;
         }
 
         let mut twist = [0.0; 6];
@@ -468,7 +488,15 @@ impl PathTracker {
                 self.last_contact_ns = now;
             }
             let tilt = self.approach_axis.map_or(0.0, |a| a.dot(&axis).clamp(-1.0, 1.0).acos().to_degrees());
-            if -fz > self.p.max_force {
+            let (mark, since) = *self.progress.get_or_insert((self.theta, now));
+            if self.theta >= mark + self.p.stall_distance {
+                self.progress = Some((self.theta, now));
+            }
+            let stalled = self.progress.is_some_and(|(m, t)| m == mark && t == since)
+                && now.saturating_sub(since) as f64 * 1e-9 > self.p.stall_timeout_s;
+            if stalled {
+                self.abort(FAULT_STALLED);
+            } else if -fz > self.p.max_force {
                 self.phase = PHASE_PAUSED;
                 self.pauses += 1;
                 twist = [0.0, 0.0, -self.p.retract_speed, 0.0, 0.0, 0.0];

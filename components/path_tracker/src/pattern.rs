@@ -1,7 +1,14 @@
 //! Planar patterns p(θ) in the plane P, parametrised by arc length θ ∈ [0, L] so that
 //! |dp/dθ| = 1 everywhere (the paper's requirement for eq. 10).
 
-use cabwipe_params::positive;
+use cabwipe_params::{positive, within};
+
+/// Largest extent of a pattern in P (m): far beyond any arm's reach.
+pub const MAX_SIZE: f64 = 5.0;
+/// Smallest pitch, turn spacing or segment (m).
+pub const MIN_FEATURE: f64 = 1e-3;
+/// Longest pattern (m of arc length): 14 hours of wiping at 2 cm/s.
+pub const MAX_LENGTH: f64 = 1000.0;
 use nalgebra::Vector2;
 use serde::Deserialize;
 use std::f64::consts::PI;
@@ -30,30 +37,43 @@ impl PatternParams {
     pub fn validate(&self) -> Result<(), (&'static str, String)> {
         match self {
             PatternParams::Spiral { pitch, outer_radius, inner_radius } => {
-                positive("pitch", *pitch)?;
+                within("pitch", *pitch, MIN_FEATURE, MAX_SIZE, "m")?;
                 positive("outer_radius", *outer_radius)?;
+                within("outer_radius", *outer_radius, MIN_FEATURE, MAX_SIZE, "m")?;
+                let r0 = inner_radius.unwrap_or(0.0);
                 if let Some(r) = inner_radius {
                     if !(*r >= 0.0 && r < outer_radius) {
                         return Err(("inner_radius", format!("must be in [0, outer_radius), got {r}")));
                     }
                 }
+                let length = std::f64::consts::PI * (outer_radius.powi(2) - r0 * r0) / pitch;
+                if length > MAX_LENGTH {
+                    return Err(("pitch", format!("the spiral would be {length:.0} m long (at most {MAX_LENGTH} m)")));
+                }
             }
             PatternParams::Raster { width, height, spacing } => {
-                positive("width", *width)?;
-                positive("height", *height)?;
-                positive("spacing", *spacing)?;
+                within("width", *width, MIN_FEATURE, MAX_SIZE, "m")?;
+                within("height", *height, MIN_FEATURE, MAX_SIZE, "m")?;
+                within("spacing", *spacing, MIN_FEATURE, MAX_SIZE, "m")?;
                 if spacing > height {
                     return Err(("spacing", format!("{spacing} is larger than height {height}: only one line")));
+                }
+                let length = (height / spacing + 1.0) * (width + spacing * std::f64::consts::FRAC_PI_2);
+                if length > MAX_LENGTH {
+                    return Err(("spacing", format!("the raster would be {length:.0} m long (at most {MAX_LENGTH} m)")));
                 }
             }
             PatternParams::Polyline { points, corner_radius } => {
                 if points.len() < 2 {
                     return Err(("points", "needs at least 2 points".into()));
                 }
-                if !points.iter().flatten().all(|v| v.is_finite()) {
-                    return Err(("points", "must be finite".into()));
+                if !points.iter().flatten().all(|v| v.is_finite() && v.abs() <= MAX_SIZE) {
+                    return Err(("points", format!("coordinates must be finite and within ±{MAX_SIZE} m")));
                 }
-                if !(*corner_radius >= 0.0 && corner_radius.is_finite()) {
+                if points.len() > 10_000 {
+                    return Err(("points", format!("{} points; at most 10000", points.len())));
+                }
+                if !(*corner_radius >= 0.0 && *corner_radius <= MAX_SIZE) {
                     return Err(("corner_radius", format!("must be zero or positive, got {corner_radius}")));
                 }
                 if points.windows(2).any(|w| (Vector2::from(w[1]) - Vector2::from(w[0])).norm() < 1e-9) {

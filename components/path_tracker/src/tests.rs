@@ -1,6 +1,8 @@
 use super::pattern::*;
 use super::*;
-use cabwipe_interfaces::{FAULT_CONTACT_LOST, FAULT_NO_SURFACE, FAULT_TILT, FAULT_TRACKING_ERROR, PHASE_PAUSED};
+use cabwipe_interfaces::{
+    FAULT_CONTACT_LOST, FAULT_NO_SURFACE, FAULT_STALLED, FAULT_TILT, FAULT_TRACKING_ERROR, PHASE_PAUSED,
+};
 use std::f64::consts::PI;
 
 fn raster(w: f64, h: f64, d: f64) -> PatternParams {
@@ -126,6 +128,8 @@ fn params(pattern: PatternParams) -> PathTrackerParams {
         contact_loss_timeout_s: 1.0,
         max_tilt_deg: 80.0,
         end_tolerance: 1e-3,
+        stall_distance: 0.005,
+        stall_timeout_s: 10.0,
     }
 }
 
@@ -325,4 +329,34 @@ fn force_over_the_limit_pauses_backs_off_and_resumes() {
     let mut bad = params(raster(0.2, 0.06, 0.03));
     bad.resume_force = 40.0;
     assert_eq!(bad.validate().unwrap_err().0, "resume_force");
+}
+
+/// An arm held in place while pressing (a joint limit on a far turn): θ̂ stops advancing, and
+/// after `stall_timeout_s` of sample time the tracker retracts with the stall fault. An arm that
+/// advances slowly but by more than `stall_distance` per timeout is not stalled.
+#[test]
+fn a_pattern_that_stops_advancing_while_in_contact_is_abandoned() {
+    let mut t = PathTracker::new(&params(raster(0.2, 0.06, 0.03)), 0).unwrap();
+    let p0 = t.pattern().point(0.0);
+    let at = |dx: f64, t_s: f64| contact_at([p0.x + dx, p0.y, 0.0], down(), -10.0, (t_s * 1e9) as u64);
+    t.step(&at(0.0, 0.0)).unwrap();
+    // Stuck 2 mm along the path, pressing, sampled at 10 Hz for 9.9 s: still wiping.
+    for k in 1..100 {
+        let (m, s) = t.step(&at(0.002, k as f64 * 0.1)).unwrap();
+        assert_eq!((m.phase, s.fault), (PHASE_WIPING, 0), "at {} s", k as f64 * 0.1);
+    }
+    let (m, s) = t.step(&at(0.002, 10.2)).unwrap();
+    assert_eq!((m.phase, s.fault), (PHASE_RETRACT, FAULT_STALLED));
+    assert_eq!(m.twist, [0.0, 0.0, -0.02, 0.0, 0.0, 0.0], "retracts along the tool axis");
+
+    // 6 mm every 9 s: slow, but advancing.
+    let mut t = PathTracker::new(&params(raster(0.2, 0.06, 0.03)), 0).unwrap();
+    t.step(&at(0.0, 0.0)).unwrap();
+    for k in 1..=40 {
+        let (m, s) = t.step(&at(0.006 * (k / 9) as f64 + 1e-4, k as f64)).unwrap();
+        assert_eq!((m.phase, s.fault), (PHASE_WIPING, 0), "at {k} s");
+    }
+    let mut bad = params(raster(0.2, 0.06, 0.03));
+    bad.stall_timeout_s = f64::NAN;
+    assert_eq!(bad.validate().unwrap_err().0, "stall_timeout_s");
 }

@@ -29,6 +29,13 @@ pub type Svc = ipc::Service;
 /// Environment variable through which a launcher tells its components their graph's prefix.
 pub const GRAPH_ENV: &str = "CABWIPE_GRAPH";
 
+/// Environment variable that marks a graph as lossless (`launch --lockstep`): set to `1`, every
+/// service of the graph is opened without safe overflow and publishers wait for a full
+/// subscriber buffer to drain instead of overwriting its oldest sample, so that an observer
+/// (the recorder, the launcher's monitor) never loses a message and a lockstep run depends on
+/// its data only. All processes of one graph must agree, which they do by inheriting it.
+pub const LOSSLESS_ENV: &str = "CABWIPE_LOSSLESS";
+
 /// Quality of service shared by every service of a graph.
 pub struct Qos {
     /// Publishers per service: two while a component is being swapped, plus margin.
@@ -66,6 +73,7 @@ pub enum RuntimeError {
 pub struct Graph {
     config: Config,
     prefix: String,
+    lossless: bool,
 }
 
 impl Graph {
@@ -83,7 +91,18 @@ impl Graph {
         // dead node's resources on open rather than failing.
         config.global.service.cleanup_dead_nodes_on_open = true;
         config.global.node.cleanup_dead_nodes_on_creation = true;
-        Ok(Graph { config, prefix: prefix.to_string() })
+        Ok(Graph { config, prefix: prefix.to_string(), lossless: false })
+    }
+
+    /// The same graph, lossless or not (see [`LOSSLESS_ENV`]). Every process of a graph must
+    /// open it the same way.
+    pub fn with_lossless(mut self, lossless: bool) -> Graph {
+        self.lossless = lossless;
+        self
+    }
+
+    pub fn lossless(&self) -> bool {
+        self.lossless
     }
 
     /// A fresh graph with a prefix no other graph on this machine uses.
@@ -98,7 +117,8 @@ impl Graph {
     /// The graph named by [`GRAPH_ENV`].
     pub fn from_env() -> Result<Graph, RuntimeError> {
         let p = std::env::var(GRAPH_ENV).map_err(|_| RuntimeError::NoGraph)?;
-        Graph::new(&p)
+        let lossless = std::env::var(LOSSLESS_ENV).is_ok_and(|v| v == "1");
+        Ok(Graph::new(&p)?.with_lossless(lossless))
     }
 
     pub fn prefix(&self) -> &str {
@@ -109,12 +129,41 @@ impl Graph {
     pub fn node(&self, name: &str) -> Result<Node<Svc>, RuntimeError> {
         let err = |reason: String| RuntimeError::Node { name: name.to_string(), reason };
         let node_name = NodeName::new(name).map_err(|e| err(format!("{e:?}")))?;
-        NodeBuilder::new()
+        let node = NodeBuilder::new()
             .name(&node_name)
             .config(&self.config)
             .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
             .create::<Svc>()
-            .map_err(|e| err(format!("{e:?}")))
+            .map_err(|e| err(format!("{e:?}")))?;
+        self.restrict_files();
+        Ok(node)
+    }
+
+    /// Makes every file of this graph owner-only. iceoryx2 creates all of them owner-only except
+    /// its node-management segment (`<prefix>…global_mgmt` in /dev/shm, always 0666, so that
+    /// other users could join a domain); a graph is one user's, and a foreign writer there could
+    /// break every later node creation. Called after each node creation: the segment is created
+    /// with the graph's first node.
+    pub fn restrict_files(&self) {
+        use std::os::unix::fs::PermissionsExt;
+        for f in self.files() {
+            if let Ok(meta) = std::fs::symlink_metadata(&f) {
+                if meta.is_file() && meta.permissions().mode() & 0o077 != 0 {
+                    let _ = std::fs::set_permissions(&f, std::fs::Permissions::from_mode(0o600));
+                }
+            }
+        }
+    }
+
+    /// Every file of this graph that exists now: its shared-memory segments in /dev/shm and its
+    /// entries (event sockets, service and node records) under iceoryx2's root path.
+    pub fn files(&self) -> Vec<std::path::PathBuf> {
+        let mut out = Vec::new();
+        let root = std::path::PathBuf::from(self.config.global.root_path().as_string().to_string());
+        for dir in [std::path::PathBuf::from("/dev/shm"), root] {
+            walk(&dir, &self.prefix, &mut out);
+        }
+        out
     }
 
     /// Removes the resources of nodes whose process died; returns how many were cleaned up.
@@ -166,6 +215,64 @@ impl Graph {
     }
 }
 
+/// Files under `dir` (recursively) whose name starts with `prefix`, and everything under a
+/// directory whose name does.
+fn walk(dir: &std::path::Path, prefix: &str, out: &mut Vec<std::path::PathBuf>) {
+    let Ok(entries) = std::fs::read_dir(dir) else { return };
+    for e in entries.flatten() {
+        let path = e.path();
+        let mine = e.file_name().to_string_lossy().starts_with(prefix);
+        let Ok(t) = e.file_type() else { continue };
+        if t.is_dir() {
+            if mine {
+                all_files(&path, out);
+            } else {
+                walk(&path, prefix, out);
+            }
+        } else if mine {
+            out.push(path);
+        }
+    }
+}
+
+fn all_files(dir: &std::path::Path, out: &mut Vec<std::path::PathBuf>) {
+    let Ok(entries) = std::fs::read_dir(dir) else { return };
+    for e in entries.flatten() {
+        match e.file_type() {
+            Ok(t) if t.is_dir() => all_files(&e.path(), out),
+            Ok(_) => out.push(e.path()),
+            Err(_) => {}
+        }
+    }
+}
+
+/// Runs a wait set until SIGINT/SIGTERM, or until the callback stops it, or an error. Other
+/// signals only interrupt the wait and the loop carries on: SIGCONT after a SIGSTOP (or Ctrl-Z
+/// and `fg`) must not end a component, and the process continues where it was.
+pub fn run_waitset(
+    ws: &WaitSet<Svc>,
+    mut f: impl FnMut(WaitSetAttachmentId<Svc>) -> CallbackProgression,
+) -> Result<WaitSetRunResult, RuntimeError> {
+    loop {
+        match ws.wait_and_process(&mut f) {
+            Ok(WaitSetRunResult::Interrupt) => continue,
+            Ok(r) => return Ok(r),
+            Err(e) => return Err(RuntimeError::WaitSet(format!("wait: {e:?}"))),
+        }
+    }
+}
+
+/// Releases a graph's last shared files when dropped (see [`Graph::release`]): declared before a
+/// process's nodes and ports, it runs after they are dropped on every way out of the scope, an
+/// early error or a panic included, so no file of the graph is left behind.
+pub struct ReleaseOnDrop(pub Graph);
+
+impl Drop for ReleaseOnDrop {
+    fn drop(&mut self) {
+        self.0.release();
+    }
+}
+
 /// Publishers a service admits: [`QOS`]'s, except for the one every component publishes on.
 fn max_publishers(service: &str) -> usize {
     if service.starts_with(cabwipe_interfaces::services::COMPONENT_STATS) {
@@ -196,9 +303,11 @@ fn event_service(
 fn pubsub<T: Debug + ZeroCopySend + Copy + 'static>(
     node: &Node<Svc>,
     service: &str,
+    lossless: bool,
 ) -> Result<iceoryx2::service::port_factory::publish_subscribe::PortFactory<Svc, T, ()>, RuntimeError> {
     node.service_builder(&service_name(service)?)
         .publish_subscribe::<T>()
+        .enable_safe_overflow(!lossless)
         .max_publishers(max_publishers(service))
         .max_subscribers(QOS.max_subscribers)
         .subscriber_max_buffer_size(QOS.buffer)
@@ -222,10 +331,18 @@ pub struct Output<T: Debug + ZeroCopySend + Copy + 'static> {
 }
 
 impl<T: Debug + ZeroCopySend + Copy + 'static> Output<T> {
-    pub fn open(node: &Node<Svc>, service: &str) -> Result<Self, RuntimeError> {
+    /// A publisher on `service`. In a lossless graph it waits while a subscriber's buffer is
+    /// full (the subscriber is alive but behind) rather than overwriting its oldest sample.
+    pub fn open(node: &Node<Svc>, graph: &Graph, service: &str) -> Result<Self, RuntimeError> {
         let io = |reason: String| RuntimeError::Io { service: service.to_string(), reason };
-        let factory = pubsub::<T>(node, service)?;
-        let publisher = factory.publisher_builder().create().map_err(|e| io(format!("{e:?}")))?;
+        let factory = pubsub::<T>(node, service, graph.lossless)?;
+        let strategy = if graph.lossless {
+            iceoryx2::prelude::BackpressureStrategy::RetryUntilDelivered
+        } else {
+            iceoryx2::prelude::BackpressureStrategy::DiscardData
+        };
+        let publisher =
+            factory.publisher_builder().backpressure_strategy(strategy).create().map_err(|e| io(format!("{e:?}")))?;
         let notifier = event_service(node, service)?.notifier_builder().create().map_err(|e| io(format!("{e:?}")))?;
         Ok(Output { service: service.to_string(), factory, publisher, notifier })
     }
@@ -252,17 +369,17 @@ pub struct Input<T: Debug + ZeroCopySend + Copy + 'static> {
 }
 
 impl<T: Debug + ZeroCopySend + Copy + 'static> Input<T> {
-    pub fn open(node: &Node<Svc>, service: &str) -> Result<Self, RuntimeError> {
+    pub fn open(node: &Node<Svc>, graph: &Graph, service: &str) -> Result<Self, RuntimeError> {
         let io = |reason: String| RuntimeError::Io { service: service.to_string(), reason };
-        let subscriber = pubsub::<T>(node, service)?.subscriber_builder().create().map_err(|e| io(format!("{e:?}")))?;
+        let subscriber = pubsub::<T>(node, service, graph.lossless)?.subscriber_builder().create().map_err(|e| io(format!("{e:?}")))?;
         let listener = event_service(node, service)?.listener_builder().create().map_err(|e| io(format!("{e:?}")))?;
         Ok(Input { service: service.to_string(), subscriber, listener: Some(listener) })
     }
 
     /// An input without a wake-up listener, for a process that polls on its own schedule (the
     /// launcher's monitor): publishers then have one listener fewer to notify per sample.
-    pub fn open_polled(node: &Node<Svc>, service: &str) -> Result<Self, RuntimeError> {
-        let subscriber = pubsub::<T>(node, service)?
+    pub fn open_polled(node: &Node<Svc>, graph: &Graph, service: &str) -> Result<Self, RuntimeError> {
+        let subscriber = pubsub::<T>(node, service, graph.lossless)?
             .subscriber_builder()
             .create()
             .map_err(|e| RuntimeError::Io { service: service.to_string(), reason: format!("{e:?}") })?;
@@ -567,9 +684,9 @@ mod tests {
         let other = Graph::unique();
         let node = g.node("t").unwrap();
         let onode = other.node("t").unwrap();
-        let out = Output::<RawWrench>::open(&node, "wrench/raw").unwrap();
-        let inp = Input::<RawWrench>::open(&node, "wrench/raw").unwrap();
-        let oinp = Input::<RawWrench>::open(&onode, "wrench/raw").unwrap();
+        let out = Output::<RawWrench>::open(&node, &g, "wrench/raw").unwrap();
+        let inp = Input::<RawWrench>::open(&node, &g, "wrench/raw").unwrap();
+        let oinp = Input::<RawWrench>::open(&onode, &other, "wrench/raw").unwrap();
         for k in 0..3 {
             let mut w = RawWrench::default();
             w.header.seq = k;
@@ -586,6 +703,75 @@ mod tests {
             .map(|d| d.flatten().filter(|e| e.file_name().to_string_lossy().starts_with(g.prefix())).count())
             .unwrap_or(0);
         assert_eq!(leftovers, 0, "no shared-memory file of the graph is left");
+    }
+
+    /// A lossless graph's publisher waits for a subscriber that is behind instead of overwriting
+    /// its oldest samples: three buffers' worth sent to a polled subscriber that drains late all
+    /// arrive, in order. The same in a normal graph loses all but the newest buffer.
+    #[test]
+    fn a_lossless_graph_loses_nothing_to_a_slow_subscriber() {
+        let n = 3 * QOS.buffer as u64;
+        for lossless in [true, false] {
+            let g = Graph::unique().with_lossless(lossless);
+            let node = g.node("t").unwrap();
+            let inp = Input::<RawWrench>::open_polled(&node, &g, "wrench/raw").unwrap();
+            let (prefix, done) = (g.prefix().to_string(), std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false)));
+            let d2 = done.clone();
+            let (opened_tx, opened_rx) = std::sync::mpsc::channel();
+            let (go_tx, go_rx) = std::sync::mpsc::channel::<()>();
+            let publisher = std::thread::spawn(move || {
+                let g = Graph::new(&prefix).unwrap().with_lossless(lossless);
+                let node = g.node("p").unwrap();
+                let out = Output::<RawWrench>::open(&node, &g, "wrench/raw").unwrap();
+                opened_tx.send(()).unwrap();
+                go_rx.recv().unwrap();
+                for k in 0..n {
+                    let mut w = RawWrench::default();
+                    w.header.seq = k;
+                    out.send(w).unwrap();
+                }
+                d2.store(true, std::sync::atomic::Ordering::SeqCst);
+            });
+            // Connect to the publisher (as the recorder's first poll does), then let it run.
+            opened_rx.recv().unwrap();
+            inp.drain(|_| {}).unwrap();
+            go_tx.send(()).unwrap();
+            // Late: the publisher has filled the buffer (and, lossless, is waiting) by now.
+            std::thread::sleep(Duration::from_millis(300));
+            let mut got = Vec::new();
+            loop {
+                let finished = done.load(std::sync::atomic::Ordering::SeqCst);
+                inp.drain(|w| got.push(w.header.seq)).unwrap();
+                if finished {
+                    break;
+                }
+                std::thread::sleep(Duration::from_millis(1));
+            }
+            publisher.join().unwrap();
+            if lossless {
+                assert!(got == (0..n).collect::<Vec<_>>(), "every sample in order; got {} of {n}", got.len());
+            } else {
+                assert!(got.len() < n as usize && got.last() == Some(&(n - 1)), "{} of {n}", got.len());
+            }
+        }
+    }
+
+    /// Every file of a graph is its owner's only — the node-management segment too, which
+    /// iceoryx2 itself creates for everyone.
+    #[test]
+    fn every_file_of_a_graph_is_owner_only() {
+        use std::os::unix::fs::PermissionsExt;
+        let g = Graph::unique();
+        let node = g.node("t").unwrap();
+        let _out = Output::<RawWrench>::open(&node, &g, "wrench/raw").unwrap();
+        let _inp = Input::<RawWrench>::open(&node, &g, "wrench/raw").unwrap();
+        let files = g.files();
+        assert!(files.iter().any(|f| f.to_string_lossy().ends_with("global_mgmt")), "{files:?}");
+        assert!(files.len() >= 4, "{files:?}");
+        for f in &files {
+            let mode = std::fs::metadata(f).unwrap().permissions().mode();
+            assert_eq!(mode & 0o077, 0, "{} has mode {:o}", f.display(), mode & 0o777);
+        }
     }
 
     #[test]

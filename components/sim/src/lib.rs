@@ -61,6 +61,9 @@ fn default_friction() -> f64 {
 fn default_friction_velocity() -> f64 {
     2e-3
 }
+/// Most sample points on the pad's face: each is integrated at the physics rate.
+pub const MAX_PAD_POINTS: u32 = 2000;
+
 fn default_points() -> u32 {
     91
 }
@@ -103,15 +106,14 @@ fn default_gravity() -> [f64; 3] {
 
 impl SimParams {
     pub fn validate(&self) -> Result<(), (&'static str, String)> {
-        positive("physics_rate_hz", self.physics_rate_hz)?;
-        if self.physics_rate_hz < 1000.0 {
-            return Err(("physics_rate_hz", format!("must be at least 1000 Hz, got {}", self.physics_rate_hz)));
-        }
+        cabwipe_params::within("physics_rate_hz", self.physics_rate_hz, 1000.0, 100_000.0, "Hz")?;
         positive("servo_time_constant", self.servo_time_constant)?;
         positive("command_timeout_s", self.command_timeout_s)?;
         let p = &self.pad;
         positive("pad.radius", p.radius)?;
+        cabwipe_params::within("pad.radius", p.radius, 1e-3, 0.5, "m")?;
         positive("pad.thickness", p.thickness)?;
+        cabwipe_params::within("pad.thickness", p.thickness, 1e-4, 0.5, "m")?;
         positive("pad.stiffness", p.stiffness)?;
         positive("pad.friction_velocity", p.friction_velocity)?;
         if !(p.damping >= 0.0 && p.damping.is_finite()) {
@@ -123,8 +125,8 @@ impl SimParams {
         if !p.face_offset.is_finite() {
             return Err(("pad.face_offset", "must be finite".into()));
         }
-        if p.points == 0 {
-            return Err(("pad.points", "must be at least 1".into()));
+        if !(1..=MAX_PAD_POINTS).contains(&p.points) {
+            return Err(("pad.points", format!("must be in [1, {MAX_PAD_POINTS}], got {}", p.points)));
         }
         if self.tool_mass.is_some_and(|m| !(m >= 0.0 && m.is_finite())) {
             return Err(("tool_mass", "must be zero or positive".into()));

@@ -1,0 +1,247 @@
+//! Which component is alive but silent, and whether the graph keeps its cycle.
+//!
+//! The supervisor sees a component that exits. A component that is alive but produces nothing —
+//! stopped, deadlocked, or cut off from the graph's shared memory — is found here, from what the
+//! launcher's monitor sees anyway: a stage is *hung* when every one of its inputs has flowed
+//! within `stall_timeout_s` while none of its outputs has. Only the first silent stage of the
+//! chain is blamed (the ones behind it are silent because it is). The plant is the robot's clock:
+//! when it publishes nothing for that long, the whole graph is stalled.
+//!
+//! [`MissedWindow`] turns the plant's count of missed control cycles into a rate over a sliding
+//! window, so that a run which keeps missing its cycles ends with a named fault instead of a clean
+//! "duration reached".
+
+use crate::component::Stage;
+use cabwipe_interfaces::services::*;
+use std::collections::{BTreeMap, VecDeque};
+use std::time::{Duration, Instant};
+
+/// The monitored service that flows whenever `service` does: the launcher does not subscribe to
+/// every service, but each unmonitored one is published together with a monitored one.
+fn seen_as(service: &'static str) -> Option<&'static str> {
+    match service {
+        // The plant publishes its wrench, joint state and truth of one sample together.
+        SIM_TRUE_WRENCH | SIM_JOINT_STATE | SIM_TRUTH => Some(SIM_TRUTH),
+        // The tracker publishes its motion twist and its status for every contact state.
+        MOTION_TWIST | TRACKING_STATUS => Some(TRACKING_STATUS),
+        RAW_WRENCH | CONTACT_STATE | FORCE_TWIST | JOINT_STATE | JOINT_COMMAND | ACTUATOR_STATUS => Some(service),
+        // The bridge's commands to the plant: its joint states are the monitored sign of life.
+        SIM_JOINT_COMMAND => Some(JOINT_STATE),
+        _ => None,
+    }
+}
+
+/// A stage found alive but silent.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Hung {
+    pub stage: Stage,
+    pub silent_for: Duration,
+}
+
+/// Last sightings of every monitored service and of every component's start.
+#[derive(Debug)]
+pub struct Liveness {
+    timeout: Duration,
+    seen: BTreeMap<&'static str, Instant>,
+    started: BTreeMap<&'static str, Instant>,
+}
+
+impl Liveness {
+    pub fn new(timeout: Duration) -> Liveness {
+        Liveness { timeout, seen: BTreeMap::new(), started: BTreeMap::new() }
+    }
+
+    /// `n` new messages of `service` were seen at `now`.
+    pub fn seen(&mut self, service: &'static str, n: usize, now: Instant) {
+        if n > 0 {
+            self.seen.insert(service, now);
+        }
+    }
+
+    /// A component (re)started at `now`: it is given `timeout` before it is judged.
+    pub fn started(&mut self, stage: Stage, now: Instant) {
+        self.started.insert(stage.name(), now);
+    }
+
+    /// The launcher itself was not running (stopped, or descheduled) until `now`: nothing it did
+    /// not see can be held against the components, so every clock starts again.
+    pub fn resume(&mut self, now: Instant) {
+        for t in self.seen.values_mut().chain(self.started.values_mut()) {
+            *t = now;
+        }
+    }
+
+    fn fresh(&self, service: &'static str, now: Instant) -> bool {
+        seen_as(service).and_then(|s| self.seen.get(s)).is_some_and(|t| now.duration_since(*t) < self.timeout)
+    }
+
+    /// The first stage of `stages` (in data-flow order) whose inputs all flow while its outputs
+    /// have been silent for `timeout`, among those running for at least that long.
+    pub fn hung(&self, stages: &[Stage], now: Instant) -> Option<Hung> {
+        for stage in stages {
+            if *stage == Stage::Sim || stage.outputs().is_empty() {
+                continue;
+            }
+            let Some(start) = self.started.get(stage.name()) else { continue };
+            if now.duration_since(*start) < self.timeout {
+                continue;
+            }
+            let inputs_flow = stage.inputs().iter().all(|(s, _)| self.fresh(s, now));
+            let outputs_flow = stage.outputs().iter().any(|(s, _)| self.fresh(s, now));
+            if inputs_flow && !outputs_flow {
+                let last = stage
+                    .outputs()
+                    .iter()
+                    .filter_map(|(s, _)| seen_as(s).and_then(|s| self.seen.get(s)))
+                    .max()
+                    .copied()
+                    .unwrap_or(*start);
+                return Some(Hung { stage: *stage, silent_for: now.duration_since(last) });
+            }
+        }
+        None
+    }
+
+    /// How long the plant has published nothing, if it started and that is at least `timeout`.
+    pub fn plant_stalled(&self, now: Instant) -> Option<Duration> {
+        let start = self.started.get(Stage::Sim.name())?;
+        let last = self.seen.get(SIM_TRUTH).unwrap_or(start);
+        let silent = now.duration_since(*last);
+        (silent >= self.timeout).then_some(silent)
+    }
+}
+
+/// The rate of missed control cycles over a sliding window of wall time.
+#[derive(Debug)]
+pub struct MissedWindow {
+    window: Duration,
+    limit_pct: f64,
+    /// (when, sample number, missed cycles so far) as the plant reported them.
+    samples: VecDeque<(Instant, u64, u64)>,
+}
+
+impl MissedWindow {
+    pub fn new(window: Duration, limit_pct: f64) -> MissedWindow {
+        MissedWindow { window, limit_pct, samples: VecDeque::new() }
+    }
+
+    /// Forgets the history: after a restart or a swap the graph is recovering, and the misses
+    /// of the recovery say nothing about whether it keeps its cycle.
+    pub fn reset(&mut self) {
+        self.samples.clear();
+    }
+
+    /// The plant's sample `seq` reported `missed` cycles missed so far, at `now`. Returns the
+    /// missed percentage over the last window once a whole window is covered and the rate is
+    /// above the limit.
+    pub fn observe(&mut self, now: Instant, seq: u64, missed: u64) -> Option<f64> {
+        self.samples.push_back((now, seq, missed));
+        while self.samples.len() > 2 && now.duration_since(self.samples[1].0) >= self.window {
+            self.samples.pop_front();
+        }
+        let (t0, s0, m0) = *self.samples.front()?;
+        if now.duration_since(t0) < self.window || seq <= s0 {
+            return None;
+        }
+        let pct = 100.0 * missed.saturating_sub(m0) as f64 / (seq - s0) as f64;
+        (pct > self.limit_pct).then_some(pct)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const CHAIN: [Stage; 6] = [
+        Stage::ActuatorBridge,
+        Stage::Sensor,
+        Stage::FrameTransform,
+        Stage::Admittance,
+        Stage::PathTracker,
+        Stage::IkSolver,
+    ];
+
+    /// Every service of the graph flowing at `t`, except those of `silent` stages' outputs.
+    fn flowing(l: &mut Liveness, t: Instant, silent: &[Stage]) {
+        let all = [SIM_TRUTH, RAW_WRENCH, CONTACT_STATE, FORCE_TWIST, TRACKING_STATUS, JOINT_STATE, JOINT_COMMAND];
+        for s in all {
+            let mine = silent.iter().any(|st| st.outputs().iter().any(|(o, _)| seen_as(o) == Some(s)));
+            if !mine {
+                l.seen(s, 1, t);
+            }
+        }
+    }
+
+    #[test]
+    fn a_silent_stage_whose_inputs_flow_is_hung_and_only_it_is_blamed() {
+        let t0 = Instant::now();
+        let mut l = Liveness::new(Duration::from_secs(1));
+        for s in CHAIN.iter().chain([Stage::Sim].iter()) {
+            l.started(*s, t0);
+        }
+        // Everything flows for 2 s: nobody is hung.
+        for k in 0..20 {
+            flowing(&mut l, t0 + Duration::from_millis(100 * k), &[]);
+        }
+        assert_eq!(l.hung(&CHAIN, t0 + Duration::from_millis(1950)), None);
+        // Then admittance goes silent; ik_solver, fed by it, goes silent too.
+        for k in 20..40 {
+            flowing(&mut l, t0 + Duration::from_millis(100 * k), &[Stage::Admittance, Stage::IkSolver]);
+        }
+        let now = t0 + Duration::from_millis(3950);
+        let h = l.hung(&CHAIN, now).expect("admittance is hung");
+        assert_eq!(h.stage, Stage::Admittance);
+        assert!(h.silent_for >= Duration::from_millis(1900), "{h:?}");
+        // Just under the timeout, not yet.
+        let mut l2 = Liveness::new(Duration::from_secs(1));
+        for s in CHAIN {
+            l2.started(s, t0);
+        }
+        for k in 0..30 {
+            let silent: &[Stage] = if k >= 21 { &[Stage::Admittance] } else { &[] };
+            flowing(&mut l2, t0 + Duration::from_millis(100 * k), silent);
+        }
+        assert_eq!(l2.hung(&CHAIN, t0 + Duration::from_millis(2950)), None, "silent 0.9 s only");
+    }
+
+    #[test]
+    fn a_freshly_started_stage_and_a_paused_launcher_are_given_time() {
+        let t0 = Instant::now();
+        let mut l = Liveness::new(Duration::from_secs(1));
+        for s in CHAIN.iter().chain([Stage::Sim].iter()) {
+            l.started(*s, t0);
+        }
+        flowing(&mut l, t0, &[]);
+        // The launcher was stopped for 5 s: nothing was seen, but that is its own doing.
+        let later = t0 + Duration::from_secs(5);
+        l.resume(later);
+        assert_eq!(l.hung(&CHAIN, later + Duration::from_millis(500)), None);
+        assert_eq!(l.plant_stalled(later + Duration::from_millis(500)), None);
+        // A plant that then stays silent for the timeout stalls the graph.
+        assert!(l.plant_stalled(later + Duration::from_millis(1200)).is_some());
+        // A restarted stage is judged only a timeout after its start.
+        l.started(Stage::IkSolver, later + Duration::from_millis(1100));
+        flowing(&mut l, later + Duration::from_millis(1500), &[Stage::IkSolver]);
+        assert_eq!(l.hung(&CHAIN, later + Duration::from_millis(1600)), None);
+    }
+
+    #[test]
+    fn missed_rate_is_judged_over_whole_windows_and_forgotten_on_reset() {
+        let t0 = Instant::now();
+        let mut w = MissedWindow::new(Duration::from_secs(2), 10.0);
+        // 100 samples per second, 20 % missed: reported once 2 s are covered.
+        let mut verdicts = Vec::new();
+        for k in 0..400u64 {
+            let t = t0 + Duration::from_millis(10 * k);
+            verdicts.push(w.observe(t, k, k / 5));
+        }
+        assert!(verdicts[..199].iter().all(|v| v.is_none()), "not before a whole window");
+        let pct = verdicts[399].expect("20 % > 10 %");
+        assert!((pct - 20.0).abs() < 1.0, "{pct}");
+        // 5 % missed is within the limit.
+        let mut ok = MissedWindow::new(Duration::from_secs(2), 10.0);
+        assert!((0..400u64).all(|k| ok.observe(t0 + Duration::from_millis(10 * k), k, k / 20).is_none()));
+        w.reset();
+        assert_eq!(w.observe(t0 + Duration::from_secs(5), 500, 100), None);
+    }
+}
