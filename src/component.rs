@@ -551,9 +551,11 @@ fn actuator_bridge(m: &Manifest, graph: &Graph, ports: &Ports, a: &ComponentArgs
 }
 
 /// How long the lockstep plant waits for the answer to a sample before it counts the cycle as
-/// missed and moves on. Long against any scheduling delay on a loaded machine (a lockstep cycle
-/// takes well under a millisecond), short against the launcher's restart of a dead component.
-const LOCKSTEP_GIVE_UP: Duration = Duration::from_millis(500);
+/// missed and moves on. Long against any scheduling delay on a loaded machine, and against a
+/// launcher stopped for a moment (Ctrl-Z: its full monitor buffers hold the lossless graph
+/// back); short enough that a run goes on after a component died with the sample in hand (its
+/// restart does not see that sample again).
+const LOCKSTEP_GIVE_UP: Duration = Duration::from_millis(3000);
 
 fn sim(m: &Manifest, graph: &Graph, ports: &Ports, a: &ComponentArgs) -> Result<()> {
     let r = &m.raw;

@@ -118,6 +118,20 @@ pub fn plan(m: &Manifest) -> Result<Vec<Planned>> {
                 if cmd[0].contains('/') && !exe.is_file() {
                     return Err(m.error(&section, "command", format!("{} is not a file", exe.display())).into());
                 }
+                let found = if cmd[0].contains('/') { Some(exe.clone()) } else { on_path(&cmd[0]) };
+                match found {
+                    None => {
+                        return Err(m
+                            .error(&section, "command", format!("`{}` is not a program on PATH", cmd[0]))
+                            .into())
+                    }
+                    Some(e) if !executable(&e) => {
+                        return Err(m
+                            .error(&section, "command", format!("{} is not executable (chmod +x it)", e.display()))
+                            .into())
+                    }
+                    Some(_) => {}
+                }
                 cmd[0] = exe.display().to_string();
                 Some(cmd)
             }
@@ -173,6 +187,17 @@ pub fn plan(m: &Manifest) -> Result<Vec<Planned>> {
         }
     }
     Ok(out)
+}
+
+/// Whether the file has an execute bit (for its owner, group or others).
+fn executable(p: &Path) -> bool {
+    use std::os::unix::fs::PermissionsExt;
+    std::fs::metadata(p).is_ok_and(|m| m.is_file() && m.permissions().mode() & 0o111 != 0)
+}
+
+/// The program `name` as the shell would find it on PATH.
+fn on_path(name: &str) -> Option<PathBuf> {
+    std::env::split_paths(&std::env::var_os("PATH")?).map(|d| d.join(name)).find(|p| p.is_file())
 }
 
 pub fn validate(a: &ValidateArgs) -> Result<ExitCode> {
@@ -336,7 +361,8 @@ pub fn spawn(
         }
     };
     cmd.env(cabwipe_runtime::GRAPH_ENV, graph.prefix())
-        .env(cabwipe_runtime::LOSSLESS_ENV, if graph.lossless() { "1" } else { "0" }).env("CABWIPE_GENERATION", generation.to_string());
+        .env(cabwipe_runtime::LOSSLESS_ENV, if graph.lossless() { "1" } else { "0" })
+        .env("CABWIPE_GENERATION", generation.to_string());
     cmd.stdin(Stdio::null()).stdout(Stdio::null()).stderr(Stdio::piped());
     let parent = std::process::id() as libc::pid_t;
     // Built before fork: only the syscall runs in the child.
@@ -507,12 +533,12 @@ pub fn launch(a: &LaunchArgs) -> Result<ExitCode> {
         let rec =
             Planned { stage: Stage::Recorder, command: None, restart: Restart::Never, max_restarts: 0, backoff_ms: 0 };
         procs.push(Proc::start(&rec, &opts)?);
-        wait_for_nodes(&graph, &procs, Duration::from_secs(10))?;
+        wait_for_nodes(&graph, &mut procs, Duration::from_secs(10))?;
     }
     for p in planned.iter().filter(|p| p.stage != Stage::Sim) {
         procs.push(Proc::start(p, &opts)?);
     }
-    wait_for_nodes(&graph, &procs, Duration::from_secs(10))?;
+    wait_for_nodes(&graph, &mut procs, Duration::from_secs(10))?;
     if let Some(p) = planned.iter().find(|p| p.stage == Stage::Sim) {
         procs.push(Proc::start(p, &opts)?);
     }
@@ -666,9 +692,8 @@ pub fn launch(a: &LaunchArgs) -> Result<ExitCode> {
                     h.silent_for.as_secs_f64(),
                     lp.stall_timeout_s
                 );
-                if !a.quiet {
-                    eprintln!("launch: `{}` {why}; killed", h.stage.name());
-                }
+                // A warning even with --quiet: the run goes on, but something was wrong.
+                eprintln!("launch: `{}` {why}; killed", h.stage.name());
                 if let Ok(mut e) = pr.last_error.lock() {
                     *e = why;
                 }
@@ -913,7 +938,7 @@ pub fn launch(a: &LaunchArgs) -> Result<ExitCode> {
 
 /// Waits until every started component's node is alive in the graph (its ports are opened right
 /// after), or a component died, or the timeout.
-fn wait_for_nodes(graph: &Graph, procs: &[Proc], timeout: Duration) -> Result<()> {
+fn wait_for_nodes(graph: &Graph, procs: &mut [Proc], timeout: Duration) -> Result<()> {
     let t0 = Instant::now();
     loop {
         let alive = graph.alive_nodes();
@@ -921,6 +946,19 @@ fn wait_for_nodes(graph: &Graph, procs: &[Proc], timeout: Duration) -> Result<()
             // Let the ports open after the node.
             std::thread::sleep(Duration::from_millis(100));
             return Ok(());
+        }
+        // A component that exits while starting: its own last words say why.
+        for p in procs.iter_mut() {
+            if let Some(status) = p.child.as_mut().and_then(|c| c.try_wait().ok().flatten()) {
+                // Give its stderr reader a moment to take the last line.
+                std::thread::sleep(Duration::from_millis(50));
+                let err = p.last_error.lock().map(|e| e.clone()).unwrap_or_default();
+                bail!(
+                    "component `{}` exited while starting ({status}): {}",
+                    p.plan.stage.name(),
+                    if err.is_empty() { "no message" } else { &err }
+                );
+            }
         }
         if t0.elapsed() > timeout {
             let missing: Vec<&str> = procs
@@ -962,6 +1000,14 @@ fn stop_all(procs: &mut [Proc]) -> bool {
 /// What the recorder wrote, from the file it left: per channel, received and written messages
 /// and the messages lost before they reached it (gaps in the publishers' numbering).
 fn recording_summary(path: &Path, recorder_error: Option<&str>) -> serde_json::Value {
+    if !path.is_file() {
+        // A device (/dev/full, a pipe) cannot be read back as a recording.
+        let mut v = serde_json::json!({ "file": path.display().to_string(), "error": "not a regular file: cannot be read back" });
+        if let Some(e) = recorder_error {
+            v["recorder_error"] = serde_json::json!(e);
+        }
+        return v;
+    }
     let r = match cabwipe_recording::Recording::open(path) {
         Ok(r) => r,
         Err(e) => return serde_json::json!({ "file": path.display().to_string(), "error": e.to_string() }),

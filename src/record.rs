@@ -33,7 +33,12 @@ struct Tap<T: Debug + ZeroCopySend + Copy + 'static> {
 }
 
 impl<T: Message + Debug + ZeroCopySend> Tap<T> {
-    fn open(node: &iceoryx2::node::Node<cabwipe_runtime::Svc>, graph: &Graph, w: &mut Writer, service: &str) -> Result<Self> {
+    fn open(
+        node: &iceoryx2::node::Node<cabwipe_runtime::Svc>,
+        graph: &Graph,
+        w: &mut Writer,
+        service: &str,
+    ) -> Result<Self> {
         let topic = topic_of(service);
         Ok(Tap {
             input: Input::open_polled(node, graph, service)?,

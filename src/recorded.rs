@@ -76,6 +76,10 @@ pub fn apply_sets(table: &mut toml::Table, sets: &[String]) -> Result<()> {
 
 /// The recording's manifest, with `sets` applied, loaded from `dir` (with the URDF beside it).
 pub fn manifest(rec: &Recording, sets: &[String], dir: &Path) -> Result<Manifest> {
+    // The robot is the recorded one: its URDF comes from the recording, whatever the key says.
+    if let Some(kv) = sets.iter().find(|kv| kv.split_once('=').is_some_and(|(k, _)| k.trim() == "robot.urdf")) {
+        bail!("--set `{kv}`: a replay runs with the URDF recorded in the file; robot.urdf cannot be changed");
+    }
     let text = rec.attachment_text(ATTACH_MANIFEST)?;
     let urdf = rec.attachment_text(ATTACH_URDF)?;
     let mut table: toml::Table = toml::from_str(&text)

@@ -307,7 +307,11 @@ fn feed<T: Message + Debug + ZeroCopySend>(
     rec: &Recording,
     service: &'static str,
 ) -> Result<Box<dyn Feed>> {
-    Ok(Box::new(FeedOf { service, msgs: rec.topic::<T>(&topic_of(service))?, out: Output::<T>::open(node, graph, service)? }))
+    Ok(Box::new(FeedOf {
+        service,
+        msgs: rec.topic::<T>(&topic_of(service))?,
+        out: Output::<T>::open(node, graph, service)?,
+    }))
 }
 
 fn deadline_stop(c: &JointVelocityCommand) -> bool {
@@ -349,13 +353,31 @@ fn ports(
         )?],
         Stage::FrameTransform => vec![sink::<ContactState>(node, graph, rec, CONTACT_STATE, 0, contact, never, keep)?],
         Stage::Admittance => {
-            vec![sink::<ForceTwist>(node, graph, rec, FORCE_TWIST, 0, |m| vec![(CONTACT_STATE, m.contact_seq)], never, keep)?]
+            vec![sink::<ForceTwist>(
+                node,
+                graph,
+                rec,
+                FORCE_TWIST,
+                0,
+                |m| vec![(CONTACT_STATE, m.contact_seq)],
+                never,
+                keep,
+            )?]
         }
         Stage::PathTracker => vec![
-            sink::<MotionTwist>(node, graph, rec, MOTION_TWIST, 0, |m| vec![(CONTACT_STATE, m.contact_seq)], never, keep)?,
+            sink::<MotionTwist>(
+                node,
+                graph,
+                rec,
+                MOTION_TWIST,
+                0,
+                |m| vec![(CONTACT_STATE, m.contact_seq)],
+                never,
+                keep,
+            )?,
             sink::<TrackingStatus>(
                 node,
-            graph,
+                graph,
                 rec,
                 TRACKING_STATUS,
                 2,
@@ -385,7 +407,7 @@ fn ports(
             // of that sample comes later (it needs the joint state), then its status.
             sink::<JointState>(
                 node,
-            graph,
+                graph,
                 rec,
                 JOINT_STATE,
                 1,
@@ -395,7 +417,7 @@ fn ports(
             )?,
             sink::<JointVelocityCommand>(
                 node,
-            graph,
+                graph,
                 rec,
                 SIM_JOINT_COMMAND,
                 2,
@@ -411,7 +433,7 @@ fn ports(
             )?,
             sink::<ActuatorStatus>(
                 node,
-            graph,
+                graph,
                 rec,
                 ACTUATOR_STATUS,
                 4,
@@ -749,7 +771,11 @@ fn print_result(v: &serde_json::Value, channels: &BTreeMap<String, ChannelReport
             r.differing,
             r.missing,
             r.extra,
-            if r.unreplayable > 0 { format!("  not replayable (inputs cut off) {}", r.unreplayable) } else { String::new() }
+            if r.unreplayable > 0 {
+                format!("  not replayable (inputs cut off) {}", r.unreplayable)
+            } else {
+                String::new()
+            }
         );
         let mut f: Vec<(&String, &FieldDiff)> = r.fields.iter().collect();
         f.sort_by(|a, b| b.1.max_abs.total_cmp(&a.1.max_abs));

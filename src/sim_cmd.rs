@@ -5,7 +5,7 @@ use crate::manifest::Manifest;
 use crate::metrics::Metrics;
 use anyhow::{Context, Result};
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 #[derive(clap::Args)]
@@ -34,7 +34,8 @@ pub fn run(a: &SimArgs) -> Result<ExitCode> {
         Some(p) => {
             let f = std::fs::File::create(p).with_context(|| format!("cannot create {}", p.display()))?;
             let mut w = std::io::BufWriter::new(f);
-            writeln!(w, "t,phase,theta,tracking_error,px,py,closest_x,closest_y,fx,fy,fz,tx,ty,tz,x,y,z,true_normal_force,alignment_deg")?;
+            writeln!(w, "t,phase,theta,tracking_error,px,py,closest_x,closest_y,fx,fy,fz,tx,ty,tz,x,y,z,true_normal_force,alignment_deg")
+                .with_context(|| format!("cannot write {}", p.display()))?;
             Some(w)
         }
         None => None,
@@ -83,12 +84,13 @@ pub fn run(a: &SimArgs) -> Result<ExitCode> {
                 c.position_g[2],
                 r.true_normal_force,
                 r.alignment_error_deg
-            )?;
+            )
+            .with_context(|| format!("cannot write {}", a.csv.as_deref().unwrap_or(Path::new("")).display()))?;
         }
     }
     bar.finish_and_clear();
     if let Some(mut w) = csv {
-        w.flush()?;
+        w.flush().with_context(|| format!("cannot write {}", a.csv.as_deref().unwrap_or(Path::new("")).display()))?;
     }
     let s = ls.summary();
     if a.json {

@@ -5,7 +5,6 @@ use cabwipe_recording::Recording;
 use common::*;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
-use std::process::Command;
 use std::sync::OnceLock;
 
 /// One recorded lockstep run of the spiral, shared by the tests (57 s simulated in ~3 s), with
@@ -58,8 +57,7 @@ fn every_message_is_recorded_and_the_launch_summary_says_so() {
 #[test]
 fn the_ros2_tooling_decodes_every_channel_without_cabwipe() {
     let (file, _) = recording();
-    let o =
-        python().arg(root().join("tests/reference/decode_mcap.py")).arg(file).output().expect("python3");
+    let o = python().arg(root().join("tests/reference/decode_mcap.py")).arg(file).output().expect("python3");
     assert!(
         o.status.success(),
         "the decoder failed (needs the packages of tests/reference/requirements.txt in target/pydeps, as the README's test command installs them): {}",

@@ -136,7 +136,8 @@ fn wrong_number_of_joints_is_refused_without_panic() {
 /// What a hostile or careless URDF does: each is refused with the file and the culprit named.
 #[test]
 fn urdfs_that_are_not_usable_trees_are_refused() {
-    let robot = |body: &str| format!(r#"<robot name="r"><link name="a"/><link name="b"/><link name="t"/>{body}</robot>"#);
+    let robot =
+        |body: &str| format!(r#"<robot name="r"><link name="a"/><link name="b"/><link name="t"/>{body}</robot>"#);
     let rev = |name: &str, parent: &str, child: &str, limit: &str| {
         format!(
             r#"<joint name="{name}" type="revolute"><parent link="{parent}"/><child link="{child}"/><axis xyz="0 0 1"/>{limit}</joint>"#
@@ -153,8 +154,8 @@ fn urdfs_that_are_not_usable_trees_are_refused() {
         r#"<limit lower="-1" upper="1" velocity="-3" effort="1"/>"#,
         "",
     ] {
-        let e = Chain::from_urdf_str(&robot(&format!("{}{fixed}", rev("j", "a", "b", limit))), p(), "a", "t")
-            .unwrap_err();
+        let e =
+            Chain::from_urdf_str(&robot(&format!("{}{fixed}", rev("j", "a", "b", limit))), p(), "a", "t").unwrap_err();
         assert!(matches!(&e, KinematicsError::BadLimit { joint, .. } if joint == "j"), "{e}");
         assert!(e.to_string().contains("test.urdf") && e.to_string().contains("velocity"), "{e}");
     }
@@ -180,7 +181,10 @@ fn urdfs_that_are_not_usable_trees_are_refused() {
     )
     .unwrap_err();
     assert!(matches!(&e, KinematicsError::DuplicateName { kind: "joint", name, .. } if name == "j"), "{e}");
-    let dup = format!(r#"<robot name="r"><link name="a"/><link name="a"/><link name="t"/>{}</robot>"#, rev("j", "a", "t", ok_limit));
+    let dup = format!(
+        r#"<robot name="r"><link name="a"/><link name="a"/><link name="t"/>{}</robot>"#,
+        rev("j", "a", "t", ok_limit)
+    );
     let e = Chain::from_urdf_str(&dup, p(), "a", "t").unwrap_err();
     assert!(matches!(&e, KinematicsError::DuplicateName { kind: "link", .. }), "{e}");
     // A cycle through the base link: t → a closes the loop a → b → t → a.

@@ -53,7 +53,10 @@ mod tests {
         assert_eq!(non_negative("b", -1.0).unwrap_err(), ("b", "must be zero or positive, got -1".to_string()));
         assert!(non_negative("b", f64::NAN).is_err());
         assert!(within("c", 5.0, 1.0, 10.0, "Hz").is_ok());
-        assert_eq!(within("c", 1e-6, 1.0, 10.0, "Hz").unwrap_err(), ("c", "must be in [1, 10] Hz, got 0.000001".into()));
+        assert_eq!(
+            within("c", 1e-6, 1.0, 10.0, "Hz").unwrap_err(),
+            ("c", "must be in [1, 10] Hz, got 0.000001".into())
+        );
         assert!(within("c", f64::NAN, 1.0, 10.0, "").is_err() && within("c", 1e308, 1.0, 10.0, "").is_err());
         assert_eq!(finite("d", &[1.0, f64::INFINITY]).unwrap_err().0, "d");
     }

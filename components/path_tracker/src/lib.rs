@@ -22,8 +22,8 @@ pub mod pattern;
 
 use cabwipe_interfaces::{
     ContactState, Header, MotionTwist, TrackingStatus, CONTACT_FLAG_TARED, FAULT_CONTACT_LOST, FAULT_NO_SURFACE,
-    FAULT_STALLED, FAULT_TILT, FAULT_TRACKING_ERROR, PHASE_ABORTED, PHASE_APPROACH, PHASE_DONE, PHASE_PAUSED, PHASE_RETRACT,
-    PHASE_WIPING,
+    FAULT_STALLED, FAULT_TILT, FAULT_TRACKING_ERROR, PHASE_ABORTED, PHASE_APPROACH, PHASE_DONE, PHASE_PAUSED,
+    PHASE_RETRACT, PHASE_WIPING,
 };
 use cabwipe_params::{positive, within};
 use nalgebra::{Matrix2, Quaternion, UnitQuaternion, Vector2, Vector3};

@@ -60,7 +60,10 @@ impl PatternParams {
                 }
                 let length = (height / spacing + 1.0) * (width + spacing * std::f64::consts::FRAC_PI_2);
                 if length > MAX_LENGTH {
-                    return Err(("spacing", format!("the raster would be {length:.0} m long (at most {MAX_LENGTH} m)")));
+                    return Err((
+                        "spacing",
+                        format!("the raster would be {length:.0} m long (at most {MAX_LENGTH} m)"),
+                    ));
                 }
             }
             PatternParams::Polyline { points, corner_radius } => {

@@ -371,7 +371,10 @@ pub struct Input<T: Debug + ZeroCopySend + Copy + 'static> {
 impl<T: Debug + ZeroCopySend + Copy + 'static> Input<T> {
     pub fn open(node: &Node<Svc>, graph: &Graph, service: &str) -> Result<Self, RuntimeError> {
         let io = |reason: String| RuntimeError::Io { service: service.to_string(), reason };
-        let subscriber = pubsub::<T>(node, service, graph.lossless)?.subscriber_builder().create().map_err(|e| io(format!("{e:?}")))?;
+        let subscriber = pubsub::<T>(node, service, graph.lossless)?
+            .subscriber_builder()
+            .create()
+            .map_err(|e| io(format!("{e:?}")))?;
         let listener = event_service(node, service)?.listener_builder().create().map_err(|e| io(format!("{e:?}")))?;
         Ok(Input { service: service.to_string(), subscriber, listener: Some(listener) })
     }
@@ -715,7 +718,8 @@ mod tests {
             let g = Graph::unique().with_lossless(lossless);
             let node = g.node("t").unwrap();
             let inp = Input::<RawWrench>::open_polled(&node, &g, "wrench/raw").unwrap();
-            let (prefix, done) = (g.prefix().to_string(), std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false)));
+            let (prefix, done) =
+                (g.prefix().to_string(), std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false)));
             let d2 = done.clone();
             let (opened_tx, opened_rx) = std::sync::mpsc::channel();
             let (go_tx, go_rx) = std::sync::mpsc::channel::<()>();
