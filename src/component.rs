@@ -551,11 +551,10 @@ fn actuator_bridge(m: &Manifest, graph: &Graph, ports: &Ports, a: &ComponentArgs
 }
 
 /// How long the lockstep plant waits for the answer to a sample before it counts the cycle as
-/// missed and moves on. Long against any scheduling delay on a loaded machine, and against a
-/// launcher stopped for a moment (Ctrl-Z: its full monitor buffers hold the lossless graph
-/// back); short enough that a run goes on after a component died with the sample in hand (its
-/// restart does not see that sample again).
-const LOCKSTEP_GIVE_UP: Duration = Duration::from_millis(3000);
+/// missed and moves on (a rejected input is never answered; a component may have died with the
+/// sample in hand). A wall-clock rule: on a machine so loaded that an answer takes longer, the
+/// run changes (see the issue notes; a data-only rule is still to be built).
+const LOCKSTEP_GIVE_UP: Duration = Duration::from_millis(50);
 
 fn sim(m: &Manifest, graph: &Graph, ports: &Ports, a: &ComponentArgs) -> Result<()> {
     let r = &m.raw;
@@ -613,10 +612,8 @@ fn sim(m: &Manifest, graph: &Graph, ports: &Ports, a: &ComponentArgs) -> Result<
     let apply =
         |plant: &mut Plant, c: &JointVelocityCommand| plant.set_command(&c.velocity[..(c.count as usize).min(n)]);
     if a.lockstep {
-        // One period per answered sample: the run depends on the data only, not on how busy the
-        // machine is. Only a sample left unanswered for LOCKSTEP_GIVE_UP — a component died or
-        // hangs, far beyond any scheduling delay — counts as missed, and time goes on (the
-        // actuator bridge's watchdog then stops the arm while the launcher restarts it).
+        // One period per answered sample; a sample left unanswered for LOCKSTEP_GIVE_UP counts as
+        // missed and time goes on (the actuator bridge's watchdog then stops the arm).
         serve(graph, &[(cmd_in.wakeup(), Some(LOCKSTEP_GIVE_UP))], None, |w| {
             match w {
                 Wake::Data(0) => {

@@ -947,8 +947,9 @@ fn wait_for_nodes(graph: &Graph, procs: &mut [Proc], timeout: Duration) -> Resul
             std::thread::sleep(Duration::from_millis(100));
             return Ok(());
         }
-        // A component that exits while starting: its own last words say why.
-        for p in procs.iter_mut() {
+        // A component that is not restarted (the recorder) and exits while starting: its own
+        // last words say why. The others are restarted by the supervisor once it runs.
+        for p in procs.iter_mut().filter(|p| p.plan.restart == Restart::Never) {
             if let Some(status) = p.child.as_mut().and_then(|c| c.try_wait().ok().flatten()) {
                 // Give its stderr reader a moment to take the last line.
                 std::thread::sleep(Duration::from_millis(50));
