@@ -312,7 +312,9 @@ impl Manifest {
         let check = |section: &str, r: Result<(), (&'static str, String)>| r.map_err(|(f, why)| at(section, f, why));
         let run = &raw.run;
         use cabwipe_params::within;
+        check("run", cabwipe_params::positive("rate_hz", run.rate_hz))?;
         check("run", within("rate_hz", run.rate_hz, 1.0, 10_000.0, "Hz"))?;
+        check("run", cabwipe_params::positive("max_duration_s", run.max_duration_s))?;
         check("run", within("max_duration_s", run.max_duration_s, 1e-3, 86_400.0, "s"))?;
         if let Some(r) = &run.reference {
             let v = [r.tracking_error_mean_mm, r.tracking_error_std_mm, r.force_z_mean_n, r.force_z_std_n];

@@ -274,6 +274,8 @@ fn never<T>(_: &T) -> bool {
 }
 fn keep<T>(_: &mut T) {}
 
+// The ports of one output channel and how its messages are matched: one argument each.
+#[allow(clippy::too_many_arguments)]
 fn sink<T: Message + Debug + ZeroCopySend>(
     node: &iceoryx2::node::Node<cabwipe_runtime::Svc>,
     graph: &cabwipe_runtime::Graph,

@@ -154,8 +154,10 @@ fn failed_replacements_are_abandoned_and_the_sensor_can_become_a_replay() {
     let (v, o) = swap(&graph, &["sensor", "--set", "sensor.force_range=0.001", "--timeout", "1"]);
     assert_eq!(o.status.code(), Some(1), "{v}");
     assert!(v["message"].as_str().unwrap().contains("did not publish within 1.0 s"), "{v}");
+    // A bad override is the caller's error (exit 2), not a failed replacement.
     let (v, o) = swap(&graph, &["sensor", "--set", "sensor.nope=1"]);
-    assert_eq!(o.status.code(), Some(1));
+    assert_eq!(o.status.code(), Some(2));
+    assert_eq!(v["refused"], true, "{v}");
     assert!(v["message"].as_str().unwrap().contains("nope"), "{v}");
     // The replay backend takes over.
     let (v, o) = swap(
