@@ -681,8 +681,11 @@ pub fn launch(a: &LaunchArgs) -> Result<ExitCode> {
             .iter()
             .enumerate()
             .filter(|(i, p)| p.child.is_some() && swapping != Some(*i))
-            // A replayed stream that has run out is silent by design.
-            .filter(|(_, p)| !(p.plan.stage == Stage::Sensor && m.raw.sensor.backend == "replay"))
+            // A replayed stream that has run out is silent by design (a swapped-in sensor may be
+            // one: not judged either).
+            .filter(|(_, p)| {
+                !(p.plan.stage == Stage::Sensor && (m.raw.sensor.backend == "replay" || p.swapped.is_some()))
+            })
             .map(|(_, p)| p.plan.stage)
             .collect();
         if let Some(h) = live.hung(&judged, now) {

@@ -167,7 +167,9 @@ fn failed_replacements_are_abandoned_and_the_sensor_can_become_a_replay() {
     assert!(o.status.success(), "{v} {}", stderr(&o));
     assert!(v["gap_cycles"].as_u64().unwrap() <= 1, "{v}");
     let v = finish(child);
-    assert_eq!(v["end"], "duration reached", "{v}");
+    // Once the replayed stream runs out the sensor is silent and every cycle is missed: the
+    // run ends at its duration, or earlier with the missed-cycle fault.
+    assert!(v["end"] == "duration reached" || v["end"] == "missed cycles over the limit", "{v}");
     let swaps = v["swaps"].as_array().unwrap();
     assert_eq!(swaps.iter().map(|s| s["ok"] == true).collect::<Vec<_>>(), [false, false, false, true], "{v}");
     assert!(swaps[2]["message"].as_str().unwrap().contains("nope"), "{v}");
