@@ -152,14 +152,8 @@ impl MissedWindow {
 mod tests {
     use super::*;
 
-    const CHAIN: [Stage; 6] = [
-        Stage::ActuatorBridge,
-        Stage::Sensor,
-        Stage::FrameTransform,
-        Stage::Admittance,
-        Stage::PathTracker,
-        Stage::IkSolver,
-    ];
+    // Every stage in data-flow order; `hung` never judges the plant itself.
+    const CHAIN: [Stage; 7] = Stage::ALL;
 
     /// Every service of the graph flowing at `t`, except those of `silent` stages' outputs.
     fn flowing(l: &mut Liveness, t: Instant, silent: &[Stage]) {
@@ -176,8 +170,8 @@ mod tests {
     fn a_silent_stage_whose_inputs_flow_is_hung_and_only_it_is_blamed() {
         let t0 = Instant::now();
         let mut l = Liveness::new(Duration::from_secs(1));
-        for s in CHAIN.iter().chain([Stage::Sim].iter()) {
-            l.started(*s, t0);
+        for s in CHAIN {
+            l.started(s, t0);
         }
         // Everything flows for 2 s: nobody is hung.
         for k in 0..20 {
@@ -208,8 +202,8 @@ mod tests {
     fn a_freshly_started_stage_and_a_paused_launcher_are_given_time() {
         let t0 = Instant::now();
         let mut l = Liveness::new(Duration::from_secs(1));
-        for s in CHAIN.iter().chain([Stage::Sim].iter()) {
-            l.started(*s, t0);
+        for s in CHAIN {
+            l.started(s, t0);
         }
         flowing(&mut l, t0, &[]);
         // The launcher was stopped for 5 s: nothing was seen, but that is its own doing.

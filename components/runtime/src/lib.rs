@@ -23,6 +23,8 @@ use std::time::Duration;
 pub use iceoryx2::prelude::{CallbackProgression, WaitSet, WaitSetAttachmentId, WaitSetBuilder, WaitSetGuard};
 pub use iceoryx2::waitset::WaitSetRunResult;
 
+mod files;
+
 /// The iceoryx2 service flavour used everywhere: inter-process.
 pub type Svc = ipc::Service;
 
@@ -161,7 +163,7 @@ impl Graph {
         let mut out = Vec::new();
         let root = std::path::PathBuf::from(self.config.global.root_path().as_string().to_string());
         for dir in [std::path::PathBuf::from("/dev/shm"), root] {
-            walk(&dir, &self.prefix, &mut out);
+            files::walk(&dir, &self.prefix, &mut out);
         }
         out
     }
@@ -212,37 +214,6 @@ impl Graph {
             .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
             .create::<Svc>()
             .map_err(|e| RuntimeError::WaitSet(format!("cannot create wait set: {e:?}")))
-    }
-}
-
-/// Files under `dir` (recursively) whose name starts with `prefix`, and everything under a
-/// directory whose name does.
-fn walk(dir: &std::path::Path, prefix: &str, out: &mut Vec<std::path::PathBuf>) {
-    let Ok(entries) = std::fs::read_dir(dir) else { return };
-    for e in entries.flatten() {
-        let path = e.path();
-        let mine = e.file_name().to_string_lossy().starts_with(prefix);
-        let Ok(t) = e.file_type() else { continue };
-        if t.is_dir() {
-            if mine {
-                all_files(&path, out);
-            } else {
-                walk(&path, prefix, out);
-            }
-        } else if mine {
-            out.push(path);
-        }
-    }
-}
-
-fn all_files(dir: &std::path::Path, out: &mut Vec<std::path::PathBuf>) {
-    let Ok(entries) = std::fs::read_dir(dir) else { return };
-    for e in entries.flatten() {
-        match e.file_type() {
-            Ok(t) if t.is_dir() => all_files(&e.path(), out),
-            Ok(_) => out.push(e.path()),
-            Err(_) => {}
-        }
     }
 }
 
