@@ -1,16 +1,21 @@
 //! ROBOTIS Dynamixel servos on a half-duplex serial bus: the paper's prototype arm is six AX-12
-//! (Protocol 1.0); today's arms of that class use the X-series (Protocol 2.0). This crate is the
-//! wire format and the servos' control tables, pure (no serial port): [`p1`] and [`p2`] build and
-//! parse packets, [`model`] says where each register is and what its units are.
+//! (Protocol 1.0); today's arms of that class use the X-series (Protocol 2.0). Knowing nothing
+//! of the graph: [`p1`] and [`p2`] build and parse packets, [`model`] says where each register
+//! is and what its units are, [`servo`] and [`emulator`] are an emulated bus (pure: bytes in,
+//! status packets out), [`serial`] the line (a tty opened raw; the emulator's pseudo-terminal),
+//! [`client`] the controller's side.
 //!
 //! Written from the ROBOTIS e-Manual: "Protocol 1.0" and "Protocol 2.0" (packet layouts,
-//! checksum, CRC, byte stuffing, instructions) and the AX-12A and XM430-W350 control-table pages.
-//! The bus emulator and the actuator bridge's backend that use it are still to come (issue:
-//! Dynamixel bus actuator bridge).
+//! checksum, CRC, byte stuffing, instructions, status packets and their error fields) and the
+//! AX-12A and XM430-W350 pages (control tables, units, Bus Watchdog(98)).
 
+pub mod client;
+pub mod emulator;
 pub mod model;
 pub mod p1;
 pub mod p2;
+pub mod serial;
+pub mod servo;
 
 /// What is wrong with bytes read from the bus.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -48,6 +53,8 @@ pub mod inst {
     pub const PING: u8 = 0x01;
     pub const READ: u8 = 0x02;
     pub const WRITE: u8 = 0x03;
+    pub const REG_WRITE: u8 = 0x04;
+    pub const ACTION: u8 = 0x05;
     pub const SYNC_READ: u8 = 0x82;
     pub const SYNC_WRITE: u8 = 0x83;
     /// Protocol 2.0: a status packet's instruction byte.
