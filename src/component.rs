@@ -10,7 +10,6 @@ use crate::stats::{InputTally, StatsOut};
 pub use crate::topology::Stage;
 use crate::transport::{In, Out, Ports, Transport};
 use anyhow::{bail, Context, Result};
-use cabwipe_actuator_bridge::ActuatorBridge;
 use cabwipe_admittance::Admittance;
 use cabwipe_frame_transform::FrameTransform;
 use cabwipe_ik_solver::IkSolver;
@@ -113,7 +112,7 @@ pub(crate) fn one_input<T: std::fmt::Debug + cabwipe_runtime::ZeroCopySend + Mes
 
 /// Drains `input`, handing on only fresh messages (see [`Freshness`]): while a swapped
 /// component's replacement and its predecessor both publish, each sample is seen once, in order.
-fn drain_fresh<T: std::fmt::Debug + cabwipe_runtime::ZeroCopySend + Message + HasHeader>(
+pub(crate) fn drain_fresh<T: std::fmt::Debug + cabwipe_runtime::ZeroCopySend + Message + HasHeader>(
     input: &In<T>,
     tally: &mut InputTally,
     mut f: impl FnMut(T),
@@ -364,7 +363,7 @@ fn run_stage(a: &ComponentArgs, m: &Manifest, graph: &Graph) -> Result<ExitCode>
             stats.finish(&[&fresh_f, &fresh_m, &fresh_js], ik.rejected);
             r?;
         }
-        Stage::ActuatorBridge => actuator_bridge(m, graph, &ports, a, &mut stats, &skips)?,
+        Stage::ActuatorBridge => crate::bridge::run(m, graph, &ports, a, &mut stats, &skips)?,
         Stage::Sim => crate::plant::run(m, graph, &ports, a, &stats)?,
         Stage::Recorder => {
             let out = a.out.as_deref().context("the recorder needs --out FILE.mcap")?;
@@ -376,91 +375,4 @@ fn run_stage(a: &ComponentArgs, m: &Manifest, graph: &Graph) -> Result<ExitCode>
         stats.finish(&[], 0);
     }
     Ok(ExitCode::SUCCESS)
-}
-
-fn actuator_bridge(
-    m: &Manifest,
-    graph: &Graph,
-    ports: &Ports,
-    a: &ComponentArgs,
-    stats: &mut StatsOut,
-    skips: &Skips,
-) -> Result<()> {
-    let r = &m.raw;
-    let robot_in = In::<JointState>::open(ports, SIM_JOINT_STATE)?;
-    let cmd_in = In::<JointVelocityCommand>::open(ports, JOINT_COMMAND)?;
-    let js_out = Out::<JointState>::open(ports, JOINT_STATE)?;
-    let robot_out = Out::<JointVelocityCommand>::open(ports, SIM_JOINT_COMMAND)?;
-    let status_out = Out::<ActuatorStatus>::open(ports, ACTUATOR_STATUS)?;
-    let mut b = ActuatorBridge::new(m.chain.limits().copied().collect(), &r.actuator_bridge, a.generation);
-    let n = m.chain.dof();
-    let mut robot_q = vec![0.0; n];
-    let mut seq = 0u64;
-    // The stops this wrapper sends (deadline, exit) depend on the wall clock, not on the data.
-    let zero = JointVelocityCommand {
-        count: n as u32,
-        limited: COMMAND_WATCHDOG_STOP | COMMAND_DEADLINE_STOP,
-        ..Default::default()
-    };
-    // The command input's deadline is the watchdog: silent for `watchdog_cycles` periods → stop.
-    // Not in a lockstep graph: there the plant's time stands still while it waits for the
-    // command, and the bridge's own per-cycle watchdog (`tick`) counts in plant samples.
-    let watchdog = (!graph.lossless()).then(|| periods(r.run.rate_hz, r.actuator_bridge.watchdog_cycles as f64));
-    let mut stopped_by_deadline = false;
-    let mut fresh_cmd = InputTally::default();
-    skips.ready()?;
-    let result = serve(
-        graph,
-        &[(robot_in.wakeup(), Some(periods(r.run.rate_hz, 5.0))), (cmd_in.wakeup(), watchdog)],
-        None,
-        |w| {
-            match w {
-                Wake::Missed(1) if !stopped_by_deadline => {
-                    robot_out.send(zero)?;
-                    stopped_by_deadline = true;
-                }
-                Wake::Data(0) => {
-                    let mut states = Vec::new();
-                    robot_in.drain(|s| states.push(s))?;
-                    for s in states {
-                        robot_q.copy_from_slice(&s.position[..n]);
-                        let t = b.tick(&s);
-                        if let Some(mut stop) = t.stop {
-                            stop.header = Header::descend(stop.header.seq, a.generation, &s.header);
-                            robot_out.send(stop)?;
-                        }
-                        js_out.send(t.joint_state)?;
-                    }
-                }
-                Wake::Data(1) => {
-                    stopped_by_deadline = false;
-                    let mut cmds = Vec::new();
-                    drain_fresh(&cmd_in, &mut fresh_cmd, |c| cmds.push(c))?;
-                    for c in cmds {
-                        let latency_ns = cabwipe_runtime::latency_ns(&c.header);
-                        match b.on_command(&c, &robot_q) {
-                            Some(sent) => robot_out.send(sent)?,
-                            None => skips.skip(&c.header)?,
-                        }
-                        status_out.send(ActuatorStatus {
-                            header: Header::descend(seq, a.generation, &c.header),
-                            command_seq: c.header.seq,
-                            latency_ns,
-                            rejected: b.rejected,
-                            clamped: b.clamped,
-                            watchdog_cycles: b.watchdog_cycles_stopped,
-                        })?;
-                        seq += 1;
-                    }
-                }
-                _ => {}
-            }
-            stats.tick(&[&fresh_cmd], b.rejected)?;
-            Ok(true)
-        },
-    );
-    // Whatever ended the loop — a signal, an error — the robot is commanded to stop.
-    let _ = robot_out.send(zero);
-    stats.finish(&[&fresh_cmd], b.rejected);
-    result
 }

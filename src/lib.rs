@@ -6,8 +6,10 @@
 //! stderr naming what and where, with exit code 2; no panics.
 
 pub mod bench;
+pub mod bridge;
 pub mod cmd;
 pub mod component;
+pub mod dynamixel_bridge;
 pub mod emulate;
 pub mod kin;
 pub mod launch;
@@ -17,6 +19,7 @@ pub mod manifest;
 pub mod metrics;
 pub mod netft_sensor;
 pub mod plant;
+pub mod plant_dynamixel;
 pub mod plant_netft;
 pub mod record;
 pub mod recorded;

@@ -417,6 +417,17 @@ impl Manifest {
                 format!("the chain has {n} joints; messages carry at most {}", cabwipe_interfaces::MAX_JOINTS),
             ));
         }
+        if let Some(d) = &raw.actuator_bridge.dynamixel {
+            let joints = d.joints(n).map_err(|(f, why)| at("actuator_bridge", f, why))?;
+            for (f, id) in [
+                ("dynamixel.faults.silent_id", d.faults.silent_id),
+                ("dynamixel.faults.overload_id", d.faults.overload_id),
+            ] {
+                if let Some(id) = id.filter(|id| !joints.iter().any(|j| j.id == *id)) {
+                    return Err(at("actuator_bridge", f, format!("no servo has id {id}")));
+                }
+            }
+        }
         let abs = std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf());
         Ok(Manifest { path: abs, raw, text: text.to_string(), chain, posture })
     }

@@ -5,6 +5,7 @@
 
 use crate::component::{serve, ComponentArgs, Wake};
 use crate::manifest::Manifest;
+use crate::plant_dynamixel::DxlHost;
 use crate::plant_netft::NetFtHost;
 use crate::stats::StatsOut;
 use crate::transport::{In, Out, Ports};
@@ -23,6 +24,9 @@ struct Outputs {
     dof: usize,
     /// The Net F/T emulator, when the sensor reads an emulated box.
     netft: RefCell<Option<NetFtHost>>,
+    /// The Dynamixel bus emulator, when the bridge drives an emulated bus: the joints then
+    /// follow its servos, not the bridge's commands over the graph.
+    dxl: RefCell<Option<DxlHost>>,
     js: Out<JointState>,
     wrench: Out<RawWrench>,
     truth: Out<SimTruth>,
@@ -31,6 +35,9 @@ struct Outputs {
 impl Outputs {
     /// Publishes the plant's current sample; returns its number (answers are matched against it).
     fn publish(&self, plant: &mut Plant, missed: u64) -> Result<u64> {
+        if let Some(d) = self.dxl.borrow_mut().as_mut() {
+            d.on_sample(plant);
+        }
         let mut js = plant.joint_state();
         let w = plant.true_wrench();
         js.header = Header {
@@ -80,6 +87,7 @@ pub fn run(m: &Manifest, graph: &Graph, ports: &Ports, a: &ComponentArgs, stats:
     let out = Outputs {
         dof: m.chain.dof(),
         netft: RefCell::new(NetFtHost::start(&r.sensor, r.run.rate_hz, seed, a.lockstep)?),
+        dxl: RefCell::new(DxlHost::start(&r.actuator_bridge, m.chain.dof(), graph, a.lockstep)?),
         js: Out::open(ports, SIM_JOINT_STATE)?,
         wrench: Out::open(ports, SIM_TRUE_WRENCH)?,
         truth: Out::open(ports, SIM_TRUTH)?,
@@ -93,14 +101,40 @@ pub fn run(m: &Manifest, graph: &Graph, ports: &Ports, a: &ComponentArgs, stats:
     } else {
         realtime(graph, &cmd_in, &out, &mut plant, period_ns)
     };
+    if let Some(h) = out.dxl.take() {
+        let slowest = h.watchdog_stop_after_s();
+        stats.device_counters().set(crate::plant_dynamixel::counters(&h.finish(), slowest));
+    }
     if let Some(h) = out.netft.take() {
         stats.device_counters().set(crate::plant_netft::counters(&h.finish()));
     }
     result
 }
 
-fn apply(plant: &mut Plant, c: &JointVelocityCommand, dof: usize) {
-    plant.set_command(&c.velocity[..(c.count as usize).min(dof)]);
+impl Outputs {
+    /// A command over the graph moves the joints — unless they follow an emulated bus (the
+    /// command then only says that the sample was answered).
+    fn apply(&self, plant: &mut Plant, c: &JointVelocityCommand) {
+        if self.dxl.borrow().is_none() {
+            plant.set_command(&c.velocity[..(c.count as usize).min(self.dof)]);
+        }
+    }
+
+    /// The emulated bus's line, to wake on (a descriptor the wait set can sleep on).
+    fn bus_wake(&self) -> Result<Option<cabwipe_runtime::FdWake>> {
+        Ok(match self.dxl.borrow().as_ref() {
+            Some(d) => Some(cabwipe_runtime::FdWake::of(d.pty())?),
+            None => None,
+        })
+    }
+
+    /// Bytes on the emulated bus: answered with the plant as it is now.
+    fn serve_bus(&self, plant: &mut Plant) -> Result<()> {
+        match self.dxl.borrow_mut().as_mut() {
+            Some(d) => d.serve(plant),
+            None => Ok(()),
+        }
+    }
 }
 
 /// One period per answered or skipped sample. No wall clock anywhere: the first sample waits
@@ -128,12 +162,16 @@ fn lockstep(
     if waiting.is_empty() {
         sample = Some(out.publish(plant, 0)?);
     }
-    serve(graph, &[(cmd_in.wakeup(), None), (skip_in.wakeup(), None)], None, |w| {
+    let bus = out.bus_wake()?;
+    let mut inputs = vec![(cmd_in.wakeup(), None), (skip_in.wakeup(), None)];
+    inputs.extend(bus.as_ref().map(|b| (cabwipe_runtime::Wakeup::Fd(b), None)));
+    serve(graph, &inputs, None, |w| {
         let mut advance = false;
         match w {
+            Wake::Data(2) => out.serve_bus(plant)?,
             Wake::Data(0) => {
                 cmd_in.drain(|c| {
-                    apply(plant, &c, out.dof);
+                    out.apply(plant, &c);
                     let got = sample.is_some_and(|s| answers(&c, s));
                     warm |= got;
                     advance |= got;
@@ -187,6 +225,11 @@ fn realtime(
     let cmd_guard = cabwipe_runtime::attach(&ws, &cmd_in.wakeup(), None)?;
     let timer = cabwipe_runtime::PeriodicTimer::new(monotonic_ns() + period_ns, Duration::from_nanos(period_ns))?;
     let timer_guard = ws.attach_notification(&timer).map_err(attach)?;
+    let bus = out.bus_wake()?;
+    let bus_guard = match &bus {
+        Some(b) => Some(cabwipe_runtime::attach(&ws, &cabwipe_runtime::Wakeup::Fd(b), None)?),
+        None => None,
+    };
     let mut failure: Option<anyhow::Error> = None;
     let on_command =
         |plant: &mut Plant, answered: &mut bool, warm: &mut bool, k: u64, sample: u64, tick_wall: u64| -> Result<()> {
@@ -194,7 +237,7 @@ fn realtime(
             let elapsed = monotonic_ns().saturating_sub(tick_wall).min(period_ns - 1);
             plant.advance_to((k - 1) * period_ns + elapsed);
             cmd_in.drain(|c| {
-                apply(plant, &c, out.dof);
+                out.apply(plant, &c);
                 if answers(&c, sample) {
                     *answered = true;
                     *warm = true;
@@ -204,6 +247,12 @@ fn realtime(
         };
     cabwipe_runtime::run_waitset(&ws, |id| {
         let mut step = || -> Result<()> {
+            if bus_guard.as_ref().is_some_and(|g| id.has_event_from(g)) {
+                // Integrate up to now, then answer with the arm where it is.
+                let elapsed = monotonic_ns().saturating_sub(tick_wall).min(period_ns - 1);
+                plant.advance_to((k - 1) * period_ns + elapsed);
+                out.serve_bus(plant)?;
+            }
             if id.has_event_from(&cmd_guard) {
                 on_command(plant, &mut answered, &mut warm, k, sample, tick_wall)?;
             }

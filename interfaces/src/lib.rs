@@ -418,7 +418,8 @@ pub struct ComponentStats {
     pub input_count: [u64; STATS_INPUTS],
     pub input_latency_ns: [[u64; 4]; STATS_INPUTS],
     /// A device backend's own counters (names: [`NETFT_CLIENT_COUNTERS`],
-    /// [`NETFT_EMULATOR_COUNTERS`]); zeros for the others.
+    /// [`NETFT_EMULATOR_COUNTERS`], [`DYNAMIXEL_CLIENT_COUNTERS`],
+    /// [`DYNAMIXEL_EMULATOR_COUNTERS`]); zeros for the others.
     pub device: [u64; DEVICE_COUNTERS],
     /// 1 in the last message, sent as the component stops.
     pub last: u32,
@@ -434,6 +435,18 @@ pub const NETFT_CLIENT_COUNTERS: [&str; 7] =
     ["records", "lost", "late", "duplicates", "bad_status", "malformed", "start_requests"];
 /// [`ComponentStats::device`] of the sim plant serving the Net F/T emulator.
 pub const NETFT_EMULATOR_COUNTERS: [&str; 6] = ["sent", "dropped", "reordered", "duplicated", "silenced", "requests"];
+/// [`ComponentStats::device`] of the actuator bridge's `dynamixel` backend: bus cycles (one read
+/// of every servo), instructions sent, status packets that did not come, came damaged, refused
+/// the instruction, reported a hardware alarm; reads tried again.
+pub const DYNAMIXEL_CLIENT_COUNTERS: [&str; 7] =
+    ["cycles", "transactions", "timeouts", "corrupt", "refused", "alarms", "retries"];
+/// [`ComponentStats::device`] of the sim plant serving an emulated Dynamixel bus (when it
+/// serves no Net F/T box): instruction packets, status packets, damaged instructions, packets
+/// at a baud rate the servos do not listen at, status packets corrupted and requests left
+/// unanswered on purpose, Bus Watchdog stops, and the longest time from the last instruction to
+/// such a stop (µs).
+pub const DYNAMIXEL_EMULATOR_COUNTERS: [&str; 8] =
+    ["packets", "replies", "bad_packets", "wrong_baud", "corrupted", "silenced", "watchdog_trips", "watchdog_stop_us"];
 
 /// Capacity of the text fields of the launch's control messages (bytes, UTF-8, NUL-padded).
 pub const CONTROL_TEXT: usize = 1024;

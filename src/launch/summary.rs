@@ -188,14 +188,19 @@ impl Accounts {
     /// A device backend's counters over all generations, named (`None` for a component without
     /// one: the sensor reading a Net F/T box, the plant serving one).
     fn device(&self, stage: Stage, m: &Manifest) -> Option<BTreeMap<&'static str, u64>> {
-        let n = m.raw.sensor.netft.as_ref()?;
+        let netft = m.raw.sensor.netft.as_ref();
+        let dxl = m.raw.actuator_bridge.dynamixel.as_ref();
         let names: &[&'static str] = match stage {
             Stage::Sensor
-                if m.raw.sensor.backend == "netft" || self.of("sensor").any(|s| s.device != [0; DEVICE_COUNTERS]) =>
+                if netft.is_some()
+                    && (m.raw.sensor.backend == "netft"
+                        || self.of("sensor").any(|s| s.device != [0; DEVICE_COUNTERS])) =>
             {
                 &NETFT_CLIENT_COUNTERS
             }
-            Stage::Sim if n.emulate => &NETFT_EMULATOR_COUNTERS,
+            Stage::Sim if netft.is_some_and(|n| n.emulate) => &NETFT_EMULATOR_COUNTERS,
+            Stage::Sim if dxl.is_some_and(|d| d.emulate) => &DYNAMIXEL_EMULATOR_COUNTERS,
+            Stage::ActuatorBridge if m.raw.actuator_bridge.backend == "dynamixel" => &DYNAMIXEL_CLIENT_COUNTERS,
             _ => return None,
         };
         let mut out: BTreeMap<&'static str, u64> = names.iter().map(|k| (*k, 0)).collect();

@@ -10,13 +10,24 @@ use std::time::{Duration, Instant};
 pub enum BusError {
     Io(std::io::Error),
     /// No (whole) status packet within the timeout.
-    Timeout { id: u8 },
+    Timeout {
+        id: u8,
+    },
     /// A status packet that does not check out.
-    Corrupt { id: u8, what: PacketError },
+    Corrupt {
+        id: u8,
+        what: PacketError,
+    },
     /// The servo refused the instruction (its error field).
-    Refused { id: u8, what: String },
+    Refused {
+        id: u8,
+        what: String,
+    },
     /// The servo reports a hardware alarm (overload, overheating, ...).
-    Alarm { id: u8, what: String },
+    Alarm {
+        id: u8,
+        what: String,
+    },
 }
 
 impl std::fmt::Display for BusError {
@@ -191,10 +202,10 @@ impl Client {
         self.send(&p)?;
         if self.protocol == 2 {
             let d = self.receive(id, 3)?;
-            return d.get(..2).map(|m| u16::from_le_bytes([m[0], m[1]])).ok_or(BusError::Corrupt {
-                id,
-                what: PacketError::Length(d.len()),
-            });
+            return d
+                .get(..2)
+                .map(|m| u16::from_le_bytes([m[0], m[1]]))
+                .ok_or(BusError::Corrupt { id, what: PacketError::Length(d.len()) });
         }
         self.receive(id, 0)?;
         let d = self.read(id, 0, 2)?;

@@ -175,13 +175,10 @@ impl Bus {
             Err(r) if self.protocol == 1 => (Vec::new(), alarm | r.p1_bits()),
             Err(r) => (Vec::new(), alarm | r.p2_number()),
         };
-        let mut bytes = if self.protocol == 1 {
-            p1::instruction(id, error, &params)
-        } else {
-            p2::status(id, error, &params)
-        };
+        let mut bytes =
+            if self.protocol == 1 { p1::instruction(id, error, &params) } else { p2::status(id, error, &params) };
         let n = self.counters.replies + out.len() as u64 + 1;
-        if self.faults.corrupt_every > 0 && n % self.faults.corrupt_every as u64 == 0 {
+        if self.faults.corrupt_every > 0 && n.is_multiple_of(self.faults.corrupt_every as u64) {
             *bytes.last_mut().expect("a packet") ^= 0x5A;
             self.counters.corrupted += 1;
         }
@@ -312,7 +309,7 @@ impl Bus {
     /// SYNC_READ: `address, length, id…`; each servo answers in the order asked.
     fn sync_read(&mut self, p: &[u8], line_baud: u32, now_s: f64, out: &mut Vec<Reply>) {
         let Some((a, n, k)) = self.address_len(p) else { return };
-        for id in p[k..].to_vec() {
+        for id in p[k..].iter().copied() {
             let hears = self.servos.iter().any(|s| s.id() == id && s.baud() == line_baud);
             if !hears {
                 continue;
@@ -364,10 +361,7 @@ fn pause_us(us: f64) {
 const REBOOT: u8 = 0x08;
 
 fn is_goal(s: &Servo, address: u16) -> bool {
-    s.model
-        .registers
-        .iter()
-        .any(|r| r.address == address && (r.name.starts_with("Goal ") || r.name == "Moving Speed"))
+    s.model.registers.iter().any(|r| r.address == address && (r.name.starts_with("Goal ") || r.name == "Moving Speed"))
 }
 
 #[cfg(test)]
@@ -430,9 +424,15 @@ mod tests {
     fn protocol_1_answers_the_ax12_instructions() {
         let mut bus = Bus::new(1, (1..=2).map(|id| Servo::new(AX12, id, 1_000_000, 0)).collect(), Faults::default());
         // PING: an empty status.
-        assert_eq!(bus.feed(&p1::instruction(1, inst::PING, &[]), 1_000_000, 0.0)[0].bytes, [0xFF, 0xFF, 1, 2, 0, 0xFC]);
+        assert_eq!(
+            bus.feed(&p1::instruction(1, inst::PING, &[]), 1_000_000, 0.0)[0].bytes,
+            [0xFF, 0xFF, 1, 2, 0, 0xFC]
+        );
         // READ Model Number: 12.
-        assert_eq!(bus.feed(&p1::instruction(2, inst::READ, &[0, 2]), 1_000_000, 0.0)[0].bytes, p1::instruction(2, 0, &[12, 0]));
+        assert_eq!(
+            bus.feed(&p1::instruction(2, inst::READ, &[0, 2]), 1_000_000, 0.0)[0].bytes,
+            p1::instruction(2, 0, &[12, 0])
+        );
         // SYNC_WRITE of Goal Position + Moving Speed to both; torque first.
         bus.feed(&p1::instruction(crate::BROADCAST, inst::WRITE, &[24, 1]), 1_000_000, 0.0);
         let d = |g: i64, v: i64| [to_bytes(g, 2), to_bytes(v, 2)].concat();

@@ -11,20 +11,26 @@
 //! Pure step functions: [`ActuatorBridge::on_command`] when a command arrives,
 //! [`ActuatorBridge::tick`] on each joint state read from the robot.
 
+pub mod dynamixel;
+
 use cabwipe_interfaces::{Header, JointState, JointVelocityCommand, COMMAND_WATCHDOG_STOP, MAX_JOINTS};
 use cabwipe_kinematics::JointLimits;
+pub use dynamixel::DynamixelParams;
 use serde::Deserialize;
 
 /// Parameters (the manifest's `[actuator_bridge]` section).
 #[derive(Debug, Clone, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct ActuatorParams {
-    /// Robot backend: `sim`.
+    /// Robot backend: `sim` (the sim plant's joints over the graph) or `dynamixel` (a
+    /// Dynamixel bus, `[actuator_bridge.dynamixel]`).
     #[serde(default = "default_backend")]
     pub backend: String,
     /// Robot cycles without a fresh command before the watchdog stops the arm.
     #[serde(default = "default_watchdog")]
     pub watchdog_cycles: u32,
+    #[serde(default)]
+    pub dynamixel: Option<DynamixelParams>,
 }
 
 fn default_backend() -> String {
@@ -34,11 +40,11 @@ fn default_watchdog() -> u32 {
     3
 }
 
-pub const BACKENDS: &[&str] = &["sim"];
+pub const BACKENDS: &[&str] = &["sim", "dynamixel"];
 
 impl Default for ActuatorParams {
     fn default() -> Self {
-        ActuatorParams { backend: default_backend(), watchdog_cycles: default_watchdog() }
+        ActuatorParams { backend: default_backend(), watchdog_cycles: default_watchdog(), dynamixel: None }
     }
 }
 
@@ -49,6 +55,13 @@ impl ActuatorParams {
         }
         if self.watchdog_cycles == 0 {
             return Err(("watchdog_cycles", "must be at least 1".into()));
+        }
+        match &self.dynamixel {
+            Some(d) => d.validate()?,
+            None if self.backend == "dynamixel" => {
+                return Err(("dynamixel", "the dynamixel backend needs an [actuator_bridge.dynamixel] table".into()))
+            }
+            None => {}
         }
         Ok(())
     }
@@ -164,7 +177,7 @@ mod tests {
 
     #[test]
     fn watchdog_stops_after_the_set_cycles_and_resumes_on_a_command() {
-        let mut b = ActuatorBridge::new(limits(), &ActuatorParams { backend: "sim".into(), watchdog_cycles: 3 }, 0);
+        let mut b = ActuatorBridge::new(limits(), &ActuatorParams { watchdog_cycles: 3, ..Default::default() }, 0);
         assert!(b.tick(&robot()).stop.is_some(), "no command yet: stopped");
         let sent = b.on_command(&cmd([0.1, -0.2]), &[0.0, 0.0]).unwrap();
         assert_eq!(&sent.velocity[..2], &[0.1, -0.2]);

@@ -1,0 +1,187 @@
+//! `cabwipe component actuator_bridge`: the bridge's process, one loop for every robot backend.
+//! Each robot cycle (a tick) the robot's joints are read and published; each command is checked
+//! by the stage ([`ActuatorBridge`]) and sent to the robot; whatever ends the loop, the robot is
+//! commanded to stop. What a tick is depends on the backend: the sim plant's sample
+//! (`sim/joint_state`), or — a real bus with no plant (`pace = "device"`) — the bridge's own timer.
+
+use crate::component::{serve, ComponentArgs, Wake};
+use crate::dynamixel_bridge::Arm;
+use crate::manifest::Manifest;
+use crate::skips::Skips;
+use crate::stats::{InputTally, StatsOut};
+use crate::transport::{In, Out, Ports};
+use anyhow::Result;
+use cabwipe_actuator_bridge::ActuatorBridge;
+use cabwipe_interfaces::services::*;
+use cabwipe_interfaces::*;
+use cabwipe_runtime::{monotonic_ns, periods, Graph};
+
+/// What the bridge drives.
+pub(crate) trait Robot {
+    /// The joints now, for the tick `tick` (its lineage is kept).
+    fn read(&mut self, tick: &JointState) -> Result<JointState>;
+    /// A checked command (or the stage's watchdog stop), to the robot.
+    fn send(&mut self, c: &JointVelocityCommand) -> Result<()>;
+    /// Zero velocity, whatever state the loop is in (a wall-clock stop, or the way out).
+    fn stop(&mut self, zero: &JointVelocityCommand) -> Result<()>;
+    /// The device's counters for the stats, if it has any.
+    fn counters(&self) -> Option<[u64; DEVICE_COUNTERS]> {
+        None
+    }
+}
+
+/// The sim plant over the graph: the tick is the plant's joint state, the command goes back on
+/// `sim/joint_command`.
+struct SimRobot {
+    out: Out<JointVelocityCommand>,
+}
+
+impl Robot for SimRobot {
+    fn read(&mut self, tick: &JointState) -> Result<JointState> {
+        Ok(*tick)
+    }
+    fn send(&mut self, c: &JointVelocityCommand) -> Result<()> {
+        self.out.send(*c)
+    }
+    fn stop(&mut self, zero: &JointVelocityCommand) -> Result<()> {
+        self.out.send(*zero)
+    }
+}
+
+pub(crate) fn run(
+    m: &Manifest,
+    graph: &Graph,
+    ports: &Ports,
+    a: &ComponentArgs,
+    stats: &mut StatsOut,
+    skips: &Skips,
+) -> Result<()> {
+    let r = &m.raw;
+    let notice = Out::<JointVelocityCommand>::open(ports, SIM_JOINT_COMMAND)?;
+    match r.actuator_bridge.dynamixel.as_ref().filter(|_| r.actuator_bridge.backend == "dynamixel") {
+        Some(p) => {
+            let mut arm = Arm::open(p, m, graph, notice)?;
+            let result = drive(m, graph, ports, a, stats, skips, &mut arm, p.pace == "device");
+            // On any exit: zero velocity, then torque off if the manifest says so.
+            arm.close(p.torque_off_on_exit);
+            result
+        }
+        None => drive(m, graph, ports, a, stats, skips, &mut SimRobot { out: notice }, false),
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn drive(
+    m: &Manifest,
+    graph: &Graph,
+    ports: &Ports,
+    a: &ComponentArgs,
+    stats: &mut StatsOut,
+    skips: &Skips,
+    robot: &mut dyn Robot,
+    self_paced: bool,
+) -> Result<()> {
+    let r = &m.raw;
+    let rate = r.run.rate_hz;
+    let robot_in = (!self_paced).then(|| In::<JointState>::open(ports, SIM_JOINT_STATE)).transpose()?;
+    let cmd_in = In::<JointVelocityCommand>::open(ports, JOINT_COMMAND)?;
+    let js_out = Out::<JointState>::open(ports, JOINT_STATE)?;
+    let status_out = Out::<ActuatorStatus>::open(ports, ACTUATOR_STATUS)?;
+    let mut b = ActuatorBridge::new(m.chain.limits().copied().collect(), &r.actuator_bridge, a.generation);
+    let n = m.chain.dof();
+    let mut robot_q = vec![0.0; n];
+    let (mut seq, mut ticks) = (0u64, 0u64);
+    // The stops this wrapper sends (deadline, exit) depend on the wall clock, not on the data.
+    let zero = JointVelocityCommand {
+        count: n as u32,
+        limited: COMMAND_WATCHDOG_STOP | COMMAND_DEADLINE_STOP,
+        ..Default::default()
+    };
+    // The command input's deadline is the watchdog: silent for `watchdog_cycles` periods → stop.
+    // Not in a lockstep graph: there the plant's time stands still while it waits for the
+    // command, and the bridge's own per-cycle watchdog (`tick`) counts in plant samples.
+    let watchdog = (!graph.lossless()).then(|| periods(rate, r.actuator_bridge.watchdog_cycles as f64));
+    let mut stopped_by_deadline = false;
+    let mut fresh_cmd = InputTally::default();
+    let counters = stats.device_counters();
+    let mut inputs = vec![(cmd_in.wakeup(), watchdog)];
+    if let Some(i) = &robot_in {
+        inputs.insert(0, (i.wakeup(), Some(periods(rate, 5.0))));
+    }
+    let (tick_input, cmd_input) = if self_paced { (usize::MAX, 0) } else { (0, 1) };
+    let interval = self_paced.then(|| periods(rate, 1.0));
+    skips.ready()?;
+    let on_tick = |robot: &mut dyn Robot, b: &mut ActuatorBridge, q: &mut [f64], tick: JointState| -> Result<()> {
+        let s = robot.read(&tick)?;
+        q.copy_from_slice(&s.position[..n]);
+        let t = b.tick(&s);
+        if let Some(mut stop) = t.stop {
+            stop.header = Header::descend(stop.header.seq, a.generation, &s.header);
+            robot.send(&stop)?;
+        }
+        js_out.send(t.joint_state)
+    };
+    let result = serve(graph, &inputs, interval, |w| {
+        match w {
+            Wake::Missed(i) if i == cmd_input && !stopped_by_deadline => {
+                robot.stop(&zero)?;
+                stopped_by_deadline = true;
+            }
+            Wake::Data(i) if i == tick_input => {
+                let mut states = Vec::new();
+                robot_in.as_ref().expect("paced by the plant").drain(|s| states.push(s))?;
+                for s in states {
+                    on_tick(robot, &mut b, &mut robot_q, s)?;
+                }
+            }
+            Wake::Tick if self_paced => {
+                // The bridge's own clock: each read is a sample of its own.
+                let now = monotonic_ns();
+                let h = Header {
+                    seq: ticks,
+                    source_seq: ticks,
+                    source_stamp_ns: now,
+                    origin_wall_ns: now,
+                    ..Default::default()
+                };
+                ticks += 1;
+                let tick = JointState { header: h, count: n as u32, ..Default::default() };
+                on_tick(robot, &mut b, &mut robot_q, tick)?;
+            }
+            Wake::Data(i) if i == cmd_input => {
+                stopped_by_deadline = false;
+                let mut cmds = Vec::new();
+                crate::component::drain_fresh(&cmd_in, &mut fresh_cmd, |c| cmds.push(c))?;
+                for c in cmds {
+                    let latency_ns = cabwipe_runtime::latency_ns(&c.header);
+                    match b.on_command(&c, &robot_q) {
+                        Some(sent) => robot.send(&sent)?,
+                        None => skips.skip(&c.header)?,
+                    }
+                    status_out.send(ActuatorStatus {
+                        header: Header::descend(seq, a.generation, &c.header),
+                        command_seq: c.header.seq,
+                        latency_ns,
+                        rejected: b.rejected,
+                        clamped: b.clamped,
+                        watchdog_cycles: b.watchdog_cycles_stopped,
+                    })?;
+                    seq += 1;
+                }
+            }
+            _ => {}
+        }
+        if let Some(c) = robot.counters() {
+            counters.set(c);
+        }
+        stats.tick(&[&fresh_cmd], b.rejected)?;
+        Ok(true)
+    });
+    // Whatever ended the loop — a signal, an error — the robot is commanded to stop.
+    let _ = robot.stop(&zero);
+    if let Some(c) = robot.counters() {
+        counters.set(c);
+    }
+    stats.finish(&[&fresh_cmd], b.rejected);
+    result
+}

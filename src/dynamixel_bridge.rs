@@ -1,0 +1,291 @@
+//! The actuator bridge's `dynamixel` backend: the arm's servos on one serial bus.
+//!
+//! At start (any failure is one `error:` line and exit 2, before anything moves): open the
+//! port, ping every id and check its model number, torque off, set the Return Delay Time, the
+//! mode (X-series: Velocity Control; AX-12: joint mode with the CW/CCW Angle Limits at the
+//! URDF's limits), read the Velocity Limit, torque on at zero velocity, arm the Bus Watchdog
+//! (X-series). Each tick: read every servo (one SYNC_READ of Present Velocity + Position on
+//! Protocol 2.0, one READ each on 1.0), publish the joint state stamped when read. Each command:
+//! one SYNC_WRITE (Goal Velocity; AX-12: Goal Position + Moving Speed). A servo that reports a
+//! hardware alarm or refuses, or fails `missed_reads` reads in a row, ends the run with its id
+//! named, after the zero-velocity stop. See `cabwipe_actuator_bridge::dynamixel` for the units
+//! and the AX-12's joint mode.
+
+use crate::bridge::Robot;
+use crate::manifest::Manifest;
+use crate::transport::Out;
+use anyhow::{anyhow, bail, Context, Result};
+use cabwipe_actuator_bridge::dynamixel::Joint;
+use cabwipe_actuator_bridge::DynamixelParams;
+use cabwipe_dynamixel::client::{BusError, Client};
+use cabwipe_dynamixel::model::{from_bytes, to_bytes};
+use cabwipe_dynamixel::serial::Serial;
+use cabwipe_interfaces::{JointState, JointVelocityCommand, DEVICE_COUNTERS, MAX_JOINTS};
+use cabwipe_runtime::{monotonic_ns, Graph};
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+pub(crate) struct Arm {
+    client: Client,
+    joints: Vec<Joint>,
+    /// AX-12: the CW/CCW Angle Limits (counts); X-series: unused.
+    angle_limits: Vec<(i64, i64)>,
+    /// The largest velocity command each servo takes (units).
+    velocity_limit: Vec<i64>,
+    /// The last Present Position read (counts), and the joint state made of it.
+    present: Vec<i64>,
+    last: JointState,
+    misses: Vec<u32>,
+    missed_reads: u32,
+    /// The command on the graph (`sim/joint_command`): what was sent, for the recording and, in
+    /// lockstep, the plant's word that the sample was answered.
+    notice: Out<JointVelocityCommand>,
+    lockstep: bool,
+    cycles: u64,
+}
+
+/// Waits for the emulated bus the sim plant serves (it starts after the stages in real time).
+fn emulated_port(graph: &Graph) -> Result<PathBuf> {
+    let link = crate::plant_dynamixel::rendezvous(graph);
+    let t0 = Instant::now();
+    while !link.exists() {
+        if t0.elapsed() > Duration::from_secs(30) {
+            bail!("the emulated Dynamixel bus (served by the sim plant) did not appear at {} in 30 s", link.display());
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    Ok(link)
+}
+
+/// What a model's Hardware Error Status bits mean (e-Manual XM430-W350, Shutdown(63)).
+fn hardware_errors(bits: i64) -> String {
+    const NAMES: [(i64, &str); 5] = [
+        (0x01, "input voltage"),
+        (0x04, "overheating"),
+        (0x08, "motor encoder"),
+        (0x10, "electrical shock"),
+        (0x20, "overload"),
+    ];
+    let v: Vec<&str> = NAMES.iter().filter(|(b, _)| bits & b != 0).map(|(_, n)| *n).collect();
+    if v.is_empty() {
+        format!("Hardware Error Status 0x{bits:02x}")
+    } else {
+        v.join(", ")
+    }
+}
+
+impl Arm {
+    pub fn open(p: &DynamixelParams, m: &Manifest, graph: &Graph, notice: Out<JointVelocityCommand>) -> Result<Arm> {
+        let port = if p.emulate { emulated_port(graph)? } else { PathBuf::from(&p.port) };
+        let mut arm = Arm::connect(p, m, &port, notice)?;
+        arm.lockstep = graph.lossless();
+        Ok(arm)
+    }
+
+    /// Opens the bus and sets every servo up (see the module's description).
+    fn connect(p: &DynamixelParams, m: &Manifest, port: &Path, notice: Out<JointVelocityCommand>) -> Result<Arm> {
+        let joints = p.joints(m.chain.dof()).map_err(|(f, why)| anyhow!("actuator_bridge.{f}: {why}"))?;
+        let line =
+            Serial::open(port, p.baud).with_context(|| format!("cannot open the serial port {}", port.display()))?;
+        let mut client = Client::new(line, p.protocol, Duration::from_secs_f64(p.timeout_ms * 1e-3));
+        let named = |j: &Joint, e: BusError| anyhow!("{e} (setting up the joint on servo id {})", j.id);
+        for j in &joints {
+            match client.ping(j.id) {
+                Ok(n) if n == j.model.number => {}
+                Ok(n) => bail!(
+                    "servo id {} is model number {n}{}, the manifest says {} (model number {})",
+                    j.id,
+                    cabwipe_dynamixel::model::by_number(n).map(|m| format!(" ({})", m.name)).unwrap_or_default(),
+                    j.model.name,
+                    j.model.number
+                ),
+                Err(BusError::Timeout { .. }) => bail!(
+                    "servo id {} does not answer a ping on {} at {} baud (Protocol {}.0): check its id, the baud \
+                     rate, the power and the cable",
+                    j.id,
+                    port.display(),
+                    p.baud,
+                    p.protocol
+                ),
+                Err(e) => return Err(named(j, e)),
+            }
+        }
+        let mut velocity_limit = Vec::new();
+        let mut angle_limits = Vec::new();
+        for (j, l) in joints.iter().zip(m.chain.limits()) {
+            let reg = |name: &str| j.model.reg(name);
+            let torque = reg("Torque Enable");
+            client.write(j.id, torque.address, &[0]).map_err(|e| named(j, e))?;
+            let rd = reg("Return Delay Time");
+            let want = (p.return_delay_us / 2) as i64;
+            if from_bytes(&client.read(j.id, rd.address, 1).map_err(|e| named(j, e))?) != want {
+                client.write(j.id, rd.address, &[want as u8]).map_err(|e| named(j, e))?;
+            }
+            if j.model.protocol == 2 {
+                let bw = reg("Bus Watchdog");
+                client.write(j.id, bw.address, &[0]).map_err(|e| named(j, e))?;
+                let mode = reg("Operating Mode");
+                if from_bytes(&client.read(j.id, mode.address, 1).map_err(|e| named(j, e))?) != 1 {
+                    client.write(j.id, mode.address, &[1]).map_err(|e| named(j, e))?;
+                }
+                let vl = reg("Velocity Limit");
+                velocity_limit.push(from_bytes(&client.read(j.id, vl.address, 4).map_err(|e| named(j, e))?));
+                angle_limits.push((0, 0));
+            } else {
+                let lim = j.angle_limits(l);
+                let cw = reg("CW Angle Limit");
+                let bytes = [to_bytes(lim.0, 2), to_bytes(lim.1, 2)].concat();
+                if client.read(j.id, cw.address, 4).map_err(|e| named(j, e))? != bytes {
+                    client.write(j.id, cw.address, &bytes).map_err(|e| named(j, e))?;
+                }
+                velocity_limit.push(1023);
+                angle_limits.push(lim);
+            }
+        }
+        let n = joints.len();
+        let mut arm = Arm {
+            client,
+            joints,
+            angle_limits,
+            velocity_limit,
+            present: vec![0; n],
+            last: JointState { count: n.min(MAX_JOINTS) as u32, ..Default::default() },
+            misses: vec![0; n],
+            missed_reads: p.missed_reads,
+            notice,
+            lockstep: false,
+            cycles: 0,
+        };
+        // Where the arm is, so that zero velocity holds it there (AX-12).
+        arm.read_all()?;
+        arm.write_velocity(&vec![0.0; n])?;
+        for j in arm.joints.clone() {
+            let torque = j.model.reg("Torque Enable");
+            arm.client.write(j.id, torque.address, &[1]).map_err(|e| named(&j, e))?;
+            if j.model.protocol == 2 {
+                let bw = j.model.reg("Bus Watchdog");
+                let units = (p.bus_watchdog_ms / 20.0).round() as u8;
+                arm.client.write(j.id, bw.address, &[units]).map_err(|e| named(&j, e))?;
+            }
+        }
+        Ok(arm)
+    }
+
+    /// Reads every servo into `present` / `last`. A servo that fails is tried again next
+    /// cycle (its last reading stands) until `missed_reads` in a row; an alarm or a refusal
+    /// ends the run at once.
+    fn read_all(&mut self) -> Result<()> {
+        let protocol = self.client.protocol;
+        let first = self.joints[0].model;
+        let (address, len) = if protocol == 2 {
+            (first.reg("Present Velocity").address, 8)
+        } else {
+            (first.reg("Present Position").address, 4)
+        };
+        let ids: Vec<u8> = self.joints.iter().map(|j| j.id).collect();
+        let stamp = monotonic_ns();
+        let results = self.client.read_each(address, len, &ids);
+        for (i, r) in results.into_iter().enumerate() {
+            let j = self.joints[i];
+            match r {
+                Ok(d) => {
+                    self.misses[i] = 0;
+                    let (counts, units) = if protocol == 2 {
+                        (from_bytes(&d[4..8]), from_bytes(&d[0..4]))
+                    } else {
+                        (from_bytes(&d[0..2]), from_bytes(&d[2..4]))
+                    };
+                    self.present[i] = counts;
+                    self.last.position[i] = j.q(counts);
+                    self.last.velocity[i] = j.qd(units);
+                }
+                Err(e @ (BusError::Timeout { .. } | BusError::Corrupt { .. })) => {
+                    self.misses[i] += 1;
+                    if self.misses[i] >= self.missed_reads {
+                        bail!(
+                            "servo id {} stopped answering: {} reads in a row failed (the last: {e})",
+                            j.id,
+                            self.misses[i]
+                        );
+                    }
+                }
+                Err(BusError::Alarm { id, .. }) if protocol == 2 => {
+                    let hes = j.model.reg("Hardware Error Status");
+                    let what = match self.client.read(id, hes.address, 1) {
+                        Ok(b) => hardware_errors(from_bytes(&b)),
+                        Err(_) => "a hardware alert".into(),
+                    };
+                    bail!("servo id {id} reports {what}");
+                }
+                Err(e) => bail!("{e}"),
+            }
+        }
+        self.last.stamp_ns = stamp;
+        self.cycles += 1;
+        Ok(())
+    }
+
+    /// One SYNC_WRITE of the joint velocities.
+    fn write_velocity(&mut self, qd: &[f64]) -> Result<()> {
+        let first = self.joints[0].model;
+        let (address, len) = if self.client.protocol == 2 {
+            (first.reg("Goal Velocity").address, 4)
+        } else {
+            (first.reg("Goal Position").address, 4)
+        };
+        let data: Vec<(u8, Vec<u8>)> = self
+            .joints
+            .iter()
+            .enumerate()
+            .map(|(i, j)| (j.id, j.command(qd[i], self.velocity_limit[i], self.angle_limits[i], self.present[i])))
+            .collect();
+        self.client.sync_write(address, len, &data).map_err(|e| anyhow!("{e}"))?;
+        if self.lockstep {
+            // A round trip: the servos have the command before the plant hears it was sent.
+            self.client.ping(self.joints[0].id).map_err(|e| anyhow!("{e}"))?;
+        }
+        Ok(())
+    }
+
+    /// Zero velocity, the Bus Watchdog off (so that a stopped arm does not end in its error
+    /// state), and the torque off if asked. Errors are reported, not returned: this is the way
+    /// out.
+    pub fn close(&mut self, torque_off: bool) {
+        let n = self.joints.len();
+        if let Err(e) = self.write_velocity(&vec![0.0; n]) {
+            eprintln!("actuator_bridge: the stop on exit: {e:#}");
+        }
+        for j in self.joints.clone() {
+            if j.model.protocol == 2 {
+                let _ = self.client.write(j.id, j.model.reg("Bus Watchdog").address, &[0]);
+            }
+            if torque_off {
+                if let Err(e) = self.client.write(j.id, j.model.reg("Torque Enable").address, &[0]) {
+                    eprintln!("actuator_bridge: torque off on servo id {}: {e}", j.id);
+                }
+            }
+        }
+    }
+}
+
+impl Robot for Arm {
+    fn read(&mut self, tick: &JointState) -> Result<JointState> {
+        self.read_all()?;
+        Ok(JointState { header: tick.header, ..self.last })
+    }
+
+    fn send(&mut self, c: &JointVelocityCommand) -> Result<()> {
+        let n = self.joints.len();
+        self.write_velocity(&c.velocity[..n])?;
+        self.notice.send(*c)
+    }
+
+    fn stop(&mut self, zero: &JointVelocityCommand) -> Result<()> {
+        self.send(zero)
+    }
+
+    fn counters(&self) -> Option<[u64; DEVICE_COUNTERS]> {
+        let c = &self.client.counters;
+        Some([self.cycles, c.transactions, c.timeouts, c.corrupt, c.refused, c.alarms, c.retries, 0])
+    }
+}
