@@ -24,6 +24,8 @@ pub(crate) trait Robot {
     fn send(&mut self, c: &JointVelocityCommand) -> Result<()>;
     /// Zero velocity, whatever state the loop is in (a wall-clock stop, or the way out).
     fn stop(&mut self, zero: &JointVelocityCommand) -> Result<()>;
+    /// The last word to the robot on the way out, after the stop (a real device's clean-up).
+    fn close(&mut self) {}
     /// The device's counters for the stats, if it has any.
     fn counters(&self) -> Option<[u64; DEVICE_COUNTERS]> {
         None
@@ -61,10 +63,7 @@ pub(crate) fn run(
     match r.actuator_bridge.dynamixel.as_ref().filter(|_| r.actuator_bridge.backend == "dynamixel") {
         Some(p) => {
             let mut arm = Arm::open(p, m, graph, notice)?;
-            let result = drive(m, graph, ports, a, stats, skips, &mut arm, p.pace == "device");
-            // On any exit: zero velocity, then torque off if the manifest says so.
-            arm.close(p.torque_off_on_exit);
-            result
+            drive(m, graph, ports, a, stats, skips, &mut arm, p.pace == "device")
         }
         None => drive(m, graph, ports, a, stats, skips, &mut SimRobot { out: notice }, false),
     }
@@ -179,6 +178,7 @@ fn drive(
     });
     // Whatever ended the loop — a signal, an error — the robot is commanded to stop.
     let _ = robot.stop(&zero);
+    robot.close();
     if let Some(c) = robot.counters() {
         counters.set(c);
     }

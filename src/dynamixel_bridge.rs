@@ -41,6 +41,7 @@ pub(crate) struct Arm {
     /// lockstep, the plant's word that the sample was answered.
     notice: Out<JointVelocityCommand>,
     lockstep: bool,
+    torque_off_on_exit: bool,
     cycles: u64,
 }
 
@@ -55,6 +56,32 @@ fn emulated_port(graph: &Graph) -> Result<PathBuf> {
         std::thread::sleep(Duration::from_millis(10));
     }
     Ok(link)
+}
+
+/// Transactions of the set-up are tried this many times when the line fails them.
+const TRIES: u32 = 3;
+
+/// One transaction of the set-up, tried again on a line error, its failure named.
+fn setup<T>(c: &mut Client, j: &Joint, f: impl FnMut(&mut Client) -> Result<T, BusError>) -> Result<T> {
+    c.again(TRIES, f).map_err(|e| anyhow!("{} (setting up the joint)", described(c, j, e)))
+}
+
+/// A bus error in words; a hardware alert of an X-series servo with what its Hardware Error
+/// Status says.
+fn described(c: &mut Client, j: &Joint, e: BusError) -> String {
+    match e {
+        BusError::Alarm { id, .. } if j.model.protocol == 2 => {
+            // Its status packets all carry the alert, this one with the register's value.
+            let hes = j.model.reg("Hardware Error Status");
+            match c.read(id, hes.address, 1) {
+                Ok(b) | Err(BusError::Alarm { data: b, .. }) if b.len() == 1 => {
+                    format!("servo id {id} reports {}", hardware_errors(from_bytes(&b)))
+                }
+                _ => format!("servo id {id} reports a hardware alert"),
+            }
+        }
+        e => e.to_string(),
+    }
 }
 
 /// What a model's Hardware Error Status bits mean (e-Manual XM430-W350, Shutdown(63)).
@@ -74,6 +101,43 @@ fn hardware_errors(bits: i64) -> String {
     }
 }
 
+/// Every servo answers a ping with the model the manifest says.
+fn check_servos(client: &mut Client, joints: &[Joint], port: &Path, p: &DynamixelParams) -> Result<()> {
+    for j in joints {
+        match client.again(TRIES, |c| c.ping(j.id)) {
+            Ok(n) if n == j.model.number => {}
+            Ok(n) => bail!(
+                "servo id {} is model number {n}{}, the manifest says {} (model number {})",
+                j.id,
+                cabwipe_dynamixel::model::by_number(n).map(|m| format!(" ({})", m.name)).unwrap_or_default(),
+                j.model.name,
+                j.model.number
+            ),
+            Err(BusError::Timeout { .. }) => bail!(
+                "servo id {} does not answer a ping on {} at {} baud (Protocol {}.0): check its id, the baud \
+                     rate, the power and the cable",
+                j.id,
+                port.display(),
+                p.baud,
+                p.protocol
+            ),
+            Err(e) => bail!("{} (setting up the joint)", described(client, j, e)),
+        }
+    }
+    Ok(())
+}
+
+/// Before a launch on a real bus: the port opens and every servo answers with its model.
+/// Nothing is written. (An emulated bus is served by the plant once it runs.)
+pub fn preflight(p: &DynamixelParams, m: &Manifest) -> Result<()> {
+    let joints = p.joints(m.chain.dof()).map_err(|(f, why)| anyhow!("actuator_bridge.{f}: {why}"))?;
+    let port = PathBuf::from(&p.port);
+    let line =
+        Serial::open(&port, p.baud).with_context(|| format!("cannot open the serial port {}", port.display()))?;
+    let mut client = Client::new(line, p.protocol, Duration::from_secs_f64(p.timeout_ms * 1e-3));
+    check_servos(&mut client, &joints, &port, p)
+}
+
 impl Arm {
     pub fn open(p: &DynamixelParams, m: &Manifest, graph: &Graph, notice: Out<JointVelocityCommand>) -> Result<Arm> {
         let port = if p.emulate { emulated_port(graph)? } else { PathBuf::from(&p.port) };
@@ -88,55 +152,34 @@ impl Arm {
         let line =
             Serial::open(port, p.baud).with_context(|| format!("cannot open the serial port {}", port.display()))?;
         let mut client = Client::new(line, p.protocol, Duration::from_secs_f64(p.timeout_ms * 1e-3));
-        let named = |j: &Joint, e: BusError| anyhow!("{e} (setting up the joint on servo id {})", j.id);
-        for j in &joints {
-            match client.ping(j.id) {
-                Ok(n) if n == j.model.number => {}
-                Ok(n) => bail!(
-                    "servo id {} is model number {n}{}, the manifest says {} (model number {})",
-                    j.id,
-                    cabwipe_dynamixel::model::by_number(n).map(|m| format!(" ({})", m.name)).unwrap_or_default(),
-                    j.model.name,
-                    j.model.number
-                ),
-                Err(BusError::Timeout { .. }) => bail!(
-                    "servo id {} does not answer a ping on {} at {} baud (Protocol {}.0): check its id, the baud \
-                     rate, the power and the cable",
-                    j.id,
-                    port.display(),
-                    p.baud,
-                    p.protocol
-                ),
-                Err(e) => return Err(named(j, e)),
-            }
-        }
+        check_servos(&mut client, &joints, port, p)?;
         let mut velocity_limit = Vec::new();
         let mut angle_limits = Vec::new();
         for (j, l) in joints.iter().zip(m.chain.limits()) {
             let reg = |name: &str| j.model.reg(name);
             let torque = reg("Torque Enable");
-            client.write(j.id, torque.address, &[0]).map_err(|e| named(j, e))?;
+            setup(&mut client, j, |c| c.write(j.id, torque.address, &[0]))?;
             let rd = reg("Return Delay Time");
             let want = (p.return_delay_us / 2) as i64;
-            if from_bytes(&client.read(j.id, rd.address, 1).map_err(|e| named(j, e))?) != want {
-                client.write(j.id, rd.address, &[want as u8]).map_err(|e| named(j, e))?;
+            if from_bytes(&setup(&mut client, j, |c| c.read(j.id, rd.address, 1))?) != want {
+                setup(&mut client, j, |c| c.write(j.id, rd.address, &[want as u8]))?;
             }
             if j.model.protocol == 2 {
                 let bw = reg("Bus Watchdog");
-                client.write(j.id, bw.address, &[0]).map_err(|e| named(j, e))?;
+                setup(&mut client, j, |c| c.write(j.id, bw.address, &[0]))?;
                 let mode = reg("Operating Mode");
-                if from_bytes(&client.read(j.id, mode.address, 1).map_err(|e| named(j, e))?) != 1 {
-                    client.write(j.id, mode.address, &[1]).map_err(|e| named(j, e))?;
+                if from_bytes(&setup(&mut client, j, |c| c.read(j.id, mode.address, 1))?) != 1 {
+                    setup(&mut client, j, |c| c.write(j.id, mode.address, &[1]))?;
                 }
                 let vl = reg("Velocity Limit");
-                velocity_limit.push(from_bytes(&client.read(j.id, vl.address, 4).map_err(|e| named(j, e))?));
+                velocity_limit.push(from_bytes(&setup(&mut client, j, |c| c.read(j.id, vl.address, 4))?));
                 angle_limits.push((0, 0));
             } else {
                 let lim = j.angle_limits(l);
                 let cw = reg("CW Angle Limit");
                 let bytes = [to_bytes(lim.0, 2), to_bytes(lim.1, 2)].concat();
-                if client.read(j.id, cw.address, 4).map_err(|e| named(j, e))? != bytes {
-                    client.write(j.id, cw.address, &bytes).map_err(|e| named(j, e))?;
+                if setup(&mut client, j, |c| c.read(j.id, cw.address, 4))? != bytes {
+                    setup(&mut client, j, |c| c.write(j.id, cw.address, &bytes))?;
                 }
                 velocity_limit.push(1023);
                 angle_limits.push(lim);
@@ -154,18 +197,27 @@ impl Arm {
             missed_reads: p.missed_reads,
             notice,
             lockstep: false,
+            torque_off_on_exit: p.torque_off_on_exit,
             cycles: 0,
         };
-        // Where the arm is, so that zero velocity holds it there (AX-12).
-        arm.read_all()?;
+        // Where the arm is, so that zero velocity holds it there (AX-12): every servo read.
+        let mut tries = 0;
+        loop {
+            arm.read_all()?;
+            match arm.misses.iter().position(|m| *m > 0) {
+                None => break,
+                Some(i) if tries + 1 >= TRIES => bail!("servo id {}: no reading of its position", arm.joints[i].id),
+                Some(_) => tries += 1,
+            }
+        }
         arm.write_velocity(&vec![0.0; n])?;
         for j in arm.joints.clone() {
             let torque = j.model.reg("Torque Enable");
-            arm.client.write(j.id, torque.address, &[1]).map_err(|e| named(&j, e))?;
+            setup(&mut arm.client, &j, |c| c.write(j.id, torque.address, &[1]))?;
             if j.model.protocol == 2 {
                 let bw = j.model.reg("Bus Watchdog");
                 let units = (p.bus_watchdog_ms / 20.0).round() as u8;
-                arm.client.write(j.id, bw.address, &[units]).map_err(|e| named(&j, e))?;
+                setup(&mut arm.client, &j, |c| c.write(j.id, bw.address, &[units]))?;
             }
         }
         Ok(arm)
@@ -209,15 +261,7 @@ impl Arm {
                         );
                     }
                 }
-                Err(BusError::Alarm { id, .. }) if protocol == 2 => {
-                    let hes = j.model.reg("Hardware Error Status");
-                    let what = match self.client.read(id, hes.address, 1) {
-                        Ok(b) => hardware_errors(from_bytes(&b)),
-                        Err(_) => "a hardware alert".into(),
-                    };
-                    bail!("servo id {id} reports {what}");
-                }
-                Err(e) => bail!("{e}"),
+                Err(e) => bail!("{}", described(&mut self.client, &j, e)),
             }
         }
         self.last.stamp_ns = stamp;
@@ -242,7 +286,8 @@ impl Arm {
         self.client.sync_write(address, len, &data).map_err(|e| anyhow!("{e}"))?;
         if self.lockstep {
             // A round trip: the servos have the command before the plant hears it was sent.
-            self.client.ping(self.joints[0].id).map_err(|e| anyhow!("{e}"))?;
+            let id = self.joints[0].id;
+            self.client.again(TRIES, |c| c.ping(id)).map_err(|e| anyhow!("{e}"))?;
         }
         Ok(())
     }
@@ -250,7 +295,8 @@ impl Arm {
     /// Zero velocity, the Bus Watchdog off (so that a stopped arm does not end in its error
     /// state), and the torque off if asked. Errors are reported, not returned: this is the way
     /// out.
-    pub fn close(&mut self, torque_off: bool) {
+    fn shut(&mut self) {
+        let torque_off = self.torque_off_on_exit;
         let n = self.joints.len();
         if let Err(e) = self.write_velocity(&vec![0.0; n]) {
             eprintln!("actuator_bridge: the stop on exit: {e:#}");
@@ -282,6 +328,11 @@ impl Robot for Arm {
 
     fn stop(&mut self, zero: &JointVelocityCommand) -> Result<()> {
         self.send(zero)
+    }
+
+    /// On any exit: zero velocity, then torque off if the manifest says so.
+    fn close(&mut self) {
+        self.shut();
     }
 
     fn counters(&self) -> Option<[u64; DEVICE_COUNTERS]> {

@@ -148,6 +148,24 @@ impl Stage {
         EDGES.iter().filter(|e| e.consumers.contains(&self)).map(|e| (e.service, e.ty)).collect()
     }
 
+    /// The sim plant's clock input that a device paces instead, in this manifest (a Net F/T box
+    /// or a Dynamixel bus with `pace = "device"`): a graph without the plant lacks it.
+    pub fn paced_by_device(self, m: &crate::manifest::Manifest) -> Option<&'static str> {
+        let r = &m.raw;
+        match self {
+            Sensor if r.sensor.backend == "netft" && r.sensor.netft.as_ref().is_some_and(|n| n.pace == "device") => {
+                Some(SIM_TRUE_WRENCH)
+            }
+            ActuatorBridge
+                if r.actuator_bridge.backend == "dynamixel"
+                    && r.actuator_bridge.dynamixel.as_ref().is_some_and(|d| d.pace == "device") =>
+            {
+                Some(SIM_JOINT_STATE)
+            }
+            _ => None,
+        }
+    }
+
     /// (service, message type) of the stage's outputs.
     pub fn outputs(self) -> Vec<(&'static str, &'static str)> {
         EDGES.iter().filter(|e| e.producer == self).map(|e| (e.service, e.ty)).collect()

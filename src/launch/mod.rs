@@ -146,6 +146,9 @@ pub fn plan(m: &Manifest) -> Result<Vec<Planned>> {
     // Wiring: every input has exactly one producer, of the input's message type.
     for c in &out {
         for (service, ty) in c.stage.inputs() {
+            if c.stage.paced_by_device(m) == Some(service) {
+                continue;
+            }
             let producers: Vec<&Planned> =
                 out.iter().filter(|p| p.stage.outputs().iter().any(|(s, _)| *s == service)).collect();
             let section = format!("launch.components.{}", c.stage.name());
@@ -192,6 +195,10 @@ pub fn launch(a: &LaunchArgs) -> Result<ExitCode> {
     // A real box that does not answer is known before anything starts.
     if let Some(n) = m.raw.sensor.netft.as_ref().filter(|n| m.raw.sensor.backend == "netft" && !n.emulate) {
         crate::netft_sensor::preflight(n).map_err(|e| anyhow::anyhow!("sensor (netft): {e:#}"))?;
+    }
+    let bridge = &m.raw.actuator_bridge;
+    if let Some(d) = bridge.dynamixel.as_ref().filter(|d| bridge.backend == "dynamixel" && !d.emulate) {
+        crate::dynamixel_bridge::preflight(d, &m).map_err(|e| anyhow::anyhow!("actuator_bridge (dynamixel): {e:#}"))?;
     }
     if let Some(d) = a.duration {
         if !(d > 0.0 && d.is_finite()) {

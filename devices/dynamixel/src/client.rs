@@ -23,10 +23,12 @@ pub enum BusError {
         id: u8,
         what: String,
     },
-    /// The servo reports a hardware alarm (overload, overheating, ...).
+    /// The servo reports a hardware alarm (overload, overheating, ...); `data` is what the
+    /// status packet carried all the same.
     Alarm {
         id: u8,
         what: String,
+        data: Vec<u8>,
     },
 }
 
@@ -37,7 +39,7 @@ impl std::fmt::Display for BusError {
             BusError::Timeout { id } => write!(f, "servo id {id} did not answer"),
             BusError::Corrupt { id, what } => write!(f, "servo id {id}: a damaged status packet ({what})"),
             BusError::Refused { id, what } => write!(f, "servo id {id} refused the instruction: {what}"),
-            BusError::Alarm { id, what } => write!(f, "servo id {id} reports {what}"),
+            BusError::Alarm { id, what, .. } => write!(f, "servo id {id} reports {what}"),
         }
     }
 }
@@ -138,11 +140,18 @@ impl Client {
                     continue;
                 }
                 Err(PacketError::Incomplete) => {}
+                Err(PacketError::Header) => {
+                    // Noise (the rest of a damaged packet): keep what could start a header.
+                    let keep = self.rx.len().min(3);
+                    self.rx.drain(..self.rx.len() - keep);
+                }
                 Err(what) => {
                     // Damaged: charged to the first servo still owed an answer.
                     self.counters.corrupt += 1;
-                    let skip = self.rx.iter().skip(1).position(|b| *b == 0xFF).map_or(self.rx.len(), |p| p + 1);
-                    self.rx.drain(..skip);
+                    // Past the damaged packet's header (noise may come before it).
+                    let header: &[u8] = if self.protocol == 1 { &[0xFF, 0xFF] } else { &[0xFF, 0xFF, 0xFD, 0x00] };
+                    let at = self.rx.windows(header.len()).position(|w| w == header).unwrap_or(0);
+                    self.rx.drain(..(at + 1).min(self.rx.len()));
                     if let Some(i) = got.iter().position(|g| g.is_none()) {
                         got[i] = Some(Err(BusError::Corrupt { id: ids[i], what }));
                     }
@@ -177,7 +186,7 @@ impl Client {
             const ALARMS: u8 = 0x01 | 0x04 | 0x20; // input voltage, overheating, overload
             if error & ALARMS != 0 {
                 self.counters.alarms += 1;
-                return Err(BusError::Alarm { id, what: p1::error_names(error & ALARMS).join(", ") });
+                return Err(BusError::Alarm { id, what: p1::error_names(error & ALARMS).join(", "), data: params });
             }
             if error != 0 {
                 self.counters.refused += 1;
@@ -186,7 +195,7 @@ impl Client {
         } else {
             if error & 0x80 != 0 {
                 self.counters.alarms += 1;
-                return Err(BusError::Alarm { id, what: "a hardware alert".into() });
+                return Err(BusError::Alarm { id, what: "a hardware alert".into(), data: params });
             }
             if error != 0 {
                 self.counters.refused += 1;
@@ -250,6 +259,25 @@ impl Client {
         // The line is free again once the packet is out.
         std::thread::sleep(self.wire(p.len()));
         Ok(())
+    }
+
+    /// `f` tried up to `tries` times while it fails on the line (no answer, a damaged one): a
+    /// refusal or an alarm is the servo's word and is not asked again.
+    pub fn again<T>(
+        &mut self,
+        tries: u32,
+        mut f: impl FnMut(&mut Client) -> Result<T, BusError>,
+    ) -> Result<T, BusError> {
+        let mut left = tries.max(1);
+        loop {
+            match f(self) {
+                Err(BusError::Timeout { .. } | BusError::Corrupt { .. }) if left > 1 => {
+                    left -= 1;
+                    self.counters.retries += 1;
+                }
+                r => return r,
+            }
+        }
     }
 
     /// The same registers of several servos: one SYNC_READ (Protocol 2.0) or one READ each
@@ -337,10 +365,44 @@ mod tests {
         std::thread::sleep(Duration::from_millis(250));
         let r = c.read_each(36, 2, &[1]);
         match &r[0] {
-            Err(BusError::Alarm { id: 1, what }) => assert_eq!(what, "overload"),
+            Err(BusError::Alarm { id: 1, what, data }) => assert_eq!((what.as_str(), data.len()), ("overload", 2)),
             other => panic!("{other:?}"),
         }
         stop.store(true, Ordering::Relaxed);
         t.join().unwrap();
+    }
+}
+
+#[cfg(test)]
+mod count_tests {
+    use super::*;
+    use crate::emulator::{Bus, Faults};
+    use crate::model::XM430;
+    use crate::serial::Pty;
+    use crate::servo::Servo;
+
+    #[test]
+    fn every_damaged_status_is_counted_once() {
+        let pty = Pty::open().unwrap();
+        let path = pty.path.clone();
+        let faults = Faults { corrupt_every: 7, ..Default::default() };
+        let mut bus = Bus::new(2, (1..=6).map(|id| Servo::new(XM430, id, 1_000_000, 0)).collect(), faults);
+        let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let s2 = stop.clone();
+        let t = std::thread::spawn(move || {
+            while !s2.load(std::sync::atomic::Ordering::Relaxed) {
+                bus.serve(&pty, 0.0).unwrap();
+                std::thread::sleep(Duration::from_micros(50));
+            }
+            bus.counters
+        });
+        let mut c = Client::new(Serial::open(&path, 1_000_000).unwrap(), 2, Duration::from_millis(20));
+        for _ in 0..50 {
+            let r = c.read_each(128, 8, &[1, 2, 3, 4, 5, 6]);
+            assert!(r.iter().all(|x| x.is_ok()), "{r:?}");
+        }
+        stop.store(true, std::sync::atomic::Ordering::Relaxed);
+        let e = t.join().unwrap();
+        assert_eq!((c.counters.corrupt, c.counters.timeouts), (e.corrupted, 0), "{:?} {e:?}", c.counters);
     }
 }

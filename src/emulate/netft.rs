@@ -13,19 +13,7 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 #[derive(clap::Args)]
-pub struct EmulateArgs {
-    #[command(subcommand)]
-    device: Device,
-}
-
-#[derive(clap::Subcommand)]
-enum Device {
-    /// An ATI Net F/T-class box (RDT over UDP, calibration page over HTTP).
-    Netft(NetFtArgs),
-}
-
-#[derive(clap::Args)]
-struct NetFtArgs {
+pub struct NetFtArgs {
     /// Where RDT requests are answered (UDP).
     #[arg(long, default_value = "127.0.0.1:49152")]
     rdt: String,
@@ -77,11 +65,6 @@ struct NetFtArgs {
     json: bool,
 }
 
-static STOP: AtomicBool = AtomicBool::new(false);
-extern "C" fn on_signal(_: libc::c_int) {
-    STOP.store(true, Ordering::Relaxed);
-}
-
 /// `t,fx..tz` rows, sorted by time.
 fn read_script(path: &PathBuf) -> Result<Vec<(f64, [f64; 6])>> {
     let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
@@ -121,8 +104,7 @@ fn scripted(rows: &[(f64, [f64; 6])], t: f64) -> [f64; 6] {
     }
 }
 
-pub fn run(a: &EmulateArgs) -> Result<ExitCode> {
-    let Device::Netft(a) = &a.device;
+pub fn run(a: &NetFtArgs) -> Result<ExitCode> {
     if !(a.rate > 0.0 && a.rate <= 10_000.0) {
         bail!("--rate {}: must be in (0, 10000] Hz", a.rate);
     }
@@ -169,11 +151,7 @@ pub fn run(a: &EmulateArgs) -> Result<ExitCode> {
         let (page, s2) = (page.render(), stop_http.clone());
         Some(std::thread::spawn(move || cabwipe_netft::emulator::serve_calibration(l, page, s2)))
     };
-    // SAFETY: the handler only stores to an atomic.
-    unsafe {
-        libc::signal(libc::SIGINT, on_signal as *const () as libc::sighandler_t);
-        libc::signal(libc::SIGTERM, on_signal as *const () as libc::sighandler_t);
-    }
+    super::stop_on_signals();
     eprintln!(
         "emulate netft: RDT on {}, calibration page on {}, {} Hz; Ctrl-C to stop",
         emu.local_addr()?,
@@ -193,7 +171,7 @@ pub fn run(a: &EmulateArgs) -> Result<ExitCode> {
     let period = Duration::from_secs_f64(1.0 / a.rate);
     let t0 = Instant::now();
     let mut k: u64 = 0;
-    while !STOP.load(Ordering::Relaxed) {
+    while !super::stopped() {
         let t = t0.elapsed().as_secs_f64();
         if a.duration.is_some_and(|d| t >= d) {
             break;

@@ -1,0 +1,51 @@
+//! `cabwipe emulate DEVICE`: a device's wire protocol served on this machine, to check a set-up
+//! or a client without the device: `netft` (a Net F/T box on UDP/HTTP), `dynamixel` (a servo
+//! bus on a pseudo-terminal, the sim plant's joints behind it).
+
+mod dynamixel;
+mod netft;
+
+use anyhow::Result;
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+#[derive(clap::Args)]
+pub struct EmulateArgs {
+    #[command(subcommand)]
+    device: Device,
+}
+
+#[derive(clap::Subcommand)]
+enum Device {
+    /// An ATI Net F/T-class box (RDT over UDP, calibration page over HTTP).
+    Netft(netft::NetFtArgs),
+    /// A Dynamixel bus (Protocol 1.0 or 2.0) on a pseudo-terminal whose servos are the sim
+    /// plant's joints; prints the pty's path on its first line.
+    Dynamixel(dynamixel::DynamixelArgs),
+}
+
+pub fn run(a: &EmulateArgs) -> Result<ExitCode> {
+    match &a.device {
+        Device::Netft(a) => netft::run(a),
+        Device::Dynamixel(a) => dynamixel::run(a),
+    }
+}
+
+static STOP: AtomicBool = AtomicBool::new(false);
+
+extern "C" fn on_signal(_: libc::c_int) {
+    STOP.store(true, Ordering::Relaxed);
+}
+
+/// SIGINT and SIGTERM end the serving loop (see [`stopped`]).
+fn stop_on_signals() {
+    // SAFETY: the handler only stores to an atomic.
+    unsafe {
+        libc::signal(libc::SIGINT, on_signal as *const () as libc::sighandler_t);
+        libc::signal(libc::SIGTERM, on_signal as *const () as libc::sighandler_t);
+    }
+}
+
+fn stopped() -> bool {
+    STOP.load(Ordering::Relaxed)
+}

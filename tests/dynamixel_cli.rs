@@ -1,0 +1,349 @@
+//! The actuator bridge's `dynamixel` backend end to end, against the emulated bus the sim plant
+//! serves on a pseudo-terminal (its servos are the plant's joints): the prototype rasters on
+//! Protocol 1.0 (AX-12) and 2.0 (XM430) within the Table I bounds, a killed bridge, faults on
+//! the bus, a port that is not there, a graph without the plant, and ROBOTIS' own DynamixelSDK
+//! (Python, unchanged) against `cabwipe emulate dynamixel`.
+
+mod common;
+use common::*;
+use serde_json::Value;
+use std::path::PathBuf;
+use std::time::Duration;
+
+/// `launch/<row>.toml` with the bridge on an emulated Dynamixel bus (`protocol` 1 or 2) and
+/// `extra` lines in its `[actuator_bridge.dynamixel]` table.
+fn dxl_manifest(row: &str, name: &str, protocol: u8, extra: &str) -> PathBuf {
+    let dir = scratch(name);
+    let text = std::fs::read_to_string(root().join(format!("launch/{row}.toml"))).unwrap();
+    let robots = root().join("robots");
+    let text = text.replace("\"../robots/", &format!("\"{}/", robots.display())).replacen(
+        "[actuator_bridge]\nbackend = \"sim\"",
+        "[actuator_bridge]\nbackend = \"dynamixel\"",
+        1,
+    );
+    let table = format!("\n[actuator_bridge.dynamixel]\nprotocol = {protocol}\nemulate = true\n{extra}\n");
+    let text = text.replacen("\n[sim]", &format!("{table}\n[sim]"), 1);
+    write(&dir, "m.toml", &text)
+}
+
+fn device<'a>(v: &'a Value, component: &str) -> &'a Value {
+    &v["components"].as_array().unwrap().iter().find(|c| c["name"] == component).unwrap()["device"]
+}
+
+fn component<'a>(v: &'a Value, name: &str) -> &'a Value {
+    v["components"].as_array().unwrap().iter().find(|c| c["name"] == name).unwrap()
+}
+
+fn n(v: &Value, key: &str) -> u64 {
+    v[key].as_u64().unwrap_or_else(|| panic!("{key} missing in {v}"))
+}
+
+/// Nothing went wrong on a clean bus: every read answered (in real time, on a loaded machine,
+/// an answer may come after the timeout and be read again), every cycle read every servo.
+fn assert_clean_bus(v: &Value, what: &str, realtime: bool) {
+    let (b, e) = (device(v, "actuator_bridge"), device(v, "sim"));
+    for k in ["corrupt", "refused", "alarms"] {
+        assert_eq!(n(b, k), 0, "{what}: bridge {b}");
+    }
+    if realtime {
+        assert!(n(b, "timeouts") <= n(b, "retries"), "{what}: every late answer read again: {b}");
+    } else {
+        assert_eq!((n(b, "timeouts"), n(b, "retries")), (0, 0), "{what}: bridge {b}");
+    }
+    for k in ["bad_packets", "wrong_baud", "watchdog_trips"] {
+        assert_eq!(n(e, k), 0, "{what}: emulator {e}");
+    }
+    // One bus cycle per control step (give or take the start and the end).
+    let (cycles, steps) = (n(b, "cycles") as f64, f(v, &["steps"]));
+    assert!((cycles - steps).abs() <= 10.0, "{what}: {cycles} bus cycles for {steps} steps");
+    // Every instruction the bridge sent reached the emulator.
+    assert!(n(e, "packets") >= n(b, "transactions"), "{what}: {b} {e}");
+}
+
+/// The paper's prototype rows on an AX-12 bus (Protocol 1.0) and the 3 cm row on an X-series bus
+/// (Protocol 2.0), in lockstep (twice: the same run) and in real time: within the `sim`
+/// backend's acceptance bounds, with the quantisation of the servos' units in the loop.
+#[test]
+fn the_prototype_rasters_over_an_emulated_bus_meet_the_table_i_bounds() {
+    let realtime = dxl_manifest("prototype_raster_3cm", "dx-rt", 2, "");
+    let rt = spawn_cabwipe(&["launch", realtime.to_str().unwrap(), "--json", "--quiet"]);
+    for (row, protocol) in [("prototype_raster_1p5cm", 1), ("prototype_raster_3cm", 1), ("prototype_raster_3cm", 2)] {
+        let m = dxl_manifest(row, &format!("dx-ls-{row}-{protocol}"), protocol, "");
+        let o = cabwipe(&["launch", m.to_str().unwrap(), "--lockstep", "--json", "--quiet"]);
+        let v = json(&o);
+        let what = format!("{row} (Protocol {protocol}.0, lockstep)");
+        assert_table_i_bounds(&v, &what, -4.0);
+        assert_clean_bus(&v, &what, false);
+        assert_eq!(v["missed_cycles"], 0, "{what}");
+        if protocol == 2 {
+            let again = json(&cabwipe(&["launch", m.to_str().unwrap(), "--lockstep", "--json", "--quiet"]));
+            assert_eq!(v["tracking_error_mm"], again["tracking_error_mm"], "lockstep depends on the data only");
+            assert_eq!(v["force_z_n"], again["force_z_n"]);
+        }
+    }
+    let v = json(&rt.wait_with_output().unwrap());
+    assert_table_i_bounds(&v, "prototype 3 cm (Protocol 2.0, real time)", -4.0);
+    assert_clean_bus(&v, "real time", true);
+}
+
+/// SIGKILL of the bridge in the middle of a run: the X-series servos stop by themselves when
+/// their Bus Watchdog (100 ms) runs out — all six, not before — and the restarted bridge
+/// finishes the run. The AX-12 has no watchdog: nothing stops it until the restarted bridge
+/// does (its joint mode keeps it inside the angle limits meanwhile).
+#[test]
+fn a_killed_bridge_leaves_x_series_servos_stopped_by_their_watchdog() {
+    let runs: Vec<_> = [2u8, 1]
+        .iter()
+        .map(|p| {
+            let m = dxl_manifest("prototype_raster_3cm", &format!("dx-kill-{p}"), *p, "bus_watchdog_ms = 100.0");
+            (*p, spawn_cabwipe(&["launch", m.to_str().unwrap(), "--json", "--quiet"]))
+        })
+        .collect();
+    std::thread::sleep(Duration::from_secs(4));
+    for (_, child) in &runs {
+        kill9(wait_for_child(child.id(), "component actuator_bridge"));
+    }
+    for (p, child) in runs {
+        let v = json(&child.wait_with_output().unwrap());
+        let what = format!("Protocol {p}.0, bridge killed");
+        assert_eq!(v["completed"], true, "{what}: {v}");
+        assert_eq!(component(&v, "actuator_bridge")["restarts"], 1, "{what}");
+        let e = device(&v, "sim");
+        if p == 2 {
+            assert_eq!(n(e, "watchdog_trips"), 6, "{what}: every servo stopped by its watchdog: {e}");
+            assert!(n(e, "watchdog_stop_us") >= 100_000, "{what}: not before the watchdog's time: {e}");
+        } else {
+            assert_eq!(n(e, "watchdog_trips"), 0, "{what}: the AX-12 has none: {e}");
+        }
+    }
+}
+
+/// Faults of the bus, each in its own run at once: a servo that stops answering and one that
+/// overloads end the run with the servo named (after the stop); damaged status packets are read
+/// again and counted exactly; servos at another baud rate refuse the start.
+#[test]
+fn faults_on_the_bus_are_named_or_survived() {
+    let cases = [
+        ("silent", "[actuator_bridge.dynamixel.faults]\nsilent_id = 3\nsilent_after_s = 2.0"),
+        ("overload", "[actuator_bridge.dynamixel.faults]\noverload_id = 2\noverload_after_s = 2.0"),
+        ("corrupt", "[actuator_bridge.dynamixel.faults]\ncorrupt_every = 50"),
+        ("baud", "[actuator_bridge.dynamixel.faults]\nbaud = 57600"),
+    ];
+    let runs: Vec<_> = cases
+        .iter()
+        .map(|(name, extra)| {
+            let m = dxl_manifest("prototype_raster_3cm", &format!("dx-fault-{name}"), 2, extra);
+            let rec = m.with_file_name("run.mcap");
+            let child =
+                spawn_cabwipe(&["launch", m.to_str().unwrap(), "--json", "--quiet", "--record", rec.to_str().unwrap()]);
+            (*name, rec, child)
+        })
+        .collect();
+    for (name, rec, child) in runs {
+        let o = child.wait_with_output().unwrap();
+        let v = json(&o);
+        let (b, e) = (device(&v, "actuator_bridge"), device(&v, "sim"));
+        let error = v["error"].as_str().unwrap_or("").to_string();
+        match name {
+            "silent" => {
+                assert_eq!(v["completed"], false, "{v}");
+                assert!(error.contains("servo id 3"), "{error}");
+                assert!(n(b, "timeouts") >= 3, "{b}");
+                assert!(n(e, "silenced") >= 3, "{e}");
+                // The silent servo heard nothing more: its own watchdog stopped it.
+                assert!(n(e, "watchdog_trips") >= 1, "{e}");
+                assert_arm_still_at_the_end(&rec);
+            }
+            "overload" => {
+                assert_eq!(v["completed"], false, "{v}");
+                assert!(error.contains("servo id 2 reports overload"), "{error}");
+                assert!(n(b, "alarms") >= 1, "{b}");
+                assert_arm_still_at_the_end(&rec);
+            }
+            "corrupt" => {
+                assert_table_i_bounds(&v, "every 50th status damaged", -4.0);
+                assert!(n(e, "corrupted") > 100, "{e}");
+                assert_eq!(n(b, "corrupt"), n(e, "corrupted"), "each damaged packet seen once: {b} {e}");
+                assert_eq!(n(b, "retries"), n(b, "corrupt") + n(b, "timeouts"), "each failed read tried again: {b}");
+            }
+            "baud" => {
+                assert_eq!(v["completed"], false, "{v}");
+                assert!(error.contains("does not answer a ping") && error.contains("1000000 baud"), "{error}");
+                assert!(n(e, "wrong_baud") > 0, "{e}");
+                assert_eq!(n(e, "replies"), 0, "{e}");
+            }
+            _ => unreachable!(),
+        }
+    }
+}
+
+/// The plant's joints (its truth, `/sim/joint_state`) stand still over the last 20 samples of
+/// the recording: the arm was stopped.
+fn assert_arm_still_at_the_end(rec: &std::path::Path) {
+    let r = cabwipe_recording::Recording::open(rec).unwrap();
+    let js = r.topic::<cabwipe_interfaces::JointState>("/sim/joint_state").unwrap();
+    assert!(js.len() > 100, "{} samples", js.len());
+    for s in &js[js.len() - 20..] {
+        let fastest = s.msg.velocity[..6].iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        assert!(fastest < 1e-3, "still moving at {fastest} rad/s at the end");
+    }
+}
+
+/// A real bus that is not there is refused before anything starts; bad tables are named with
+/// their line.
+#[test]
+fn a_missing_port_and_bad_tables_are_refused_up_front() {
+    let m = dxl_manifest("prototype_raster_3cm", "dx-noport", 2, "");
+    let text = std::fs::read_to_string(&m).unwrap().replace("emulate = true", "port = \"/dev/ttyUSB-not-here\"");
+    std::fs::write(&m, text).unwrap();
+    let o = cabwipe(&["launch", m.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("cannot open the serial port /dev/ttyUSB-not-here"), "{}", stderr(&o));
+
+    let m = dxl_manifest(
+        "prototype_raster_3cm",
+        "dx-badtable",
+        1,
+        "[[actuator_bridge.dynamixel.servos]]\nid = 1\nmodel = \"ax12\"",
+    );
+    let o = cabwipe(&["validate", m.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    let e = stderr(&o);
+    assert!(e.contains("actuator_bridge.dynamixel.servos") && e.contains("1 servos for a chain of 6 joints"), "{e}");
+    let m = dxl_manifest(
+        "prototype_raster_3cm",
+        "dx-badmodel",
+        1,
+        "[[actuator_bridge.dynamixel.servos]]\nid = 1\nmodel = \"xm430\"",
+    );
+    let e = stderr(&cabwipe(&["validate", m.to_str().unwrap()]));
+    assert!(e.contains("a xm430 speaks Protocol 2.0, the bus is set to 1.0"), "{e}");
+}
+
+/// A graph with no sim plant, on device-paced backends: the bridge on its own clock against
+/// `cabwipe emulate dynamixel`, the sensor against `cabwipe emulate netft`. The arm is driven
+/// (commands reach the servos) and read at the control rate.
+#[test]
+fn a_graph_without_the_plant_runs_on_the_devices_clocks() {
+    let dir = scratch("dx-noplant");
+    let link = dir.join("bus");
+    let m = dxl_manifest("prototype_raster_3cm", "dx-noplant-m", 2, "");
+    let (rdt, http) = (free_port(), free_port());
+    let text = std::fs::read_to_string(&m)
+        .unwrap()
+        .replace("emulate = true", &format!("port = {:?}\npace = \"device\"", link.display().to_string()))
+        .replacen("[sensor]\nbackend = \"sim\"", "[sensor]\nbackend = \"netft\"", 1)
+        .replacen(
+            "\n[frame_transform]",
+            &format!(
+                "\n[sensor.netft]\naddress = \"127.0.0.1:{rdt}\"\nhttp = \"127.0.0.1:{http}\"\ncalibration = \"fetch\"\n\
+                 rate_hz = 1000.0\npace = \"device\"\n\n[frame_transform]"
+            ),
+            1,
+        )
+        + "\n[launch.components.sim]\nenabled = false\n";
+    let m = write(&dir, "m.toml", &text);
+    let bus = spawn_cabwipe(&[
+        "emulate",
+        "dynamixel",
+        "--manifest",
+        m.to_str().unwrap(),
+        "--link",
+        link.to_str().unwrap(),
+        "--duration",
+        "30",
+        "--json",
+    ]);
+    let rdt_addr = format!("127.0.0.1:{rdt}");
+    let http_addr = format!("127.0.0.1:{http}");
+    let box_ = spawn_cabwipe(&["emulate", "netft", "--rdt", &rdt_addr, "--http", &http_addr, "--duration", "30"]);
+    let t0 = std::time::Instant::now();
+    while !link.exists() {
+        assert!(t0.elapsed() < Duration::from_secs(10), "the emulated bus never appeared");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::thread::sleep(Duration::from_millis(300));
+    let o = cabwipe(&["launch", m.to_str().unwrap(), "--duration", "3", "--json", "--quiet"]);
+    let v = json(&o);
+    assert_eq!(v["end"], "duration reached", "{v}");
+    let b = device(&v, "actuator_bridge");
+    // 100 Hz for 3 s, give or take the start.
+    assert!(n(b, "cycles") >= 200, "{b}");
+    assert_eq!(n(b, "timeouts"), 0, "{b}");
+    assert!(n(b, "transactions") > n(b, "cycles"), "commands were written too: {b}");
+    assert!(n(device(&v, "sensor"), "records") >= 2000, "{v}");
+    for mut c in [bus, box_] {
+        kill_int(c.id());
+        let _ = c.wait();
+    }
+}
+
+fn kill_int(pid: u32) {
+    let _ = std::process::Command::new("kill").args(["-INT", &pid.to_string()]).status();
+}
+
+fn free_port() -> u16 {
+    loop {
+        let u = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
+        let p = u.local_addr().unwrap().port();
+        if std::net::TcpListener::bind(("127.0.0.1", p)).is_ok() {
+            return p;
+        }
+    }
+}
+
+/// ROBOTIS' DynamixelSDK (Python, from PyPI, unchanged) against `cabwipe emulate dynamixel`, in
+/// both protocols: it pings every servo (model numbers from the e-Manual: AX-12A 12, XM430-W350
+/// 1020), gets its own "no status packet" for an absent id, reads and writes the control table;
+/// on Protocol 2.0 its GroupSyncWrite / GroupSyncRead move and read all six servos.
+#[test]
+fn robotis_dynamixel_sdk_talks_to_the_emulator_unchanged() {
+    for protocol in ["1", "2"] {
+        let mut emu = spawn_cabwipe(&[
+            "emulate",
+            "dynamixel",
+            "--manifest",
+            "launch/prototype_raster_3cm.toml",
+            "--protocol",
+            protocol,
+            "--duration",
+            "30",
+        ]);
+        let mut first = String::new();
+        {
+            use std::io::BufRead;
+            let out = emu.stdout.as_mut().unwrap();
+            std::io::BufReader::new(out).read_line(&mut first).unwrap();
+        }
+        let pty = first.trim().to_string();
+        assert!(pty.starts_with("/dev/pts/"), "first line: {first:?}");
+        let o = python()
+            .arg(root().join("tests/reference/dynamixel_sdk_check.py"))
+            .args([pty.as_str(), protocol, "1", "2", "3", "4", "5", "6"])
+            .output()
+            .unwrap();
+        kill_int(emu.id());
+        let _ = emu.wait();
+        assert!(o.status.success(), "{}{}", stdout(&o), stderr(&o));
+        let v: Value = serde_json::from_slice(&o.stdout).unwrap();
+        let model = if protocol == "1" { 12 } else { 1020 };
+        for id in 1..=6 {
+            assert_eq!(v["ping"][id.to_string()], model, "{v}");
+        }
+        assert!(v["missing"].as_str().unwrap().contains("no status packet"), "{v}");
+        if protocol == "1" {
+            // Goal Position 600 at Moving Speed 200 (2.3 rad/s): there within the second.
+            assert_eq!(v["present_before"], 512);
+            assert!((v["present_after"].as_i64().unwrap() - 600).abs() <= 2, "{v}");
+            assert_eq!(v["moving_speed"], 200);
+        } else {
+            assert!(v["eeprom_with_torque_on"].as_str().unwrap().contains("not available"), "{v}");
+            for id in 1..=6 {
+                // Goal Velocity 20·id units; the servo's lag settled within the half second.
+                let pv = v["present_velocity"][id.to_string()].as_i64().unwrap();
+                assert!((pv - 20 * id).abs() <= 1, "servo {id}: {v}");
+                assert!(v["present_position"][id.to_string()].as_i64().unwrap() > 2048, "servo {id}: {v}");
+            }
+        }
+    }
+}
