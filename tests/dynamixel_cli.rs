@@ -81,6 +81,10 @@ fn the_prototype_rasters_over_an_emulated_bus_meet_the_table_i_bounds() {
             assert_eq!(v["force_z_n"], again["force_z_n"]);
         }
     }
+    // The shipped example: explicit servo table, servos mounted both ways, an offset.
+    let v = json(&cabwipe(&["launch", "launch/examples/prototype_dynamixel.toml", "--lockstep", "--json", "--quiet"]));
+    assert_table_i_bounds(&v, "launch/examples/prototype_dynamixel.toml", -4.0);
+    assert_clean_bus(&v, "the example", false);
     let v = json(&rt.wait_with_output().unwrap());
     assert_table_i_bounds(&v, "prototype 3 cm (Protocol 2.0, real time)", -4.0);
     assert_clean_bus(&v, "real time", true);
