@@ -62,7 +62,7 @@ pub(crate) fn run(
     let notice = Out::<JointVelocityCommand>::open(ports, SIM_JOINT_COMMAND)?;
     match r.actuator_bridge.dynamixel.as_ref().filter(|_| r.actuator_bridge.backend == "dynamixel") {
         Some(p) => {
-            let mut arm = Arm::open(p, m, graph, notice)?;
+            let mut arm = Arm::open(p, m, graph, notice, r.run.rate_hz)?;
             drive(m, graph, ports, a, stats, skips, &mut arm, p.pace == "device")
         }
         None => drive(m, graph, ports, a, stats, skips, &mut SimRobot { out: notice }, false),

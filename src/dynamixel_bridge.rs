@@ -42,6 +42,11 @@ pub(crate) struct Arm {
     notice: Out<JointVelocityCommand>,
     lockstep: bool,
     torque_off_on_exit: bool,
+    /// The Bus Watchdog setting (X-series), checked every `watchdog_every` cycles; the times a
+    /// tripped one was cleared.
+    watchdog_units: u8,
+    watchdog_every: u64,
+    watchdog_clears: u64,
     cycles: u64,
 }
 
@@ -57,6 +62,9 @@ fn emulated_port(graph: &Graph) -> Result<PathBuf> {
     }
     Ok(link)
 }
+
+/// A lockstep bus's status packet allowance (ms): see [`Arm::open`].
+const LOCKSTEP_TIMEOUT_MS: f64 = 1000.0;
 
 /// Transactions of the set-up are tried this many times when the line fails them.
 const TRIES: u32 = 3;
@@ -139,19 +147,36 @@ pub fn preflight(p: &DynamixelParams, m: &Manifest) -> Result<()> {
 }
 
 impl Arm {
-    pub fn open(p: &DynamixelParams, m: &Manifest, graph: &Graph, notice: Out<JointVelocityCommand>) -> Result<Arm> {
+    pub fn open(
+        p: &DynamixelParams,
+        m: &Manifest,
+        graph: &Graph,
+        notice: Out<JointVelocityCommand>,
+        rate_hz: f64,
+    ) -> Result<Arm> {
         let port = if p.emulate { emulated_port(graph)? } else { PathBuf::from(&p.port) };
-        let mut arm = Arm::connect(p, m, &port, notice)?;
+        // In lockstep the bus is the plant's, which answers when it is scheduled: a loaded
+        // machine must not turn into a silent servo (a fault injected still shows, later).
+        let timeout = if graph.lossless() { p.timeout_ms.max(LOCKSTEP_TIMEOUT_MS) } else { p.timeout_ms };
+        let mut arm = Arm::connect(p, m, &port, notice, timeout)?;
         arm.lockstep = graph.lossless();
+        // The Bus Watchdogs are looked at about every 100 ms.
+        arm.watchdog_every = (0.1 * rate_hz).ceil().max(1.0) as u64;
         Ok(arm)
     }
 
     /// Opens the bus and sets every servo up (see the module's description).
-    fn connect(p: &DynamixelParams, m: &Manifest, port: &Path, notice: Out<JointVelocityCommand>) -> Result<Arm> {
+    fn connect(
+        p: &DynamixelParams,
+        m: &Manifest,
+        port: &Path,
+        notice: Out<JointVelocityCommand>,
+        timeout_ms: f64,
+    ) -> Result<Arm> {
         let joints = p.joints(m.chain.dof()).map_err(|(f, why)| anyhow!("actuator_bridge.{f}: {why}"))?;
         let line =
             Serial::open(port, p.baud).with_context(|| format!("cannot open the serial port {}", port.display()))?;
-        let mut client = Client::new(line, p.protocol, Duration::from_secs_f64(p.timeout_ms * 1e-3));
+        let mut client = Client::new(line, p.protocol, Duration::from_secs_f64(timeout_ms * 1e-3));
         check_servos(&mut client, &joints, port, p)?;
         let mut velocity_limit = Vec::new();
         let mut angle_limits = Vec::new();
@@ -198,6 +223,9 @@ impl Arm {
             notice,
             lockstep: false,
             torque_off_on_exit: p.torque_off_on_exit,
+            watchdog_units: (p.bus_watchdog_ms / 20.0).round() as u8,
+            watchdog_every: 10,
+            watchdog_clears: 0,
             cycles: 0,
         };
         // Where the arm is, so that zero velocity holds it there (AX-12): every servo read.
@@ -269,6 +297,35 @@ impl Arm {
         Ok(())
     }
 
+    /// X-series: a servo whose Bus Watchdog ran out (the bus was silent too long: the bridge was
+    /// held up) has stopped and takes no goal until the error is cleared — which a SYNC_WRITE,
+    /// unanswered, would never show. Cleared and re-armed here, as the e-Manual's example does,
+    /// and said once per servo; the commands then move it again.
+    fn check_watchdogs(&mut self) -> Result<()> {
+        if self.client.protocol != 2 {
+            return Ok(());
+        }
+        let bw = self.joints[0].model.reg("Bus Watchdog").address;
+        let ids: Vec<u8> = self.joints.iter().map(|j| j.id).collect();
+        let states = self.client.read_each(bw, 1, &ids);
+        for (id, r) in ids.into_iter().zip(states) {
+            if let Ok(d) = r {
+                if d[0] == 0xFF {
+                    self.watchdog_clears += 1;
+                    eprintln!(
+                        "actuator_bridge: servo id {id} was stopped by its Bus Watchdog (the bus was silent for \
+                         more than {} ms); cleared and re-armed",
+                        self.watchdog_units as u32 * 20
+                    );
+                    self.client.again(TRIES, |c| c.write(id, bw, &[0])).map_err(|e| anyhow!("{e}"))?;
+                    let units = self.watchdog_units;
+                    self.client.again(TRIES, |c| c.write(id, bw, &[units])).map_err(|e| anyhow!("{e}"))?;
+                }
+            }
+        }
+        Ok(())
+    }
+
     /// One SYNC_WRITE of the joint velocities.
     fn write_velocity(&mut self, qd: &[f64]) -> Result<()> {
         let first = self.joints[0].model;
@@ -317,6 +374,9 @@ impl Arm {
 impl Robot for Arm {
     fn read(&mut self, tick: &JointState) -> Result<JointState> {
         self.read_all()?;
+        if self.cycles.is_multiple_of(self.watchdog_every) {
+            self.check_watchdogs()?;
+        }
         Ok(JointState { header: tick.header, ..self.last })
     }
 
@@ -337,6 +397,6 @@ impl Robot for Arm {
 
     fn counters(&self) -> Option<[u64; DEVICE_COUNTERS]> {
         let c = &self.client.counters;
-        Some([self.cycles, c.transactions, c.timeouts, c.corrupt, c.refused, c.alarms, c.retries, 0])
+        Some([self.cycles, c.transactions, c.timeouts, c.corrupt, c.refused, c.alarms, c.retries, self.watchdog_clears])
     }
 }

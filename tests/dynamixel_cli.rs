@@ -26,6 +26,14 @@ fn dxl_manifest(row: &str, name: &str, protocol: u8, extra: &str) -> PathBuf {
     write(&dir, "m.toml", &text)
 }
 
+/// The tests that run graphs in real time take turns: several at once on a small machine would
+/// starve each other's 100 Hz loops.
+static REALTIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn realtime_turn() -> std::sync::MutexGuard<'static, ()> {
+    REALTIME.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 fn device<'a>(v: &'a Value, component: &str) -> &'a Value {
     &v["components"].as_array().unwrap().iter().find(|c| c["name"] == component).unwrap()["device"]
 }
@@ -65,6 +73,7 @@ fn assert_clean_bus(v: &Value, what: &str, realtime: bool) {
 /// backend's acceptance bounds, with the quantisation of the servos' units in the loop.
 #[test]
 fn the_prototype_rasters_over_an_emulated_bus_meet_the_table_i_bounds() {
+    let _turn = realtime_turn();
     let realtime = dxl_manifest("prototype_raster_3cm", "dx-rt", 2, "");
     let rt = spawn_cabwipe(&["launch", realtime.to_str().unwrap(), "--json", "--quiet"]);
     for (row, protocol) in [("prototype_raster_1p5cm", 1), ("prototype_raster_3cm", 1), ("prototype_raster_3cm", 2)] {
@@ -96,6 +105,7 @@ fn the_prototype_rasters_over_an_emulated_bus_meet_the_table_i_bounds() {
 /// does (its joint mode keeps it inside the angle limits meanwhile).
 #[test]
 fn a_killed_bridge_leaves_x_series_servos_stopped_by_their_watchdog() {
+    let _turn = realtime_turn();
     let runs: Vec<_> = [2u8, 1]
         .iter()
         .map(|p| {
@@ -122,11 +132,38 @@ fn a_killed_bridge_leaves_x_series_servos_stopped_by_their_watchdog() {
     }
 }
 
+/// The bridge held up (SIGSTOP) for longer than the Bus Watchdog: the X-series servos stop by
+/// themselves, and once the bridge runs again it finds them stopped, clears and re-arms their
+/// watchdogs (said, and counted), and the run goes on to the end without a restart.
+#[test]
+fn a_bridge_held_up_finds_its_servos_stopped_and_clears_their_watchdogs() {
+    let _turn = realtime_turn();
+    let m = dxl_manifest("prototype_raster_3cm", "dx-stop", 2, "bus_watchdog_ms = 60.0");
+    let child = spawn_cabwipe(&["launch", m.to_str().unwrap(), "--json", "--quiet"]);
+    std::thread::sleep(Duration::from_secs(4));
+    let bridge = wait_for_child(child.id(), "component actuator_bridge");
+    let sig = |s: &str| std::process::Command::new("kill").args([s, &bridge.to_string()]).status().unwrap();
+    assert!(sig("-STOP").success());
+    std::thread::sleep(Duration::from_millis(200));
+    assert!(sig("-CONT").success());
+    let o = child.wait_with_output().unwrap();
+    let v = json(&o);
+    assert_eq!(v["completed"], true, "{v}");
+    assert_eq!(component(&v, "actuator_bridge")["restarts"], 0, "{v}");
+    let (b, e) = (device(&v, "actuator_bridge"), device(&v, "sim"));
+    assert_eq!(n(e, "watchdog_trips"), 6, "{e}");
+    assert_eq!(n(b, "watchdog_clears"), 6, "{b}");
+    // Said, and kept as the bridge's last word in the summary.
+    let said = component(&v, "actuator_bridge")["last_error"].as_str().unwrap().to_string();
+    assert!(said.contains("was stopped by its Bus Watchdog"), "{said}");
+}
+
 /// Faults of the bus, each in its own run at once: a servo that stops answering and one that
 /// overloads end the run with the servo named (after the stop); damaged status packets are read
 /// again and counted exactly; servos at another baud rate refuse the start.
 #[test]
 fn faults_on_the_bus_are_named_or_survived() {
+    let _turn = realtime_turn();
     let cases = [
         ("silent", "[actuator_bridge.dynamixel.faults]\nsilent_id = 3\nsilent_after_s = 2.0"),
         ("overload", "[actuator_bridge.dynamixel.faults]\noverload_id = 2\noverload_after_s = 2.0"),
@@ -222,6 +259,41 @@ fn a_missing_port_and_bad_tables_are_refused_up_front() {
     );
     let e = stderr(&cabwipe(&["validate", m.to_str().unwrap()]));
     assert!(e.contains("a xm430 speaks Protocol 2.0, the bus is set to 1.0"), "{e}");
+
+    // XL430s on the bus where the manifest says XM430: the model number tells them apart.
+    let servos: String =
+        (1..=6).map(|id| format!("[[actuator_bridge.dynamixel.servos]]\nid = {id}\nmodel = \"xl430\"\n")).collect();
+    let xl = dxl_manifest("prototype_raster_3cm", "dx-xl430", 2, &servos);
+    let link = xl.with_file_name("bus");
+    let mut emu = spawn_cabwipe(&[
+        "emulate",
+        "dynamixel",
+        "--manifest",
+        xl.to_str().unwrap(),
+        "--link",
+        link.to_str().unwrap(),
+        "--duration",
+        "30",
+    ]);
+    let t0 = std::time::Instant::now();
+    while !link.exists() {
+        assert!(t0.elapsed() < Duration::from_secs(10), "the emulated bus never appeared");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let m = dxl_manifest("prototype_raster_3cm", "dx-wrongmodel", 2, "");
+    let text = std::fs::read_to_string(&m)
+        .unwrap()
+        .replace("emulate = true", &format!("port = {:?}", link.display().to_string()));
+    std::fs::write(&m, text).unwrap();
+    let o = cabwipe(&["launch", m.to_str().unwrap()]);
+    kill_int(emu.id());
+    let _ = emu.wait();
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("servo id 1 is model number 1060 (xl430), the manifest says xm430 (model number 1020)"),
+        "{}",
+        stderr(&o)
+    );
 }
 
 /// A graph with no sim plant, on device-paced backends: the bridge on its own clock against
@@ -229,6 +301,7 @@ fn a_missing_port_and_bad_tables_are_refused_up_front() {
 /// (commands reach the servos) and read at the control rate.
 #[test]
 fn a_graph_without_the_plant_runs_on_the_devices_clocks() {
+    let _turn = realtime_turn();
     let dir = scratch("dx-noplant");
     let link = dir.join("bus");
     let m = dxl_manifest("prototype_raster_3cm", "dx-noplant-m", 2, "");

@@ -437,9 +437,10 @@ pub const NETFT_CLIENT_COUNTERS: [&str; 7] =
 pub const NETFT_EMULATOR_COUNTERS: [&str; 6] = ["sent", "dropped", "reordered", "duplicated", "silenced", "requests"];
 /// [`ComponentStats::device`] of the actuator bridge's `dynamixel` backend: bus cycles (one read
 /// of every servo), instructions sent, status packets that did not come, came damaged, refused
-/// the instruction, reported a hardware alarm; reads tried again.
-pub const DYNAMIXEL_CLIENT_COUNTERS: [&str; 7] =
-    ["cycles", "transactions", "timeouts", "corrupt", "refused", "alarms", "retries"];
+/// the instruction, reported a hardware alarm; reads tried again; X-series servos found stopped
+/// by their Bus Watchdog and cleared.
+pub const DYNAMIXEL_CLIENT_COUNTERS: [&str; 8] =
+    ["cycles", "transactions", "timeouts", "corrupt", "refused", "alarms", "retries", "watchdog_clears"];
 /// [`ComponentStats::device`] of the sim plant serving an emulated Dynamixel bus (when it
 /// serves no Net F/T box): instruction packets, status packets, damaged instructions, packets
 /// at a baud rate the servos do not listen at, status packets corrupted and requests left

@@ -144,6 +144,62 @@ const XM430_TABLE: [Reg; 52] = [
     r("Present Temperature", 146, 1, 30),
 ];
 
+/// e-Manual XL430-W250, "Control Table of EEPROM Area" and "of RAM Area" (without the
+/// indirect addresses): the XM430's layout without current control, Present Load for Present
+/// Current.
+const XL430_TABLE: [Reg; 50] = [
+    r("Model Number", 0, 2, 1060),
+    r("Model Information", 2, 4, 0),
+    r("Firmware Version", 6, 1, 46),
+    rw("ID", 7, 1, 1),
+    rw("Baud Rate", 8, 1, 1),
+    rw("Return Delay Time", 9, 1, 250),
+    rw("Drive Mode", 10, 1, 0),
+    rw("Operating Mode", 11, 1, 3),
+    rw("Secondary ID", 12, 1, 255),
+    rw("Protocol Type", 13, 1, 2),
+    rw("Homing Offset", 20, 4, 0),
+    rw("Moving Threshold", 24, 4, 10),
+    rw("Temperature Limit", 31, 1, 72),
+    rw("Max Voltage Limit", 32, 2, 140),
+    rw("Min Voltage Limit", 34, 2, 60),
+    rw("PWM Limit", 36, 2, 885),
+    rw("Velocity Limit", 44, 4, 265),
+    rw("Max Position Limit", 48, 4, 4095),
+    rw("Min Position Limit", 52, 4, 0),
+    rw("Startup Configuration", 60, 1, 0),
+    rw("Shutdown", 63, 1, 52),
+    rw("Torque Enable", 64, 1, 0),
+    rw("LED", 65, 1, 0),
+    rw("Status Return Level", 68, 1, 2),
+    r("Registered Instruction", 69, 1, 0),
+    r("Hardware Error Status", 70, 1, 0),
+    rw("Velocity I Gain", 76, 2, 1000),
+    rw("Velocity P Gain", 78, 2, 100),
+    rw("Position D Gain", 80, 2, 4000),
+    rw("Position I Gain", 82, 2, 0),
+    rw("Position P Gain", 84, 2, 640),
+    rw("Feedforward 2nd Gain", 88, 2, 0),
+    rw("Feedforward 1st Gain", 90, 2, 0),
+    rw("Bus Watchdog", 98, 1, 0),
+    rw("Goal PWM", 100, 2, 885),
+    rw("Goal Velocity", 104, 4, 0),
+    rw("Profile Acceleration", 108, 4, 0),
+    rw("Profile Velocity", 112, 4, 0),
+    rw("Goal Position", 116, 4, 2048),
+    r("Realtime Tick", 120, 2, 0),
+    r("Moving", 122, 1, 0),
+    r("Moving Status", 123, 1, 0),
+    r("Present PWM", 124, 2, 0),
+    r("Present Load", 126, 2, 0),
+    r("Present Velocity", 128, 4, 0),
+    r("Present Position", 132, 4, 2048),
+    r("Velocity Trajectory", 136, 4, 0),
+    r("Position Trajectory", 140, 4, 0),
+    r("Present Input Voltage", 144, 2, 120),
+    r("Present Temperature", 146, 1, 30),
+];
+
 /// AX-12(A): 0–1023 over 300°, centre 512; Moving Speed 0–1023 (0: no speed control, the
 /// no-load 59 rpm); Present Speed with bit 10 the direction; no bus watchdog.
 pub const AX12: Model = Model {
@@ -176,7 +232,17 @@ pub const XM430: Model = Model {
     no_load_speed: 46.0 * 2.0 * PI / 60.0,
 };
 
-pub const MODELS: [Model; 2] = [AX12, XM430];
+/// XL430-W250: the XM430's units and registers for velocity control (Velocity Limit 265).
+pub const XL430: Model = Model {
+    name: "xl430",
+    number: 1060,
+    registers: &XL430_TABLE,
+    table_size: 148,
+    no_load_speed: 57.0 * 2.0 * PI / 60.0,
+    ..XM430
+};
+
+pub const MODELS: [Model; 3] = [AX12, XM430, XL430];
 
 pub fn by_name(name: &str) -> Option<Model> {
     MODELS.into_iter().find(|m| m.name == name)
