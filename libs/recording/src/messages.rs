@@ -116,71 +116,122 @@ macro_rules! ros_type {
     ([6]) => {
         "float64[6]"
     };
+    ({seq $c:ident}) => {
+        "float64[]"
+    };
+    ({points $c:ident}) => {
+        "geometry_msgs/Point[]"
+    };
 }
 
 macro_rules! put {
-    ($w:ident, $v:expr, u64) => {
-        $w.u64($v)
+    ($w:ident, $m:ident, $f:ident, u64) => {
+        $w.u64($m.$f)
     };
-    ($w:ident, $v:expr, u32) => {
-        $w.u32($v)
+    ($w:ident, $m:ident, $f:ident, u32) => {
+        $w.u32($m.$f)
     };
-    ($w:ident, $v:expr, f64) => {
-        $w.f64($v)
+    ($w:ident, $m:ident, $f:ident, f64) => {
+        $w.f64($m.$f)
     };
-    ($w:ident, $v:expr, text) => {
-        $w.string(&field_text(&$v))
+    ($w:ident, $m:ident, $f:ident, text) => {
+        $w.string(&field_text(&$m.$f))
     };
-    ($w:ident, $v:expr, [$n:literal]) => {
-        $w.f64s(&$v)
+    ($w:ident, $m:ident, $f:ident, [$n:literal]) => {
+        $w.f64s(&$m.$f)
     };
+    ($w:ident, $m:ident, $f:ident, {seq $c:ident}) => {
+        $w.f64_seq(&$m.$f[..($m.$c as usize).min($m.$f.len())])
+    };
+    ($w:ident, $m:ident, $f:ident, {points $c:ident}) => {{
+        let n = ($m.$c as usize).min($m.$f.len());
+        $w.u32(n as u32);
+        for p in &$m.$f[..n] {
+            $w.f64s(p);
+        }
+    }};
 }
 
+/// Reads field `$f` into `$m`. A sequence's length sets its count field; all the sequences of
+/// a message must agree on it (`$seen`: one was read).
 macro_rules! get {
-    ($r:ident, u64) => {
-        $r.u64()?
+    ($r:ident, $m:ident, $seen:ident, $f:ident, u64) => {
+        $m.$f = $r.u64()?
     };
-    ($r:ident, u32) => {
-        $r.u32()?
+    ($r:ident, $m:ident, $seen:ident, $f:ident, u32) => {
+        $m.$f = $r.u32()?
     };
-    ($r:ident, f64) => {
-        $r.f64()?
+    ($r:ident, $m:ident, $seen:ident, $f:ident, f64) => {
+        $m.$f = $r.f64()?
     };
-    ($r:ident, text) => {
-        text_field(&$r.string()?)
+    ($r:ident, $m:ident, $seen:ident, $f:ident, text) => {
+        $m.$f = text_field(&$r.string()?)
     };
-    ($r:ident, [$n:literal]) => {
-        arr($r)?
+    ($r:ident, $m:ident, $seen:ident, $f:ident, [$n:literal]) => {
+        $m.$f = arr($r)?
     };
+    ($r:ident, $m:ident, $seen:ident, $f:ident, {seq $c:ident}) => {{
+        let n = $r.f64_seq(&mut $m.$f)? as u32;
+        counted(&mut $m.$c, n, &mut $seen, stringify!($f))?;
+    }};
+    ($r:ident, $m:ident, $seen:ident, $f:ident, {points $c:ident}) => {{
+        let n = $r.u32()? as usize;
+        if n > $m.$f.len() {
+            return Err(CdrError::TooLong { len: n, max: $m.$f.len() });
+        }
+        for p in &mut $m.$f[..n] {
+            $r.f64s(p)?;
+        }
+        counted(&mut $m.$c, n as u32, &mut $seen, stringify!($f))?;
+    }};
+}
+
+/// A sequence of `n` entries: its count, checked against the message's other sequences.
+fn counted(count: &mut u32, n: u32, seen: &mut bool, field: &str) -> Result<(), CdrError> {
+    if *seen && *count != n {
+        return Err(CdrError::Invalid(format!("{field} has {n} entries, the message's other sequences {count}")));
+    }
+    *count = n;
+    *seen = true;
+    Ok(())
 }
 
 macro_rules! named {
-    ($f:ident, $name:expr, $v:expr, u64) => {
-        $f($name, None, $v as f64)
+    ($f:ident, $m:ident, $fl:ident, u64) => {
+        $f(stringify!($fl), None, $m.$fl as f64)
     };
-    ($f:ident, $name:expr, $v:expr, u32) => {
-        $f($name, None, $v as f64)
+    ($f:ident, $m:ident, $fl:ident, u32) => {
+        $f(stringify!($fl), None, $m.$fl as f64)
     };
-    ($f:ident, $name:expr, $v:expr, f64) => {
-        $f($name, None, $v)
+    ($f:ident, $m:ident, $fl:ident, f64) => {
+        $f(stringify!($fl), None, $m.$fl)
     };
     // Text is not a number: not in the field list.
-    ($f:ident, $name:expr, $v:expr, text) => {
+    ($f:ident, $m:ident, $fl:ident, text) => {
         ()
     };
-    ($f:ident, $name:expr, $v:expr, [$n:literal]) => {
-        array_fields($name, &$v, $f)
+    ($f:ident, $m:ident, $fl:ident, [$n:literal]) => {
+        array_fields(stringify!($fl), &$m.$fl, $f)
+    };
+    ($f:ident, $m:ident, $fl:ident, {seq $c:ident}) => {
+        array_fields(stringify!($fl), &$m.$fl[..($m.$c as usize).min($m.$fl.len())], $f)
+    };
+    // Points are compared by their count.
+    ($f:ident, $m:ident, $fl:ident, {points $c:ident}) => {
+        $f(stringify!($c), None, $m.$c as f64)
     };
 }
 
-/// One declaration per fixed-layout message: its ros2msg definition, CDR codec and field list
-/// all follow from the field list (the lineage header first, then the fields in order; `_pad`
-/// fields are the struct's zeroed padding, not on the wire).
+/// One declaration per message: its ros2msg definition, CDR codec and field list all follow
+/// from the field list (the lineage header first, then the fields in order). `{seq count}` is a
+/// `float64[]` of the array's first `count` entries, `{points count}` a `geometry_msgs/Point[]`;
+/// fields not listed (`count`, `_reserved`) are not on the wire and decode as zero or from the
+/// sequences' lengths.
 macro_rules! message {
     (
         $ty:ident, $about:literal,
         { $( $field:ident : $kind:tt $( # $doc:literal )? ),* $(,)? }
-        $( pad { $( $pad:ident ),* } )?
+        $( depends $deps:expr )?
     ) => {
         impl Message for $ty {
             const SCHEMA_NAME: &'static str = concat!("cabwipe_msgs/msg/", stringify!($ty));
@@ -188,19 +239,24 @@ macro_rules! message {
                 "# ", $about, "\ncabwipe_msgs/Lineage header\n",
                 $( ros_type!($kind), " ", stringify!($field), $( "  # ", $doc, )? "\n", )*
             );
+            $( const DEPENDENCIES: &'static [(&'static str, &'static str)] = $deps; )?
             fn encode(&self, w: &mut CdrWriter) {
                 put_header(w, &self.header);
-                $( put!(w, self.$field, $kind); )*
+                $( put!(w, self, $field, $kind); )*
             }
+            #[allow(unused_mut, unused_variables)]
             fn decode(r: &mut CdrReader) -> Result<Self, CdrError> {
-                Ok($ty { header: get_header(r)?, $( $field: get!(r, $kind), )* $( $( $pad: Default::default(), )* )? })
+                let mut m = $ty { header: get_header(r)?, ..Default::default() };
+                let mut seen = false;
+                $( get!(r, m, seen, $field, $kind); )*
+                Ok(m)
             }
             fn header(&self) -> &Header {
                 &self.header
             }
             fn fields(&self, f: &mut dyn FnMut(&str, Option<usize>, f64)) {
                 header_fields(&self.header, f);
-                $( named!(f, stringify!($field), self.$field, $kind); )*
+                $( named!(f, self, $field, $kind); )*
             }
         }
     };
@@ -216,7 +272,7 @@ message!(ContactState, "Wrench at the contact frame S (tool weight and bias comp
     orientation_g: [4] # "quaternion x y z w",
     bias_f: [6] # "the tared sensor bias, in F",
     flags: u32 # "1 = tared",
-} pad { _reserved });
+});
 
 message!(ForceTwist, "Admittance twist in S: [vx vy vz wx wy wz].", { contact_seq: u64, twist: [6] });
 
@@ -225,7 +281,7 @@ message!(MotionTwist, "Path-tracking twist in S, the task selection it wants, an
     twist: [6],
     selection: [6],
     phase: u32 # "0 approach, 1 wiping, 2 retract, 3 done, 4 paused, 5 aborted",
-} pad { _reserved });
+});
 
 message!(TrackingStatus, "Path tracker status, in the pattern plane P.", {
     contact_seq: u64,
@@ -249,155 +305,31 @@ message!(ActuatorStatus, "What the actuator bridge did with a command.", {
 message!(SampleSkipped, "Lockstep only: a component publishes nothing for plant sample header.source_seq, or is ready.", {
     component: text,
     reason: u32 # "0 no output for the sample, 1 ports open (started or restarted)",
-} pad { _reserved });
+});
 
-// The three types with variable-length sequences (joints, contact points) are written out: their
-// lengths come from a count field and are checked on decode.
-impl Message for JointState {
-    const SCHEMA_NAME: &'static str = "cabwipe_msgs/msg/JointState";
-    const DEFINITION: &'static str = "\
-# Joint positions (rad or m) and velocities, in chain order.
-cabwipe_msgs/Lineage header
-uint64 stamp_ns
-float64[] position
-float64[] velocity
-";
-    fn encode(&self, w: &mut CdrWriter) {
-        let n = (self.count as usize).min(MAX_JOINTS);
-        put_header(w, &self.header);
-        w.u64(self.stamp_ns);
-        w.f64_seq(&self.position[..n]);
-        w.f64_seq(&self.velocity[..n]);
-    }
-    fn decode(r: &mut CdrReader) -> Result<Self, CdrError> {
-        let mut m = JointState { header: get_header(r)?, stamp_ns: r.u64()?, ..Default::default() };
-        let n = r.f64_seq(&mut m.position)?;
-        if r.f64_seq(&mut m.velocity)? != n {
-            return Err(CdrError::Invalid("position and velocity differ in length".into()));
-        }
-        m.count = n as u32;
-        Ok(m)
-    }
-    fn header(&self) -> &Header {
-        &self.header
-    }
-    fn fields(&self, f: &mut dyn FnMut(&str, Option<usize>, f64)) {
-        header_fields(&self.header, f);
-        f("stamp_ns", None, self.stamp_ns as f64);
-        let n = (self.count as usize).min(MAX_JOINTS);
-        array_fields("position", &self.position[..n], f);
-        array_fields("velocity", &self.velocity[..n], f);
-    }
-}
+message!(JointState, "Joint positions (rad or m) and velocities, in chain order.", {
+    stamp_ns: u64 # "when the joints were read",
+    position: {seq count},
+    velocity: {seq count},
+});
 
-impl Message for JointVelocityCommand {
-    const SCHEMA_NAME: &'static str = "cabwipe_msgs/msg/JointVelocityCommand";
-    const DEFINITION: &'static str = "\
-# Joint velocity command (rad/s or m/s), in chain order, and the inputs it was computed from.
-cabwipe_msgs/Lineage header
-uint64 joint_state_seq
-uint64 force_twist_seq
-uint64 motion_twist_seq
-uint32 limited          # 1 velocity-scaled, 2 held at a position limit, 4 watchdog stop, 8 deadline stop
-float64[] velocity
-";
-    fn encode(&self, w: &mut CdrWriter) {
-        put_header(w, &self.header);
-        w.u64(self.joint_state_seq);
-        w.u64(self.force_twist_seq);
-        w.u64(self.motion_twist_seq);
-        w.u32(self.limited);
-        w.f64_seq(&self.velocity[..(self.count as usize).min(MAX_JOINTS)]);
-    }
-    fn decode(r: &mut CdrReader) -> Result<Self, CdrError> {
-        let mut m = JointVelocityCommand {
-            header: get_header(r)?,
-            joint_state_seq: r.u64()?,
-            force_twist_seq: r.u64()?,
-            motion_twist_seq: r.u64()?,
-            limited: r.u32()?,
-            ..Default::default()
-        };
-        m.count = r.f64_seq(&mut m.velocity)? as u32;
-        Ok(m)
-    }
-    fn header(&self) -> &Header {
-        &self.header
-    }
-    fn fields(&self, f: &mut dyn FnMut(&str, Option<usize>, f64)) {
-        header_fields(&self.header, f);
-        f("joint_state_seq", None, self.joint_state_seq as f64);
-        f("force_twist_seq", None, self.force_twist_seq as f64);
-        f("motion_twist_seq", None, self.motion_twist_seq as f64);
-        f("limited", None, self.limited as f64);
-        array_fields("velocity", &self.velocity[..(self.count as usize).min(MAX_JOINTS)], f);
-    }
-}
+message!(JointVelocityCommand, "Joint velocity command (rad/s or m/s), in chain order, and the inputs it was computed from.", {
+    joint_state_seq: u64,
+    force_twist_seq: u64,
+    motion_twist_seq: u64,
+    limited: u32 # "1 velocity-scaled, 2 held at a position limit, 4 watchdog stop, 8 deadline stop",
+    velocity: {seq count},
+});
 
-impl Message for SimTruth {
-    const SCHEMA_NAME: &'static str = "cabwipe_msgs/msg/SimTruth";
-    const DEFINITION: &'static str = "\
-# Ground truth of the simulated plant (metrics only).
-cabwipe_msgs/Lineage header
-float64 normal_force            # N
-float64[3] surface_normal       # outward, at the centre of pressure, in G
-float64[3] tool_axis            # S z in G
-uint64 limit_hits
-float64 max_velocity_ratio
-uint64 missed_cycles
-geometry_msgs/Point[] contact_points  # the pad's points in contact, in G
-";
-    const DEPENDENCIES: &'static [(&'static str, &'static str)] =
-        &[(LINEAGE_NAME, LINEAGE), ("geometry_msgs/Point", crate::schema::POINT)];
-    fn encode(&self, w: &mut CdrWriter) {
-        put_header(w, &self.header);
-        w.f64(self.normal_force);
-        w.f64s(&self.surface_normal);
-        w.f64s(&self.tool_axis);
-        w.u64(self.limit_hits);
-        w.f64(self.max_velocity_ratio);
-        w.u64(self.missed_cycles);
-        let n = (self.contact_count as usize).min(MAX_CONTACT_POINTS);
-        w.u32(n as u32);
-        for p in &self.contact_points[..n] {
-            w.f64s(p);
-        }
-    }
-    fn decode(r: &mut CdrReader) -> Result<Self, CdrError> {
-        let mut m = SimTruth {
-            header: get_header(r)?,
-            normal_force: r.f64()?,
-            surface_normal: arr(r)?,
-            tool_axis: arr(r)?,
-            limit_hits: r.u64()?,
-            max_velocity_ratio: r.f64()?,
-            missed_cycles: r.u64()?,
-            ..Default::default()
-        };
-        let n = r.u32()? as usize;
-        if n > MAX_CONTACT_POINTS {
-            return Err(CdrError::TooLong { len: n, max: MAX_CONTACT_POINTS });
-        }
-        for p in &mut m.contact_points[..n] {
-            r.f64s(p)?;
-        }
-        m.contact_count = n as u32;
-        Ok(m)
-    }
-    fn header(&self) -> &Header {
-        &self.header
-    }
-    fn fields(&self, f: &mut dyn FnMut(&str, Option<usize>, f64)) {
-        header_fields(&self.header, f);
-        f("normal_force", None, self.normal_force);
-        array_fields("surface_normal", &self.surface_normal, f);
-        array_fields("tool_axis", &self.tool_axis, f);
-        f("limit_hits", None, self.limit_hits as f64);
-        f("max_velocity_ratio", None, self.max_velocity_ratio);
-        f("missed_cycles", None, self.missed_cycles as f64);
-        f("contact_count", None, self.contact_count as f64);
-    }
-}
+message!(SimTruth, "Ground truth of the simulated plant (metrics only).", {
+    normal_force: f64 # "N",
+    surface_normal: [3] # "outward, at the centre of pressure, in G",
+    tool_axis: [3] # "S z in G",
+    limit_hits: u64,
+    max_velocity_ratio: f64,
+    missed_cycles: u64,
+    contact_points: {points contact_count} # "the pad's points in contact, in G",
+} depends &[(LINEAGE_NAME, LINEAGE), ("geometry_msgs/Point", crate::schema::POINT)]);
 
 #[cfg(test)]
 mod tests {
@@ -479,6 +411,32 @@ mod tests {
             watchdog_cycles: 3,
         });
         roundtrip(SampleSkipped { header: h(), component: text_field("ik_solver"), reason: SKIP_READY, _reserved: 0 });
+    }
+
+    #[test]
+    fn sequences_of_one_count_must_agree_and_fit() {
+        // A JointState written by hand: 3 positions, 2 velocities.
+        let mut w = CdrWriter::new();
+        put_header(&mut w, &h());
+        w.u64(5);
+        w.f64_seq(&[0.1, 0.2, 0.3]);
+        w.f64_seq(&[0.1, 0.2]);
+        match from_cdr::<JointState>(w.bytes()) {
+            Err(CdrError::Invalid(why)) => assert_eq!(why, "velocity has 2 entries, the message's other sequences 3"),
+            other => panic!("{other:?}"),
+        }
+        // More contact points than the message holds.
+        let mut w = CdrWriter::new();
+        put_header(&mut w, &h());
+        for _ in 0..(1 + 3 + 3 + 1 + 1 + 1) {
+            w.u64(0);
+        }
+        w.u32(MAX_CONTACT_POINTS as u32 + 1);
+        assert!(matches!(from_cdr::<SimTruth>(w.bytes()), Err(CdrError::TooLong { .. })));
+        // The definitions the macro writes are the schema's.
+        assert!(JointState::DEFINITION.contains("float64[] position\nfloat64[] velocity\n"));
+        assert!(SimTruth::DEFINITION.contains("geometry_msgs/Point[] contact_points"));
+        assert_eq!(SimTruth::DEPENDENCIES.len(), 2);
     }
 
     #[test]
