@@ -146,7 +146,7 @@ pub fn run(a: &BenchArgs) -> Result<ExitCode> {
         bail!("--seconds {}: must be positive", a.seconds);
     }
     let original = Manifest::load(&a.manifest)?;
-    let dir = crate::recorded::TempDir::new("bench")?;
+    let dir = crate::tempdir::TempDir::new("bench")?;
     let physics = original.raw.sim.physics_rate_hz.max(a.rate);
     let sets = [
         format!("run.rate_hz={}", a.rate),

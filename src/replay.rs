@@ -18,8 +18,8 @@
 //! `header.origin_wall_ns`, the bridge's `latency_ns`), nor the actuator bridge's deadline stops
 //! (`COMMAND_DEADLINE_STOP`: sent because the wall clock ran, not because of the data).
 
-use crate::launch::{signal, spawn, Planned, SpawnOptions};
 use crate::manifest::Restart;
+use crate::process::{signal, spawn, Planned, SpawnOptions};
 use crate::topology::Stage;
 use anyhow::{bail, Context, Result};
 use cabwipe_interfaces::services::*;
@@ -486,7 +486,7 @@ pub fn run(a: &ReplayArgs) -> Result<ExitCode> {
             );
         }
     }
-    let dir = crate::recorded::TempDir::new("replay")?;
+    let dir = crate::tempdir::TempDir::new("replay")?;
     let m = crate::recorded::manifest(&rec, &a.sets, &dir.0)?;
     let seed: u64 =
         rec.metadata[cabwipe_recording::META_RUN].get("seed").and_then(|s| s.parse().ok()).unwrap_or(m.raw.run.seed);

@@ -40,7 +40,7 @@ fn topic<T: cabwipe_recording::Message>(rec: &Recording, service: &str) -> Resul
 
 pub fn run(a: &ReportArgs) -> Result<ExitCode> {
     let rec = crate::recorded::open(&a.file)?;
-    let dir = crate::recorded::TempDir::new("report")?;
+    let dir = crate::tempdir::TempDir::new("report")?;
     let m = crate::recorded::manifest(&rec, &[], &dir.0)?;
     let statuses = topic::<TrackingStatus>(&rec, services::TRACKING_STATUS)?;
     let contacts = topic::<ContactState>(&rec, services::CONTACT_STATE)?;

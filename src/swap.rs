@@ -160,7 +160,7 @@ pub fn override_manifest(
     if let Some(b) = backend {
         all.push(format!("{stage}.backend=\"{b}\""));
     }
-    crate::recorded::apply_sets(&mut table, &all)?;
+    crate::sets::apply_sets(&mut table, &all)?;
     let absolute = |t: &mut toml::Table, section: &str, key: &str| {
         if let Some(toml::Value::Table(s)) = t.get_mut(section) {
             if let Some(toml::Value::String(p)) = s.get_mut(key) {

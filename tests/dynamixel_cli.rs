@@ -74,8 +74,6 @@ fn assert_clean_bus(v: &Value, what: &str, realtime: bool) {
 #[test]
 fn the_prototype_rasters_over_an_emulated_bus_meet_the_table_i_bounds() {
     let _turn = realtime_turn();
-    let realtime = dxl_manifest("prototype_raster_3cm", "dx-rt", 2, "");
-    let rt = spawn_cabwipe(&["launch", realtime.to_str().unwrap(), "--json", "--quiet"]);
     for (row, protocol) in [("prototype_raster_1p5cm", 1), ("prototype_raster_3cm", 1), ("prototype_raster_3cm", 2)] {
         let m = dxl_manifest(row, &format!("dx-ls-{row}-{protocol}"), protocol, "");
         let o = cabwipe(&["launch", m.to_str().unwrap(), "--lockstep", "--json", "--quiet"]);
@@ -94,7 +92,10 @@ fn the_prototype_rasters_over_an_emulated_bus_meet_the_table_i_bounds() {
     let v = json(&cabwipe(&["launch", "launch/examples/prototype_dynamixel.toml", "--lockstep", "--json", "--quiet"]));
     assert_table_i_bounds(&v, "launch/examples/prototype_dynamixel.toml", -4.0);
     assert_clean_bus(&v, "the example", false);
-    let v = json(&rt.wait_with_output().unwrap());
+    // In real time, alone (a loaded machine misses cycles, and the launcher ends a run that
+    // misses too many).
+    let realtime = dxl_manifest("prototype_raster_3cm", "dx-rt", 2, "");
+    let v = json(&cabwipe(&["launch", realtime.to_str().unwrap(), "--json", "--quiet"]));
     assert_table_i_bounds(&v, "prototype 3 cm (Protocol 2.0, real time)", -4.0);
     assert_clean_bus(&v, "real time", true);
 }

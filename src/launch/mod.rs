@@ -15,9 +15,10 @@ mod supervisor;
 mod swap;
 use crate::manifest::{Manifest, Restart};
 use crate::metrics::{GraphMetrics, Metrics, Stats};
+use crate::process::{executable, on_path};
+pub use crate::process::{signal, spawn, Planned, SpawnOptions};
 use crate::topology::Stage;
-use spawn::{executable, on_path, start_all, stop_all};
-pub use spawn::{signal, spawn, SpawnOptions};
+use spawn::{start_all, stop_all};
 use summary::*;
 use supervisor::{kill_hung, supervise, Proc, State};
 use swap::*;
@@ -28,10 +29,9 @@ use cabwipe_interfaces::*;
 use cabwipe_runtime::{CallbackProgression, Graph, Input};
 use serde::Serialize;
 use std::collections::BTreeMap;
-use std::io::{BufRead, IsTerminal, Write};
-use std::os::unix::process::CommandExt;
+use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, ExitCode, Stdio};
+use std::process::{Child, ExitCode};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
@@ -62,17 +62,6 @@ pub struct LaunchArgs {
     /// memory — the usual alternative, for `cabwipe bench` to compare with.
     #[arg(long, conflicts_with = "record")]
     unix_sockets: bool,
-}
-
-/// A component of the graph as the launcher runs it.
-#[derive(Debug, Clone)]
-pub struct Planned {
-    pub stage: Stage,
-    /// Program and arguments; `None` for the built-in `cabwipe component <stage>`.
-    pub command: Option<Vec<String>>,
-    pub restart: Restart,
-    pub max_restarts: u32,
-    pub backoff_ms: u64,
 }
 
 /// The checked graph: the enabled components, their wiring verified.
@@ -213,7 +202,7 @@ pub fn launch(a: &LaunchArgs) -> Result<ExitCode> {
     // started, an error, a panic — they are dropped first and then the graph's files removed.
     let _release = cabwipe_runtime::ReleaseOnDrop(graph.clone());
     let node = graph.node("launcher")?;
-    let uds = if a.unix_sockets { Some(crate::recorded::TempDir::new("uds")?) } else { None };
+    let uds = if a.unix_sockets { Some(crate::tempdir::TempDir::new("uds")?) } else { None };
     let transport = match &uds {
         Some(d) => crate::transport::Transport::UnixSockets(d.0.clone()),
         None => crate::transport::Transport::Iceoryx2,

@@ -68,7 +68,7 @@ pub struct Proc {
     /// Times it was found hung (alive, inputs flowing, no output) and killed.
     pub stalls: u32,
     /// The manifest a swap gave this component (restarts keep it), in its own directory.
-    pub swapped: Option<(PathBuf, crate::recorded::TempDir)>,
+    pub swapped: Option<(PathBuf, crate::tempdir::TempDir)>,
 }
 
 impl Proc {

@@ -69,7 +69,7 @@ pub(super) struct SwapInProgress {
     pub(super) pid: u32,
     pub(super) generation: u32,
     pub(super) last_error: Arc<Mutex<String>>,
-    pub(super) manifest: Option<(PathBuf, crate::recorded::TempDir)>,
+    pub(super) manifest: Option<(PathBuf, crate::tempdir::TempDir)>,
     pub(super) started: Instant,
     pub(super) deadline: Instant,
     /// When the old process was stopped (and the downstream messages seen by then), the old
@@ -211,7 +211,7 @@ pub(super) fn start_swap(
     let manifest = if sets.is_empty() && backend.is_empty() {
         procs[index].swapped.as_ref().map(|(p, _)| p.clone()).map(|p| (p, None))
     } else {
-        let dir = match crate::recorded::TempDir::new("swap") {
+        let dir = match crate::tempdir::TempDir::new("swap") {
             Ok(d) => d,
             Err(e) => return Err(Box::new((req, e.to_string()))),
         };

@@ -1,0 +1,174 @@
+//! One component process: what it is (`Planned`), its command line, CPU pinning and real-time
+//! priority, death with its parent (PR_SET_PDEATHSIG), its stderr's last line kept — shared by
+//! the launcher and replay, which both start stages.
+
+use crate::component::Stage;
+use crate::manifest::Restart;
+use anyhow::Result;
+use cabwipe_runtime::Graph;
+use std::io::BufRead;
+use std::os::unix::process::CommandExt;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::{Arc, Mutex};
+
+/// A component of the graph as the launcher runs it.
+#[derive(Debug, Clone)]
+pub struct Planned {
+    pub stage: Stage,
+    /// Program and arguments; `None` for the built-in `cabwipe component <stage>`.
+    pub command: Option<Vec<String>>,
+    pub restart: Restart,
+    pub max_restarts: u32,
+    pub backoff_ms: u64,
+}
+
+/// Whether the file has an execute bit (for its owner, group or others).
+pub fn executable(p: &Path) -> bool {
+    use std::os::unix::fs::PermissionsExt;
+    std::fs::metadata(p).is_ok_and(|m| m.is_file() && m.permissions().mode() & 0o111 != 0)
+}
+
+/// The program `name` as the shell would find it on PATH.
+pub fn on_path(name: &str) -> Option<PathBuf> {
+    std::env::split_paths(&std::env::var_os("PATH")?).map(|d| d.join(name)).find(|p| p.is_file())
+}
+
+/// What every component of one launch is started with.
+pub struct SpawnOptions<'a> {
+    pub manifest: &'a Path,
+    pub graph: &'a Graph,
+    pub seed: Option<u64>,
+    pub lockstep: bool,
+    pub rt_priority: i32,
+    pub cpus: Vec<usize>,
+    pub record: Option<PathBuf>,
+    pub uds_dir: Option<PathBuf>,
+    /// Lockstep: the components the plant waits for before its first sample (built-in ones
+    /// only: they say when their ports are open; see `crate::skips`).
+    pub lockstep_peers: Vec<String>,
+}
+
+impl SpawnOptions<'_> {
+    /// The same options with another manifest (a swapped component's).
+    pub fn with_manifest<'b>(&'b self, manifest: &'b Path) -> SpawnOptions<'b> {
+        SpawnOptions {
+            manifest,
+            graph: self.graph,
+            seed: self.seed,
+            lockstep: self.lockstep,
+            rt_priority: self.rt_priority,
+            cpus: self.cpus.clone(),
+            record: self.record.clone(),
+            uds_dir: self.uds_dir.clone(),
+            lockstep_peers: self.lockstep_peers.clone(),
+        }
+    }
+}
+
+pub fn spawn(
+    p: &Planned,
+    o: &SpawnOptions,
+    generation: u32,
+    resume: Option<String>,
+) -> Result<(Child, Arc<Mutex<String>>)> {
+    let (manifest, graph, seed, lockstep, rt_priority) = (o.manifest, o.graph, o.seed, o.lockstep, o.rt_priority);
+    let mut cmd = match &p.command {
+        Some(v) => {
+            let mut c = Command::new(&v[0]);
+            c.args(&v[1..]);
+            c
+        }
+        None => {
+            let mut c = Command::new(std::env::current_exe()?);
+            c.args(["component", p.stage.name(), "--manifest"]).arg(manifest);
+            c.args(["--generation", &generation.to_string()]);
+            if let Some(r) = &resume {
+                c.args(["--resume", r]);
+            }
+            if let Some(s) = seed {
+                c.args(["--seed", &s.to_string()]);
+            }
+            if lockstep && matches!(p.stage, Stage::Sim | Stage::Recorder) {
+                c.arg("--lockstep");
+            }
+            if lockstep && p.stage == Stage::Sim && !o.lockstep_peers.is_empty() {
+                c.arg("--lockstep-peers").arg(o.lockstep_peers.join(","));
+            }
+            if let (Stage::Recorder, Some(out)) = (p.stage, &o.record) {
+                c.arg("--out").arg(out);
+            }
+            if let Some(d) = &o.uds_dir {
+                c.arg("--uds-dir").arg(d);
+            }
+            c
+        }
+    };
+    cmd.env(cabwipe_runtime::GRAPH_ENV, graph.prefix())
+        .env(cabwipe_runtime::LOSSLESS_ENV, if graph.lossless() { "1" } else { "0" })
+        .env("CABWIPE_GENERATION", generation.to_string());
+    cmd.stdin(Stdio::null()).stdout(Stdio::null()).stderr(Stdio::piped());
+    let parent = std::process::id() as libc::pid_t;
+    // Built before fork: only the syscall runs in the child.
+    // SAFETY: cpu_set_t is plain data; CPU_ZERO/CPU_SET only write into it.
+    let mut cpuset: libc::cpu_set_t = unsafe { std::mem::zeroed() };
+    // The recorder is not real-time: it runs at normal priority, on the CPUs the control graph
+    // was not given (all of them when the graph is not pinned or has every CPU).
+    let recorder = p.stage == Stage::Recorder;
+    // SAFETY: sysconf has no preconditions.
+    let ncpu = unsafe { libc::sysconf(libc::_SC_NPROCESSORS_CONF) }.max(1) as usize;
+    let cpus: Vec<usize> = if recorder { (0..ncpu).filter(|c| !o.cpus.contains(c)).collect() } else { o.cpus.clone() };
+    for &c in &cpus {
+        unsafe { libc::CPU_SET(c, &mut cpuset) };
+    }
+    let pin = !(cpus.is_empty() || recorder && o.cpus.is_empty());
+    let rt_priority = if recorder { 0 } else { rt_priority };
+    // SAFETY: only async-signal-safe calls between fork and exec.
+    unsafe {
+        cmd.pre_exec(move || {
+            // Own process group: a terminal's Ctrl-C reaches the launcher only, which then stops
+            // the graph in order. Die with the launcher, however it dies.
+            libc::setpgid(0, 0);
+            libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
+            if pin {
+                libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &cpuset);
+            }
+            if rt_priority > 0 {
+                // Real-time scheduling where the user may have it; without the privilege the
+                // component runs at normal priority (the summary's missed cycles tell).
+                let param = libc::sched_param { sched_priority: rt_priority };
+                libc::sched_setscheduler(0, libc::SCHED_FIFO, &param);
+            }
+            if libc::getppid() != parent {
+                libc::_exit(1);
+            }
+            Ok(())
+        });
+    }
+    let mut child = cmd.spawn()?;
+    let last = Arc::new(Mutex::new(String::new()));
+    if let Some(err) = child.stderr.take() {
+        let last2 = last.clone();
+        let name = p.stage.name();
+        std::thread::spawn(move || {
+            for line in std::io::BufReader::new(err).lines().map_while(|l| l.ok()) {
+                if !line.trim().is_empty() {
+                    if let Ok(mut l) = last2.lock() {
+                        *l = line.trim().to_string();
+                    }
+                    if std::env::var_os("CABWIPE_VERBOSE").is_some() {
+                        eprintln!("[{name}] {line}");
+                    }
+                }
+            }
+        });
+    }
+    Ok((child, last))
+}
+
+pub fn signal(pid: u32, sig: i32) {
+    // SAFETY: kill(2) on a pid we spawned.
+    unsafe {
+        libc::kill(pid as libc::pid_t, sig);
+    }
+}
