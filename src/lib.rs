@@ -5,13 +5,10 @@
 //! Every user error (bad file, bad argument, bad manifest) is reported as one `error:` line on
 //! stderr naming what and where, with exit code 2; no panics.
 
-pub mod bench;
 pub mod bridge;
 pub mod cmd;
 pub mod component;
 pub mod dynamixel_bridge;
-pub mod emulate;
-pub mod kin;
 pub mod launch;
 pub mod liveness;
 pub mod lockstep;
@@ -24,14 +21,12 @@ pub mod plant_netft;
 pub mod process;
 pub mod record;
 pub mod recorded;
+pub mod registry;
 pub mod replay;
-pub mod report;
 pub mod resume;
 pub mod sets;
-pub mod sim_cmd;
 pub mod skips;
 pub mod stats;
-pub mod swap;
 pub mod tempdir;
 pub mod topology;
 pub mod transport;

@@ -1,6 +1,14 @@
 //! The command line: one subcommand per command, each over the library modules.
 
+pub mod bench;
+pub mod emulate;
 mod graph;
+pub mod kin;
+pub mod launch;
+pub mod replay;
+pub mod report;
+pub mod sim;
+pub mod swap;
 mod validate;
 
 use clap::{Parser, Subcommand};
@@ -20,26 +28,26 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Forward kinematics and Jacobian of a URDF chain, to check a robot and tool set-up.
-    Kin(crate::kin::KinArgs),
+    Kin(kin::KinArgs),
     /// Run a manifest's whole control loop against the simulated plant, in one process.
-    Sim(crate::sim_cmd::SimArgs),
+    Sim(sim::SimArgs),
     /// Launch the manifest's graph: every stage its own process over iceoryx2, supervised.
-    Launch(crate::launch::LaunchArgs),
+    Launch(launch::LaunchArgs),
     /// Check a manifest (everything `launch` checks) without starting anything.
     Validate(validate::ValidateArgs),
     /// Show the graph: components, services, message types (`--dot` for Graphviz).
     Graph(graph::GraphArgs),
     /// Re-run one stage alone on a recording's inputs and compare its outputs with the recorded.
-    Replay(crate::replay::ReplayArgs),
+    Replay(replay::ReplayArgs),
     /// The Table I row and the paper's figures of a recorded run (PNG, SVG, Markdown).
-    Report(crate::report::ReportArgs),
+    Report(report::ReportArgs),
     /// Replace a component of a running launch (make-before-break), e.g. the simulated sensor.
-    Swap(crate::swap::SwapArgs),
+    Swap(swap::SwapArgs),
     /// What the process graph costs: the stages in one process, over iceoryx2, over Unix sockets.
-    Bench(crate::bench::BenchArgs),
+    Bench(bench::BenchArgs),
     /// Serve a device's wire protocol on this machine (`netft`: a Net F/T box), for checking a
     /// network set-up or a client without the device.
-    Emulate(crate::emulate::EmulateArgs),
+    Emulate(emulate::EmulateArgs),
     /// Run one built-in component of a launched graph (started by `cabwipe launch`).
     Component(crate::component::ComponentArgs),
 }
@@ -48,17 +56,17 @@ enum Command {
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Kin(a) => crate::kin::run(&a),
-        Command::Sim(a) => crate::sim_cmd::run(&a),
+        Command::Kin(a) => kin::run(&a),
+        Command::Sim(a) => sim::run(&a),
         Command::Component(a) => crate::component::run(&a),
-        Command::Launch(a) => crate::launch::launch(&a),
+        Command::Launch(a) => launch::run(&a),
         Command::Validate(a) => validate::run(&a),
         Command::Graph(a) => graph::run(&a),
-        Command::Replay(a) => crate::replay::run(&a),
-        Command::Report(a) => crate::report::run(&a),
-        Command::Swap(a) => crate::swap::run(&a),
-        Command::Bench(a) => crate::bench::run(&a),
-        Command::Emulate(a) => crate::emulate::run(&a),
+        Command::Replay(a) => replay::run(&a),
+        Command::Report(a) => report::run(&a),
+        Command::Swap(a) => swap::run(&a),
+        Command::Bench(a) => bench::run(&a),
+        Command::Emulate(a) => emulate::run(&a),
     };
     match result {
         Ok(code) => code,

@@ -35,33 +35,27 @@ use std::process::{Child, ExitCode};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-#[derive(clap::Args)]
-pub struct LaunchArgs {
+/// What a launch is asked to do (`cabwipe launch`'s options, `cmd/launch.rs`).
+#[derive(Debug, Clone, Default)]
+pub struct LaunchOptions {
     /// The manifest (TOML).
-    manifest: PathBuf,
+    pub manifest: PathBuf,
     /// Stop after this many seconds (wall clock) even if the pattern is not finished.
-    #[arg(long)]
-    duration: Option<f64>,
+    pub duration: Option<f64>,
     /// Print the summary as one JSON object.
-    #[arg(long)]
-    json: bool,
+    pub json: bool,
     /// Simulation only: the plant advances one control period per answered sample instead of in
     /// real time (as fast as the graph computes; reproduces `cabwipe sim`).
-    #[arg(long)]
-    lockstep: bool,
+    pub lockstep: bool,
     /// Seed of the simulated sensor noise (default: the manifest's).
-    #[arg(long)]
-    seed: Option<u64>,
+    pub seed: Option<u64>,
     /// No live status table.
-    #[arg(long, short)]
-    quiet: bool,
+    pub quiet: bool,
     /// Record every service of the graph to this MCAP file (a recorder component).
-    #[arg(long, value_name = "FILE.mcap")]
-    record: Option<PathBuf>,
+    pub record: Option<PathBuf>,
     /// Carry the data over Unix-domain sockets, serialized (CDR), instead of iceoryx2 shared
     /// memory — the usual alternative, for `cabwipe bench` to compare with.
-    #[arg(long, conflicts_with = "record")]
-    unix_sockets: bool,
+    pub unix_sockets: bool,
 }
 
 /// The checked graph: the enabled components, their wiring verified.
@@ -178,7 +172,7 @@ pub fn plan(m: &Manifest) -> Result<Vec<Planned>> {
     Ok(out)
 }
 
-pub fn launch(a: &LaunchArgs) -> Result<ExitCode> {
+pub fn launch(a: &LaunchOptions) -> Result<ExitCode> {
     let m = Manifest::load(&a.manifest)?;
     let planned = plan(&m)?;
     // A real box that does not answer is known before anything starts.
@@ -212,7 +206,7 @@ pub fn launch(a: &LaunchArgs) -> Result<ExitCode> {
     let monitor = monitor::Monitor::open(&ports)?;
     let stats_in = Input::<ComponentStats>::open_polled(&node, &graph, COMPONENT_STATS)?;
     let control = cabwipe_runtime::ControlServer::open(&node)?;
-    let _announced = crate::swap::Announcement::new(&crate::swap::Announced {
+    let _announced = crate::registry::Announcement::new(&crate::registry::Announced {
         graph: graph.prefix().to_string(),
         pid: std::process::id(),
         manifest: m.path.display().to_string(),

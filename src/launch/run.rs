@@ -9,7 +9,7 @@ use crate::liveness::{Liveness, MissedWindow};
 /// What a run is judged against, fixed for its length.
 pub(super) struct Ends<'a> {
     pub(super) manifest: &'a Manifest,
-    pub(super) args: &'a LaunchArgs,
+    pub(super) args: &'a LaunchOptions,
     pub(super) opts: &'a SpawnOptions<'a>,
     pub(super) graph: &'a Graph,
     pub(super) start: Instant,

@@ -34,35 +34,29 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
-#[derive(clap::Args)]
-pub struct ReplayArgs {
+/// What a replay is asked to do (`cabwipe replay`'s options, `cmd/replay.rs`).
+#[derive(Debug, Clone, Default)]
+pub struct ReplayOptions {
     /// A recording made with `cabwipe launch --record`.
-    file: PathBuf,
+    pub file: PathBuf,
     /// The stage to re-run: sensor, frame_transform, admittance, path_tracker, ik_solver,
     /// actuator_bridge.
-    #[arg(long)]
-    component: String,
+    pub component: String,
     /// Change a manifest parameter for the replay (repeatable), e.g. `admittance.kz=-0.05`.
-    #[arg(long = "set", value_name = "KEY=VALUE")]
-    sets: Vec<String>,
+    pub sets: Vec<String>,
     /// Publish the inputs at their recorded timing, this many times faster (default 1).
-    #[arg(long, conflicts_with = "fast")]
-    speed: Option<f64>,
+    pub speed: Option<f64>,
     /// Lockstep: each input as soon as the stage has answered the previous ones.
-    #[arg(long)]
-    fast: bool,
+    pub fast: bool,
     /// Record the replayed stage's outputs to this MCAP file.
-    #[arg(long, value_name = "OUT.mcap")]
-    out: Option<PathBuf>,
+    pub out: Option<PathBuf>,
     /// Print the result as one JSON object.
-    #[arg(long)]
-    json: bool,
+    pub json: bool,
     /// No progress bar.
-    #[arg(long, short)]
-    quiet: bool,
+    pub quiet: bool,
 }
 
-pub fn run(a: &ReplayArgs) -> Result<ExitCode> {
+pub fn run(a: &ReplayOptions) -> Result<ExitCode> {
     let (stage, rec) = open(a)?;
     let dir = crate::tempdir::TempDir::new("replay")?;
     let m = crate::recorded::manifest(&rec, &a.sets, &dir.0)?;
@@ -183,7 +177,7 @@ pub fn run(a: &ReplayArgs) -> Result<ExitCode> {
 }
 
 /// The stage named and the arguments checked; the recording opened, with the stage in it.
-fn open(a: &ReplayArgs) -> Result<(Stage, cabwipe_recording::Recording)> {
+fn open(a: &ReplayOptions) -> Result<(Stage, cabwipe_recording::Recording)> {
     let names: Vec<&str> = REPLAYABLE.iter().map(|s| s.name()).collect();
     let stage = Stage::from_name(&a.component)
         .filter(|s| REPLAYABLE.contains(s))
@@ -216,7 +210,7 @@ fn open(a: &ReplayArgs) -> Result<(Stage, cabwipe_recording::Recording)> {
 /// The replayed stage's outputs as a recording of their own, with the manifest they ran with.
 fn write_out(
     out: &std::path::Path,
-    a: &ReplayArgs,
+    a: &ReplayOptions,
     rec: &cabwipe_recording::Recording,
     m: &crate::manifest::Manifest,
     stage: Stage,

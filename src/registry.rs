@@ -1,4 +1,6 @@
-//! Hot swap: `cabwipe swap COMPONENT [--set key=value ...] [--backend NAME]` asks a running
+//! The registry of running launches, and the manifest a swapped-in component runs with.
+//!
+//! Hot swap: `cabwipe swap COMPONENT [--set key=value ...] [--backend NAME]` (`cmd/swap.rs`) asks a running
 //! `cabwipe launch` (over its iceoryx2 request-response control service, whose shared memory is
 //! the user's own: iceoryx2 creates it owner-only) to replace a component while the graph runs.
 //! Make-before-break: the replacement starts with the next generation and runs beside the old
@@ -11,37 +13,7 @@
 //! so `swap` finds the running launch without being told its graph.
 
 use anyhow::{bail, Context, Result};
-use cabwipe_interfaces::{field_text, text_field, SwapRequest, SwapResponse, CONTROL_TEXT};
-use cabwipe_runtime::Graph;
 use std::path::{Path, PathBuf};
-use std::process::ExitCode;
-use std::time::Duration;
-
-#[derive(clap::Args)]
-pub struct SwapArgs {
-    /// The component to replace (sensor, frame_transform, admittance, path_tracker, ik_solver,
-    /// actuator_bridge).
-    #[arg(required_unless_present = "list")]
-    component: Option<String>,
-    /// Change a manifest parameter for the replacement (repeatable), e.g. `sensor.noise_force_std=1.0`.
-    #[arg(long = "set", value_name = "KEY=VALUE")]
-    sets: Vec<String>,
-    /// Another backend for the replacement (e.g. `--backend replay` for the sensor, with
-    /// `--set sensor.replay_file=run.mcap`).
-    #[arg(long)]
-    backend: Option<String>,
-    /// The launch's graph (see `cabwipe swap --list`); needed only when several run.
-    #[arg(long)]
-    graph: Option<String>,
-    /// Seconds the replacement may take to start publishing.
-    #[arg(long, default_value_t = 5.0)]
-    timeout: f64,
-    /// List the running launches and exit.
-    #[arg(long)]
-    list: bool,
-    #[arg(long)]
-    json: bool,
-}
 
 /// The per-user directory where running launches announce themselves: `$XDG_RUNTIME_DIR/cabwipe`
 /// where the session has one (private to the user by definition), else `$TMPDIR/cabwipe-<uid>`.
@@ -175,85 +147,4 @@ pub fn override_manifest(
     crate::manifest::Manifest::load(&out)
         .map_err(|e| anyhow::anyhow!("the replacement's manifest ({}) is invalid: {}", all.join(", "), e.what()))?;
     Ok(out)
-}
-
-pub fn run(a: &SwapArgs) -> Result<ExitCode> {
-    let launches = running()?;
-    if a.list {
-        if a.json {
-            println!("{}", serde_json::to_string_pretty(&launches)?);
-        } else {
-            for l in &launches {
-                println!("{}  pid {}  {}  ({})", l.graph, l.pid, l.name, l.manifest);
-            }
-        }
-        return Ok(ExitCode::SUCCESS);
-    }
-    let component = a.component.clone().unwrap_or_default();
-    if !(a.timeout > 0.0 && a.timeout.is_finite()) {
-        bail!("--timeout {}: must be a positive number of seconds", a.timeout);
-    }
-    let target = match &a.graph {
-        Some(g) => launches
-            .iter()
-            .find(|l| &l.graph == g)
-            .with_context(|| format!("--graph {g}: no such launch is running"))?,
-        None => match launches.as_slice() {
-            [one] => one,
-            [] => bail!("no `cabwipe launch` is running (for this user)"),
-            many => bail!(
-                "{} launches are running; choose one with --graph ({})",
-                many.len(),
-                many.iter().map(|l| l.graph.as_str()).collect::<Vec<_>>().join(", ")
-            ),
-        },
-    };
-    let sets = a.sets.join("\n");
-    if sets.len() >= CONTROL_TEXT {
-        bail!("--set: {} bytes of overrides, at most {} fit", sets.len(), CONTROL_TEXT - 1);
-    }
-    let req = SwapRequest {
-        component: text_field(&component),
-        backend: text_field(a.backend.as_deref().unwrap_or("")),
-        sets: text_field(&sets),
-        timeout_ms: (a.timeout * 1000.0) as u32,
-        _reserved: 0,
-    };
-    let graph = Graph::new(&target.graph)?;
-    let r: SwapResponse = cabwipe_runtime::control_call(&graph, req, Duration::from_secs_f64(a.timeout + 10.0))
-        .with_context(|| format!("launch {} (pid {})", target.graph, target.pid))?;
-    let message = field_text(&r.message);
-    let v = serde_json::json!({
-        "graph": target.graph,
-        "component": component,
-        "ok": r.ok == 1,
-        "old_generation": r.old_generation,
-        "new_generation": r.new_generation,
-        "old_pid": r.old_pid,
-        "new_pid": r.new_pid,
-        "gap_cycles": r.gap_cycles,
-        "duration_ms": r.duration_us as f64 / 1e3,
-        "message": message,
-        "refused": r.refused == 1,
-    });
-    if a.json {
-        println!("{}", serde_json::to_string_pretty(&v)?);
-    } else if r.ok == 1 {
-        println!(
-            "{}: generation {} (pid {}) replaced generation {} (pid {}) in {:.0} ms; {} control cycles without a fresh sample",
-            component,
-            r.new_generation,
-            r.new_pid,
-            r.old_generation,
-            r.old_pid,
-            r.duration_us as f64 / 1e3,
-            r.gap_cycles
-        );
-    }
-    if r.ok != 1 {
-        eprintln!("error: swap of `{component}` failed: {message}");
-        // A request the launcher refused (bad component, bad override) is the caller's error.
-        return Ok(ExitCode::from(if r.refused == 1 { 2 } else { 1 }));
-    }
-    Ok(ExitCode::SUCCESS)
 }

@@ -153,7 +153,7 @@ pub fn run(a: &BenchArgs) -> Result<ExitCode> {
         format!("sim.physics_rate_hz={physics}"),
         format!("run.max_duration_s={}", a.seconds * 10.0 + 60.0),
     ];
-    let path = crate::swap::override_manifest(&original.path, &sets, None, "", &dir.0)?;
+    let path = crate::registry::override_manifest(&original.path, &sets, None, "", &dir.0)?;
     let m = Manifest::load(&path)?;
     if !a.json {
         eprintln!("bench: {} at {} Hz, {} s per variant: in one process …", m.raw.run.name, a.rate, a.seconds);

@@ -77,7 +77,7 @@ fn read_script(path: &PathBuf) -> Result<Vec<(f64, [f64; 6])>> {
         {
             continue;
         }
-        let v = crate::kin::parse_list(line, &format!("{}:{}", path.display(), i + 1))?;
+        let v = crate::cmd::kin::parse_list(line, &format!("{}:{}", path.display(), i + 1))?;
         let Ok(row): Result<[f64; 7], _> = v.try_into() else {
             bail!("{}:{}: a row needs 7 values: t_s,fx,fy,fz,tx,ty,tz", path.display(), i + 1);
         };
@@ -118,7 +118,7 @@ pub fn run(a: &NetFtArgs) -> Result<ExitCode> {
         None => a.status.parse(),
     }
     .with_context(|| format!("--status {}: not a number", a.status))?;
-    let constant: [f64; 6] = crate::kin::parse_list(&a.wrench, "--wrench")?
+    let constant: [f64; 6] = crate::cmd::kin::parse_list(&a.wrench, "--wrench")?
         .try_into()
         .map_err(|_| anyhow::anyhow!("--wrench needs 6 values: fx,fy,fz,tx,ty,tz"))?;
     let script = a.script.as_ref().map(read_script).transpose()?;

@@ -208,7 +208,7 @@ pub fn run(a: &ReportArgs) -> Result<ExitCode> {
     if a.json {
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
-        crate::sim_cmd::print_table(&m, seed, &metrics);
+        crate::cmd::sim::print_table(&m, seed, &metrics);
         println!();
         println!("  report: {} ({} figures, PNG and SVG)", md_path.display(), figures.len());
     }

@@ -1,0 +1,54 @@
+//! `cabwipe launch MANIFEST`: the manifest's graph, every stage its own process (`crate::launch`).
+
+use crate::launch::{launch, LaunchOptions};
+use anyhow::Result;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(clap::Args)]
+pub struct LaunchArgs {
+    /// The manifest (TOML).
+    manifest: PathBuf,
+    /// Stop after this many seconds (wall clock) even if the pattern is not finished.
+    #[arg(long)]
+    duration: Option<f64>,
+    /// Print the summary as one JSON object.
+    #[arg(long)]
+    json: bool,
+    /// Simulation only: the plant advances one control period per answered sample instead of in
+    /// real time (as fast as the graph computes; reproduces `cabwipe sim`).
+    #[arg(long)]
+    lockstep: bool,
+    /// Seed of the simulated sensor noise (default: the manifest's).
+    #[arg(long)]
+    seed: Option<u64>,
+    /// No live status table.
+    #[arg(long, short)]
+    quiet: bool,
+    /// Record every service of the graph to this MCAP file (a recorder component).
+    #[arg(long, value_name = "FILE.mcap")]
+    record: Option<PathBuf>,
+    /// Carry the data over Unix-domain sockets, serialized (CDR), instead of iceoryx2 shared
+    /// memory — the usual alternative, for `cabwipe bench` to compare with.
+    #[arg(long, conflicts_with = "record")]
+    unix_sockets: bool,
+}
+
+impl LaunchArgs {
+    fn options(&self) -> LaunchOptions {
+        LaunchOptions {
+            manifest: self.manifest.clone(),
+            duration: self.duration,
+            json: self.json,
+            lockstep: self.lockstep,
+            seed: self.seed,
+            quiet: self.quiet,
+            record: self.record.clone(),
+            unix_sockets: self.unix_sockets,
+        }
+    }
+}
+
+pub fn run(a: &LaunchArgs) -> Result<ExitCode> {
+    launch(&a.options())
+}
