@@ -7,7 +7,7 @@ use crate::manifest::Manifest;
 use crate::resume::Resume;
 use crate::skips::Skips;
 use crate::stats::{InputTally, StatsOut};
-pub use crate::topology::Stage;
+pub use crate::topology::Component;
 use crate::transport::{In, Out, Ports, Transport};
 use anyhow::{bail, Context, Result};
 use cabwipe_admittance::Admittance;
@@ -27,7 +27,7 @@ use std::process::ExitCode;
 #[derive(clap::Args)]
 pub struct ComponentArgs {
     /// Which stage to run.
-    pub stage: Stage,
+    pub stage: Component,
     /// The graph's manifest.
     #[arg(long)]
     pub manifest: PathBuf,
@@ -146,7 +146,7 @@ fn run_stage(a: &ComponentArgs, m: &Manifest, graph: &Graph) -> Result<ExitCode>
     let rate = m.raw.run.rate_hz;
     let r = &m.raw;
     match a.stage {
-        Stage::Sensor => {
+        Component::Sensor => {
             if r.sensor.backend == "netft" {
                 crate::netft_sensor::run(m, graph, &ports, a, &mut stats, &skips)?;
                 return Ok(ExitCode::SUCCESS);
@@ -210,7 +210,7 @@ fn run_stage(a: &ComponentArgs, m: &Manifest, graph: &Graph) -> Result<ExitCode>
                 })
             })?;
         }
-        Stage::FrameTransform => {
+        Component::FrameTransform => {
             let js_in = In::<JointState>::open(&ports, JOINT_STATE)?;
             let w_in = In::<RawWrench>::open(&ports, RAW_WRENCH)?;
             let out = Out::<ContactState>::open(&ports, CONTACT_STATE)?;
@@ -266,7 +266,7 @@ fn run_stage(a: &ComponentArgs, m: &Manifest, graph: &Graph) -> Result<ExitCode>
             stats.finish(&[&fresh_w, &fresh_js], ft.rejected);
             r?;
         }
-        Stage::Admittance => {
+        Component::Admittance => {
             let input = In::<ContactState>::open(&ports, CONTACT_STATE)?;
             let out = Out::<ForceTwist>::open(&ports, FORCE_TWIST)?;
             let mut st = Admittance::new(&r.admittance, a.generation);
@@ -280,7 +280,7 @@ fn run_stage(a: &ComponentArgs, m: &Manifest, graph: &Graph) -> Result<ExitCode>
                 })
             })?;
         }
-        Stage::PathTracker => {
+        Component::PathTracker => {
             let input = In::<ContactState>::open(&ports, CONTACT_STATE)?;
             let motion = Out::<MotionTwist>::open(&ports, MOTION_TWIST)?;
             let status = Out::<TrackingStatus>::open(&ports, TRACKING_STATUS)?;
@@ -301,7 +301,7 @@ fn run_stage(a: &ComponentArgs, m: &Manifest, graph: &Graph) -> Result<ExitCode>
                 })
             })?;
         }
-        Stage::IkSolver => {
+        Component::IkSolver => {
             let js_in = In::<JointState>::open(&ports, JOINT_STATE)?;
             let f_in = In::<ForceTwist>::open(&ports, FORCE_TWIST)?;
             let m_in = In::<MotionTwist>::open(&ports, MOTION_TWIST)?;
@@ -363,14 +363,14 @@ fn run_stage(a: &ComponentArgs, m: &Manifest, graph: &Graph) -> Result<ExitCode>
             stats.finish(&[&fresh_f, &fresh_m, &fresh_js], ik.rejected);
             r?;
         }
-        Stage::ActuatorBridge => crate::bridge::run(m, graph, &ports, a, &mut stats, &skips)?,
-        Stage::Sim => crate::plant::run(m, graph, &ports, a, &stats)?,
-        Stage::Recorder => {
+        Component::ActuatorBridge => crate::bridge::run(m, graph, &ports, a, &mut stats, &skips)?,
+        Component::Sim => crate::plant::run(m, graph, &ports, a, &stats)?,
+        Component::Recorder => {
             let out = a.out.as_deref().context("the recorder needs --out FILE.mcap")?;
             crate::record::run(m, graph, &node, out, a.seed.unwrap_or(r.run.seed), a.lockstep)?
         }
     }
-    if matches!(a.stage, Stage::Sim | Stage::Recorder) {
+    if matches!(a.stage, Component::Sim | Component::Recorder) {
         // Their CPU time, for the graph's total.
         stats.finish(&[], 0);
     }

@@ -17,7 +17,7 @@
 //! window, so that a run which keeps missing its cycles ends with a named fault instead of a clean
 //! "duration reached".
 
-use crate::topology::Stage;
+use crate::topology::Component;
 use cabwipe_interfaces::services::*;
 use std::collections::{BTreeMap, VecDeque};
 use std::time::{Duration, Instant};
@@ -30,16 +30,16 @@ fn seen_as(service: &'static str) -> Option<&'static str> {
 /// A stage found alive but silent.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Hung {
-    pub stage: Stage,
+    pub stage: Component,
     pub silent_for: Duration,
 }
 
 /// The inputs that give a stage a sample to answer, and the outputs by which it answers: for the
 /// actuator bridge the command and its status (it also reads the robot and publishes the joint
 /// state of a sample before the sample's command arrives), else all of them.
-fn given_and_answers(stage: Stage) -> (Vec<&'static str>, Vec<&'static str>) {
+fn given_and_answers(stage: Component) -> (Vec<&'static str>, Vec<&'static str>) {
     match stage {
-        Stage::ActuatorBridge => (vec![JOINT_COMMAND], vec![ACTUATOR_STATUS]),
+        Component::ActuatorBridge => (vec![JOINT_COMMAND], vec![ACTUATOR_STATUS]),
         s => (s.inputs().iter().map(|(i, _)| *i).collect(), s.outputs().iter().map(|(o, _)| *o).collect()),
     }
 }
@@ -78,7 +78,7 @@ impl Liveness {
     }
 
     /// A component (re)started at `now`: it is given `timeout` before it is judged.
-    pub fn started(&mut self, stage: Stage, now: Instant) {
+    pub fn started(&mut self, stage: Component, now: Instant) {
         self.started.insert(stage.name(), now);
     }
 
@@ -97,14 +97,14 @@ impl Liveness {
     /// The first stage of `stages` (in data-flow order) whose inputs all flow while its outputs
     /// have been silent for `timeout`, among those running for at least that long. In lockstep:
     /// the stage holding the outstanding sample, once the plant has been silent that long.
-    pub fn hung(&self, stages: &[Stage], now: Instant) -> Option<Hung> {
+    pub fn hung(&self, stages: &[Component], now: Instant) -> Option<Hung> {
         if self.lockstep {
             let silent_for = self.plant_stalled(now)?;
             let stage = stages.iter().copied().find(|s| self.holds_sample(*s))?;
             return Some(Hung { stage, silent_for });
         }
         for stage in stages {
-            if *stage == Stage::Sim || stage.outputs().is_empty() {
+            if *stage == Component::Sim || stage.outputs().is_empty() {
                 continue;
             }
             let Some(start) = self.started.get(stage.name()) else { continue };
@@ -129,8 +129,8 @@ impl Liveness {
 
     /// Whether `stage` has been given a newer sample than any it has answered (given: on every
     /// one of its inputs, as it needs them all).
-    fn holds_sample(&self, stage: Stage) -> bool {
-        if stage == Stage::Sim || stage.outputs().is_empty() {
+    fn holds_sample(&self, stage: Component) -> bool {
+        if stage == Component::Sim || stage.outputs().is_empty() {
             return false;
         }
         let (inputs, outputs) = given_and_answers(stage);
@@ -145,7 +145,7 @@ impl Liveness {
     /// How long the plant has published nothing, if it started and that is at least `timeout`.
     /// A component's (re)start gives the graph the timeout again.
     pub fn plant_stalled(&self, now: Instant) -> Option<Duration> {
-        self.started.get(Stage::Sim.name())?;
+        self.started.get(Component::Sim.name())?;
         let last = self.started.values().chain(self.seen.get(SIM_TRUTH)).max()?;
         let silent = now.duration_since(*last);
         (silent >= self.timeout).then_some(silent)
@@ -194,10 +194,10 @@ mod tests {
     use super::*;
 
     // Every stage in data-flow order; `hung` never judges the plant itself.
-    const CHAIN: [Stage; 7] = Stage::ALL;
+    const CHAIN: [Component; 7] = Component::ALL;
 
     /// Every service of the graph flowing at `t`, except those of `silent` stages' outputs.
-    fn flowing(l: &mut Liveness, t: Instant, silent: &[Stage]) {
+    fn flowing(l: &mut Liveness, t: Instant, silent: &[Component]) {
         let all = [SIM_TRUTH, RAW_WRENCH, CONTACT_STATE, FORCE_TWIST, TRACKING_STATUS, JOINT_STATE, JOINT_COMMAND];
         for s in all {
             let mine = silent.iter().any(|st| st.outputs().iter().any(|(o, _)| seen_as(o) == Some(s)));
@@ -221,11 +221,11 @@ mod tests {
         assert_eq!(l.hung(&CHAIN, t0 + Duration::from_millis(1950)), None);
         // Then admittance goes silent; ik_solver, fed by it, goes silent too.
         for k in 20..40 {
-            flowing(&mut l, t0 + Duration::from_millis(100 * k), &[Stage::Admittance, Stage::IkSolver]);
+            flowing(&mut l, t0 + Duration::from_millis(100 * k), &[Component::Admittance, Component::IkSolver]);
         }
         let now = t0 + Duration::from_millis(3950);
         let h = l.hung(&CHAIN, now).expect("admittance is hung");
-        assert_eq!(h.stage, Stage::Admittance);
+        assert_eq!(h.stage, Component::Admittance);
         assert!(h.silent_for >= Duration::from_millis(1900), "{h:?}");
         // Just under the timeout, not yet.
         let mut l2 = Liveness::new(Duration::from_secs(1), false);
@@ -233,7 +233,7 @@ mod tests {
             l2.started(s, t0);
         }
         for k in 0..30 {
-            let silent: &[Stage] = if k >= 21 { &[Stage::Admittance] } else { &[] };
+            let silent: &[Component] = if k >= 21 { &[Component::Admittance] } else { &[] };
             flowing(&mut l2, t0 + Duration::from_millis(100 * k), silent);
         }
         assert_eq!(l2.hung(&CHAIN, t0 + Duration::from_millis(2950)), None, "silent 0.9 s only");
@@ -255,8 +255,8 @@ mod tests {
         // A plant that then stays silent for the timeout stalls the graph.
         assert!(l.plant_stalled(later + Duration::from_millis(1200)).is_some());
         // A restarted stage is judged only a timeout after its start.
-        l.started(Stage::IkSolver, later + Duration::from_millis(1100));
-        flowing(&mut l, later + Duration::from_millis(1500), &[Stage::IkSolver]);
+        l.started(Component::IkSolver, later + Duration::from_millis(1100));
+        flowing(&mut l, later + Duration::from_millis(1500), &[Component::IkSolver]);
         assert_eq!(l.hung(&CHAIN, later + Duration::from_millis(1600)), None);
     }
 
@@ -283,16 +283,16 @@ mod tests {
         // Before the plant has been silent for the timeout, nobody.
         assert_eq!(l.hung(&CHAIN, t0 + Duration::from_millis(900)), None);
         let h = l.hung(&CHAIN, t0 + Duration::from_millis(1200)).expect("admittance holds sample 10");
-        assert_eq!(h.stage, Stage::Admittance);
+        assert_eq!(h.stage, Component::Admittance);
         // The bridge has published the joint state of sample 10 but not forwarded a command
         // for it: that is no answer. With admittance's twist seen, the IK holds it; with the
         // IK's command seen, the bridge does.
         l.seen_sample(FORCE_TWIST, 10);
-        assert_eq!(l.hung(&CHAIN, t0 + Duration::from_millis(1200)).map(|h| h.stage), Some(Stage::IkSolver));
+        assert_eq!(l.hung(&CHAIN, t0 + Duration::from_millis(1200)).map(|h| h.stage), Some(Component::IkSolver));
         l.seen_sample(JOINT_COMMAND, 10);
-        assert_eq!(l.hung(&CHAIN, t0 + Duration::from_millis(1200)).map(|h| h.stage), Some(Stage::ActuatorBridge));
+        assert_eq!(l.hung(&CHAIN, t0 + Duration::from_millis(1200)).map(|h| h.stage), Some(Component::ActuatorBridge));
         // A restart gives the graph the timeout again.
-        l.started(Stage::ActuatorBridge, t0 + Duration::from_millis(1200));
+        l.started(Component::ActuatorBridge, t0 + Duration::from_millis(1200));
         assert_eq!(l.plant_stalled(t0 + Duration::from_millis(2000)), None);
         assert_eq!(l.hung(&CHAIN, t0 + Duration::from_millis(2000)), None);
     }

@@ -2,7 +2,7 @@
 //! priority, death with its parent (PR_SET_PDEATHSIG), its stderr's last line kept — shared by
 //! the launcher and replay, which both start stages.
 
-use crate::component::Stage;
+use crate::component::Component;
 use crate::manifest::Restart;
 use anyhow::Result;
 use cabwipe_runtime::Graph;
@@ -15,7 +15,7 @@ use std::sync::{Arc, Mutex};
 /// A component of the graph as the launcher runs it.
 #[derive(Debug, Clone)]
 pub struct Planned {
-    pub stage: Stage,
+    pub stage: Component,
     /// Program and arguments; `None` for the built-in `cabwipe component <stage>`.
     pub command: Option<Vec<String>>,
     pub restart: Restart,
@@ -89,13 +89,13 @@ pub fn spawn(
             if let Some(s) = seed {
                 c.args(["--seed", &s.to_string()]);
             }
-            if lockstep && matches!(p.stage, Stage::Sim | Stage::Recorder) {
+            if lockstep && matches!(p.stage, Component::Sim | Component::Recorder) {
                 c.arg("--lockstep");
             }
-            if lockstep && p.stage == Stage::Sim && !o.lockstep_peers.is_empty() {
+            if lockstep && p.stage == Component::Sim && !o.lockstep_peers.is_empty() {
                 c.arg("--lockstep-peers").arg(o.lockstep_peers.join(","));
             }
-            if let (Stage::Recorder, Some(out)) = (p.stage, &o.record) {
+            if let (Component::Recorder, Some(out)) = (p.stage, &o.record) {
                 c.arg("--out").arg(out);
             }
             if let Some(d) = &o.uds_dir {
@@ -114,7 +114,7 @@ pub fn spawn(
     let mut cpuset: libc::cpu_set_t = unsafe { std::mem::zeroed() };
     // The recorder is not real-time: it runs at normal priority, on the CPUs the control graph
     // was not given (all of them when the graph is not pinned or has every CPU).
-    let recorder = p.stage == Stage::Recorder;
+    let recorder = p.stage == Component::Recorder;
     // SAFETY: sysconf has no preconditions.
     let ncpu = unsafe { libc::sysconf(libc::_SC_NPROCESSORS_CONF) }.max(1) as usize;
     let cpus: Vec<usize> = if recorder { (0..ncpu).filter(|c| !o.cpus.contains(c)).collect() } else { o.cpus.clone() };

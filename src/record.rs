@@ -7,7 +7,7 @@
 //! killed recorder loses at most the last 250 ms.
 
 use crate::manifest::Manifest;
-use crate::topology::Stage;
+use crate::topology::Component;
 use anyhow::{Context, Result};
 use cabwipe_interfaces::services::*;
 use cabwipe_interfaces::*;
@@ -159,7 +159,7 @@ pub fn run(
         node,
         graph,
         transport: &crate::transport::Transport::Iceoryx2,
-        me: Stage::Recorder.name(),
+        me: Component::Recorder.name(),
     };
     let ready = crate::skips::Skips::open(&ports, 0)?;
     ready.ready()?;

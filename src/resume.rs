@@ -10,7 +10,7 @@ use cabwipe_path_tracker::ResumeState as PathTrackerResume;
 use cabwipe_sensor::ReplayResume;
 use serde::{Deserialize, Serialize};
 
-use crate::topology::Stage;
+use crate::topology::Component;
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case", deny_unknown_fields)]
@@ -25,27 +25,27 @@ impl Resume {
     /// What a restarted `stage` takes over, from the last status and tared contact state seen
     /// and the count of raw wrenches published so far.
     pub fn of(
-        stage: Stage,
+        stage: Component,
         status: Option<&TrackingStatus>,
         contact: Option<&ContactState>,
         wrenches: Option<u64>,
     ) -> Option<Resume> {
         match stage {
-            Stage::PathTracker => status.map(|s| Resume::PathTracker(PathTrackerResume::of(s))),
-            Stage::FrameTransform => contact
+            Component::PathTracker => status.map(|s| Resume::PathTracker(PathTrackerResume::of(s))),
+            Component::FrameTransform => contact
                 .filter(|c| c.flags & CONTACT_FLAG_TARED != 0)
                 .map(|c| Resume::FrameTransform(FrameTransformResume { bias: c.bias_f })),
-            Stage::Sensor => wrenches.map(|played| Resume::Sensor(ReplayResume { played })),
+            Component::Sensor => wrenches.map(|played| Resume::Sensor(ReplayResume { played })),
             _ => None,
         }
     }
 
     /// The stage it is for.
-    pub fn stage(&self) -> Stage {
+    pub fn stage(&self) -> Component {
         match self {
-            Resume::PathTracker(_) => Stage::PathTracker,
-            Resume::FrameTransform(_) => Stage::FrameTransform,
-            Resume::Sensor(_) => Stage::Sensor,
+            Resume::PathTracker(_) => Component::PathTracker,
+            Resume::FrameTransform(_) => Component::FrameTransform,
+            Resume::Sensor(_) => Component::Sensor,
         }
     }
 
@@ -54,7 +54,7 @@ impl Resume {
     }
 
     /// Decodes `--resume` for `stage`: a value for another stage is an error.
-    pub fn decode(text: &str, stage: Stage) -> Result<Resume> {
+    pub fn decode(text: &str, stage: Component) -> Result<Resume> {
         let r: Resume = serde_json::from_str(text).with_context(|| format!("--resume `{text}`"))?;
         if r.stage() != stage {
             bail!("--resume `{text}` is the state of {}, not of {}", r.stage().name(), stage.name());
@@ -89,32 +89,31 @@ mod tests {
     #[test]
     fn a_state_for_another_stage_or_garbage_is_refused() {
         let s = Resume::Sensor(ReplayResume { played: 3 }).encode();
-        let e = Resume::decode(&s, Stage::PathTracker).unwrap_err().to_string();
+        let e = Resume::decode(&s, Component::PathTracker).unwrap_err().to_string();
         assert!(e.contains("state of sensor, not of path_tracker"), "{e}");
-        assert!(Resume::decode("phase=1,theta=0.2", Stage::PathTracker).is_err());
+        assert!(Resume::decode("phase=1,theta=0.2", Component::PathTracker).is_err());
         assert!(
-            Resume::decode(r#"{"path_tracker":{"phase":1,"theta":0.2}}"#, Stage::PathTracker).is_err(),
+            Resume::decode(r#"{"path_tracker":{"phase":1,"theta":0.2}}"#, Component::PathTracker).is_err(),
             "fault missing"
         );
-        assert!(
-            Resume::decode(r#"{"path_tracker":{"phase":1,"theta":0.2,"fault":0,"x":1}}"#, Stage::PathTracker).is_err()
-        );
+        assert!(Resume::decode(r#"{"path_tracker":{"phase":1,"theta":0.2,"fault":0,"x":1}}"#, Component::PathTracker)
+            .is_err());
     }
 
     #[test]
     fn the_launcher_takes_the_state_from_what_it_saw() {
         let st = TrackingStatus { phase: 1, theta_hat: 0.42, fault: 0, ..Default::default() };
         assert_eq!(
-            Resume::of(Stage::PathTracker, Some(&st), None, None),
+            Resume::of(Component::PathTracker, Some(&st), None, None),
             Some(Resume::PathTracker(PathTrackerResume { phase: 1, theta: 0.42, fault: 0 }))
         );
         let mut c = ContactState { bias_f: [1.0, 2.0, 3.0, 0.1, 0.2, 0.3], ..Default::default() };
-        assert_eq!(Resume::of(Stage::FrameTransform, None, Some(&c), None), None, "not tared yet: no bias");
+        assert_eq!(Resume::of(Component::FrameTransform, None, Some(&c), None), None, "not tared yet: no bias");
         c.flags = CONTACT_FLAG_TARED;
         assert_eq!(
-            Resume::of(Stage::FrameTransform, None, Some(&c), None),
+            Resume::of(Component::FrameTransform, None, Some(&c), None),
             Some(Resume::FrameTransform(FrameTransformResume { bias: c.bias_f }))
         );
-        assert_eq!(Resume::of(Stage::IkSolver, Some(&st), Some(&c), Some(3)), None);
+        assert_eq!(Resume::of(Component::IkSolver, Some(&st), Some(&c), Some(3)), None);
     }
 }

@@ -10,7 +10,7 @@ use cabwipe_interfaces::services::*;
 /// component of a launch, not a stage of the control graph).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 #[clap(rename_all = "snake_case")]
-pub enum Stage {
+pub enum Component {
     Sensor,
     FrameTransform,
     Admittance,
@@ -28,8 +28,8 @@ pub struct Edge {
     pub service: &'static str,
     /// The message type (`cabwipe_interfaces`).
     pub ty: &'static str,
-    pub producer: Stage,
-    pub consumers: &'static [Stage],
+    pub producer: Component,
+    pub consumers: &'static [Component],
     /// The monitored service by which the launcher sees this one flow: itself if it is
     /// monitored, else the one its producer publishes with it.
     pub seen_as: &'static str,
@@ -42,7 +42,7 @@ impl Edge {
     }
 }
 
-use Stage::*;
+use Component::*;
 
 /// Every service, in the order a stage's inputs and outputs are listed (which is the order its
 /// statistics name them in, and the order replay publishes a stage's inputs in).
@@ -121,9 +121,9 @@ pub fn edge(service: &str) -> Option<&'static Edge> {
     EDGES.iter().find(|e| e.service == service)
 }
 
-impl Stage {
+impl Component {
     /// The components of a launch's control graph, in data-flow order from the plant.
-    pub const ALL: [Stage; 7] = [Sim, ActuatorBridge, Sensor, FrameTransform, Admittance, PathTracker, IkSolver];
+    pub const ALL: [Component; 7] = [Sim, ActuatorBridge, Sensor, FrameTransform, Admittance, PathTracker, IkSolver];
 
     pub fn name(self) -> &'static str {
         match self {
@@ -138,8 +138,8 @@ impl Stage {
         }
     }
 
-    pub fn from_name(s: &str) -> Option<Stage> {
-        Stage::ALL.into_iter().find(|st| st.name() == s)
+    pub fn from_name(s: &str) -> Option<Component> {
+        Component::ALL.into_iter().find(|st| st.name() == s)
     }
 
     /// (service, message type) of the stage's inputs. The recorder subscribes to everything
@@ -198,9 +198,10 @@ mod tests {
             let by = edge(e.seen_as).expect("seen_as is a service");
             assert!(by.monitored() && by.producer == e.producer, "{} seen as {}", e.service, e.seen_as);
         }
-        for s in Stage::ALL {
+        for s in Component::ALL {
             for (service, ty) in s.inputs() {
-                let producers: Vec<_> = Stage::ALL.iter().filter(|p| p.outputs().contains(&(service, ty))).collect();
+                let producers: Vec<_> =
+                    Component::ALL.iter().filter(|p| p.outputs().contains(&(service, ty))).collect();
                 assert_eq!(producers.len(), 1, "{}: input {service}", s.name());
             }
         }
@@ -209,25 +210,25 @@ mod tests {
     #[test]
     fn the_derived_lists_are_the_graphs() {
         // Orders that the statistics and replay depend on.
-        assert_eq!(Stage::FrameTransform.inputs(), vec![(JOINT_STATE, "JointState"), (RAW_WRENCH, "RawWrench")]);
+        assert_eq!(Component::FrameTransform.inputs(), vec![(JOINT_STATE, "JointState"), (RAW_WRENCH, "RawWrench")]);
         assert_eq!(
-            Stage::IkSolver.inputs().iter().map(|i| i.0).collect::<Vec<_>>(),
+            Component::IkSolver.inputs().iter().map(|i| i.0).collect::<Vec<_>>(),
             vec![JOINT_STATE, FORCE_TWIST, MOTION_TWIST]
         );
         assert_eq!(
-            Stage::ActuatorBridge.inputs().iter().map(|i| i.0).collect::<Vec<_>>(),
+            Component::ActuatorBridge.inputs().iter().map(|i| i.0).collect::<Vec<_>>(),
             vec![SIM_JOINT_STATE, JOINT_COMMAND]
         );
         assert_eq!(
-            Stage::Sim.outputs().iter().map(|i| i.0).collect::<Vec<_>>(),
+            Component::Sim.outputs().iter().map(|i| i.0).collect::<Vec<_>>(),
             vec![SIM_JOINT_STATE, SIM_TRUE_WRENCH, SIM_TRUTH]
         );
         let m: Vec<_> = monitored().collect();
         assert_eq!(m.len(), 8);
-        for s in Stage::ALL.iter().filter(|s| **s != Sim) {
+        for s in Component::ALL.iter().filter(|s| **s != Sim) {
             let (first, gap) = s.swap_witness();
             assert!(edge(first).is_some_and(|e| e.monitored()) && edge(gap).is_some_and(|e| e.monitored()));
         }
-        assert!(Stage::Recorder.inputs().is_empty() && Stage::Recorder.outputs().is_empty());
+        assert!(Component::Recorder.inputs().is_empty() && Component::Recorder.outputs().is_empty());
     }
 }

@@ -9,7 +9,7 @@
 //! service (the stages whose inputs list it, and the launcher's monitor), best effort: a consumer
 //! not there yet, or whose receive buffer is full, loses the message.
 
-use crate::topology::Stage;
+use crate::topology::Component;
 use anyhow::{Context, Result};
 use cabwipe_recording::cdr::{CdrReader, CdrWriter};
 use cabwipe_recording::Message;
@@ -110,7 +110,7 @@ impl<T: Message + Debug + ZeroCopySend> Out<T> {
         Ok(match p.transport {
             Transport::Iceoryx2 => Out::Iceoryx2(Box::new(Output::open(p.node, p.graph, service)?)),
             Transport::UnixSockets(dir) => {
-                let mut consumers: Vec<PathBuf> = Stage::ALL
+                let mut consumers: Vec<PathBuf> = Component::ALL
                     .iter()
                     .filter(|s| s.inputs().iter().any(|(i, _)| *i == service))
                     .map(|s| socket_path(dir, s.name(), service))

@@ -17,7 +17,7 @@ use crate::manifest::{Manifest, Restart};
 use crate::metrics::{GraphMetrics, Metrics, Stats};
 use crate::process::{executable, on_path};
 pub use crate::process::{signal, spawn, Planned, SpawnOptions};
-use crate::topology::Stage;
+use crate::topology::Component;
 use spawn::{start_all, stop_all};
 use summary::*;
 use supervisor::{kill_hung, supervise, Proc, State};
@@ -72,8 +72,8 @@ pub fn plan(m: &Manifest) -> Result<Vec<Planned>> {
             .into());
     }
     for name in l.components.keys() {
-        if Stage::from_name(name).is_none() {
-            let known: Vec<&str> = Stage::ALL.iter().map(|s| s.name()).collect();
+        if Component::from_name(name).is_none() {
+            let known: Vec<&str> = Component::ALL.iter().map(|s| s.name()).collect();
             return Err(m
                 .error(
                     "launch.components",
@@ -84,7 +84,7 @@ pub fn plan(m: &Manifest) -> Result<Vec<Planned>> {
         }
     }
     let mut out = Vec::new();
-    for stage in Stage::ALL {
+    for stage in Component::ALL {
         let p = l.components.get(stage.name()).cloned().unwrap_or_default();
         if !p.enabled {
             continue;
@@ -117,7 +117,7 @@ pub fn plan(m: &Manifest) -> Result<Vec<Planned>> {
             }
             None => None,
         };
-        let restart = if stage == Stage::Sim { Restart::Never } else { p.restart.unwrap_or(l.restart) };
+        let restart = if stage == Component::Sim { Restart::Never } else { p.restart.unwrap_or(l.restart) };
         out.push(Planned {
             stage,
             command,
@@ -225,12 +225,12 @@ pub fn launch(a: &LaunchOptions) -> Result<ExitCode> {
         uds_dir: uds.as_ref().map(|d| d.0.clone()),
         lockstep_peers: planned
             .iter()
-            .filter(|p| p.stage != Stage::Sim && p.command.is_none())
+            .filter(|p| p.stage != Component::Sim && p.command.is_none())
             .map(|p| p.stage.name().to_string())
             .chain(a.record.as_ref().map(|_| "recorder".to_string()))
             .collect(),
     };
-    let gm = GraphMetrics::new(&m, planned.iter().any(|p| p.stage == Stage::Sim))?;
+    let gm = GraphMetrics::new(&m, planned.iter().any(|p| p.stage == Component::Sim))?;
     start_all(&planned, &opts, &graph, a.lockstep, a.record.is_some(), &mut procs)?;
 
     let ends = run::Ends { manifest: &m, args: a, opts: &opts, graph: &graph, start };
@@ -351,7 +351,7 @@ fn check_record_path(path: &Path) -> Result<()> {
 
 /// What a restarted or swapped-in component resumes from: the tracker's phase, θ̂ and fault;
 /// frame_transform's tare; the replay sensor's position in its recording.
-fn resume_state(stage: Stage, gm: &GraphMetrics, counts: &BTreeMap<&'static str, u64>) -> Option<String> {
+fn resume_state(stage: Component, gm: &GraphMetrics, counts: &BTreeMap<&'static str, u64>) -> Option<String> {
     crate::resume::Resume::of(stage, gm.last_status.as_ref(), gm.last_contact.as_ref(), counts.get("wrench").copied())
         .map(|r| r.encode())
 }

@@ -147,13 +147,13 @@ impl Run {
     ) {
         let lp = &e.manifest.raw.launch;
         let replay = e.manifest.raw.sensor.backend == "replay";
-        let judged: Vec<Stage> = procs
+        let judged: Vec<Component> = procs
             .iter()
             .enumerate()
             .filter(|(i, p)| p.child.is_some() && swapping != Some(*i))
             // A replayed stream that has run out is silent by design (a swapped-in sensor may be
             // one: not judged either).
-            .filter(|(_, p)| !(p.plan.stage == Stage::Sensor && (replay || p.swapped.is_some())))
+            .filter(|(_, p)| !(p.plan.stage == Component::Sensor && (replay || p.swapped.is_some())))
             .map(|(_, p)| p.plan.stage)
             .collect();
         if let Some(h) = self.live.hung(&judged, now) {

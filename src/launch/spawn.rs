@@ -16,18 +16,23 @@ pub(super) fn start_all(
     record: bool,
     procs: &mut Vec<Proc>,
 ) -> Result<()> {
-    let sim_plan = planned.iter().find(|p| p.stage == Stage::Sim);
+    let sim_plan = planned.iter().find(|p| p.stage == Component::Sim);
     if let Some(p) = sim_plan.filter(|_| lockstep) {
         procs.push(Proc::start(p, opts)?);
         wait_for_nodes(graph, procs, Duration::from_secs(10))?;
     }
     if record {
-        let rec =
-            Planned { stage: Stage::Recorder, command: None, restart: Restart::Never, max_restarts: 0, backoff_ms: 0 };
+        let rec = Planned {
+            stage: Component::Recorder,
+            command: None,
+            restart: Restart::Never,
+            max_restarts: 0,
+            backoff_ms: 0,
+        };
         procs.push(Proc::start(&rec, opts)?);
         wait_for_nodes(graph, procs, Duration::from_secs(10))?;
     }
-    for p in planned.iter().filter(|p| p.stage != Stage::Sim) {
+    for p in planned.iter().filter(|p| p.stage != Component::Sim) {
         procs.push(Proc::start(p, opts)?);
     }
     wait_for_nodes(graph, procs, Duration::from_secs(10))?;
@@ -79,21 +84,21 @@ pub(super) fn wait_for_nodes(graph: &Graph, procs: &mut [Proc], timeout: Duratio
 /// to be killed.
 pub(super) fn stop_all(procs: &mut [Proc]) -> bool {
     let mut clean = true;
-    let order = [Stage::ActuatorBridge];
+    let order = [Component::ActuatorBridge];
     for first in order {
         for p in procs.iter_mut().filter(|p| p.plan.stage == first) {
             clean &= stop_one(p, Duration::from_secs(2));
         }
     }
-    let rest = |p: &&mut Proc| p.plan.stage != Stage::Recorder;
-    for p in procs.iter().filter(|p| p.child.is_some() && p.plan.stage != Stage::Recorder) {
+    let rest = |p: &&mut Proc| p.plan.stage != Component::Recorder;
+    for p in procs.iter().filter(|p| p.child.is_some() && p.plan.stage != Component::Recorder) {
         signal(p.pid, libc::SIGTERM);
     }
     for p in procs.iter_mut().filter(rest) {
         clean &= stop_one(p, Duration::from_secs(3));
     }
     // The recorder last: it has seen everything the others published, and closes its file.
-    for p in procs.iter_mut().filter(|p| p.plan.stage == Stage::Recorder) {
+    for p in procs.iter_mut().filter(|p| p.plan.stage == Component::Recorder) {
         clean &= stop_one(p, Duration::from_secs(10));
     }
     clean

@@ -182,25 +182,25 @@ impl Accounts {
 
     /// Inputs rejected by every stage, over all generations.
     pub(super) fn rejected(&self) -> u64 {
-        Stage::ALL.iter().flat_map(|s| self.of(s.name())).map(|s| s.rejected).sum()
+        Component::ALL.iter().flat_map(|s| self.of(s.name())).map(|s| s.rejected).sum()
     }
 
     /// A device backend's counters over all generations, named (`None` for a component without
     /// one: the sensor reading a Net F/T box, the plant serving one).
-    fn device(&self, stage: Stage, m: &Manifest) -> Option<BTreeMap<&'static str, u64>> {
+    fn device(&self, stage: Component, m: &Manifest) -> Option<BTreeMap<&'static str, u64>> {
         let netft = m.raw.sensor.netft.as_ref();
         let dxl = m.raw.actuator_bridge.dynamixel.as_ref();
         let names: &[&'static str] = match stage {
-            Stage::Sensor
+            Component::Sensor
                 if netft.is_some()
                     && (m.raw.sensor.backend == "netft"
                         || self.of("sensor").any(|s| s.device != [0; DEVICE_COUNTERS])) =>
             {
                 &NETFT_CLIENT_COUNTERS
             }
-            Stage::Sim if netft.is_some_and(|n| n.emulate) => &NETFT_EMULATOR_COUNTERS,
-            Stage::Sim if dxl.is_some_and(|d| d.emulate) => &DYNAMIXEL_EMULATOR_COUNTERS,
-            Stage::ActuatorBridge if m.raw.actuator_bridge.backend == "dynamixel" => &DYNAMIXEL_CLIENT_COUNTERS,
+            Component::Sim if netft.is_some_and(|n| n.emulate) => &NETFT_EMULATOR_COUNTERS,
+            Component::Sim if dxl.is_some_and(|d| d.emulate) => &DYNAMIXEL_EMULATOR_COUNTERS,
+            Component::ActuatorBridge if m.raw.actuator_bridge.backend == "dynamixel" => &DYNAMIXEL_CLIENT_COUNTERS,
             _ => return None,
         };
         let mut out: BTreeMap<&'static str, u64> = names.iter().map(|k| (*k, 0)).collect();
@@ -267,8 +267,8 @@ mod tests {
             &std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("launch/baxter_netft.toml"),
         )
         .unwrap();
-        let d = a.device(Stage::Sensor, &m).expect("a netft sensor");
+        let d = a.device(Component::Sensor, &m).expect("a netft sensor");
         assert_eq!(d["lost"], 11);
-        assert_eq!(a.device(Stage::Admittance, &m), None);
+        assert_eq!(a.device(Component::Admittance, &m), None);
     }
 }

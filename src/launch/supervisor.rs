@@ -5,7 +5,7 @@
 use super::{signal, spawn, Planned, SpawnOptions};
 use crate::liveness::Hung;
 use crate::manifest::Restart;
-use crate::topology::Stage;
+use crate::topology::Component;
 use anyhow::Result;
 use cabwipe_runtime::Graph;
 use std::path::PathBuf;
@@ -105,8 +105,8 @@ pub fn supervise(
     swapping: Option<usize>,
     graph: &Graph,
     opts: &SpawnOptions,
-    mut resume: impl FnMut(Stage) -> Option<String>,
-    mut started: impl FnMut(Stage),
+    mut resume: impl FnMut(Component) -> Option<String>,
+    mut started: impl FnMut(Component),
 ) -> Failures {
     let mut out = Failures::default();
     for (index, pr) in procs.iter_mut().enumerate() {
@@ -118,7 +118,7 @@ pub fn supervise(
                 pr.state = after_exit(&pr.plan, pr.restarts, swapping == Some(index), Instant::now());
                 if pr.state == State::Failed {
                     let why = if err.is_empty() { format!("{status}") } else { err };
-                    if pr.plan.stage == Stage::Recorder {
+                    if pr.plan.stage == Component::Recorder {
                         // Losing the recording does not stop the robot's work.
                         out.recorder = Some(why);
                     } else {
@@ -176,7 +176,7 @@ mod tests {
     use super::*;
 
     fn plan(restart: Restart, max_restarts: u32) -> Planned {
-        Planned { stage: Stage::Admittance, command: None, restart, max_restarts, backoff_ms: 100 }
+        Planned { stage: Component::Admittance, command: None, restart, max_restarts, backoff_ms: 100 }
     }
 
     #[test]

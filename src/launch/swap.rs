@@ -62,7 +62,7 @@ pub(super) fn swap_failure(generation: Option<u32>, why: &str) -> SwapResponse {
 /// A replacement started and not yet in charge.
 pub(super) struct SwapInProgress {
     pub(super) request: cabwipe_runtime::ControlRequest,
-    pub(super) stage: Stage,
+    pub(super) stage: Component,
     pub(super) index: usize,
     /// The replacement's process, until it moves into the component's `Proc`.
     pub(super) child: Option<Child>,
@@ -82,7 +82,7 @@ pub(super) struct SwapDone {
 }
 
 impl SwapDone {
-    pub(super) fn summary(&self, stage: Stage) -> serde_json::Value {
+    pub(super) fn summary(&self, stage: Component) -> serde_json::Value {
         let r = &self.response;
         serde_json::json!({
             "component": stage.name(),
@@ -127,7 +127,7 @@ impl Coordinator {
         gm: &GraphMetrics,
         counts: &BTreeMap<&'static str, u64>,
         witness: &mut Witness,
-    ) -> Option<Stage> {
+    ) -> Option<Component> {
         self.retiring.retain_mut(|(c, since)| match c.try_wait() {
             Ok(Some(_)) => false,
             _ if since.elapsed() > Duration::from_secs(3) => {
@@ -197,7 +197,7 @@ pub(super) fn start_swap(
 ) -> std::result::Result<SwapInProgress, Refused> {
     let r = *req.payload();
     let name = field_text(&r.component);
-    let Some(stage) = Stage::from_name(&name).filter(|s| !matches!(s, Stage::Sim | Stage::Recorder)) else {
+    let Some(stage) = Component::from_name(&name).filter(|s| !matches!(s, Component::Sim | Component::Recorder)) else {
         return Err(Box::new((req, format!("`{name}` is not a component that can be swapped (sensor, frame_transform, admittance, path_tracker, ik_solver, actuator_bridge)"))));
     };
     let Some(index) = procs.iter().position(|p| p.plan.stage == stage) else {
@@ -235,7 +235,7 @@ pub(super) fn start_swap(
         Ok(x) => x,
         Err(e) => return Err(Box::new((req, format!("cannot start the replacement: {e}")))),
     };
-    witness.track(Stage::swap_witness(stage).1);
+    witness.track(Component::swap_witness(stage).1);
     let timeout = Duration::from_millis(u64::from(r.timeout_ms.max(100)));
     Ok(SwapInProgress {
         request: req,
@@ -260,7 +260,7 @@ impl SwapInProgress {
         witness: &Witness,
         retiring: &mut Vec<(Child, Instant)>,
     ) -> Option<SwapDone> {
-        let (own, downstream) = Stage::swap_witness(self.stage);
+        let (own, downstream) = Component::swap_witness(self.stage);
         if let Some((t, seen, old_gen, old_pid)) = self.handed_over {
             // Watch 20 more samples downstream (or 2 s) before reporting the gap.
             let now_seen = witness.seen.get(downstream).copied().unwrap_or(0);

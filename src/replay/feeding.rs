@@ -2,7 +2,7 @@
 //! names; then its answer is awaited) or at the recorded timing scaled by `--speed`.
 
 use super::ports::{Expected, Feed, Sink};
-use crate::topology::Stage;
+use crate::topology::Component;
 use anyhow::{bail, Result};
 use std::process::Child;
 use std::sync::{Arc, Mutex};
@@ -10,7 +10,7 @@ use std::time::{Duration, Instant};
 
 /// The replayed stage's process.
 pub(super) struct Replayed {
-    pub stage: Stage,
+    pub stage: Component,
     pub child: Child,
     pub last_error: Arc<Mutex<String>>,
 }

@@ -23,7 +23,7 @@ mod ports;
 
 use crate::manifest::Restart;
 use crate::process::{signal, spawn, Planned, SpawnOptions};
-use crate::topology::Stage;
+use crate::topology::Component;
 use anyhow::{bail, Context, Result};
 use cabwipe_recording::{topic_of, RecordingInfo, Writer};
 use cabwipe_runtime::Graph;
@@ -177,9 +177,9 @@ pub fn run(a: &ReplayOptions) -> Result<ExitCode> {
 }
 
 /// The stage named and the arguments checked; the recording opened, with the stage in it.
-fn open(a: &ReplayOptions) -> Result<(Stage, cabwipe_recording::Recording)> {
+fn open(a: &ReplayOptions) -> Result<(Component, cabwipe_recording::Recording)> {
     let names: Vec<&str> = REPLAYABLE.iter().map(|s| s.name()).collect();
-    let stage = Stage::from_name(&a.component)
+    let stage = Component::from_name(&a.component)
         .filter(|s| REPLAYABLE.contains(s))
         .with_context(|| format!("--component `{}`: not a stage (stages: {})", a.component, names.join(", ")))?;
     if let Some(s) = a.speed {
@@ -213,7 +213,7 @@ fn write_out(
     a: &ReplayOptions,
     rec: &cabwipe_recording::Recording,
     m: &crate::manifest::Manifest,
-    stage: Stage,
+    stage: Component,
     sinks: &[Box<dyn ports::Sink>],
 ) -> Result<()> {
     let mut run = rec.metadata[cabwipe_recording::META_RUN].clone();

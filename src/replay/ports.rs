@@ -2,7 +2,7 @@
 //! sinks that collect what the stage answers and compare it, output by output, with the
 //! recorded ones (matched by the sensor sample they descend from).
 
-use crate::topology::Stage;
+use crate::topology::Component;
 use anyhow::{bail, Result};
 use cabwipe_interfaces::services::*;
 use cabwipe_interfaces::*;
@@ -276,7 +276,7 @@ pub(super) type Ports = (Vec<Box<dyn Feed>>, Vec<Box<dyn Sink>>);
 
 /// The stage's recorded inputs, and its outputs with what each was computed from.
 pub(super) fn ports(
-    stage: Stage,
+    stage: Component,
     node: &cabwipe_runtime::GraphNode,
     graph: &cabwipe_runtime::Graph,
     rec: &Recording,
@@ -296,7 +296,7 @@ pub(super) fn ports(
     }
     let contact = |m: &ContactState| vec![(RAW_WRENCH, m.wrench_seq), (JOINT_STATE, m.joint_state_seq)];
     let sinks: Vec<Box<dyn Sink>> = match stage {
-        Stage::Sensor => vec![sink::<RawWrench>(
+        Component::Sensor => vec![sink::<RawWrench>(
             node,
             graph,
             rec,
@@ -306,8 +306,10 @@ pub(super) fn ports(
             never,
             |m| m.header.origin_wall_ns = 0,
         )?],
-        Stage::FrameTransform => vec![sink::<ContactState>(node, graph, rec, CONTACT_STATE, 0, contact, never, keep)?],
-        Stage::Admittance => {
+        Component::FrameTransform => {
+            vec![sink::<ContactState>(node, graph, rec, CONTACT_STATE, 0, contact, never, keep)?]
+        }
+        Component::Admittance => {
             vec![sink::<ForceTwist>(
                 node,
                 graph,
@@ -319,7 +321,7 @@ pub(super) fn ports(
                 keep,
             )?]
         }
-        Stage::PathTracker => vec![
+        Component::PathTracker => vec![
             sink::<MotionTwist>(
                 node,
                 graph,
@@ -341,7 +343,7 @@ pub(super) fn ports(
                 keep,
             )?,
         ],
-        Stage::IkSolver => vec![sink::<JointVelocityCommand>(
+        Component::IkSolver => vec![sink::<JointVelocityCommand>(
             node,
             graph,
             rec,
@@ -357,7 +359,7 @@ pub(super) fn ports(
             never,
             keep,
         )?],
-        Stage::ActuatorBridge => vec![
+        Component::ActuatorBridge => vec![
             // Per robot sample: the watchdog's stop (if any), then the joint state; the command
             // of that sample comes later (it needs the joint state), then its status.
             sink::<JointState>(
@@ -397,16 +399,16 @@ pub(super) fn ports(
                 |m| m.latency_ns = 0,
             )?,
         ],
-        Stage::Sim | Stage::Recorder => bail!("`{}` cannot be replayed", stage.name()),
+        Component::Sim | Component::Recorder => bail!("`{}` cannot be replayed", stage.name()),
     };
     Ok((feeds, sinks))
 }
 
-pub const REPLAYABLE: [Stage; 6] = [
-    Stage::Sensor,
-    Stage::FrameTransform,
-    Stage::Admittance,
-    Stage::PathTracker,
-    Stage::IkSolver,
-    Stage::ActuatorBridge,
+pub const REPLAYABLE: [Component; 6] = [
+    Component::Sensor,
+    Component::FrameTransform,
+    Component::Admittance,
+    Component::PathTracker,
+    Component::IkSolver,
+    Component::ActuatorBridge,
 ];
