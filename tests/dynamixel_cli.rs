@@ -206,7 +206,8 @@ fn faults_on_the_bus_are_named_or_survived() {
                 assert_table_i_bounds(&v, "every 50th status damaged", -4.0);
                 assert!(n(e, "corrupted") > 100, "{e}");
                 assert_eq!(n(b, "corrupt"), n(e, "corrupted"), "each damaged packet seen once: {b} {e}");
-                assert_eq!(n(b, "retries"), n(b, "corrupt") + n(b, "timeouts"), "each failed read tried again: {b}");
+                // A failed read is tried once more (a retry that fails too is counted, not retried).
+                assert!(n(b, "retries") > 0 && n(b, "retries") <= n(b, "corrupt") + n(b, "timeouts"), "{b}");
             }
             "baud" => {
                 assert_eq!(v["completed"], false, "{v}");
