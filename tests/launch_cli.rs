@@ -329,6 +329,11 @@ fn bench_reports_all_three_variants() {
         assert!(f(w, &["cpu_us_per_cycle"]) > 0.0, "{k}");
     }
     assert!(f(&v, &["ratio_iceoryx2_to_in_process", "p50"]) > 1.0, "{v}");
+    // The machine's own timer floor, measured in the same invocation.
+    let t = &v["timer_floor"];
+    assert!(t["slots"].as_u64().unwrap() >= 150, "{t}");
+    assert!((0.0..=100.0).contains(&f(t, &["overrun_pct"])), "{t}");
+    assert!(v["ratio_cpu_iceoryx2_to_in_process"].as_f64().unwrap() > 0.0, "{v}");
     assert!(f(&v, &["ratio_unix_sockets_to_iceoryx2", "p50"]) > 0.0, "{v}");
     let o = cabwipe(&["bench", "--rate", "0"]);
     assert_eq!(o.status.code(), Some(2));

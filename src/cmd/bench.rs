@@ -10,7 +10,9 @@
 //! bridge, and the latency at each hop (arrival at every stage, counted from the sample), as
 //! p50 / p99 / p99.9 / max; missed control cycles; CPU time per control cycle (all processes).
 //! All times are CLOCK_MONOTONIC. The variants run one after the other, on the same manifest and
-//! seed (so on the same inputs: the same plant, pattern and sensor noise stream).
+//! seed (so on the same inputs: the same plant, pattern and sensor noise stream). First, the
+//! machine's own timer floor at the rate: one process doing nothing but wake on the timerfd
+//! schedule, the slots it overran — what no graph can beat on this machine.
 
 use crate::lockstep::Lockstep;
 use crate::manifest::Manifest;
@@ -49,6 +51,27 @@ const HOPS: [&str; 6] = [
 
 fn us(l: &Latency) -> Value {
     json!(crate::stats::LatencySummary::of(l))
+}
+
+/// The machine's floor: a timerfd at `rate` for `seconds`, nothing else; the share of slots
+/// overrun (woken too late to serve) and the worst lateness.
+fn timer_floor(rate: f64, seconds: f64) -> Result<Value> {
+    let period = (1e9 / rate).round() as u64;
+    let start = monotonic_ns() + 10 * period;
+    let timer = PeriodicTimer::new(start, Duration::from_nanos(period))?;
+    let slots_wanted = (seconds * rate).round() as u64;
+    let (mut slots, mut overrun, mut worst) = (0u64, 0u64, 0u64);
+    while slots < slots_wanted {
+        let n = timer.wait();
+        slots += n;
+        overrun += n - 1;
+        worst = worst.max(monotonic_ns().saturating_sub(start + (slots - 1) * period));
+    }
+    Ok(json!({
+        "slots": slots,
+        "overrun_pct": 100.0 * overrun as f64 / slots.max(1) as f64,
+        "worst_late_us": worst as f64 / 1e3,
+    }))
 }
 
 /// Variant 1: every step function in this process, one cycle per timer expiry.
@@ -132,7 +155,12 @@ fn process_graph(manifest: &std::path::Path, seconds: f64, unix_sockets: bool) -
 }
 
 fn ratio(a: &Value, b: &Value, k: &str) -> Value {
-    match (a["latency_sample_to_bridge"][k].as_f64(), b["latency_sample_to_bridge"][k].as_f64()) {
+    per(&a["latency_sample_to_bridge"][k], &b["latency_sample_to_bridge"][k])
+}
+
+/// `a / b` as JSON (null when `b` is 0 or either is missing).
+fn per(a: &Value, b: &Value) -> Value {
+    match (a.as_f64(), b.as_f64()) {
         (Some(x), Some(y)) if y > 0.0 => json!(x / y),
         _ => Value::Null,
     }
@@ -158,6 +186,7 @@ pub fn run(a: &BenchArgs) -> Result<ExitCode> {
     if !a.json {
         eprintln!("bench: {} at {} Hz, {} s per variant: in one process …", m.raw.run.name, a.rate, a.seconds);
     }
+    let floor = timer_floor(a.rate, a.seconds)?;
     let one = in_process(&m, a.rate, a.seconds)?;
     if !a.json {
         eprintln!("bench: … the iceoryx2 process graph …");
@@ -172,11 +201,14 @@ pub fn run(a: &BenchArgs) -> Result<ExitCode> {
         "rate_hz": a.rate,
         "seconds": a.seconds,
         "machine": { "cpus": unsafe { libc::sysconf(libc::_SC_NPROCESSORS_ONLN) } },
+        "timer_floor": floor,
         "in_process": one,
         "iceoryx2_graph": graph,
         "unix_socket_graph": sockets,
         "ratio_iceoryx2_to_in_process": { "p50": ratio(&graph, &one, "p50_us"), "p99": ratio(&graph, &one, "p99_us") },
         "ratio_unix_sockets_to_iceoryx2": { "p50": ratio(&sockets, &graph, "p50_us"), "p99": ratio(&sockets, &graph, "p99_us") },
+        "ratio_cpu_iceoryx2_to_in_process": per(&graph["cpu_us_per_cycle"], &one["cpu_us_per_cycle"]),
+        "ratio_missed_iceoryx2_to_timer_floor": per(&graph["missed_cycles_pct"], &floor["overrun_pct"]),
     });
     if a.json {
         println!("{}", serde_json::to_string_pretty(&v)?);
@@ -189,6 +221,13 @@ pub fn run(a: &BenchArgs) -> Result<ExitCode> {
 fn print_table(v: &Value) {
     let f = |x: &Value| x.as_f64().map_or("–".to_string(), |x| format!("{x:.0}"));
     println!("{} Hz for {} s", v["rate_hz"], v["seconds"]);
+    let t = &v["timer_floor"];
+    println!(
+        "the machine's timer floor: {:.3} % of {} slots overrun, worst wake-up {} µs late",
+        t["overrun_pct"].as_f64().unwrap_or(0.0),
+        t["slots"],
+        f(&t["worst_late_us"])
+    );
     println!(
         "{:<28} {:>10} {:>10} {:>10} {:>10} {:>10} {:>12}",
         "", "p50 µs", "p99 µs", "p99.9 µs", "max µs", "missed %", "CPU µs/cycle"
@@ -231,4 +270,10 @@ fn print_table(v: &Value) {
         let r = &v[k];
         println!("{what}: p50 ×{:.2}, p99 ×{:.2}", r["p50"].as_f64().unwrap_or(0.0), r["p99"].as_f64().unwrap_or(0.0));
     }
+    let x = |k: &str| v[k].as_f64().map_or("–".to_string(), |x| format!("×{x:.2}"));
+    println!(
+        "iceoryx2 CPU / in one process: {}; iceoryx2 missed / timer floor: {}",
+        x("ratio_cpu_iceoryx2_to_in_process"),
+        x("ratio_missed_iceoryx2_to_timer_floor")
+    );
 }
