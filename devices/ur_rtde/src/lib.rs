@@ -1,0 +1,23 @@
+//! Universal Robots' Real-Time Data Exchange (RTDE) on TCP 30004, protocol version 2, knowing
+//! nothing of the graph: package framing, the setup of output and input recipes, data packages
+//! of a recipe's types, text messages, and the controller's state codes. Pure (no socket): both
+//! the client (the actuator bridge and the wrist-sensor backend, to come) and a controller
+//! emulator build on it.
+//!
+//! Written from UR's "Real-Time Data Exchange (RTDE) Guide" (docs.universal-robots.com):
+//! "Protocol" — every package is `u16 size` (the whole package, header included), `u8 type`,
+//! payload, all big-endian; the package types and their payloads; "Data types" (BOOL … VECTOR6D
+//! and their sizes); "Field names and associated types"; and the robot mode / safety mode /
+//! runtime state values of the output fields. This first part is the codec only (the issue:
+//! Universal Robots arms over RTDE).
+
+pub mod codec;
+pub mod state;
+pub mod vars;
+
+pub use codec::{Package, Recipe, RtdeError, Type, Value};
+
+/// The controller's RTDE port.
+pub const PORT: u16 = 30004;
+/// The protocol version this crate speaks.
+pub const PROTOCOL_VERSION: u16 = 2;
