@@ -232,6 +232,22 @@ fn assert_arm_still_at_the_end(rec: &std::path::Path) {
     }
 }
 
+/// A run on the bus is recorded and replayed: the stages after the bridge reproduce it bit for
+/// bit; the bridge itself, which needs the bus, is refused at once with what to do instead.
+#[test]
+fn a_run_on_the_bus_replays_and_the_bridge_is_refused() {
+    let dir = scratch("dx-replay");
+    let rec = dir.join("run.mcap");
+    let m = "launch/examples/prototype_dynamixel.toml";
+    let o = cabwipe(&["launch", m, "--lockstep", "--record", rec.to_str().unwrap(), "--duration", "3", "--quiet"]);
+    assert!(rec.is_file(), "{}", stderr(&o));
+    let o = cabwipe(&["replay", rec.to_str().unwrap(), "--component", "ik_solver", "--fast", "--json"]);
+    assert_eq!(json(&o)["bit_identical"], true, "{}", stdout(&o));
+    let o = cabwipe(&["replay", rec.to_str().unwrap(), "--component", "actuator_bridge", "--fast"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("`actuator_bridge` drove a Dynamixel bus in this run"), "{}", stderr(&o));
+}
+
 /// A real bus that is not there is refused before anything starts; bad tables are named with
 /// their line.
 #[test]

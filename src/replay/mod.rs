@@ -60,6 +60,7 @@ pub fn run(a: &ReplayOptions) -> Result<ExitCode> {
     let (stage, rec) = open(a)?;
     let dir = crate::tempdir::TempDir::new("replay")?;
     let m = crate::recorded::manifest(&rec, &a.sets, &dir.0)?;
+    refuse_devices(stage, &m, &a.file)?;
     let seed: u64 =
         rec.metadata[cabwipe_recording::META_RUN].get("seed").and_then(|s| s.parse().ok()).unwrap_or(m.raw.run.seed);
 
@@ -230,6 +231,28 @@ fn write_out(
         s.write(&mut w)?;
     }
     w.finish(BTreeMap::new())?;
+    Ok(())
+}
+
+/// A stage that talked to a device in the run (a Net F/T box, a Dynamixel bus) cannot be re-run
+/// without it: said at once, with what can be replayed instead.
+fn refuse_devices(stage: Component, m: &crate::manifest::Manifest, file: &std::path::Path) -> Result<()> {
+    let r = &m.raw;
+    let device = match stage {
+        Component::Sensor if r.sensor.backend == "netft" => Some("read a Net F/T box"),
+        Component::ActuatorBridge if r.actuator_bridge.backend == "dynamixel" => Some("drove a Dynamixel bus"),
+        _ => None,
+    };
+    if let Some(what) = device {
+        bail!(
+            "{}: `{}` {what} in this run, and a replay cannot reach the device; replay the stages after it \
+             (their recorded inputs stand in for it), or re-run with `--set {}.backend=\"sim\"` to compare \
+             against the simulated one",
+            file.display(),
+            stage.name(),
+            stage.name()
+        );
+    }
     Ok(())
 }
 
