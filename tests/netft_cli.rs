@@ -54,19 +54,24 @@ fn device<'a>(v: &'a Value, component: &str) -> &'a Value {
 }
 
 /// All five Table I experiments with the sensor read over RDT at 1 kHz (ten records per
-/// control period, averaged), in real time (the five graphs at once) and in lockstep: each
+/// control period, averaged), in real time (in two waves of graphs at once) and in lockstep: each
 /// within the `sim` backend's acceptance bounds, nothing lost on the wire.
 #[test]
 fn the_five_table_i_rows_over_the_emulated_box() {
-    let realtime: Vec<_> = ROWS
-        .iter()
-        .map(|(row, _)| {
-            let m = netft_manifest(row, &format!("nf-rt-{row}"), "netft", "");
-            spawn_cabwipe(&["launch", m.to_str().unwrap(), "--json", "--quiet"])
-        })
-        .collect();
-    for ((row, fz), child) in ROWS.iter().zip(realtime) {
-        let o = child.wait_with_output().unwrap();
+    // In two waves (three graphs, then two): five 1 kHz graphs at once on a 2-core machine miss
+    // more cycles than the launcher lets a run miss, whenever the machine is a little busy.
+    let mut outputs = Vec::new();
+    for wave in ROWS.chunks(3) {
+        let children: Vec<_> = wave
+            .iter()
+            .map(|(row, _)| {
+                let m = netft_manifest(row, &format!("nf-rt-{row}"), "netft", "");
+                spawn_cabwipe(&["launch", m.to_str().unwrap(), "--json", "--quiet"])
+            })
+            .collect();
+        outputs.extend(children.into_iter().map(|c| c.wait_with_output().unwrap()));
+    }
+    for ((row, fz), o) in ROWS.iter().zip(outputs) {
         let v = json(&o);
         assert_table_i_bounds(&v, &format!("{row} (netft, real time)"), *fz);
         let (d, e) = (device(&v, "sensor"), device(&v, "sim"));

@@ -12,6 +12,8 @@
 //! Universal Robots arms over RTDE).
 
 pub mod codec;
+pub mod emulator;
+pub mod program;
 pub mod state;
 pub mod vars;
 
