@@ -1,8 +1,9 @@
 //! Universal Robots' Real-Time Data Exchange (RTDE) on TCP 30004, protocol version 2, knowing
 //! nothing of the graph: package framing, the setup of output and input recipes, data packages
-//! of a recipe's types, text messages, and the controller's state codes. Pure (no socket): both
-//! the client (the actuator bridge and the wrist-sensor backend, to come) and a controller
-//! emulator build on it.
+//! of a recipe's types, text messages, and the controller's state codes (`codec`, `state`,
+//! `vars`, pure); the controller's side of a session and cabwipe's URScript program as an
+//! emulated controller runs them (`emulator`, `program`, pure); a client and a real-time server
+//! over TCP (`client`, `server`). The actuator bridge and the wrist-sensor backend are to come.
 //!
 //! Written from UR's "Real-Time Data Exchange (RTDE) Guide" (docs.universal-robots.com):
 //! "Protocol" — every package is `u16 size` (the whole package, header included), `u8 type`,
@@ -11,9 +12,11 @@
 //! runtime state values of the output fields. This first part is the codec only (the issue:
 //! Universal Robots arms over RTDE).
 
+pub mod client;
 pub mod codec;
 pub mod emulator;
 pub mod program;
+pub mod server;
 pub mod state;
 pub mod vars;
 
