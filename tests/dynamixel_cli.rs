@@ -22,12 +22,16 @@ fn dxl_manifest(row: &str, name: &str, protocol: u8, extra: &str) -> PathBuf {
         1,
     );
     let table = format!("\n[actuator_bridge.dynamixel]\nprotocol = {protocol}\nemulate = true\n{extra}\n");
-    let text = text.replacen("\n[sim]", &format!("{table}\n[sim]"), 1);
+    let text = text.replacen("\n[sim]", &format!("{table}\n[sim]"), 1) + LENIENT;
     write(&dir, "m.toml", &text)
 }
 
-/// The tests that run graphs in real time take turns: several at once on a small machine would
-/// starve each other's 100 Hz loops.
+/// What these tests check is the bus, not this machine's real-time performance: a run is not
+/// ended for missing cycles when the machine is busy (the launcher's default ends it at 10 %).
+const LENIENT: &str = "\n[launch]\nmax_missed_pct = 50.0\n";
+
+/// The tests take turns: several real-time graphs (and emulators) at once on a small machine
+/// would starve each other's 100 Hz loops.
 static REALTIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 fn realtime_turn() -> std::sync::MutexGuard<'static, ()> {
@@ -236,6 +240,7 @@ fn assert_arm_still_at_the_end(rec: &std::path::Path) {
 /// bit; the bridge itself, which needs the bus, is refused at once with what to do instead.
 #[test]
 fn a_run_on_the_bus_replays_and_the_bridge_is_refused() {
+    let _turn = realtime_turn();
     let dir = scratch("dx-replay");
     let rec = dir.join("run.mcap");
     let m = "launch/examples/prototype_dynamixel.toml";
@@ -252,6 +257,7 @@ fn a_run_on_the_bus_replays_and_the_bridge_is_refused() {
 /// their line.
 #[test]
 fn a_missing_port_and_bad_tables_are_refused_up_front() {
+    let _turn = realtime_turn();
     let m = dxl_manifest("prototype_raster_3cm", "dx-noport", 2, "");
     let text = std::fs::read_to_string(&m).unwrap().replace("emulate = true", "port = \"/dev/ttyUSB-not-here\"");
     std::fs::write(&m, text).unwrap();
@@ -393,6 +399,7 @@ fn free_port() -> u16 {
 /// on Protocol 2.0 its GroupSyncWrite / GroupSyncRead move and read all six servos.
 #[test]
 fn robotis_dynamixel_sdk_talks_to_the_emulator_unchanged() {
+    let _turn = realtime_turn();
     for protocol in ["1", "2"] {
         let mut emu = spawn_cabwipe(&[
             "emulate",

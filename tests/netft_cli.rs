@@ -38,6 +38,9 @@ fn netft_manifest(row: &str, name: &str, backend: &str, extra: &str) -> PathBuf 
     );
     // The [sensor.netft] table right after the [sensor] table (before [frame_transform]).
     let text = text.replacen("\n[frame_transform]", &format!("{table}\n[frame_transform]"), 1);
+    // What these tests check is the wire, not this machine's real-time performance: a run is not
+    // ended for missing cycles when the machine is busy (the launcher's default ends it at 10 %).
+    let text = text + "\n[launch]\nmax_missed_pct = 50.0\n";
     write(&dir, "m.toml", &text)
 }
 
