@@ -97,6 +97,42 @@ pub fn wait_for_child(ppid: u32, needle: &str) -> u32 {
     }
 }
 
+/// The summary's entry of component `name` (a launch's `--json`).
+pub fn component<'a>(v: &'a Value, name: &str) -> &'a Value {
+    v["components"].as_array().unwrap().iter().find(|c| c["name"] == name).unwrap_or_else(|| panic!("no {name} in {v}"))
+}
+
+/// A component's device counters in the summary.
+pub fn device<'a>(v: &'a Value, name: &str) -> &'a Value {
+    &component(v, name)["device"]
+}
+
+/// A loopback port nothing listens on now (UDP and TCP).
+pub fn free_port() -> u16 {
+    loop {
+        let u = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
+        let p = u.local_addr().unwrap().port();
+        if std::net::TcpListener::bind(("127.0.0.1", p)).is_ok() {
+            return p;
+        }
+    }
+}
+
+/// Waits (up to 10 s) for a file a process makes (an emulator's link), naming `what` if it never
+/// comes.
+pub fn wait_for_path(path: &Path, what: &str) {
+    let t0 = Instant::now();
+    while !path.exists() {
+        assert!(t0.elapsed() < Duration::from_secs(10), "{what} never appeared at {}", path.display());
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// SIGINT (an emulator's clean stop).
+pub fn kill_int(pid: u32) {
+    let _ = Command::new("kill").args(["-INT", &pid.to_string()]).status();
+}
+
 /// SIGKILL.
 pub fn kill9(pid: u32) {
     assert!(Command::new("kill").args(["-KILL", &pid.to_string()]).status().unwrap().success());

@@ -38,14 +38,6 @@ fn realtime_turn() -> std::sync::MutexGuard<'static, ()> {
     REALTIME.lock().unwrap_or_else(|e| e.into_inner())
 }
 
-fn device<'a>(v: &'a Value, component: &str) -> &'a Value {
-    &v["components"].as_array().unwrap().iter().find(|c| c["name"] == component).unwrap()["device"]
-}
-
-fn component<'a>(v: &'a Value, name: &str) -> &'a Value {
-    v["components"].as_array().unwrap().iter().find(|c| c["name"] == name).unwrap()
-}
-
 fn n(v: &Value, key: &str) -> u64 {
     v[key].as_u64().unwrap_or_else(|| panic!("{key} missing in {v}"))
 }
@@ -299,11 +291,7 @@ fn a_missing_port_and_bad_tables_are_refused_up_front() {
         "--duration",
         "30",
     ]);
-    let t0 = std::time::Instant::now();
-    while !link.exists() {
-        assert!(t0.elapsed() < Duration::from_secs(10), "the emulated bus never appeared");
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    wait_for_path(&link, "the emulated bus");
     let m = dxl_manifest("prototype_raster_3cm", "dx-wrongmodel", 2, "");
     let text = std::fs::read_to_string(&m)
         .unwrap()
@@ -358,11 +346,7 @@ fn a_graph_without_the_plant_runs_on_the_devices_clocks() {
     let rdt_addr = format!("127.0.0.1:{rdt}");
     let http_addr = format!("127.0.0.1:{http}");
     let box_ = spawn_cabwipe(&["emulate", "netft", "--rdt", &rdt_addr, "--http", &http_addr, "--duration", "30"]);
-    let t0 = std::time::Instant::now();
-    while !link.exists() {
-        assert!(t0.elapsed() < Duration::from_secs(10), "the emulated bus never appeared");
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    wait_for_path(&link, "the emulated bus");
     std::thread::sleep(Duration::from_millis(300));
     let o = cabwipe(&["launch", m.to_str().unwrap(), "--duration", "3", "--json", "--quiet"]);
     let v = json(&o);
@@ -376,20 +360,6 @@ fn a_graph_without_the_plant_runs_on_the_devices_clocks() {
     for mut c in [bus, box_] {
         kill_int(c.id());
         let _ = c.wait();
-    }
-}
-
-fn kill_int(pid: u32) {
-    let _ = std::process::Command::new("kill").args(["-INT", &pid.to_string()]).status();
-}
-
-fn free_port() -> u16 {
-    loop {
-        let u = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
-        let p = u.local_addr().unwrap().port();
-        if std::net::TcpListener::bind(("127.0.0.1", p)).is_ok() {
-            return p;
-        }
     }
 }
 

@@ -82,7 +82,7 @@ fn a_killed_stage_is_restarted_and_the_run_completes() {
         let v: Value = serde_json::from_slice(&out.stdout)
             .unwrap_or_else(|e| panic!("{e}: {}", String::from_utf8_lossy(&out.stderr)));
         assert_eq!(v["completed"], true, "{stage}: {v}");
-        let c = v["components"].as_array().unwrap().iter().find(|c| c["name"] == stage).unwrap().clone();
+        let c = component(&v, stage).clone();
         assert_eq!(c["restarts"], 1, "{stage}: {v}");
         // The pattern resumed where it was: the Table I bounds still hold.
         assert!(f(&v, &["tracking_error_mm", "mean"]) < 2.44, "{stage}: {v}");
@@ -261,7 +261,7 @@ fn a_stage_that_keeps_crashing_stops_the_graph_with_its_error() {
     let (v, o) = launch_json(&[m.to_str().unwrap(), "--lockstep"]);
     assert_eq!(o.status.code(), Some(1), "{v}");
     assert_eq!(v["completed"], false);
-    let c = v["components"].as_array().unwrap().iter().find(|c| c["name"] == "admittance").unwrap().clone();
+    let c = component(&v, "admittance").clone();
     assert_eq!(c["restarts"], 3, "{v}");
     assert_eq!(c["state"], "failed");
     let e = stderr(&o);
@@ -306,7 +306,7 @@ fn a_killed_stage_in_real_time_leaves_the_robot_stopped_until_it_is_back() {
     unsafe { libc::kill(pid as i32, libc::SIGKILL) };
     let out = child.wait_with_output().unwrap();
     let v: Value = serde_json::from_slice(&out.stdout).unwrap();
-    let c = v["components"].as_array().unwrap().iter().find(|c| c["name"] == "ik_solver").unwrap().clone();
+    let c = component(&v, "ik_solver").clone();
     assert_eq!(c["restarts"], 1, "{v}");
     assert_eq!(stops_within_watchdog(&rec, "ik_solver"), 1, "exactly one gap in the commands: the restart");
 }
@@ -353,7 +353,7 @@ fn rejected_inputs_are_counted_in_the_summary() {
     let rec = dir.join("run.mcap");
     let (v, o) = launch_json(&[m.to_str().unwrap(), "--lockstep", "--record", rec.to_str().unwrap()]);
     assert!(o.status.success(), "{v}");
-    let sensor = v["components"].as_array().unwrap().iter().find(|c| c["name"] == "sensor").unwrap().clone();
+    let sensor = component(&v, "sensor").clone();
     let rejected = sensor["rejected_inputs"].as_u64().unwrap();
     assert!(rejected > 0, "{sensor}");
     let total: u64 = v["components"].as_array().unwrap().iter().map(|c| c["rejected_inputs"].as_u64().unwrap()).sum();

@@ -9,17 +9,6 @@ use serde_json::Value;
 use std::path::PathBuf;
 use std::time::Duration;
 
-/// A loopback port nothing listens on now (UDP and TCP).
-fn free_port() -> u16 {
-    loop {
-        let u = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
-        let p = u.local_addr().unwrap().port();
-        if std::net::TcpListener::bind(("127.0.0.1", p)).is_ok() {
-            return p;
-        }
-    }
-}
-
 /// `launch/<row>.toml` with the sensor on the emulated box (`backend`: "netft", or "sim" with
 /// the box served beside it for a later swap), calibration fetched from its page, at 1 kHz.
 fn netft_manifest(row: &str, name: &str, backend: &str, extra: &str) -> PathBuf {
@@ -51,10 +40,6 @@ const ROWS: [(&str, f64); 5] = [
     ("prototype_raster_1p5cm", -4.0),
     ("prototype_raster_3cm", -4.0),
 ];
-
-fn device<'a>(v: &'a Value, component: &str) -> &'a Value {
-    &v["components"].as_array().unwrap().iter().find(|c| c["name"] == component).unwrap()["device"]
-}
 
 /// All five Table I experiments with the sensor read over RDT at 1 kHz (ten records per
 /// control period, averaged), in real time (in two waves of graphs at once) and in lockstep: each
@@ -274,10 +259,7 @@ fn the_box_can_pace_the_sensor_itself() {
     let d = device(&v, "sensor");
     assert_eq!(d["lost"], 0, "{d}");
     // About ten records per published sample, and (the graph's clock aside) about one per cycle.
-    let published = v["components"].as_array().unwrap().iter().find(|c| c["name"] == "frame_transform").unwrap()
-        ["input_latency"][0]["count"]
-        .as_f64()
-        .unwrap();
+    let published = component(&v, "frame_transform")["input_latency"][0]["count"].as_f64().unwrap();
     let records = d["records"].as_f64().unwrap();
     assert!((records / published - 10.0).abs() < 0.5, "{records} records for {published} samples");
 }

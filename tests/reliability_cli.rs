@@ -144,7 +144,7 @@ fn a_hung_stage_is_found_named_and_restarted() {
     signal(pid, libc::SIGSTOP);
     let out = child.wait_with_output().unwrap();
     let v = json(&out);
-    let c = v["components"].as_array().unwrap().iter().find(|c| c["name"] == "admittance").unwrap().clone();
+    let c = component(&v, "admittance").clone();
     assert_eq!((c["hangs"].as_u64(), c["restarts"].as_u64()), (Some(1), Some(1)), "{v}");
     assert!(stderr(&out).contains("`admittance` hung"), "{}", stderr(&out));
     assert!(v["components"]

@@ -212,7 +212,7 @@ fn a_component_that_dies_during_a_failing_swap_is_restarted_after_it() {
     let (v, o) = swapper.join().unwrap();
     assert_eq!(o.status.code(), Some(1), "{v}");
     let v = finish(child);
-    let sensor = v["components"].as_array().unwrap().iter().find(|c| c["name"] == "sensor").unwrap().clone();
+    let sensor = component(&v, "sensor").clone();
     assert_eq!(sensor["restarts"], 1, "{v}");
     // Samples reached frame_transform again after the restart.
     let r = Recording::open(&rec).unwrap();
