@@ -109,6 +109,12 @@ fn hardware_errors(bits: i64) -> String {
     }
 }
 
+/// The serial line at the manifest's baud rate, with a client of the manifest's protocol.
+fn open_bus(p: &DynamixelParams, port: &Path, timeout_ms: f64) -> Result<Client> {
+    let line = Serial::open(port, p.baud).with_context(|| format!("cannot open the serial port {}", port.display()))?;
+    Ok(Client::new(line, p.protocol, Duration::from_secs_f64(timeout_ms * 1e-3)))
+}
+
 /// Every servo answers a ping with the model the manifest says.
 fn check_servos(client: &mut Client, joints: &[Joint], port: &Path, p: &DynamixelParams) -> Result<()> {
     for j in joints {
@@ -140,9 +146,7 @@ fn check_servos(client: &mut Client, joints: &[Joint], port: &Path, p: &Dynamixe
 pub fn preflight(p: &DynamixelParams, m: &Manifest) -> Result<()> {
     let joints = p.joints(m.chain.dof()).map_err(|(f, why)| anyhow!("actuator_bridge.{f}: {why}"))?;
     let port = PathBuf::from(&p.port);
-    let line =
-        Serial::open(&port, p.baud).with_context(|| format!("cannot open the serial port {}", port.display()))?;
-    let mut client = Client::new(line, p.protocol, Duration::from_secs_f64(p.timeout_ms * 1e-3));
+    let mut client = open_bus(p, &port, p.timeout_ms)?;
     check_servos(&mut client, &joints, &port, p)
 }
 
@@ -174,9 +178,7 @@ impl Arm {
         timeout_ms: f64,
     ) -> Result<Arm> {
         let joints = p.joints(m.chain.dof()).map_err(|(f, why)| anyhow!("actuator_bridge.{f}: {why}"))?;
-        let line =
-            Serial::open(port, p.baud).with_context(|| format!("cannot open the serial port {}", port.display()))?;
-        let mut client = Client::new(line, p.protocol, Duration::from_secs_f64(timeout_ms * 1e-3));
+        let mut client = open_bus(p, port, timeout_ms)?;
         check_servos(&mut client, &joints, port, p)?;
         let mut velocity_limit = Vec::new();
         let mut angle_limits = Vec::new();

@@ -231,11 +231,15 @@ fn realtime(
         None => None,
     };
     let mut failure: Option<anyhow::Error> = None;
+    // Integrates up to now (within the period that began at `tick_wall`) with the set-points so far.
+    let catch_up = |plant: &mut Plant, k: u64, tick_wall: u64| {
+        let elapsed = monotonic_ns().saturating_sub(tick_wall).min(period_ns - 1);
+        plant.advance_to((k - 1) * period_ns + elapsed);
+    };
     let on_command =
         |plant: &mut Plant, answered: &mut bool, warm: &mut bool, k: u64, sample: u64, tick_wall: u64| -> Result<()> {
-            // Integrate up to now with the old set-points, then switch.
-            let elapsed = monotonic_ns().saturating_sub(tick_wall).min(period_ns - 1);
-            plant.advance_to((k - 1) * period_ns + elapsed);
+            // Up to now with the old set-points, then switch.
+            catch_up(plant, k, tick_wall);
             cmd_in.drain(|c| {
                 out.apply(plant, &c);
                 if answers(&c, sample) {
@@ -248,9 +252,8 @@ fn realtime(
     cabwipe_runtime::run_waitset(&ws, |id| {
         let mut step = || -> Result<()> {
             if bus_guard.as_ref().is_some_and(|g| id.has_event_from(g)) {
-                // Integrate up to now, then answer with the arm where it is.
-                let elapsed = monotonic_ns().saturating_sub(tick_wall).min(period_ns - 1);
-                plant.advance_to((k - 1) * period_ns + elapsed);
+                // Up to now, then answer with the arm where it is.
+                catch_up(plant, k, tick_wall);
                 out.serve_bus(plant)?;
             }
             if id.has_event_from(&cmd_guard) {

@@ -81,6 +81,10 @@ impl Bus {
         Bus { protocol, servos, faults, counters: Counters::default(), buf: Vec::new() }
     }
 
+    pub fn servo(&self, id: u8) -> Option<&Servo> {
+        self.servos.iter().find(|s| s.id() == id)
+    }
+
     pub fn servo_mut(&mut self, id: u8) -> Option<&mut Servo> {
         self.servos.iter_mut().find(|s| s.id() == id)
     }
@@ -168,7 +172,7 @@ impl Bus {
             self.counters.silenced += 1;
             return;
         }
-        let Some(s) = self.servos.iter().find(|s| s.id() == id) else { return };
+        let Some(s) = self.servo(id) else { return };
         let (alarm, delay_us) = (s.alarm_bits(), s.return_delay_us());
         let (params, error) = match result {
             Ok(p) => (p, alarm),
@@ -230,7 +234,7 @@ impl Bus {
     }
 
     fn ping_params(&self, id: u8) -> Vec<u8> {
-        let s = self.servos.iter().find(|s| s.id() == id).expect("a servo");
+        let s = self.servo(id).expect("a servo");
         if self.protocol == 1 {
             return Vec::new();
         }
@@ -310,11 +314,7 @@ impl Bus {
     fn sync_read(&mut self, p: &[u8], line_baud: u32, now_s: f64, out: &mut Vec<Reply>) {
         let Some((a, n, k)) = self.address_len(p) else { return };
         for id in p[k..].iter().copied() {
-            let hears = self.servos.iter().any(|s| s.id() == id && s.baud() == line_baud);
-            if !hears {
-                continue;
-            }
-            let r = self.servos.iter().find(|s| s.id() == id).expect("a servo").read(a, n);
+            let Some(r) = self.servo(id).filter(|s| s.baud() == line_baud).map(|s| s.read(a, n)) else { continue };
             self.status(id, r, now_s, out);
         }
     }

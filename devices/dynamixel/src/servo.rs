@@ -196,18 +196,22 @@ impl Servo {
     pub fn register(&mut self, address: u16, data: &[u8]) -> Result<(), Refusal> {
         self.read(address, data.len() as u16)?;
         self.registered = Some((address, data.to_vec()));
-        if self.model.has("Registered") {
-            self.set("Registered", 1);
-        } else {
-            self.set("Registered Instruction", 1);
-        }
+        self.set(self.registered_flag(), 1);
         Ok(())
+    }
+
+    /// The register that says a REG_WRITE is held (its name differs between the tables).
+    fn registered_flag(&self) -> &'static str {
+        if self.model.has("Registered") {
+            "Registered"
+        } else {
+            "Registered Instruction"
+        }
     }
 
     pub fn action(&mut self) -> Result<(), Refusal> {
         let Some((a, d)) = self.registered.take() else { return Ok(()) };
-        let name = if self.model.has("Registered") { "Registered" } else { "Registered Instruction" };
-        self.set(name, 0);
+        self.set(self.registered_flag(), 0);
         self.write(a, &d)
     }
 
