@@ -143,7 +143,9 @@ fn run_stage(a: &ComponentArgs, m: &Manifest, graph: &Graph) -> Result<ExitCode>
     };
     let spin = std::time::Duration::from_secs_f64(m.raw.launch.spin_us * 1e-6);
     let inbox = crate::transport::open_inbox(graph, &transport, a.stage, spin)?;
-    let ports = Ports { node: &node, graph, transport: &transport, me: a.stage.name(), inbox: inbox.as_ref() };
+    let remap =
+        a.stage.inputs().into_iter().map(|(s, _)| (s, m.input_service(a.stage, s))).filter(|(s, to)| s != to).collect();
+    let ports = Ports { node: &node, graph, transport: &transport, me: a.stage.name(), inbox: inbox.as_ref(), remap };
     let skips = Skips::open(&ports, a.generation)?;
     let resume = a.resume.as_deref().map(|t| Resume::decode(t, a.stage)).transpose()?;
     let rate = m.raw.run.rate_hz;

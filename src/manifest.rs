@@ -13,6 +13,7 @@ use cabwipe_path_tracker::PathTrackerParams;
 use cabwipe_sensor::SensorParams;
 use cabwipe_sim::SimParams;
 use serde::Deserialize;
+use std::collections::BTreeMap;
 use std::fmt;
 use std::path::{Path, PathBuf};
 
@@ -91,6 +92,10 @@ pub struct ComponentParams {
     pub max_restarts: Option<u32>,
     #[serde(default)]
     pub backoff_ms: Option<u64>,
+    /// Inputs read from another producer than the built-in one: input name →
+    /// `<producer>.<output>` (`wrench = "notch.wrench"`; see `crate::nodes`).
+    #[serde(default)]
+    pub inputs: BTreeMap<String, String>,
 }
 
 fn yes() -> bool {
@@ -99,7 +104,14 @@ fn yes() -> bool {
 
 impl Default for ComponentParams {
     fn default() -> Self {
-        ComponentParams { command: None, enabled: true, restart: None, max_restarts: None, backoff_ms: None }
+        ComponentParams {
+            command: None,
+            enabled: true,
+            restart: None,
+            max_restarts: None,
+            backoff_ms: None,
+            inputs: BTreeMap::new(),
+        }
     }
 }
 
@@ -116,7 +128,10 @@ pub struct LaunchParams {
     #[serde(default = "default_backoff")]
     pub backoff_ms: u64,
     #[serde(default)]
-    pub components: std::collections::BTreeMap<String, ComponentParams>,
+    pub components: BTreeMap<String, ComponentParams>,
+    /// The user's nodes (`[[launch.node]]`, see `crate::nodes`).
+    #[serde(default)]
+    pub node: Vec<crate::nodes::NodeParams>,
     /// SCHED_FIFO priority (1–99) for the components, when the user is allowed to set it;
     /// 0 = normal scheduling.
     #[serde(default)]
@@ -170,6 +185,7 @@ impl Default for LaunchParams {
             max_restarts: default_max_restarts(),
             backoff_ms: default_backoff(),
             components: Default::default(),
+            node: Vec::new(),
             realtime_priority: 0,
             cpus: Vec::new(),
             stall_timeout_s: default_stall_timeout(),
@@ -212,6 +228,8 @@ pub struct Manifest {
     pub text: String,
     pub chain: Chain,
     pub posture: Vec<f64>,
+    /// The user's nodes, checked and wired (`crate::nodes`).
+    pub nodes: Vec<crate::nodes::UserNode>,
 }
 
 /// A manifest error: file, line (when known), field (when known), reason.
@@ -300,6 +318,17 @@ impl Manifest {
             field: Some(if key.is_empty() { section.to_string() } else { format!("{section}.{key}") }),
             reason,
         }
+    }
+
+    /// Whether a built-in stage reads one of its inputs from another producer than its own
+    /// (`[launch.components.<stage>] inputs`).
+    pub fn remapped(&self, stage: crate::topology::Component) -> bool {
+        self.raw.launch.components.get(stage.name()).is_some_and(|p| !p.inputs.is_empty())
+    }
+
+    /// The service a built-in stage reads for its input on `service`, after the remap.
+    pub fn input_service(&self, stage: crate::topology::Component, service: &str) -> String {
+        crate::nodes::input_service(&self.raw, &self.nodes, stage, service)
     }
 
     /// Reads, parses and validates a manifest file.
@@ -468,7 +497,15 @@ impl Manifest {
                 }
             }
         }
+        let nodes = crate::nodes::check(path, text, &raw)?;
+        if !nodes.is_empty() && raw.launch.wakeup == WakeupMode::Inbox {
+            return Err(at(
+                "launch",
+                "wakeup",
+                "user nodes ([[launch.node]]) need `wait-set` wake-ups: their producers do not ring inboxes".into(),
+            ));
+        }
         let abs = std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf());
-        Ok(Manifest { path: abs, raw, text: text.to_string(), chain, posture })
+        Ok(Manifest { path: abs, raw, text: text.to_string(), chain, posture, nodes })
     }
 }

@@ -84,7 +84,7 @@ pub fn run(a: &ObserveArgs) -> Result<ExitCode> {
         Some(d) => Transport::UnixSockets(d.clone()),
         None => Transport::Iceoryx2,
     };
-    let ports = Ports { node: &node, graph: &graph, transport: &transport, me: &me, inbox: None };
+    let ports = Ports { node: &node, graph: &graph, transport: &transport, me: &me, inbox: None, remap: Vec::new() };
     let inputs: Vec<Box<dyn Drain>> =
         crate::topology::EDGES.iter().map(|e| input(&ports, e.service, e.ty)).collect::<Result<_>>()?;
     // Observer 0 also reads the large stream of `--payload-bytes`, if there is one.

@@ -12,15 +12,52 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::sync::{Arc, Mutex};
 
+/// What a planned process is: a built-in component, or one of the user's nodes.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Node {
+    Stage(Component),
+    User(std::sync::Arc<crate::nodes::UserNode>),
+}
+
 /// A component of the graph as the launcher runs it.
 #[derive(Debug, Clone)]
 pub struct Planned {
-    pub stage: Component,
+    pub node: Node,
     /// Program and arguments; `None` for the built-in `cabwipe component <stage>`.
     pub command: Option<Vec<String>>,
     pub restart: Restart,
     pub max_restarts: u32,
     pub backoff_ms: u64,
+}
+
+impl Planned {
+    pub fn name(&self) -> &str {
+        match &self.node {
+            Node::Stage(c) => c.name(),
+            Node::User(u) => u.name(),
+        }
+    }
+
+    /// The built-in component, if it is one.
+    pub fn stage(&self) -> Option<Component> {
+        match &self.node {
+            Node::Stage(c) => Some(*c),
+            Node::User(_) => None,
+        }
+    }
+
+    /// Whether it is the built-in component `c`.
+    pub fn is(&self, c: Component) -> bool {
+        self.stage() == Some(c)
+    }
+
+    /// The user's node, if it is one.
+    pub fn user(&self) -> Option<&crate::nodes::UserNode> {
+        match &self.node {
+            Node::User(u) => Some(u),
+            Node::Stage(_) => None,
+        }
+    }
 }
 
 /// Whether the file has an execute bit (for its owner, group or others).
@@ -86,8 +123,9 @@ pub fn spawn(
             c
         }
         None => {
+            let stage = p.stage().ok_or_else(|| anyhow::anyhow!("node `{}` has no command", p.name()))?;
             let mut c = Command::new(std::env::current_exe()?);
-            c.args(["component", p.stage.name(), "--manifest"]).arg(manifest);
+            c.args(["component", stage.name(), "--manifest"]).arg(manifest);
             c.args(["--generation", &generation.to_string()]);
             if let Some(r) = &resume {
                 c.args(["--resume", r]);
@@ -95,13 +133,13 @@ pub fn spawn(
             if let Some(s) = seed {
                 c.args(["--seed", &s.to_string()]);
             }
-            if lockstep && matches!(p.stage, Component::Sim | Component::Recorder) {
+            if lockstep && matches!(stage, Component::Sim | Component::Recorder) {
                 c.arg("--lockstep");
             }
-            if lockstep && p.stage == Component::Sim && !o.lockstep_peers.is_empty() {
+            if lockstep && stage == Component::Sim && !o.lockstep_peers.is_empty() {
                 c.arg("--lockstep-peers").arg(o.lockstep_peers.join(","));
             }
-            if let (Component::Recorder, Some(out)) = (p.stage, &o.record) {
+            if let (Component::Recorder, Some(out)) = (stage, &o.record) {
                 c.arg("--out").arg(out);
             }
             if let Some(d) = &o.uds_dir {
@@ -116,6 +154,22 @@ pub fn spawn(
         .env(crate::observe::OBSERVERS_ENV, o.observers.to_string())
         .env(cabwipe_runtime::EXTRA_READERS_ENV, graph.extra_readers().to_string())
         .env(crate::payload::PAYLOAD_ENV, o.payload_bytes.to_string());
+    if let Some(u) = p.user() {
+        cmd.env(crate::nodes::NODE_ENV, serde_json::to_string(&u.spec)?);
+        if u.python {
+            let sdk = crate::sdk::python_dir()?;
+            let path = match std::env::var_os("PYTHONPATH") {
+                Some(old) if !old.is_empty() => {
+                    let mut v = sdk.into_os_string();
+                    v.push(":");
+                    v.push(old);
+                    v
+                }
+                _ => sdk.into_os_string(),
+            };
+            cmd.env("PYTHONPATH", path).env("PYTHONUNBUFFERED", "1");
+        }
+    }
     cmd.stdin(Stdio::null()).stdout(Stdio::null()).stderr(Stdio::piped());
     let parent = std::process::id() as libc::pid_t;
     // Built before fork: only the syscall runs in the child.
@@ -123,7 +177,7 @@ pub fn spawn(
     let mut cpuset: libc::cpu_set_t = unsafe { std::mem::zeroed() };
     // The recorder is not real-time: it runs at normal priority, on the CPUs the control graph
     // was not given (all of them when the graph is not pinned or has every CPU).
-    let recorder = p.stage == Component::Recorder;
+    let recorder = p.is(Component::Recorder);
     // SAFETY: sysconf has no preconditions.
     let ncpu = unsafe { libc::sysconf(libc::_SC_NPROCESSORS_CONF) }.max(1) as usize;
     let cpus: Vec<usize> = if recorder { (0..ncpu).filter(|c| !o.cpus.contains(c)).collect() } else { o.cpus.clone() };
@@ -158,7 +212,7 @@ pub fn spawn(
     let last = Arc::new(Mutex::new(String::new()));
     if let Some(err) = child.stderr.take() {
         let last2 = last.clone();
-        let name = p.stage.name();
+        let name = p.name().to_string();
         std::thread::spawn(move || {
             for line in std::io::BufReader::new(err).lines().map_while(|l| l.ok()) {
                 if !line.trim().is_empty() {

@@ -161,6 +161,7 @@ pub fn run(
         transport: &crate::transport::Transport::Iceoryx2,
         me: Component::Recorder.name(),
         inbox: None,
+        remap: Vec::new(),
     };
     let ready = crate::skips::Skips::open(&ports, 0)?;
     ready.ready()?;

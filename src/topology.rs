@@ -26,6 +26,10 @@ pub enum Component {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Edge {
     pub service: &'static str,
+    /// Its name as the producer's output and as each consumer's input: the manifest's
+    /// `<producer>.<port>` (`sensor.wrench`), and the key that remaps a consumer's input
+    /// (`[launch.components.frame_transform] inputs = { wrench = "notch.wrench" }`).
+    pub port: &'static str,
     /// The message type (`cabwipe_interfaces`).
     pub ty: &'static str,
     pub producer: Component,
@@ -49,15 +53,24 @@ use Component::*;
 pub const EDGES: [Edge; 12] = [
     Edge {
         service: SIM_JOINT_STATE,
+        port: "joint_state",
         ty: "JointState",
         producer: Sim,
         consumers: &[ActuatorBridge],
         seen_as: SIM_TRUTH,
     },
-    Edge { service: SIM_TRUE_WRENCH, ty: "RawWrench", producer: Sim, consumers: &[Sensor], seen_as: SIM_TRUTH },
-    Edge { service: SIM_TRUTH, ty: "SimTruth", producer: Sim, consumers: &[], seen_as: SIM_TRUTH },
+    Edge {
+        service: SIM_TRUE_WRENCH,
+        port: "wrench",
+        ty: "RawWrench",
+        producer: Sim,
+        consumers: &[Sensor],
+        seen_as: SIM_TRUTH,
+    },
+    Edge { service: SIM_TRUTH, port: "truth", ty: "SimTruth", producer: Sim, consumers: &[], seen_as: SIM_TRUTH },
     Edge {
         service: JOINT_STATE,
+        port: "joint_state",
         ty: "JointState",
         producer: ActuatorBridge,
         consumers: &[FrameTransform, IkSolver],
@@ -66,6 +79,7 @@ pub const EDGES: [Edge; 12] = [
     // The bridge's commands to the plant: its joint states are the monitored sign of life.
     Edge {
         service: SIM_JOINT_COMMAND,
+        port: "sim_command",
         ty: "JointVelocityCommand",
         producer: ActuatorBridge,
         consumers: &[Sim],
@@ -73,23 +87,40 @@ pub const EDGES: [Edge; 12] = [
     },
     Edge {
         service: ACTUATOR_STATUS,
+        port: "status",
         ty: "ActuatorStatus",
         producer: ActuatorBridge,
         consumers: &[],
         seen_as: ACTUATOR_STATUS,
     },
-    Edge { service: RAW_WRENCH, ty: "RawWrench", producer: Sensor, consumers: &[FrameTransform], seen_as: RAW_WRENCH },
+    Edge {
+        service: RAW_WRENCH,
+        port: "wrench",
+        ty: "RawWrench",
+        producer: Sensor,
+        consumers: &[FrameTransform],
+        seen_as: RAW_WRENCH,
+    },
     Edge {
         service: CONTACT_STATE,
+        port: "contact",
         ty: "ContactState",
         producer: FrameTransform,
         consumers: &[Admittance, PathTracker],
         seen_as: CONTACT_STATE,
     },
-    Edge { service: FORCE_TWIST, ty: "ForceTwist", producer: Admittance, consumers: &[IkSolver], seen_as: FORCE_TWIST },
+    Edge {
+        service: FORCE_TWIST,
+        port: "force_twist",
+        ty: "ForceTwist",
+        producer: Admittance,
+        consumers: &[IkSolver],
+        seen_as: FORCE_TWIST,
+    },
     // The tracker publishes its motion twist and its status for every contact state.
     Edge {
         service: MOTION_TWIST,
+        port: "motion_twist",
         ty: "MotionTwist",
         producer: PathTracker,
         consumers: &[IkSolver],
@@ -97,6 +128,7 @@ pub const EDGES: [Edge; 12] = [
     },
     Edge {
         service: TRACKING_STATUS,
+        port: "status",
         ty: "TrackingStatus",
         producer: PathTracker,
         consumers: &[],
@@ -104,6 +136,7 @@ pub const EDGES: [Edge; 12] = [
     },
     Edge {
         service: JOINT_COMMAND,
+        port: "command",
         ty: "JointVelocityCommand",
         producer: IkSolver,
         consumers: &[ActuatorBridge],
@@ -190,6 +223,16 @@ impl Component {
     /// Where `service` stands among the stage's [`Component::inputs`] (its bit in an inbox).
     pub fn input_index(self, service: &str) -> Option<usize> {
         self.inputs().iter().position(|(s, _)| *s == service)
+    }
+
+    /// The edge of the stage's output named `port` (`sensor` + `wrench` → RAW_WRENCH).
+    pub fn output_port(self, port: &str) -> Option<&'static Edge> {
+        EDGES.iter().find(|e| e.producer == self && e.port == port)
+    }
+
+    /// The edge of the stage's input named `port` (`frame_transform` + `wrench` → RAW_WRENCH).
+    pub fn input_port(self, port: &str) -> Option<&'static Edge> {
+        EDGES.iter().find(|e| e.consumers.contains(&self) && e.port == port)
     }
 
     /// (service, message type) of the stage's outputs.

@@ -64,6 +64,16 @@ pub struct Ports<'a> {
     pub me: &'a str,
     /// The component's inbox ([`open_inbox`]), which its inputs are woken by.
     pub inbox: Option<&'a Rc<Inbox>>,
+    /// Inputs read from another service than the topology's (the manifest's
+    /// `[launch.components.<stage>] inputs`): (topology's service, service read).
+    pub remap: Vec<(&'static str, String)>,
+}
+
+impl Ports<'_> {
+    /// The service actually read for the topology's `service`.
+    fn source<'s>(&'s self, service: &'s str) -> &'s str {
+        self.remap.iter().find(|(s, _)| *s == service).map(|(_, to)| to.as_str()).unwrap_or(service)
+    }
 }
 
 /// An input.
@@ -92,9 +102,10 @@ impl<T: Message + Debug + ZeroCopySend> In<T> {
         Self::open_as(p, service, true)
     }
 
-    fn open_as(p: &Ports, service: &str, polled: bool) -> Result<Self> {
+    fn open_as(p: &Ports, topology_service: &str, polled: bool) -> Result<Self> {
         // Woken by the component's inbox: the input's index among the component's inputs.
-        let id = Component::from_name(p.me).and_then(|c| c.input_index(service));
+        let id = Component::from_name(p.me).and_then(|c| c.input_index(topology_service));
+        let service = p.source(topology_service);
         if let (Transport::Iceoryx2Inbox, Some(inbox), Some(id), false) = (p.transport, p.inbox, id, polled) {
             let input = Box::new(Input::open_polled(p.node, p.graph, service)?);
             return Ok(In::Inboxed { input, inbox: inbox.clone(), id });

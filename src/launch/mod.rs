@@ -15,8 +15,7 @@ mod supervisor;
 mod swap;
 use crate::manifest::{Manifest, Restart};
 use crate::metrics::{GraphMetrics, Metrics, Stats};
-use crate::process::{executable, on_path};
-pub use crate::process::{signal, spawn, Planned, SpawnOptions};
+pub use crate::process::{signal, spawn, Node, Planned, SpawnOptions};
 use crate::topology::Component;
 use spawn::{start_all, stop_all};
 use summary::*;
@@ -123,24 +122,8 @@ pub fn plan(m: &Manifest) -> Result<Vec<Planned>> {
             Some(cmd) if cmd.is_empty() => return Err(m.error(&section, "command", "is empty".into()).into()),
             Some(mut cmd) => {
                 let dir = m.path.parent().unwrap_or(Path::new("."));
-                let exe = if cmd[0].contains('/') { dir.join(&cmd[0]) } else { PathBuf::from(&cmd[0]) };
-                if cmd[0].contains('/') && !exe.is_file() {
-                    return Err(m.error(&section, "command", format!("{} is not a file", exe.display())).into());
-                }
-                let found = if cmd[0].contains('/') { Some(exe.clone()) } else { on_path(&cmd[0]) };
-                match found {
-                    None => {
-                        return Err(m
-                            .error(&section, "command", format!("`{}` is not a program on PATH", cmd[0]))
-                            .into())
-                    }
-                    Some(e) if !executable(&e) => {
-                        return Err(m
-                            .error(&section, "command", format!("{} is not executable (chmod +x it)", e.display()))
-                            .into())
-                    }
-                    Some(_) => {}
-                }
+                let exe =
+                    crate::nodes::resolve_program(dir, &cmd[0]).map_err(|why| m.error(&section, "command", why))?;
                 cmd[0] = exe.display().to_string();
                 Some(cmd)
             }
@@ -158,45 +141,58 @@ pub fn plan(m: &Manifest) -> Result<Vec<Planned>> {
             p.restart.unwrap_or(l.restart)
         };
         out.push(Planned {
-            stage,
+            node: Node::Stage(stage),
             command,
             restart,
             max_restarts: p.max_restarts.unwrap_or(l.max_restarts),
             backoff_ms: p.backoff_ms.unwrap_or(l.backoff_ms),
         });
     }
-    // Wiring: every input has exactly one producer, of the input's message type.
-    for c in &out {
-        for (service, ty) in c.stage.inputs() {
-            if c.stage.paced_by_device(m) == Some(service) {
+    for u in &m.nodes {
+        out.push(Planned {
+            node: Node::User(std::sync::Arc::new(u.clone())),
+            command: Some(u.command.clone()),
+            restart: u.restart.unwrap_or(l.restart),
+            max_restarts: u.max_restarts.unwrap_or(l.max_restarts),
+            backoff_ms: u.backoff_ms.unwrap_or(l.backoff_ms),
+        });
+    }
+    check_wiring(m, &out)?;
+    Ok(out)
+}
+
+/// Every input has exactly one producer among the planned processes, of the input's type.
+fn check_wiring(m: &Manifest, planned: &[Planned]) -> Result<()> {
+    let wired: Vec<_> = planned.iter().map(|p| crate::nodes::ports(m, p)).collect();
+    for (c, (inputs, _)) in planned.iter().zip(&wired) {
+        let section = match c.stage() {
+            Some(s) => format!("launch.components.{}", s.name()),
+            None => "launch.node".to_string(),
+        };
+        for (service, ty) in inputs {
+            if c.stage().and_then(|s| s.paced_by_device(m)) == Some(service.as_str()) {
                 continue;
             }
-            let producers: Vec<&Planned> =
-                out.iter().filter(|p| p.stage.outputs().iter().any(|(s, _)| *s == service)).collect();
-            let section = format!("launch.components.{}", c.stage.name());
+            let producers: Vec<(&Planned, &String)> = planned
+                .iter()
+                .zip(&wired)
+                .filter_map(|(p, (_, outs))| outs.iter().find(|(s, _)| s == service).map(|(_, t)| (p, t)))
+                .collect();
             match producers.as_slice() {
                 [] => {
                     return Err(m
-                        .error(
-                            &section,
-                            "",
-                            format!("input `{service}` ({ty}) of `{}` has no producer", c.stage.name()),
-                        )
+                        .error(&section, "", format!("input `{service}` ({ty}) of `{}` has no producer", c.name()))
                         .into())
                 }
-                [p] => {
-                    let (_, pty) = p.stage.outputs().iter().find(|(s, _)| *s == service).copied().unwrap_or(("", ""));
-                    if pty != ty {
-                        bail!(
-                            "{}: input `{service}` of `{}` expects {ty} but `{}` publishes {pty}",
-                            m.path.display(),
-                            c.stage.name(),
-                            p.stage.name()
-                        );
-                    }
-                }
+                [(p, pty)] if *pty != ty => bail!(
+                    "{}: input `{service}` of `{}` expects {ty} but `{}` publishes {pty}",
+                    m.path.display(),
+                    c.name(),
+                    p.name()
+                ),
+                [_] => {}
                 many => {
-                    let names: Vec<&str> = many.iter().map(|p| p.stage.name()).collect();
+                    let names: Vec<&str> = many.iter().map(|(p, _)| p.name()).collect();
                     return Err(m
                         .error(
                             &section,
@@ -208,7 +204,7 @@ pub fn plan(m: &Manifest) -> Result<Vec<Planned>> {
             }
         }
     }
-    Ok(out)
+    Ok(())
 }
 
 pub fn launch(a: &LaunchOptions) -> Result<ExitCode> {
@@ -233,6 +229,9 @@ pub fn launch(a: &LaunchOptions) -> Result<ExitCode> {
     if let Some(path) = &a.record {
         check_record_path(path)?;
     }
+    if a.unix_sockets && !m.nodes.is_empty() {
+        bail!("--unix-sockets: user nodes ([[launch.node]]) speak iceoryx2 only");
+    }
     if a.observers > crate::observe::MAX_OBSERVERS {
         bail!("--observers {}: a graph takes at most {}", a.observers, crate::observe::MAX_OBSERVERS);
     }
@@ -255,8 +254,14 @@ pub fn launch(a: &LaunchOptions) -> Result<ExitCode> {
         Some(d) => crate::transport::Transport::UnixSockets(d.0.clone()),
         None => crate::transport::Transport::Iceoryx2,
     };
-    let ports =
-        crate::transport::Ports { node: &node, graph: &graph, transport: &transport, me: "launcher", inbox: None };
+    let ports = crate::transport::Ports {
+        node: &node,
+        graph: &graph,
+        transport: &transport,
+        me: "launcher",
+        inbox: None,
+        remap: Vec::new(),
+    };
     // The monitor: the launcher's own subscribers (it is not in the data path).
     let monitor = monitor::Monitor::open(&ports)?;
     let stats_in = Input::<ComponentStats>::open_polled(&node, &graph, COMPONENT_STATS)?;
@@ -280,14 +285,15 @@ pub fn launch(a: &LaunchOptions) -> Result<ExitCode> {
         uds_dir: uds.as_ref().map(|d| d.0.clone()),
         lockstep_peers: planned
             .iter()
-            .filter(|p| p.stage != Component::Sim && p.command.is_none())
-            .map(|p| p.stage.name().to_string())
+            // User nodes say ready through their SDK; a replaced stage's program need not.
+            .filter(|p| !p.is(Component::Sim) && (p.command.is_none() || p.user().is_some()))
+            .map(|p| p.name().to_string())
             .chain(a.record.as_ref().map(|_| "recorder".to_string()))
             .collect(),
         observers: a.observers,
         payload_bytes: a.payload_bytes,
     };
-    let gm = GraphMetrics::new(&m, planned.iter().any(|p| p.stage == Component::Sim))?;
+    let gm = GraphMetrics::new(&m, planned.iter().any(|p| p.is(Component::Sim)))?;
     start_all(&planned, &opts, &graph, a.lockstep, a.record.is_some(), &mut procs)?;
     let mut observers = spawn_observers(a.observers, a.payload_bytes, &graph, opts.uds_dir.as_deref())?;
 

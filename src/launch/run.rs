@@ -40,8 +40,8 @@ impl Run {
     pub(super) fn new(e: &Ends, gm: GraphMetrics, procs: &[Proc]) -> Run {
         let lp = &e.manifest.raw.launch;
         let mut live = Liveness::new(Duration::from_secs_f64(lp.stall_timeout_s), e.args.lockstep);
-        for pr in procs {
-            live.started(pr.plan.stage, Instant::now());
+        for s in procs.iter().filter_map(|pr| pr.plan.stage()) {
+            live.started(s, Instant::now());
         }
         Run {
             gm,
@@ -153,8 +153,11 @@ impl Run {
             .filter(|(i, p)| p.child.is_some() && swapping != Some(*i))
             // A replayed stream that has run out is silent by design (a swapped-in sensor may be
             // one: not judged either).
-            .filter(|(_, p)| !(p.plan.stage == Component::Sensor && (replay || p.swapped.is_some())))
-            .map(|(_, p)| p.plan.stage)
+            .filter(|(_, p)| !(p.plan.is(Component::Sensor) && (replay || p.swapped.is_some())))
+            .filter_map(|(_, p)| p.plan.stage())
+            // A stage reading a user node's output is not judged by the built-in flow (the
+            // monitor does not see the user's services).
+            .filter(|s| !e.manifest.remapped(*s))
             .collect();
         if let Some(h) = self.live.hung(&judged, now) {
             kill_hung(procs, &h, e.args.lockstep, lp.stall_timeout_s);

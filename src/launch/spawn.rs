@@ -16,14 +16,14 @@ pub(super) fn start_all(
     record: bool,
     procs: &mut Vec<Proc>,
 ) -> Result<()> {
-    let sim_plan = planned.iter().find(|p| p.stage == Component::Sim);
+    let sim_plan = planned.iter().find(|p| p.is(Component::Sim));
     if let Some(p) = sim_plan.filter(|_| lockstep) {
         procs.push(Proc::start(p, opts)?);
         wait_for_nodes(graph, procs, Duration::from_secs(10))?;
     }
     if record {
         let rec = Planned {
-            stage: Component::Recorder,
+            node: crate::process::Node::Stage(Component::Recorder),
             command: None,
             restart: Restart::Never,
             max_restarts: 0,
@@ -32,7 +32,7 @@ pub(super) fn start_all(
         procs.push(Proc::start(&rec, opts)?);
         wait_for_nodes(graph, procs, Duration::from_secs(10))?;
     }
-    for p in planned.iter().filter(|p| p.stage != Component::Sim) {
+    for p in planned.iter().filter(|p| !p.is(Component::Sim)) {
         procs.push(Proc::start(p, opts)?);
     }
     wait_for_nodes(graph, procs, Duration::from_secs(10))?;
@@ -48,7 +48,7 @@ pub(super) fn wait_for_nodes(graph: &Graph, procs: &mut [Proc], timeout: Duratio
     let t0 = Instant::now();
     loop {
         let alive = graph.alive_nodes();
-        if procs.iter().all(|p| alive.iter().any(|n| n == p.plan.stage.name()) || p.plan.command.is_some()) {
+        if procs.iter().all(|p| alive.iter().any(|n| n == p.plan.name()) || p.plan.command.is_some()) {
             // Let the ports open after the node.
             std::thread::sleep(Duration::from_millis(100));
             return Ok(());
@@ -62,7 +62,7 @@ pub(super) fn wait_for_nodes(graph: &Graph, procs: &mut [Proc], timeout: Duratio
                 let err = p.last_error.lock().map(|e| e.clone()).unwrap_or_default();
                 bail!(
                     "component `{}` exited while starting ({status}): {}",
-                    p.plan.stage.name(),
+                    p.plan.name(),
                     if err.is_empty() { "no message" } else { &err }
                 );
             }
@@ -71,10 +71,10 @@ pub(super) fn wait_for_nodes(graph: &Graph, procs: &mut [Proc], timeout: Duratio
             // Each with its last words, if it said any (a device it could not set up).
             let missing: Vec<String> = procs
                 .iter()
-                .filter(|p| !alive.iter().any(|n| n == p.plan.stage.name()))
+                .filter(|p| !alive.iter().any(|n| n == p.plan.name()))
                 .map(|p| match p.last_error.lock().map(|e| e.clone()).unwrap_or_default() {
-                    e if e.is_empty() => p.plan.stage.name().to_string(),
-                    e => format!("{} ({e})", p.plan.stage.name()),
+                    e if e.is_empty() => p.plan.name().to_string(),
+                    e => format!("{} ({e})", p.plan.name()),
                 })
                 .collect();
             bail!("components did not start within {:?}: {}", timeout, missing.join(", "));
@@ -90,19 +90,19 @@ pub(super) fn stop_all(procs: &mut [Proc]) -> bool {
     let mut clean = true;
     let order = [Component::ActuatorBridge];
     for first in order {
-        for p in procs.iter_mut().filter(|p| p.plan.stage == first) {
+        for p in procs.iter_mut().filter(|p| p.plan.is(first)) {
             clean &= stop_one(p, Duration::from_secs(2));
         }
     }
-    let rest = |p: &&mut Proc| p.plan.stage != Component::Recorder;
-    for p in procs.iter().filter(|p| p.child.is_some() && p.plan.stage != Component::Recorder) {
+    let rest = |p: &&mut Proc| !p.plan.is(Component::Recorder);
+    for p in procs.iter().filter(|p| p.child.is_some() && !p.plan.is(Component::Recorder)) {
         signal(p.pid, libc::SIGTERM);
     }
     for p in procs.iter_mut().filter(rest) {
         clean &= stop_one(p, Duration::from_secs(3));
     }
     // The recorder last: it has seen everything the others published, and closes its file.
-    for p in procs.iter_mut().filter(|p| p.plan.stage == Component::Recorder) {
+    for p in procs.iter_mut().filter(|p| p.plan.is(Component::Recorder)) {
         clean &= stop_one(p, Duration::from_secs(10));
     }
     clean

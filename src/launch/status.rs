@@ -54,7 +54,7 @@ impl Table {
             let err = pr.last_error.lock().map(|e| e.chars().take(60).collect::<String>()).unwrap_or_default();
             out.push_str(&format!(
                 "\x1b[2K{:<16} {:>8} {:<11} {:>8}  {}\n",
-                pr.plan.stage.name(),
+                pr.plan.name(),
                 pr.pid,
                 pr.state.name(),
                 pr.restarts,

@@ -22,7 +22,7 @@ impl Latencies {
 
 #[derive(Serialize)]
 pub(super) struct ComponentSummary {
-    pub(super) name: &'static str,
+    pub(super) name: String,
     pub(super) restarts: u32,
     /// Times it was found hung and killed (each then counts as a failure for the restart policy).
     pub(super) hangs: u32,
@@ -218,7 +218,7 @@ impl Accounts {
     /// A component's line of the summary: its own counts over all generations, the latency of
     /// its inputs in the last one.
     pub(super) fn summary(&self, p: &Proc, m: &Manifest) -> ComponentSummary {
-        let name = p.plan.stage.name();
+        let name = p.plan.name();
         let sum = |f: fn(&ComponentStats) -> u64| self.of(name).map(f).sum::<u64>();
         let input_latency = self
             .of(name)
@@ -231,7 +231,7 @@ impl Accounts {
             })
             .unwrap_or_default();
         ComponentSummary {
-            name,
+            name: name.to_string(),
             restarts: p.restarts,
             hangs: p.stalls,
             state: if p.state == State::Failed { "failed" } else { "stopped" },
@@ -239,7 +239,7 @@ impl Accounts {
             rejected_inputs: sum(|s| s.rejected),
             dropped_inputs: sum(|s| s.dropped),
             cpu_s: sum(|s| s.cpu_ns) as f64 * 1e-9,
-            device: self.device(p.plan.stage, m),
+            device: p.plan.stage().and_then(|s| self.device(s, m)),
             input_latency,
         }
     }

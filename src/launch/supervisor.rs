@@ -118,25 +118,26 @@ pub fn supervise(
                 pr.state = after_exit(&pr.plan, pr.restarts, swapping == Some(index), Instant::now());
                 if pr.state == State::Failed {
                     let why = if err.is_empty() { format!("{status}") } else { err };
-                    if pr.plan.stage == Component::Recorder {
+                    if pr.plan.is(Component::Recorder) {
                         // Losing the recording does not stop the robot's work.
                         out.recorder = Some(why);
                     } else {
-                        out.fatal =
-                            Some(format!("component `{}` failed for good ({status}): {why}", pr.plan.stage.name()));
+                        out.fatal = Some(format!("component `{}` failed for good ({status}): {why}", pr.plan.name()));
                     }
                 }
             }
         }
         if pr.state.restart_due(Instant::now()) {
-            started(pr.plan.stage);
+            if let Some(s) = pr.plan.stage() {
+                started(s);
+            }
             pr.generation += 1;
             pr.restarts += 1;
             let o = match &pr.swapped {
                 Some((path, _)) => opts.with_manifest(path),
                 None => opts.with_manifest(opts.manifest),
             };
-            match spawn(&pr.plan, &o, pr.generation, resume(pr.plan.stage)) {
+            match spawn(&pr.plan, &o, pr.generation, pr.plan.stage().and_then(&mut resume)) {
                 Ok((child, last)) => {
                     pr.pid = child.id();
                     pr.child = Some(child);
@@ -145,7 +146,7 @@ pub fn supervise(
                 }
                 Err(e) => {
                     pr.state = State::Failed;
-                    out.fatal = Some(format!("cannot restart `{}`: {e}", pr.plan.stage.name()));
+                    out.fatal = Some(format!("cannot restart `{}`: {e}", pr.plan.name()));
                 }
             }
         }
@@ -156,7 +157,7 @@ pub fn supervise(
 /// A component found hung is named (a warning even with `--quiet`: the run goes on, but
 /// something was wrong), killed, and left to the restart policy.
 pub fn kill_hung(procs: &mut [Proc], h: &Hung, lockstep: bool, stall_timeout_s: f64) {
-    let Some(pr) = procs.iter_mut().find(|p| p.plan.stage == h.stage) else { return };
+    let Some(pr) = procs.iter_mut().find(|p| p.plan.is(h.stage)) else { return };
     let what = if lockstep {
         "holds the lockstep sample and answered nothing for"
     } else {
@@ -176,7 +177,13 @@ mod tests {
     use super::*;
 
     fn plan(restart: Restart, max_restarts: u32) -> Planned {
-        Planned { stage: Component::Admittance, command: None, restart, max_restarts, backoff_ms: 100 }
+        Planned {
+            node: crate::process::Node::Stage(Component::Admittance),
+            command: None,
+            restart,
+            max_restarts,
+            backoff_ms: 100,
+        }
     }
 
     #[test]

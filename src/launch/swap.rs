@@ -200,7 +200,7 @@ pub(super) fn start_swap(
     let Some(stage) = Component::from_name(&name).filter(|s| !matches!(s, Component::Sim | Component::Recorder)) else {
         return Err(Box::new((req, format!("`{name}` is not a component that can be swapped (sensor, frame_transform, admittance, path_tracker, ik_solver, actuator_bridge)"))));
     };
-    let Some(index) = procs.iter().position(|p| p.plan.stage == stage) else {
+    let Some(index) = procs.iter().position(|p| p.plan.is(stage)) else {
         return Err(Box::new((req, format!("`{name}` is not running in this launch"))));
     };
     if procs[index].child.is_none() {

@@ -76,7 +76,13 @@ pub fn run(a: &ReplayOptions) -> Result<ExitCode> {
     expected.sort_by_key(|e| (e.sample, e.rank, e.index));
     let total_inputs: usize = feeds.iter().map(|f| f.len()).sum();
 
-    let planned = Planned { stage, command: None, restart: Restart::Never, max_restarts: 0, backoff_ms: 0 };
+    let planned = Planned {
+        node: crate::process::Node::Stage(stage),
+        command: None,
+        restart: Restart::Never,
+        max_restarts: 0,
+        backoff_ms: 0,
+    };
     let opts = SpawnOptions {
         manifest: &m.path,
         graph: &graph,

@@ -28,6 +28,7 @@ mod serve;
 pub type GraphNode = Node<Svc>;
 pub use iceoryx2::waitset::WaitSetRunResult;
 
+pub mod account;
 mod bytes;
 mod control;
 mod fd;
