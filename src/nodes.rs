@@ -70,8 +70,8 @@ pub struct NodePort {
     pub ty: String,
 }
 
-/// What a user node is told (`CABWIPE_NODE`, JSON): its name, the control rate, its ports and
-/// its parameters.
+/// What a user node is told (`CABWIPE_NODE`, JSON): its name, the control rate, its ports, its
+/// parameters, and how each service it opens is opened in this graph (filled in at start).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct NodeSpec {
     pub name: String,
@@ -79,6 +79,34 @@ pub struct NodeSpec {
     pub inputs: Vec<NodePort>,
     pub outputs: Vec<NodePort>,
     pub params: serde_json::Value,
+    /// Service → its [`cabwipe_runtime::ServiceQos`] (ports, `component/stats`, `lockstep/skip`).
+    #[serde(default)]
+    pub qos: BTreeMap<String, serde_json::Value>,
+}
+
+impl NodeSpec {
+    /// The spec with the QoS of every service the node opens in `graph`.
+    pub fn in_graph(&self, graph: &cabwipe_runtime::Graph) -> NodeSpec {
+        use cabwipe_interfaces::services::{COMPONENT_STATS, LOCKSTEP_SKIP};
+        let mut s = self.clone();
+        let services = self.inputs.iter().chain(&self.outputs).map(|p| p.service.as_str());
+        for service in services.chain([COMPONENT_STATS, LOCKSTEP_SKIP]) {
+            let q = graph.service_qos(service);
+            s.qos.insert(
+                service.to_string(),
+                serde_json::json!({
+                    "max_publishers": q.max_publishers,
+                    "max_subscribers": q.max_subscribers,
+                    "max_nodes": q.max_nodes,
+                    "buffer": q.buffer,
+                    "lossless": q.lossless,
+                    "max_notifiers": q.max_notifiers,
+                    "max_listeners": q.max_listeners,
+                }),
+            );
+        }
+        s
+    }
 }
 
 /// A checked user node.
@@ -257,7 +285,14 @@ pub fn check(path: &Path, text: &str, raw: &RawManifest) -> Result<Vec<UserNode>
         }
         let params = serde_json::to_value(&n.params).map_err(|e| err(i, "params", e.to_string()))?;
         users.push(UserNode {
-            spec: NodeSpec { name: n.name.clone(), rate_hz: raw.run.rate_hz, inputs: Vec::new(), outputs, params },
+            spec: NodeSpec {
+                name: n.name.clone(),
+                rate_hz: raw.run.rate_hz,
+                inputs: Vec::new(),
+                outputs,
+                params,
+                qos: BTreeMap::new(),
+            },
             command,
             python,
             restart: n.restart,

@@ -155,7 +155,7 @@ pub fn spawn(
         .env(cabwipe_runtime::EXTRA_READERS_ENV, graph.extra_readers().to_string())
         .env(crate::payload::PAYLOAD_ENV, o.payload_bytes.to_string());
     if let Some(u) = p.user() {
-        cmd.env(crate::nodes::NODE_ENV, serde_json::to_string(&u.spec)?);
+        cmd.env(crate::nodes::NODE_ENV, serde_json::to_string(&u.spec.in_graph(graph))?);
         if u.python {
             let sdk = crate::sdk::python_dir()?;
             let path = match std::env::var_os("PYTHONPATH") {

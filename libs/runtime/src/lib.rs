@@ -74,6 +74,23 @@ pub struct Qos {
 
 pub const QOS: Qos = Qos { max_publishers: 4, max_subscribers: 8, buffer: 1024, max_nodes: 24 };
 
+/// How one service of a graph is opened: what a process in another language (the Python SDK)
+/// must ask for to open the same service (a service's capacities are fixed by whoever creates
+/// it, and must match).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ServiceQos {
+    pub max_publishers: usize,
+    pub max_subscribers: usize,
+    pub max_nodes: usize,
+    /// Subscriber buffer (samples).
+    pub buffer: usize,
+    /// No safe overflow, publishers wait for a full buffer (`launch --lockstep`).
+    pub lossless: bool,
+    /// Of the service's wake-up event (`<service>/event`).
+    pub max_notifiers: usize,
+    pub max_listeners: usize,
+}
+
 /// Runtime errors, each naming the service or node concerned.
 #[derive(Debug, thiserror::Error)]
 pub enum RuntimeError {
@@ -189,6 +206,20 @@ impl Graph {
 
     pub fn extra_readers(&self) -> usize {
         self.extra_readers
+    }
+
+    /// How `service` is opened in this graph (`ports.rs` opens every service with this).
+    pub fn service_qos(&self, service: &str) -> ServiceQos {
+        let max_publishers = ports::max_publishers(service);
+        ServiceQos {
+            max_publishers,
+            max_subscribers: self.max_subscribers(),
+            max_nodes: self.max_nodes(),
+            buffer: QOS.buffer,
+            lossless: self.lossless,
+            max_notifiers: max_publishers * 2,
+            max_listeners: self.max_subscribers(),
+        }
     }
 
     fn max_subscribers(&self) -> usize {

@@ -12,7 +12,7 @@ use std::fmt::Debug;
 use std::time::Duration;
 
 /// Publishers a service admits: [`QOS`]'s, except for the ones every component publishes on.
-fn max_publishers(service: &str) -> usize {
+pub(crate) fn max_publishers(service: &str) -> usize {
     use cabwipe_interfaces::services::{COMPONENT_STATS, LOCKSTEP_SKIP};
     if service.starts_with(COMPONENT_STATS) || service == LOCKSTEP_SKIP {
         QOS.max_nodes
@@ -31,11 +31,12 @@ fn event_service(
     graph: &Graph,
     service: &str,
 ) -> Result<iceoryx2::service::port_factory::event::PortFactory<Svc>, RuntimeError> {
+    let q = graph.service_qos(service);
     node.service_builder(&service_name(&format!("{service}/event"))?)
         .event()
-        .max_notifiers(max_publishers(service) * 2)
-        .max_listeners(graph.max_subscribers())
-        .max_nodes(graph.max_nodes())
+        .max_notifiers(q.max_notifiers)
+        .max_listeners(q.max_listeners)
+        .max_nodes(q.max_nodes)
         .open_or_create()
         .map_err(|e| RuntimeError::service(&format!("{service}/event"), "", e))
 }
@@ -45,14 +46,15 @@ fn pubsub<T: Debug + ZeroCopySend + Copy + 'static>(
     graph: &Graph,
     service: &str,
 ) -> Result<iceoryx2::service::port_factory::publish_subscribe::PortFactory<Svc, T, ()>, RuntimeError> {
+    let q = graph.service_qos(service);
     node.service_builder(&service_name(service)?)
         .publish_subscribe::<T>()
-        .enable_safe_overflow(!graph.lossless)
-        .max_publishers(max_publishers(service))
-        .max_subscribers(graph.max_subscribers())
-        .subscriber_max_buffer_size(QOS.buffer)
+        .enable_safe_overflow(!q.lossless)
+        .max_publishers(q.max_publishers)
+        .max_subscribers(q.max_subscribers)
+        .subscriber_max_buffer_size(q.buffer)
         .history_size(0)
-        .max_nodes(graph.max_nodes())
+        .max_nodes(q.max_nodes)
         .open_or_create()
         .map_err(|e| {
             RuntimeError::service(

@@ -1,0 +1,315 @@
+//! User nodes (`[[launch.node]]`): the Rust and Python filter examples between the sensor and
+//! frame_transform run the Baxter spiral within its Table I bounds (and filter: the force is
+//! smoother than without them); the Python SDK's ctypes layouts round-trip every message type
+//! with the Rust structs; bad wiring is named before anything starts; bad nodes are named faults.
+
+mod common;
+use common::*;
+use serde_json::Value;
+use std::process::Command;
+
+/// `cabwipe` with the test's Python packages (iceoryx2) on the path its Python nodes inherit.
+fn cabwipe_py(args: &[&str]) -> std::process::Output {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_cabwipe"));
+    c.args(args).current_dir(root());
+    if let Some(path) = python().get_envs().find(|(k, _)| *k == "PYTHONPATH").and_then(|(_, v)| v) {
+        c.env("PYTHONPATH", path);
+    }
+    c.output().expect("run cabwipe")
+}
+
+/// The example Rust node, built as a user would (`cargo build --release -p ...`).
+fn build_rust_example() {
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let s = Command::new(cargo)
+        .args(["build", "--release", "--quiet", "-p", "cabwipe-lowpass-node"])
+        .current_dir(root())
+        .status()
+        .expect("run cargo");
+    assert!(s.success(), "building the example node failed");
+}
+
+fn lockstep_json(manifest: &str) -> Value {
+    let o = cabwipe_py(&["launch", manifest, "--lockstep", "--quiet", "--json"]);
+    assert!(o.status.success(), "{manifest}: {}\n{}", stdout(&o), stderr(&o));
+    json(&o)
+}
+
+#[test]
+fn rust_and_python_filter_nodes_wipe_the_spiral_within_table_i() {
+    build_rust_example();
+    let plain = json(&cabwipe(&["sim", "launch/baxter_spiral.toml", "--json"]));
+    let rust = lockstep_json("launch/examples/baxter_spiral_lowpass.toml");
+    let py = lockstep_json("launch/examples/baxter_spiral_lowpass_py.toml");
+    for (v, what) in [(&rust, "Rust node"), (&py, "Python node")] {
+        assert_table_i_bounds(v, what, -10.0);
+        // The node is in the path: the force the controller saw through a 30 Hz low-pass is
+        // smoother than the sensor's own (0.35 N noise).
+        assert!(
+            f(v, &["force_z_n", "std"]) < f(&plain, &["force_z_n", "std"]) - 0.02,
+            "{what}: s_fz {} vs {} unfiltered",
+            f(v, &["force_z_n", "std"]),
+            f(&plain, &["force_z_n", "std"])
+        );
+        // It has an account like a built-in component.
+        let c = component(v, "lowpass");
+        assert!(c["cpu_s"].as_f64().unwrap() > 0.0 && c["restarts"] == 0, "{what}: {c}");
+        assert!(c["input_latency"][0]["count"].as_u64().unwrap() > 1000, "{what}: {c}");
+    }
+    // The two nodes compute the same filter in the same f64 operations, and lockstep depends on
+    // the data only: the two runs are the same run.
+    for path in [["tracking_error_mm", "mean"], ["force_z_n", "mean"], ["force_z_n", "std"], ["coverage_pct", ""]] {
+        let p: Vec<&str> = path.iter().copied().filter(|s| !s.is_empty()).collect();
+        assert_eq!(f(&rust, &p).to_bits(), f(&py, &p).to_bits(), "{p:?}");
+    }
+}
+
+#[test]
+fn cabwipe_graph_draws_the_user_node_in_the_chain() {
+    let o = cabwipe(&["graph", "--dot", "launch/examples/baxter_spiral_lowpass_py.toml"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let dot = stdout(&o);
+    assert!(dot.contains("\"sensor\" -> \"lowpass\"") && dot.contains("\"lowpass\" -> \"frame_transform\""), "{dot}");
+    assert!(!dot.contains("\"sensor\" -> \"frame_transform\""), "the sensor no longer feeds frame_transform: {dot}");
+    let v = json(&cabwipe(&["graph", "--json", "launch/examples/baxter_spiral_lowpass_py.toml"]));
+    let ft = v["components"].as_array().unwrap().iter().find(|c| c["name"] == "frame_transform").unwrap();
+    assert!(ft["inputs"].as_array().unwrap().iter().any(|i| i["service"] == "node/lowpass/wrench"), "{ft}");
+}
+
+/// The manifest with `extra` appended (a node's table and the remap).
+fn with(extra: &str) -> String {
+    format!("{}\n{extra}\n", example_manifest_text())
+}
+
+const FILTER: &str = "[[launch.node]]\nname = \"notch\"\ncommand = [\"sh\", \"-c\", \"sleep 1\"]\ninputs = { wrench = \"sensor.wrench\" }\noutputs = { wrench = \"RawWrench\" }\n";
+
+#[test]
+fn bad_wiring_is_named_with_file_line_and_field_before_anything_starts() {
+    let dir = scratch("bad-wiring");
+    let remap = "[launch.components.frame_transform]\ninputs = { wrench = \"notch.wrench\" }\n";
+    let cases: Vec<(String, &str, &str)> = vec![
+        (
+            with(&FILTER.replace("sensor.wrench", "sensor.wrnch")),
+            "launch.node[0].inputs",
+            "`sensor` has no output `wrnch`",
+        ),
+        (
+            with(&FILTER.replace("sensor.wrench", "camera.wrench")),
+            "launch.node[0].inputs",
+            "neither a built-in component nor a node",
+        ),
+        (with(&FILTER.replace("\"RawWrench\"", "\"Wrench\"")), "launch.node[0].outputs", "unknown type `Wrench`"),
+        (with(&FILTER.replace("name = \"notch\"", "name = \"admittance\"")), "launch.node[0].name", "built-in"),
+        (with(&format!("{FILTER}{}", FILTER)), "launch.node[1].name", "a second node named `notch`"),
+        (
+            with(&FILTER.replace("command = [\"sh\", \"-c\", \"sleep 1\"]", "command = [\"no-such-program-here\"]")),
+            "launch.node[0].command",
+            "not a program on PATH",
+        ),
+        (
+            with(&FILTER.replace("inputs =", "python = \"x.py\"\ninputs =")),
+            "launch.node[0]",
+            "exactly one of `command` and `python`",
+        ),
+        // frame_transform's wrench from a ContactState output: the wrong type.
+        (
+            with(&format!(
+                "{FILTER}[launch.components.frame_transform]\ninputs = {{ wrench = \"frame_transform.contact\" }}\n"
+            )),
+            "launch.components.frame_transform.inputs",
+            "takes RawWrench but `frame_transform.contact` is ContactState",
+        ),
+        (
+            with(&format!("{FILTER}[launch.components.frame_transform]\ninputs = {{ torque = \"notch.wrench\" }}\n")),
+            "launch.components.frame_transform.inputs",
+            "no input `torque`",
+        ),
+        // The filter reads the plant's true wrench, bypassing the sensor: the chain is broken.
+        (
+            with(&format!("{}{remap}", FILTER.replace("sensor.wrench", "sim.wrench"))),
+            "launch.components.frame_transform.inputs.wrench",
+            "no longer descends from `sensor.wrench`",
+        ),
+        // Two nodes feeding each other.
+        (
+            with(&format!(
+                "{}{}",
+                FILTER.replace("sensor.wrench", "other.wrench"),
+                FILTER.replace("notch", "other").replace("sensor.wrench", "notch.wrench")
+            )),
+            "launch.node",
+            "cycle without a delay",
+        ),
+    ];
+    for (i, (text, field, why)) in cases.iter().enumerate() {
+        let m = write(&dir, &format!("m{i}.toml"), text);
+        let o = cabwipe(&["validate", m.to_str().unwrap()]);
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "case {i}: {e}");
+        assert!(e.contains(&format!("field `{field}")) && e.contains(why), "case {i}: want `{field}` / {why}: {e}");
+        assert!(e.contains(&format!("m{i}.toml:")), "case {i}: names the file and line: {e}");
+        assert!(!e.contains("panicked"), "case {i}: {e}");
+        let line: usize = e
+            .split(&format!("m{i}.toml:"))
+            .nth(1)
+            .and_then(|r| r.split(':').next())
+            .and_then(|l| l.parse().ok())
+            .unwrap_or(0);
+        assert!(line > 0 && line <= text.lines().count(), "case {i}: line {line}: {e}");
+    }
+    // A good one validates.
+    let m = write(&dir, "good.toml", &with(&format!("{FILTER}{remap}")));
+    let o = cabwipe(&["validate", m.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
+/// Every word of the message a distinct finite f64 (so a field read at the wrong offset, or with
+/// the wrong width, shows), the joint counts valid.
+fn pattern<T: Copy>(base: f64) -> T {
+    assert_eq!(std::mem::size_of::<T>() % 8, 0);
+    // SAFETY: the interface types are plain data (`#[repr(C)]`, integers and floats): any bit
+    // pattern is a value, and the words written are within the struct.
+    unsafe {
+        let mut m: T = std::mem::zeroed();
+        let p = &mut m as *mut T as *mut u64;
+        for k in 0..std::mem::size_of::<T>() / 8 {
+            *p.add(k) = (base + k as f64 * 0.25).to_bits();
+        }
+        m
+    }
+}
+
+fn bytes_of<T: Copy>(m: &T) -> &[u8] {
+    // SAFETY: reading a plain-data struct's bytes.
+    unsafe { std::slice::from_raw_parts(m as *const T as *const u8, std::mem::size_of::<T>()) }
+}
+
+#[test]
+fn the_python_sdk_layouts_round_trip_every_message_type_with_the_rust_structs() {
+    use cabwipe::nodes::{NodePort, NodeSpec};
+    use cabwipe_interfaces::*;
+    use cabwipe_recording::Message;
+    use cabwipe_runtime::{Graph, Input, Output};
+    use std::io::BufRead;
+
+    let graph = Graph::unique();
+    let _release = cabwipe_runtime::ReleaseOnDrop(graph.clone());
+    let node = graph.node("roundtrip_test").unwrap();
+    let types = cabwipe::nodes::MESSAGE_TYPES;
+    let port = |t: &str, dir: &str| NodePort { name: t.into(), service: format!("rt/{t}/{dir}"), ty: t.into() };
+    let spec = NodeSpec {
+        name: "roundtrip".into(),
+        rate_hz: 100.0,
+        inputs: types.iter().map(|t| port(t, "to_py")).collect(),
+        outputs: types.iter().map(|t| port(t, "from_py")).collect(),
+        params: serde_json::json!({}),
+        qos: Default::default(),
+    }
+    .in_graph(&graph);
+    let sdk = cabwipe::sdk::python_dir().unwrap();
+    let mut py = python();
+    let path = py.get_envs().find(|(k, _)| *k == "PYTHONPATH").and_then(|(_, v)| v.map(|v| v.to_owned()));
+    let mut pythonpath = sdk.into_os_string();
+    if let Some(p) = path {
+        pythonpath.push(":");
+        pythonpath.push(p);
+    }
+    let mut child = KillOnDrop(
+        py.arg(root().join("tests/reference/roundtrip_node.py"))
+            .env("PYTHONPATH", pythonpath)
+            .env(cabwipe_runtime::GRAPH_ENV, graph.prefix())
+            .env("CABWIPE_NODE", serde_json::to_string(&spec).unwrap())
+            .stdout(std::process::Stdio::piped())
+            .spawn()
+            .unwrap(),
+    );
+    let mut lines = std::io::BufReader::new(child.0.stdout.take().unwrap()).lines();
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
+
+    macro_rules! round_trip {
+        ($($t:ident),*) => {$({
+            let name = stringify!($t);
+            let out = Output::<$t>::open(&node, &graph, &format!("rt/{name}/to_py")).unwrap();
+            let back = Input::<$t>::open_polled(&node, &graph, &format!("rt/{name}/from_py")).unwrap();
+            // Python opens all its ports before it serves: one subscriber here means all are open.
+            while out.subscribers() == 0 {
+                assert!(std::time::Instant::now() < deadline, "{name}: the Python node did not open its ports");
+                assert!(child.0.try_wait().unwrap().is_none(), "the Python node exited");
+                std::thread::sleep(std::time::Duration::from_millis(20));
+            }
+            let mut sent: $t = pattern(1000.0 + 100_000.0 * types.iter().position(|t| *t == name).unwrap() as f64);
+            fix_counts(&mut sent);
+            out.send(sent).unwrap();
+            let mut echoed = Vec::new();
+            while echoed.is_empty() {
+                assert!(std::time::Instant::now() < deadline, "{name}: no echo");
+                back.drain(|m| echoed.push(m)).unwrap();
+                std::thread::sleep(std::time::Duration::from_millis(5));
+            }
+            assert_eq!(bytes_of(&echoed[0]), bytes_of(&sent), "{name}: the bytes came back changed");
+            let line: Value = serde_json::from_str(&lines.next().unwrap().unwrap()).unwrap();
+            assert_eq!(line["type"], name);
+            assert_eq!(line["size"].as_u64().unwrap() as usize, std::mem::size_of::<$t>(), "{name}: size");
+            let mut checked = 0;
+            sent.fields(&mut |field, index, value| {
+                let got = &line["fields"][field];
+                let got = match index { Some(i) => &got[i], None => got };
+                let got = got.as_f64().unwrap_or_else(|| panic!("{name}.{field}[{index:?}]: missing in Python: {}", line["fields"]));
+                assert_eq!(got, value, "{name}.{field}[{index:?}] as Python reads it");
+                checked += 1;
+            });
+            assert!(checked >= 6, "{name}: {checked} fields");
+        })*};
+    }
+    round_trip!(
+        RawWrench,
+        JointState,
+        JointVelocityCommand,
+        ContactState,
+        ForceTwist,
+        MotionTwist,
+        TrackingStatus,
+        SimTruth,
+        ActuatorStatus
+    );
+    assert!(child.0.wait().unwrap().success(), "the Python node ends once every type came back");
+}
+
+/// A child process killed when the test ends (also when it fails).
+struct KillOnDrop(std::process::Child);
+
+impl Drop for KillOnDrop {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+/// Joint arrays' and contact points' counts within their capacity.
+trait FixCounts {
+    fn fix(&mut self) {}
+}
+fn fix_counts<T: FixCounts>(m: &mut T) {
+    m.fix()
+}
+impl FixCounts for cabwipe_interfaces::JointState {
+    fn fix(&mut self) {
+        self.count = 7;
+    }
+}
+impl FixCounts for cabwipe_interfaces::JointVelocityCommand {
+    fn fix(&mut self) {
+        self.count = 7;
+    }
+}
+impl FixCounts for cabwipe_interfaces::SimTruth {
+    fn fix(&mut self) {
+        self.contact_count = 40;
+    }
+}
+impl FixCounts for cabwipe_interfaces::RawWrench {}
+impl FixCounts for cabwipe_interfaces::ContactState {}
+impl FixCounts for cabwipe_interfaces::ForceTwist {}
+impl FixCounts for cabwipe_interfaces::MotionTwist {}
+impl FixCounts for cabwipe_interfaces::TrackingStatus {}
+impl FixCounts for cabwipe_interfaces::ActuatorStatus {}
