@@ -35,5 +35,6 @@ pub mod stats;
 pub mod tempdir;
 pub mod topology;
 pub mod transport;
+pub mod typed;
 pub mod ur_bridge;
 pub mod ur_sensor;

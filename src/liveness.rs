@@ -22,25 +22,52 @@ use cabwipe_interfaces::services::*;
 use std::collections::{BTreeMap, VecDeque};
 use std::time::{Duration, Instant};
 
-/// The monitored service that flows whenever `service` does (see [`crate::topology::Edge`]).
+/// The monitored service that flows whenever `service` does (see [`crate::topology::Edge`]); a
+/// user node's output is monitored itself.
 fn seen_as(service: &'static str) -> Option<&'static str> {
-    crate::topology::edge(service).map(|e| e.seen_as)
+    match crate::topology::edge(service) {
+        Some(e) => Some(e.seen_as),
+        None => Some(service),
+    }
 }
 
-/// A stage found alive but silent.
+/// A component found alive but silent.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Hung {
-    pub stage: Component,
+    pub name: &'static str,
     pub silent_for: Duration,
 }
 
-/// The inputs that give a stage a sample to answer, and the outputs by which it answers: for the
-/// actuator bridge the command and its status (it also reads the robot and publishes the joint
-/// state of a sample before the sample's command arrives), else all of them.
-fn given_and_answers(stage: Component) -> (Vec<&'static str>, Vec<&'static str>) {
-    match stage {
-        Component::ActuatorBridge => (vec![JOINT_COMMAND], vec![ACTUATOR_STATUS]),
-        s => (s.inputs().iter().map(|(i, _)| *i).collect(), s.outputs().iter().map(|(o, _)| *o).collect()),
+/// A component as liveness judges it: its name, the services it reads as wired (a built-in
+/// stage may read a user node's output), and those it publishes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Judged {
+    pub name: &'static str,
+    pub inputs: Vec<&'static str>,
+    pub outputs: Vec<&'static str>,
+    /// The plant: never judged itself (a silent plant is a stalled graph).
+    pub plant: bool,
+}
+
+impl Judged {
+    /// A built-in stage with the topology's wiring.
+    pub fn stage(s: Component) -> Judged {
+        Judged {
+            name: s.name(),
+            inputs: s.inputs().iter().map(|(i, _)| *i).collect(),
+            outputs: s.outputs().iter().map(|(o, _)| *o).collect(),
+            plant: s == Component::Sim,
+        }
+    }
+
+    /// The inputs that give it a sample to answer, and the outputs by which it answers: for the
+    /// actuator bridge the command and its status (it also reads the robot and publishes the
+    /// joint state of a sample before the sample's command arrives), else all of them.
+    fn given_and_answers(&self) -> (Vec<&'static str>, Vec<&'static str>) {
+        if self.name == Component::ActuatorBridge.name() {
+            return (vec![JOINT_COMMAND], vec![ACTUATOR_STATUS]);
+        }
+        (self.inputs.clone(), self.outputs.clone())
     }
 }
 
@@ -78,8 +105,8 @@ impl Liveness {
     }
 
     /// A component (re)started at `now`: it is given `timeout` before it is judged.
-    pub fn started(&mut self, stage: Component, now: Instant) {
-        self.started.insert(stage.name(), now);
+    pub fn started(&mut self, name: &'static str, now: Instant) {
+        self.started.insert(name, now);
     }
 
     /// The launcher itself was not running (stopped, or descheduled) until `now`: nothing it did
@@ -97,31 +124,31 @@ impl Liveness {
     /// The first stage of `stages` (in data-flow order) whose inputs all flow while its outputs
     /// have been silent for `timeout`, among those running for at least that long. In lockstep:
     /// the stage holding the outstanding sample, once the plant has been silent that long.
-    pub fn hung(&self, stages: &[Component], now: Instant) -> Option<Hung> {
+    pub fn hung(&self, stages: &[Judged], now: Instant) -> Option<Hung> {
         if self.lockstep {
             let silent_for = self.plant_stalled(now)?;
-            let stage = stages.iter().copied().find(|s| self.holds_sample(*s))?;
-            return Some(Hung { stage, silent_for });
+            let stage = stages.iter().find(|s| self.holds_sample(s))?;
+            return Some(Hung { name: stage.name, silent_for });
         }
         for stage in stages {
-            if *stage == Component::Sim || stage.outputs().is_empty() {
+            if stage.plant || stage.outputs.is_empty() {
                 continue;
             }
-            let Some(start) = self.started.get(stage.name()) else { continue };
+            let Some(start) = self.started.get(stage.name) else { continue };
             if now.duration_since(*start) < self.timeout {
                 continue;
             }
-            let inputs_flow = stage.inputs().iter().all(|(s, _)| self.fresh(s, now));
-            let outputs_flow = stage.outputs().iter().any(|(s, _)| self.fresh(s, now));
+            let inputs_flow = stage.inputs.iter().all(|s| self.fresh(s, now));
+            let outputs_flow = stage.outputs.iter().any(|s| self.fresh(s, now));
             if inputs_flow && !outputs_flow {
                 let last = stage
-                    .outputs()
+                    .outputs
                     .iter()
-                    .filter_map(|(s, _)| seen_as(s).and_then(|s| self.seen.get(s)))
+                    .filter_map(|s| seen_as(s).and_then(|s| self.seen.get(s)))
                     .max()
                     .copied()
                     .unwrap_or(*start);
-                return Some(Hung { stage: *stage, silent_for: now.duration_since(last) });
+                return Some(Hung { name: stage.name, silent_for: now.duration_since(last) });
             }
         }
         None
@@ -129,11 +156,11 @@ impl Liveness {
 
     /// Whether `stage` has been given a newer sample than any it has answered (given: on every
     /// one of its inputs, as it needs them all).
-    fn holds_sample(&self, stage: Component) -> bool {
-        if stage == Component::Sim || stage.outputs().is_empty() {
+    fn holds_sample(&self, stage: &Judged) -> bool {
+        if stage.plant || stage.outputs.is_empty() {
             return false;
         }
-        let (inputs, outputs) = given_and_answers(stage);
+        let (inputs, outputs) = stage.given_and_answers();
         let given: Option<Vec<u64>> = inputs.into_iter().map(|s| self.newest(s)).collect();
         let Some(given) = given.and_then(|g| g.into_iter().min()) else { return false };
         match outputs.into_iter().filter_map(|s| self.newest(s)).max() {
@@ -194,7 +221,9 @@ mod tests {
     use super::*;
 
     // Every stage in data-flow order; `hung` never judges the plant itself.
-    const CHAIN: [Component; 7] = Component::ALL;
+    fn chain() -> Vec<Judged> {
+        Component::ALL.into_iter().map(Judged::stage).collect()
+    }
 
     /// Every service of the graph flowing at `t`, except those of `silent` stages' outputs.
     fn flowing(l: &mut Liveness, t: Instant, silent: &[Component]) {
@@ -211,61 +240,61 @@ mod tests {
     fn a_silent_stage_whose_inputs_flow_is_hung_and_only_it_is_blamed() {
         let t0 = Instant::now();
         let mut l = Liveness::new(Duration::from_secs(1), false);
-        for s in CHAIN {
-            l.started(s, t0);
+        for s in Component::ALL {
+            l.started(s.name(), t0);
         }
         // Everything flows for 2 s: nobody is hung.
         for k in 0..20 {
             flowing(&mut l, t0 + Duration::from_millis(100 * k), &[]);
         }
-        assert_eq!(l.hung(&CHAIN, t0 + Duration::from_millis(1950)), None);
+        assert_eq!(l.hung(&chain(), t0 + Duration::from_millis(1950)), None);
         // Then admittance goes silent; ik_solver, fed by it, goes silent too.
         for k in 20..40 {
             flowing(&mut l, t0 + Duration::from_millis(100 * k), &[Component::Admittance, Component::IkSolver]);
         }
         let now = t0 + Duration::from_millis(3950);
-        let h = l.hung(&CHAIN, now).expect("admittance is hung");
-        assert_eq!(h.stage, Component::Admittance);
+        let h = l.hung(&chain(), now).expect("admittance is hung");
+        assert_eq!(h.name, "admittance");
         assert!(h.silent_for >= Duration::from_millis(1900), "{h:?}");
         // Just under the timeout, not yet.
         let mut l2 = Liveness::new(Duration::from_secs(1), false);
-        for s in CHAIN {
-            l2.started(s, t0);
+        for s in Component::ALL {
+            l2.started(s.name(), t0);
         }
         for k in 0..30 {
             let silent: &[Component] = if k >= 21 { &[Component::Admittance] } else { &[] };
             flowing(&mut l2, t0 + Duration::from_millis(100 * k), silent);
         }
-        assert_eq!(l2.hung(&CHAIN, t0 + Duration::from_millis(2950)), None, "silent 0.9 s only");
+        assert_eq!(l2.hung(&chain(), t0 + Duration::from_millis(2950)), None, "silent 0.9 s only");
     }
 
     #[test]
     fn a_freshly_started_stage_and_a_paused_launcher_are_given_time() {
         let t0 = Instant::now();
         let mut l = Liveness::new(Duration::from_secs(1), false);
-        for s in CHAIN {
-            l.started(s, t0);
+        for s in Component::ALL {
+            l.started(s.name(), t0);
         }
         flowing(&mut l, t0, &[]);
         // The launcher was stopped for 5 s: nothing was seen, but that is its own doing.
         let later = t0 + Duration::from_secs(5);
         l.resume(later);
-        assert_eq!(l.hung(&CHAIN, later + Duration::from_millis(500)), None);
+        assert_eq!(l.hung(&chain(), later + Duration::from_millis(500)), None);
         assert_eq!(l.plant_stalled(later + Duration::from_millis(500)), None);
         // A plant that then stays silent for the timeout stalls the graph.
         assert!(l.plant_stalled(later + Duration::from_millis(1200)).is_some());
         // A restarted stage is judged only a timeout after its start.
-        l.started(Component::IkSolver, later + Duration::from_millis(1100));
+        l.started("ik_solver", later + Duration::from_millis(1100));
         flowing(&mut l, later + Duration::from_millis(1500), &[Component::IkSolver]);
-        assert_eq!(l.hung(&CHAIN, later + Duration::from_millis(1600)), None);
+        assert_eq!(l.hung(&chain(), later + Duration::from_millis(1600)), None);
     }
 
     #[test]
     fn in_lockstep_the_stage_holding_the_outstanding_sample_is_blamed() {
         let t0 = Instant::now();
         let mut l = Liveness::new(Duration::from_secs(1), true);
-        for s in CHAIN {
-            l.started(s, t0);
+        for s in Component::ALL {
+            l.started(s.name(), t0);
         }
         // Samples 0..=9 answered all the way; sample 10 reached admittance and path_tracker,
         // the tracker answered, admittance did not.
@@ -281,20 +310,20 @@ mod tests {
         }
         l.seen(SIM_TRUTH, 1, t0 + Duration::from_millis(100));
         // Before the plant has been silent for the timeout, nobody.
-        assert_eq!(l.hung(&CHAIN, t0 + Duration::from_millis(900)), None);
-        let h = l.hung(&CHAIN, t0 + Duration::from_millis(1200)).expect("admittance holds sample 10");
-        assert_eq!(h.stage, Component::Admittance);
+        assert_eq!(l.hung(&chain(), t0 + Duration::from_millis(900)), None);
+        let h = l.hung(&chain(), t0 + Duration::from_millis(1200)).expect("admittance holds sample 10");
+        assert_eq!(h.name, "admittance");
         // The bridge has published the joint state of sample 10 but not forwarded a command
         // for it: that is no answer. With admittance's twist seen, the IK holds it; with the
         // IK's command seen, the bridge does.
         l.seen_sample(FORCE_TWIST, 10);
-        assert_eq!(l.hung(&CHAIN, t0 + Duration::from_millis(1200)).map(|h| h.stage), Some(Component::IkSolver));
+        assert_eq!(l.hung(&chain(), t0 + Duration::from_millis(1200)).map(|h| h.name), Some("ik_solver"));
         l.seen_sample(JOINT_COMMAND, 10);
-        assert_eq!(l.hung(&CHAIN, t0 + Duration::from_millis(1200)).map(|h| h.stage), Some(Component::ActuatorBridge));
+        assert_eq!(l.hung(&chain(), t0 + Duration::from_millis(1200)).map(|h| h.name), Some("actuator_bridge"));
         // A restart gives the graph the timeout again.
-        l.started(Component::ActuatorBridge, t0 + Duration::from_millis(1200));
+        l.started("actuator_bridge", t0 + Duration::from_millis(1200));
         assert_eq!(l.plant_stalled(t0 + Duration::from_millis(2000)), None);
-        assert_eq!(l.hung(&CHAIN, t0 + Duration::from_millis(2000)), None);
+        assert_eq!(l.hung(&chain(), t0 + Duration::from_millis(2000)), None);
     }
 
     #[test]

@@ -128,6 +128,19 @@ impl UserNode {
     }
 }
 
+/// `s` as a `&'static str`, for the launcher's tables keyed by service or component (the names of
+/// one manifest's user nodes and their services: a few, kept for the process's life).
+pub fn intern(s: &str) -> &'static str {
+    static NAMES: std::sync::Mutex<Vec<&'static str>> = std::sync::Mutex::new(Vec::new());
+    let mut names = NAMES.lock().unwrap_or_else(|e| e.into_inner());
+    if let Some(n) = names.iter().find(|n| **n == s) {
+        return n;
+    }
+    let n: &'static str = Box::leak(s.to_string().into_boxed_str());
+    names.push(n);
+    n
+}
+
 /// The service of a user node's output.
 pub fn user_service(node: &str, output: &str) -> String {
     format!("node/{node}/{output}")

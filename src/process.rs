@@ -38,6 +38,14 @@ impl Planned {
         }
     }
 
+    /// The name as a `&'static str` (the launcher's tables are keyed by it).
+    pub fn static_name(&self) -> &'static str {
+        match &self.node {
+            Node::Stage(c) => c.name(),
+            Node::User(u) => crate::nodes::intern(u.name()),
+        }
+    }
+
     /// The built-in component, if it is one.
     pub fn stage(&self) -> Option<Component> {
         match &self.node {

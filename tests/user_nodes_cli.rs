@@ -313,3 +313,91 @@ impl FixCounts for cabwipe_interfaces::ForceTwist {}
 impl FixCounts for cabwipe_interfaces::MotionTwist {}
 impl FixCounts for cabwipe_interfaces::TrackingStatus {}
 impl FixCounts for cabwipe_interfaces::ActuatorStatus {}
+
+/// A Python node `notch` between the sensor and frame_transform, its body `step` (a function
+/// of the wrench returning what to publish), and a manifest around it with `launch` settings.
+fn python_filter(dir: &std::path::Path, name: &str, body: &str, launch: &str) -> std::path::PathBuf {
+    let script = format!("import math\nimport cabwipe_node as cw\nnode = cw.Node.from_env()\n{body}\n");
+    write(dir, &format!("{name}.py"), &script);
+    let text = with(&format!(
+        "[launch]\n{launch}\n[[launch.node]]\nname = \"notch\"\npython = \"{name}.py\"\ninputs = {{ wrench = \"sensor.wrench\" }}\noutputs = {{ wrench = \"RawWrench\" }}\n[launch.components.frame_transform]\ninputs = {{ wrench = \"notch.wrench\" }}\n"
+    ));
+    write(dir, &format!("{name}.toml"), &text)
+}
+
+fn run_json(args: &[&str]) -> (Value, std::process::Output) {
+    let o = cabwipe_py(args);
+    let v = serde_json::from_slice(&o.stdout).unwrap_or_else(|_| panic!("{}\n{}", stdout(&o), stderr(&o)));
+    (v, o)
+}
+
+#[test]
+fn a_node_that_exits_or_opens_the_wrong_type_fails_for_good_with_its_own_words() {
+    let dir = scratch("bad-nodes");
+    let cases = [
+        ("exits", "import sys\nsys.exit('notch: cannot load the filter coefficients')", "cannot load the filter coefficients"),
+        (
+            "wrongtype",
+            "inp = node.input('wrench', cw.RawWrench)\nout = node.output('wrench', cw.ContactState)\nnode.run(inp, lambda w: w, out)",
+            "is RawWrench in the manifest, but the node opens it as ContactState",
+        ),
+    ];
+    for (name, body, words) in cases {
+        let m = python_filter(&dir, name, body, "max_restarts = 2\nbackoff_ms = 10");
+        let (v, o) = run_json(&["launch", m.to_str().unwrap(), "--lockstep", "--quiet", "--json"]);
+        assert_eq!(o.status.code(), Some(1), "{name}: {v}");
+        let c = component(&v, "notch");
+        assert_eq!(c["state"], "failed", "{name}: {c}");
+        assert_eq!(c["restarts"], 2, "{name}: {c}");
+        assert!(
+            v["error"].as_str().unwrap().contains("notch") && v["error"].as_str().unwrap().contains(words),
+            "{name}: {v}"
+        );
+        assert_eq!(v["stopped_cleanly"], true, "{name}: {v}");
+        // The rest of the graph was not harmed: nobody else restarted or failed.
+        for c in v["components"].as_array().unwrap().iter().filter(|c| c["name"] != "notch") {
+            assert!(c["restarts"] == 0 && c["state"] == "stopped", "{name}: {c}");
+        }
+    }
+}
+
+#[test]
+fn a_node_that_never_publishes_or_publishes_nan_is_found_hung_and_the_arm_stopped() {
+    let _turn = realtime_turn();
+    let dir = scratch("silent-nodes");
+    let cases = [
+        // Passes 2 s of samples on (the arm moves towards the surface), then keeps reading but
+        // publishes nothing; or publishes NaN.
+        ("silent", "def step(w):\n    global n\n    n += 1\n    return w if n <= 200 else 'stop'", None),
+        (
+            "nan",
+            "def step(w):\n    global n\n    n += 1\n    if n > 200:\n        w.wrench[2] = math.nan\n    return w",
+            Some("`wrench[2]` is not finite"),
+        ),
+    ];
+    for (name, body, words) in cases {
+        let body = format!(
+            "n = 0\n{body}\ninp = node.input('wrench', cw.RawWrench)\nout = node.output('wrench', cw.RawWrench)\n\
+             def on(_):\n    for w in inp.drain():\n        r = step(w)\n        if r != 'stop':\n            out.send(r, w.header)\n\
+             node.serve([inp], on)"
+        );
+        let m = python_filter(&dir, name, &body, "max_restarts = 1\nbackoff_ms = 10\nstall_timeout_s = 1.0");
+        let (v, o) = run_json(&["launch", m.to_str().unwrap(), "--duration", "10", "--quiet", "--json"]);
+        assert_eq!(o.status.code(), Some(1), "{name}: {v}");
+        let c = component(&v, "notch");
+        assert!(c["hangs"].as_u64().unwrap() >= 1, "{name}: found hung: {c}");
+        assert_eq!(c["state"], "failed", "{name}: {c}");
+        let err = v["error"].as_str().unwrap_or_default();
+        assert!(err.contains("`notch` failed for good") && err.contains("hung"), "{name}: {err}");
+        if let Some(w) = words {
+            assert!(err.contains(w), "{name}: the node's own words are kept: {err}");
+            assert!(c["rejected_inputs"].as_u64().unwrap() > 0, "{name}: counted: {c}");
+        }
+        // Nothing reached the arm: the bridge's watchdog held it; the built-in stages are fine.
+        assert!(v["watchdog_stop_cycles"].as_u64().unwrap() > 0, "{name}: {v}");
+        assert_eq!(v["stopped_cleanly"], true, "{name}: {v}");
+        for c in v["components"].as_array().unwrap().iter().filter(|c| c["name"] != "notch") {
+            assert!(c["restarts"] == 0 && c["hangs"] == 0 && c["state"] == "stopped", "{name}: {c}");
+        }
+    }
+}

@@ -30,7 +30,9 @@ in a lockstep graph says when its ports are open and which samples it published 
 
 import ctypes
 import json
+import math
 import os
+import sys
 import time
 
 import iceoryx2 as iox2
@@ -223,6 +225,20 @@ def _text(s, n=32):
     return (ctypes.c_uint8 * n)(*b)
 
 
+def _non_finite(msg):
+    """The name of the first float field of ``msg`` that is NaN or infinite, if any."""
+    for name, ty in msg._fields_:
+        v = getattr(msg, name)
+        if isinstance(v, float):
+            if not math.isfinite(v):
+                return name
+        elif isinstance(v, ctypes.Array) and getattr(ty, "_type_", None) is _F64:
+            for i, x in enumerate(v):
+                if not math.isfinite(x):
+                    return f"{name}[{i}]"
+    return None
+
+
 class _Freshness:
     """Drops a message from an older publisher generation, or not newer than the last sample."""
 
@@ -322,11 +338,20 @@ class Output:
         self._notifier = s.event.notifier_builder().create()
         self._generation = node.generation
         self.seq = 0
+        self.rejected = 0
 
     def send(self, msg, source):
-        """Publishes ``msg`` as descending from the message whose header is ``source``."""
+        """Publishes ``msg`` as descending from the message whose header is ``source``. A message
+        with a non-finite number is not published (returns False; the stages downstream would
+        reject it anyway): the node's account counts it, and stderr names the field once."""
         if not isinstance(msg, self.ty):
             raise NodeError(f"output `{self.service}` carries {self.ty.NAME}, not {type(msg).__name__}")
+        bad = _non_finite(msg)
+        if bad is not None:
+            self.rejected += 1
+            if self.rejected == 1:
+                print(f"{self.service}: not published: `{bad}` is not finite", file=sys.stderr, flush=True)
+            return False
         h = msg.header
         h.seq = self.seq
         h.generation = self._generation
@@ -336,6 +361,7 @@ class Output:
         h._reserved = 0
         self.seq += 1
         self.send_as_is(msg)
+        return True
 
     def send_as_is(self, msg):
         """Publishes ``msg`` with its header untouched (for tools that forward messages)."""
@@ -366,6 +392,7 @@ class Node:
         self._stats = Output(self, COMPONENT_STATS, ComponentStats)
         self._stats_seq = 0
         self._inputs = []
+        self._outputs = []
         self.rejected = 0
 
     @classmethod
@@ -403,7 +430,9 @@ class Node:
 
     def output(self, name, ty):
         """The output the manifest names ``name``, of message type ``ty``."""
-        return Output(self, self._port("output", self.spec["outputs"], name, ty), ty)
+        o = Output(self, self._port("output", self.spec["outputs"], name, ty), ty)
+        self._outputs.append(o)
+        return o
 
     def param(self, key, default=None):
         return self.params.get(key, default)
@@ -424,7 +453,8 @@ class Node:
 
     def send_account(self, last=False):
         """The node's account in the launcher's summary (rejected, dropped, CPU, latencies)."""
-        s = ComponentStats(component=_text(self.name), rejected=self.rejected, last=int(last))
+        rejected = self.rejected + sum(o.rejected for o in self._outputs)
+        s = ComponentStats(component=_text(self.name), rejected=rejected, last=int(last))
         s.cpu_ns = time.process_time_ns()
         for k, i in enumerate(self._inputs[:STATS_INPUTS]):
             s.dropped += i._fresh.dropped
@@ -467,9 +497,7 @@ class Node:
         def on(_):
             for m in inp.drain():
                 r = step(m)
-                if r is None:
+                if r is None or not out.send(r, m.header):
                     self.skip(m.header)
-                else:
-                    out.send(r, m.header)
 
         self.serve([inp], on)

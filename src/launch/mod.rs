@@ -263,7 +263,9 @@ pub fn launch(a: &LaunchOptions) -> Result<ExitCode> {
         remap: Vec::new(),
     };
     // The monitor: the launcher's own subscribers (it is not in the data path).
-    let monitor = monitor::Monitor::open(&ports)?;
+    let user_outputs: Vec<(String, String)> =
+        m.nodes.iter().flat_map(|u| u.spec.outputs.iter().map(|o| (o.service.clone(), o.ty.clone()))).collect();
+    let monitor = monitor::Monitor::open(&ports, &user_outputs)?;
     let stats_in = Input::<ComponentStats>::open_polled(&node, &graph, COMPONENT_STATS)?;
     let control = cabwipe_runtime::ControlServer::open(&node)?;
     let _announced = crate::registry::Announcement::new(&crate::registry::Announced {

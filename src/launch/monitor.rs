@@ -21,6 +21,19 @@ pub struct Monitor {
     pub joint_state: In<JointState>,
     pub command: In<JointVelocityCommand>,
     pub force: In<ForceTwist>,
+    /// The user nodes' outputs: liveness sees them flow, the swap witness sees their generations.
+    pub user: Vec<(&'static str, Box<dyn Tap>)>,
+}
+
+/// A polled input of any message type: it reports the headers of what arrived.
+pub trait Tap {
+    fn drain(&self, f: &mut dyn FnMut(&Header)) -> Result<usize>;
+}
+
+impl<T: cabwipe_recording::Message + std::fmt::Debug + cabwipe_runtime::ZeroCopySend + HasHeader> Tap for In<T> {
+    fn drain(&self, f: &mut dyn FnMut(&Header)) -> Result<usize> {
+        In::drain(self, |m| f(HasHeader::header(&m)))
+    }
 }
 
 impl Monitor {
@@ -36,8 +49,15 @@ impl Monitor {
         FORCE_TWIST,
     ];
 
-    pub fn open(ports: &Ports) -> Result<Monitor> {
+    /// The monitor of a graph whose user nodes publish `user` ((service, type) each).
+    pub fn open(ports: &Ports, user: &[(String, String)]) -> Result<Monitor> {
         let [status, contact, truth, actuator, wrench, joint_state, command, force] = Self::SERVICES;
+        let mut taps = Vec::new();
+        for (service, ty) in user {
+            let tap = crate::with_message_type!(ty.as_str(), T => Box::new(In::<T>::open_polled(ports, service)?) as Box<dyn Tap>,
+                else anyhow::bail!("`{service}`: unknown message type {ty}"));
+            taps.push((crate::nodes::intern(service), tap));
+        }
         Ok(Monitor {
             status: In::open_polled(ports, status)?,
             contact: In::open_polled(ports, contact)?,
@@ -47,6 +67,7 @@ impl Monitor {
             joint_state: In::open_polled(ports, joint_state)?,
             command: In::open_polled(ports, command)?,
             force: In::open_polled(ports, force)?,
+            user: taps,
         })
     }
 }
@@ -135,8 +156,16 @@ impl Monitor {
             ("joint_state", JOINT_STATE, self.joint_state.drain(|j| sighted(JOINT_STATE, &j.header)).unwrap_or(0)),
             ("command", JOINT_COMMAND, self.command.drain(|c| sighted(JOINT_COMMAND, &c.header)).unwrap_or(0)),
         ];
+        let user: Vec<(&'static str, usize)> = self
+            .user
+            .iter()
+            .map(|(service, tap)| (*service, tap.drain(&mut |h| sighted(service, h)).unwrap_or(0)))
+            .collect();
         for (name, service, n) in counted {
             *o.counts.entry(name).or_default() += n as u64;
+            o.live.seen(service, n, now);
+        }
+        for (service, n) in user {
             o.live.seen(service, n, now);
         }
         too_many_missed

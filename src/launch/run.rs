@@ -4,7 +4,7 @@
 
 use super::monitor::{ActuatorCounts, Monitor, Observers};
 use super::*;
-use crate::liveness::{Liveness, MissedWindow};
+use crate::liveness::{Judged, Liveness, MissedWindow};
 
 /// What a run is judged against, fixed for its length.
 pub(super) struct Ends<'a> {
@@ -40,8 +40,8 @@ impl Run {
     pub(super) fn new(e: &Ends, gm: GraphMetrics, procs: &[Proc]) -> Run {
         let lp = &e.manifest.raw.launch;
         let mut live = Liveness::new(Duration::from_secs_f64(lp.stall_timeout_s), e.args.lockstep);
-        for s in procs.iter().filter_map(|pr| pr.plan.stage()) {
-            live.started(s, Instant::now());
+        for pr in procs {
+            live.started(pr.plan.static_name(), Instant::now());
         }
         Run {
             gm,
@@ -117,7 +117,7 @@ impl Run {
         if let Some(stage) =
             self.swaps.tick(control, procs, e.opts, e.manifest, &self.gm, &self.counts, &mut self.witness)
         {
-            self.live.started(stage, now);
+            self.live.started(stage.name(), now);
             self.missed_window.reset();
             e.graph.cleanup_dead_nodes();
         }
@@ -147,22 +147,19 @@ impl Run {
     ) {
         let lp = &e.manifest.raw.launch;
         let replay = e.manifest.raw.sensor.backend == "replay";
-        let judged: Vec<Component> = procs
+        let judged: Vec<Judged> = procs
             .iter()
             .enumerate()
             .filter(|(i, p)| p.child.is_some() && swapping != Some(*i))
             // A replayed stream that has run out is silent by design (a swapped-in sensor may be
             // one: not judged either).
             .filter(|(_, p)| !(p.plan.is(Component::Sensor) && (replay || p.swapped.is_some())))
-            .filter_map(|(_, p)| p.plan.stage())
-            // A stage reading a user node's output is not judged by the built-in flow (the
-            // monitor does not see the user's services).
-            .filter(|s| !e.manifest.remapped(*s))
+            .map(|(_, p)| judged(e.manifest, &p.plan))
             .collect();
         if let Some(h) = self.live.hung(&judged, now) {
             kill_hung(procs, &h, e.args.lockstep, lp.stall_timeout_s);
             // Judged again only once it has been restarted and given its time.
-            self.live.started(h.stage, now);
+            self.live.started(h.name, now);
         }
         if let Some(silent) = self.live.plant_stalled(now) {
             if self.fatal.is_none() {
@@ -182,4 +179,11 @@ impl Run {
             self.fatal_end = Some("missed cycles over the limit");
         }
     }
+}
+
+/// A planned component as liveness judges it: the services it reads and publishes, as wired.
+fn judged(m: &crate::manifest::Manifest, p: &crate::process::Planned) -> Judged {
+    let (ins, outs) = crate::nodes::ports(m, p);
+    let names = |v: Vec<(String, String)>| v.into_iter().map(|(s, _)| crate::nodes::intern(&s)).collect();
+    Judged { name: p.static_name(), inputs: names(ins), outputs: names(outs), plant: p.is(Component::Sim) }
 }

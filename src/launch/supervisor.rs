@@ -106,7 +106,7 @@ pub fn supervise(
     graph: &Graph,
     opts: &SpawnOptions,
     mut resume: impl FnMut(Component) -> Option<String>,
-    mut started: impl FnMut(Component),
+    mut started: impl FnMut(&'static str),
 ) -> Failures {
     let mut out = Failures::default();
     for (index, pr) in procs.iter_mut().enumerate() {
@@ -128,9 +128,7 @@ pub fn supervise(
             }
         }
         if pr.state.restart_due(Instant::now()) {
-            if let Some(s) = pr.plan.stage() {
-                started(s);
-            }
+            started(pr.plan.static_name());
             pr.generation += 1;
             pr.restarts += 1;
             let o = match &pr.swapped {
@@ -157,17 +155,22 @@ pub fn supervise(
 /// A component found hung is named (a warning even with `--quiet`: the run goes on, but
 /// something was wrong), killed, and left to the restart policy.
 pub fn kill_hung(procs: &mut [Proc], h: &Hung, lockstep: bool, stall_timeout_s: f64) {
-    let Some(pr) = procs.iter_mut().find(|p| p.plan.is(h.stage)) else { return };
+    let Some(pr) = procs.iter_mut().find(|p| p.plan.name() == h.name) else { return };
     let what = if lockstep {
         "holds the lockstep sample and answered nothing for"
     } else {
         "published nothing while its inputs flowed for"
     };
-    let why = format!("hung: {what} {:.1} s (launch.stall_timeout_s = {stall_timeout_s})", h.silent_for.as_secs_f64());
-    eprintln!("launch: `{}` {why}; killed", h.stage.name());
+    let mut why =
+        format!("hung: {what} {:.1} s (launch.stall_timeout_s = {stall_timeout_s})", h.silent_for.as_secs_f64());
     if let Ok(mut e) = pr.last_error.lock() {
-        *e = why;
+        // What it said last may be why (a user node's "not published: ... is not finite").
+        if !e.is_empty() && !e.starts_with("hung:") {
+            why = format!("{why}; its last words: {e}");
+        }
+        *e = why.clone();
     }
+    eprintln!("launch: `{}` {why}; killed", h.name);
     pr.stalls += 1;
     signal(pr.pid, libc::SIGKILL);
 }
