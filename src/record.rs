@@ -96,6 +96,21 @@ impl<T: Message + Debug + ZeroCopySend> Tap<T> {
     }
 }
 
+/// A user node's output, recorded on its own channel (`/node/<name>/<output>`, its type's schema).
+trait UserTap {
+    fn drain(&mut self, w: &mut Writer) -> Result<usize>;
+    fn counts(&self, written: &BTreeMap<String, u64>, out: &mut BTreeMap<String, String>);
+}
+
+impl<T: Message + Debug + ZeroCopySend> UserTap for Tap<T> {
+    fn drain(&mut self, w: &mut Writer) -> Result<usize> {
+        Tap::drain(self, w, |_, _, _| Ok(()))
+    }
+    fn counts(&self, written: &BTreeMap<String, u64>, out: &mut BTreeMap<String, String>) {
+        Tap::counts(self, written, out)
+    }
+}
+
 /// The run's description, stored in the `cabwipe` metadata record.
 fn run_info(m: &Manifest, seed: u64, lockstep: bool, graph: &Graph) -> BTreeMap<String, String> {
     let mut run = BTreeMap::new();
@@ -110,6 +125,8 @@ fn run_info(m: &Manifest, seed: u64, lockstep: bool, graph: &Graph) -> BTreeMap<
         m.path.file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default(),
     );
     run.insert("urdf_file".into(), m.raw.robot.urdf.display().to_string());
+    // Where the user nodes' programs were found from (their paths are relative to the manifest).
+    run.insert("manifest_dir".into(), m.path.parent().map(|d| d.display().to_string()).unwrap_or_default());
     run.insert("base".into(), m.raw.robot.base.clone());
     run.insert("tip".into(), m.raw.robot.tip.clone());
     run.insert("joints".into(), m.chain.joint_names().collect::<Vec<_>>().join(","));
@@ -154,6 +171,14 @@ pub fn run(
     let mut sim_w = Tap::<RawWrench>::open(node, graph, &mut w, sim_w)?;
     let mut sim_js = Tap::<JointState>::open(node, graph, &mut w, sim_js)?;
     let mut sim_cmd = Tap::<JointVelocityCommand>::open(node, graph, &mut w, sim_cmd)?;
+    let mut user: Vec<Box<dyn UserTap>> = Vec::new();
+    for o in m.nodes.iter().flat_map(|u| &u.spec.outputs) {
+        let service = o.service.as_str();
+        user.push(
+            crate::with_message_type!(o.ty.as_str(), T => Box::new(Tap::<T>::open(node, graph, &mut w, service)?),
+            else anyhow::bail!("`{service}`: unknown message type {}", o.ty)),
+        );
+    }
     // A lockstep plant publishes nothing until the recorder is subscribed (see `crate::skips`).
     let ports = crate::transport::Ports {
         node,
@@ -237,6 +262,9 @@ pub fn run(
         sim_w.drain(w, |_, _, _| Ok(()))?;
         sim_js.drain(w, |_, _, _| Ok(()))?;
         sim_cmd.drain(w, |_, _, _| Ok(()))?;
+        for u in user.iter_mut() {
+            u.drain(w)?;
+        }
         Ok(())
     };
     let result = cabwipe_runtime::run_waitset(&ws, |id| {
@@ -276,6 +304,9 @@ pub fn run(
     sim_w.counts(&written, &mut counts);
     sim_js.counts(&written, &mut counts);
     sim_cmd.counts(&written, &mut counts);
+    for u in &user {
+        u.counts(&written, &mut counts);
+    }
     counts.insert("stopped_realtime_ns".into(), realtime_ns().to_string());
     w.finish(counts).with_context(on)?;
     Ok(())

@@ -34,6 +34,10 @@ pub fn manifest(rec: &Recording, sets: &[String], dir: &Path) -> Result<Manifest
     let mut table: toml::Table = toml::from_str(&text)
         .with_context(|| format!("{}: the recorded manifest does not parse", rec.path.display()))?;
     crate::sets::apply_sets(&mut table, sets)?;
+    let from = rec.metadata[cabwipe_recording::META_RUN].get("manifest_dir").map(std::path::PathBuf::from);
+    if let Some(from) = from {
+        user_programs_from(&mut table, &from);
+    }
     let robot = table.entry("robot").or_insert_with(|| toml::Value::Table(toml::Table::new()));
     if let toml::Value::Table(r) = robot {
         r.insert("urdf".into(), toml::Value::String("robot.urdf".into()));
@@ -49,4 +53,29 @@ pub fn manifest(rec: &Recording, sets: &[String], dir: &Path) -> Result<Manifest
             anyhow::anyhow!("--set {}: {what}", sets.join(" --set "))
         }
     })
+}
+
+/// The user nodes' programs of a manifest that lived in `dir`, as absolute paths: the recorded
+/// manifest is loaded from elsewhere, the programs are where they were.
+fn user_programs_from(table: &mut toml::Table, dir: &Path) {
+    let Some(toml::Value::Table(launch)) = table.get_mut("launch") else { return };
+    let Some(toml::Value::Array(nodes)) = launch.get_mut("node") else { return };
+    // A program is a path when it has a `/` (else it is looked up on PATH); a script always is.
+    let absolute = |v: &mut toml::Value, path_only: bool| {
+        if let toml::Value::String(p) = v {
+            if (p.contains('/') || !path_only) && !Path::new(p.as_str()).is_absolute() {
+                *p = dir.join(&*p).display().to_string();
+            }
+        }
+    };
+    for n in nodes.iter_mut().filter_map(|n| n.as_table_mut()) {
+        if let Some(toml::Value::Array(c)) = n.get_mut("command") {
+            if let Some(program) = c.first_mut() {
+                absolute(program, true);
+            }
+        }
+        if let Some(p) = n.get_mut("python") {
+            absolute(p, false);
+        }
+    }
 }

@@ -401,3 +401,60 @@ fn a_node_that_never_publishes_or_publishes_nan_is_found_hung_and_the_arm_stoppe
         }
     }
 }
+
+#[test]
+fn a_user_nodes_output_is_recorded_with_its_schema_and_replays_bit_identical() {
+    let dir = scratch("user-record");
+    let rec = dir.join("run.mcap");
+    let o = cabwipe_py(&[
+        "launch",
+        "launch/examples/baxter_spiral_lowpass_py.toml",
+        "--lockstep",
+        "--quiet",
+        "--record",
+        rec.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    // The independent ROS 2 decoder reads the node's channel from the schema in the file.
+    let o = python().arg(root().join("tests/reference/decode_mcap.py")).arg(&rec).output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let py: Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(py["/node/lowpass/wrench"]["schema"], "cabwipe_msgs/msg/RawWrench");
+    assert_eq!(py["/node/lowpass/wrench"]["encoding"], "cdr");
+    // Every recorded output is the first-order low-pass of the sensor's samples, computed here.
+    let r = cabwipe_recording::Recording::open(&rec).unwrap();
+    let raw = r.topic::<cabwipe_interfaces::RawWrench>("/wrench/raw").unwrap();
+    let filtered = r.topic::<cabwipe_interfaces::RawWrench>("/node/lowpass/wrench").unwrap();
+    assert_eq!(raw.len(), filtered.len());
+    let alpha = 1.0 - (-2.0 * std::f64::consts::PI * 30.0 / 100.0f64).exp();
+    let mut y = raw[0].msg.wrench;
+    for (x, out) in raw.iter().zip(&filtered) {
+        for i in 0..6 {
+            y[i] += alpha * (x.msg.wrench[i] - y[i]);
+        }
+        assert_eq!(out.msg.header.source_seq, x.msg.header.source_seq, "lineage kept");
+        assert_eq!(out.msg.header.origin_wall_ns, x.msg.header.origin_wall_ns, "lineage kept");
+        for i in 0..6 {
+            assert!(
+                (out.msg.wrench[i] - y[i]).abs() < 1e-12,
+                "sample {}: {:?} vs {y:?}",
+                x.msg.header.source_seq,
+                out.msg.wrench
+            );
+        }
+    }
+    assert_eq!(filtered.last().unwrap().msg.header.seq as usize, filtered.len() - 1, "its own numbering");
+    // The node re-run alone on its recorded inputs, and the stage after it on the node's outputs.
+    for component in ["lowpass", "frame_transform"] {
+        let o = cabwipe_py(&["replay", rec.to_str().unwrap(), "--component", component, "--fast", "--json"]);
+        assert!(o.status.success(), "{component}: {}\n{}", stdout(&o), stderr(&o));
+        let v = json(&o);
+        assert_eq!(v["bit_identical"], true, "{component}: {v}");
+        let compared: u64 = v["channels"].as_object().unwrap().values().map(|c| c["compared"].as_u64().unwrap()).sum();
+        assert!(compared as usize >= raw.len() - 2, "{component}: {v}");
+    }
+    // A name that is neither a stage nor a node of the recorded graph.
+    let o = cabwipe_py(&["replay", rec.to_str().unwrap(), "--component", "notch", "--fast"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("components: sensor") && stderr(&o).contains("lowpass"), "{}", stderr(&o));
+}

@@ -2,7 +2,6 @@
 //! names; then its answer is awaited) or at the recorded timing scaled by `--speed`.
 
 use super::ports::{Expected, Feed, Sink};
-use crate::topology::Component;
 use anyhow::{bail, Result};
 use std::process::Child;
 use std::sync::{Arc, Mutex};
@@ -10,7 +9,7 @@ use std::time::{Duration, Instant};
 
 /// The replayed stage's process.
 pub(super) struct Replayed {
-    pub stage: Component,
+    pub name: String,
     pub child: Child,
     pub last_error: Arc<Mutex<String>>,
 }
@@ -21,7 +20,7 @@ impl Replayed {
         match self.child.try_wait() {
             Ok(Some(st)) => Some(format!(
                 "component `{}` exited ({st}): {}",
-                self.stage.name(),
+                self.name,
                 self.last_error.lock().map(|e| e.clone()).unwrap_or_default()
             )),
             _ => None,
@@ -131,7 +130,7 @@ pub(super) fn fast(
             }
         }
         if n.timeouts > 20 {
-            bail!("component `{}` stopped answering (20 outputs missing)", stage.stage.name());
+            bail!("component `{}` stopped answering (20 outputs missing)", stage.name);
         }
         if k % 256 == 0 {
             bar.set_position(k as u64);

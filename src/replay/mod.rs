@@ -60,7 +60,13 @@ pub fn run(a: &ReplayOptions) -> Result<ExitCode> {
     let (stage, rec) = open(a)?;
     let dir = crate::tempdir::TempDir::new("replay")?;
     let m = crate::recorded::manifest(&rec, &a.sets, &dir.0)?;
-    refuse_devices(stage, &m, &a.file)?;
+    if let Some(stage) = stage {
+        refuse_devices(stage, &m, &a.file)?;
+    }
+    let user = match stage {
+        Some(_) => None,
+        None => Some(user_node(a, &m, &rec)?),
+    };
     let seed: u64 =
         rec.metadata[cabwipe_recording::META_RUN].get("seed").and_then(|s| s.parse().ok()).unwrap_or(m.raw.run.seed);
 
@@ -68,7 +74,11 @@ pub fn run(a: &ReplayOptions) -> Result<ExitCode> {
     // Declared before the node and the ports: dropped after them, on every way out.
     let _release = cabwipe_runtime::ReleaseOnDrop(graph.clone());
     let node = graph.node("replay")?;
-    let (feeds, mut sinks) = ports(stage, &node, &graph, &rec)?;
+    let (feeds, mut sinks) = match (stage, &user) {
+        (Some(stage), _) => ports(stage, &m, &node, &graph, &rec)?,
+        (None, Some(u)) => ports::user_ports(u, &node, &graph, &rec)?,
+        (None, None) => unreachable!("a stage or a user node"),
+    };
     let mut expected = Vec::new();
     for (i, s) in sinks.iter().enumerate() {
         s.expected(i, &mut expected);
@@ -77,8 +87,11 @@ pub fn run(a: &ReplayOptions) -> Result<ExitCode> {
     let total_inputs: usize = feeds.iter().map(|f| f.len()).sum();
 
     let planned = Planned {
-        node: crate::process::Node::Stage(stage),
-        command: None,
+        node: match (stage, &user) {
+            (Some(stage), _) => crate::process::Node::Stage(stage),
+            (None, u) => crate::process::Node::User(std::sync::Arc::new(u.clone().expect("a user node"))),
+        },
+        command: user.as_ref().map(|u| u.command.clone()),
         restart: Restart::Never,
         max_restarts: 0,
         backoff_ms: 0,
@@ -98,7 +111,8 @@ pub fn run(a: &ReplayOptions) -> Result<ExitCode> {
     };
     let (child, last_error) = spawn(&planned, &opts, 0, None)?;
     let pid = child.id();
-    let mut proc_ = feeding::Replayed { stage, child, last_error };
+    let name = planned.name().to_string();
+    let mut proc_ = feeding::Replayed { name: name.clone(), child, last_error };
     // Ready when its subscribers are connected to every feed.
     let t0 = Instant::now();
     while feeds.iter().any(|f| f.subscribers() == 0) {
@@ -107,7 +121,7 @@ pub fn run(a: &ReplayOptions) -> Result<ExitCode> {
         }
         if t0.elapsed() > Duration::from_secs(10) {
             signal(pid, libc::SIGKILL);
-            bail!("component `{}` did not subscribe to its inputs within 10 s", stage.name());
+            bail!("component `{name}` did not subscribe to its inputs within 10 s");
         }
         std::thread::sleep(Duration::from_millis(5));
     }
@@ -122,7 +136,7 @@ pub fn run(a: &ReplayOptions) -> Result<ExitCode> {
                 .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
                 .progress_chars("=> "),
         );
-        b.set_prefix(stage.name());
+        b.set_prefix(name.clone());
         b
     };
     let mut counts = Counts::default();
@@ -151,7 +165,7 @@ pub fn run(a: &ReplayOptions) -> Result<ExitCode> {
         channels.insert(topic_of(s.service()), r);
     }
     if let Some(out) = &a.out {
-        write_out(out, a, &rec, &m, stage, &sinks)?;
+        write_out(out, a, &rec, &m, &name, &sinks)?;
     }
     let recorded_s = {
         let t: Vec<u64> = expected.iter().map(|e| e.sample).collect();
@@ -161,7 +175,7 @@ pub fn run(a: &ReplayOptions) -> Result<ExitCode> {
     let v = serde_json::json!({
         "file": a.file.display().to_string(),
         "recording_closed_cleanly": rec.clean,
-        "component": stage.name(),
+        "component": name,
         "mode": if a.fast { "fast".to_string() } else { format!("speed {}", a.speed.unwrap_or(1.0)) },
         "sets": a.sets,
         "inputs_published": total_inputs,
@@ -185,12 +199,42 @@ pub fn run(a: &ReplayOptions) -> Result<ExitCode> {
     Ok(if a.sets.is_empty() && a.fast && !all_identical { ExitCode::from(1) } else { ExitCode::SUCCESS })
 }
 
-/// The stage named and the arguments checked; the recording opened, with the stage in it.
-fn open(a: &ReplayOptions) -> Result<(Component, cabwipe_recording::Recording)> {
-    let names: Vec<&str> = REPLAYABLE.iter().map(|s| s.name()).collect();
-    let stage = Component::from_name(&a.component)
-        .filter(|s| REPLAYABLE.contains(s))
-        .with_context(|| format!("--component `{}`: not a stage (stages: {})", a.component, names.join(", ")))?;
+/// The recorded manifest's user node named by `--component`, with its services in the recording.
+fn user_node(
+    a: &ReplayOptions,
+    m: &crate::manifest::Manifest,
+    rec: &cabwipe_recording::Recording,
+) -> Result<crate::nodes::UserNode> {
+    let names: Vec<&str> = REPLAYABLE.iter().map(|s| s.name()).chain(m.nodes.iter().map(|u| u.name())).collect();
+    let u = m.nodes.iter().find(|u| u.name() == a.component).with_context(|| {
+        format!(
+            "--component `{}`: not a stage nor a node of the recorded graph (components: {})",
+            a.component,
+            names.join(", ")
+        )
+    })?;
+    let counts = rec.counts();
+    for p in u.spec.inputs.iter().chain(&u.spec.outputs) {
+        if counts.get(&topic_of(&p.service)).copied().unwrap_or(0) == 0 {
+            bail!(
+                "{}: node `{}` is not in the recording (no messages on {})",
+                a.file.display(),
+                u.name(),
+                topic_of(&p.service)
+            );
+        }
+    }
+    Ok(u.clone())
+}
+
+/// The component named and the arguments checked; the recording opened, with the stage in it
+/// (`None`: not a built-in stage; a user node of the recorded manifest, looked up once it is loaded).
+fn open(a: &ReplayOptions) -> Result<(Option<Component>, cabwipe_recording::Recording)> {
+    let stage = Component::from_name(&a.component).filter(|s| REPLAYABLE.contains(s));
+    if stage.is_none() && Component::from_name(&a.component).is_some() {
+        let names: Vec<&str> = REPLAYABLE.iter().map(|s| s.name()).collect();
+        bail!("--component `{}`: cannot be replayed (stages: {}, or a user node)", a.component, names.join(", "));
+    }
     if let Some(s) = a.speed {
         if !(s > 0.0 && s.is_finite()) {
             bail!("--speed {s}: must be a positive number");
@@ -203,12 +247,12 @@ fn open(a: &ReplayOptions) -> Result<(Component, cabwipe_recording::Recording)> 
     }
     let rec = crate::recorded::open(&a.file)?;
     let counts = rec.counts();
-    for (service, _) in stage.inputs().into_iter().chain(stage.outputs()) {
+    for (service, _) in stage.iter().flat_map(|s| s.inputs().into_iter().chain(s.outputs())) {
         if counts.get(&topic_of(service)).copied().unwrap_or(0) == 0 {
             bail!(
                 "{}: component `{}` is not in the recording (no messages on {})",
                 a.file.display(),
-                stage.name(),
+                a.component,
                 topic_of(service)
             );
         }
@@ -222,12 +266,12 @@ fn write_out(
     a: &ReplayOptions,
     rec: &cabwipe_recording::Recording,
     m: &crate::manifest::Manifest,
-    stage: Component,
+    name: &str,
     sinks: &[Box<dyn ports::Sink>],
 ) -> Result<()> {
     let mut run = rec.metadata[cabwipe_recording::META_RUN].clone();
     run.insert("replay_of".into(), a.file.display().to_string());
-    run.insert("component".into(), stage.name().into());
+    run.insert("component".into(), name.into());
     run.insert("sets".into(), a.sets.join(" "));
     let info = RecordingInfo {
         manifest_text: std::fs::read_to_string(&m.path)?,

@@ -101,6 +101,9 @@ pub(super) trait Sink {
     fn unreplayable(&mut self, index: usize);
 }
 
+/// What a recorded output names as its inputs: (service, seq) of each.
+type Deps<T> = Box<dyn Fn(&T) -> Vec<(&'static str, u64)>>;
+
 struct SinkOf<T: Message + Debug + ZeroCopySend> {
     service: &'static str,
     rank: u32,
@@ -111,7 +114,7 @@ struct SinkOf<T: Message + Debug + ZeroCopySend> {
     unreplayable: std::collections::HashSet<usize>,
     input: Input<T>,
     /// The inputs a message was computed from.
-    deps: fn(&T) -> Vec<(&'static str, u64)>,
+    deps: Deps<T>,
     /// Outputs that depend on timing, not data: not compared.
     timing: fn(&T) -> bool,
     /// Clears fields that are clock readings.
@@ -234,7 +237,7 @@ fn sink<T: Message + Debug + ZeroCopySend>(
     rec: &Recording,
     service: &'static str,
     rank: u32,
-    deps: fn(&T) -> Vec<(&'static str, u64)>,
+    deps: impl Fn(&T) -> Vec<(&'static str, u64)> + 'static,
     timing: fn(&T) -> bool,
     mask: fn(&mut T),
 ) -> Result<Box<dyn Sink>> {
@@ -249,22 +252,25 @@ fn sink<T: Message + Debug + ZeroCopySend>(
         replayed_skipped: 0,
         unreplayable: Default::default(),
         input: Input::open(node, graph, service)?,
-        deps,
+        deps: Box::new(deps),
         timing,
         mask,
     }))
 }
 
+/// The recorded messages of `source` published on it, known by the input `service` the stage's
+/// outputs name (the same, unless the manifest remapped the input to a user node's output).
 fn feed<T: Message + Debug + ZeroCopySend>(
     node: &cabwipe_runtime::GraphNode,
     graph: &cabwipe_runtime::Graph,
     rec: &Recording,
     service: &'static str,
+    source: &str,
 ) -> Result<Box<dyn Feed>> {
     Ok(Box::new(FeedOf {
         service,
-        msgs: rec.topic::<T>(&topic_of(service))?,
-        out: Output::<T>::open(node, graph, service)?,
+        msgs: rec.topic::<T>(&topic_of(source))?,
+        out: Output::<T>::open(node, graph, source)?,
     }))
 }
 
@@ -277,22 +283,18 @@ pub(super) type Ports = (Vec<Box<dyn Feed>>, Vec<Box<dyn Sink>>);
 /// The stage's recorded inputs, and its outputs with what each was computed from.
 pub(super) fn ports(
     stage: Component,
+    m: &crate::manifest::Manifest,
     node: &cabwipe_runtime::GraphNode,
     graph: &cabwipe_runtime::Graph,
     rec: &Recording,
 ) -> Result<Ports> {
     let mut feeds: Vec<Box<dyn Feed>> = Vec::new();
-    // The inputs and their types from the topology table; the type picks the typed feed.
+    // The inputs and their types from the topology table (read where the manifest wired them);
+    // the type picks the typed feed.
     for (service, ty) in stage.inputs() {
-        feeds.push(match ty {
-            "RawWrench" => feed::<RawWrench>(node, graph, rec, service)?,
-            "JointState" => feed::<JointState>(node, graph, rec, service)?,
-            "JointVelocityCommand" => feed::<JointVelocityCommand>(node, graph, rec, service)?,
-            "ContactState" => feed::<ContactState>(node, graph, rec, service)?,
-            "ForceTwist" => feed::<ForceTwist>(node, graph, rec, service)?,
-            "MotionTwist" => feed::<MotionTwist>(node, graph, rec, service)?,
-            other => bail!("replay cannot feed `{service}` ({other})"),
-        });
+        let source = m.input_service(stage, service);
+        feeds.push(crate::with_message_type!(ty, T => feed::<T>(node, graph, rec, service, &source)?,
+            else bail!("replay cannot feed `{service}` ({ty})")));
     }
     let contact = |m: &ContactState| vec![(RAW_WRENCH, m.wrench_seq), (JOINT_STATE, m.joint_state_seq)];
     let sinks: Vec<Box<dyn Sink>> = match stage {
@@ -412,3 +414,44 @@ pub const REPLAYABLE: [Component; 6] = [
     Component::IkSolver,
     Component::ActuatorBridge,
 ];
+
+/// A user node's recorded inputs and outputs. Its outputs name no inputs (the SDK writes only the
+/// lineage): each is taken to need, on every input, the last recorded message of its sensor
+/// sample or an earlier one — what a node that answers each sample sees.
+pub(super) fn user_ports(
+    u: &crate::nodes::UserNode,
+    node: &cabwipe_runtime::GraphNode,
+    graph: &cabwipe_runtime::Graph,
+    rec: &Recording,
+) -> Result<Ports> {
+    let mut feeds: Vec<Box<dyn Feed>> = Vec::new();
+    let mut lineage: Vec<(&'static str, Vec<(u64, u64)>)> = Vec::new();
+    for i in &u.spec.inputs {
+        let service = crate::nodes::intern(&i.service);
+        let (f, samples): (Box<dyn Feed>, Vec<(u64, u64)>) = crate::with_message_type!(i.ty.as_str(), T => {
+            let msgs = rec.topic::<T>(&topic_of(service))?;
+            let l = msgs.iter().map(|m| Message::header(&m.msg)).map(|h| (h.source_seq, h.seq)).collect();
+            (feed::<T>(node, graph, rec, service, service)?, l)
+        }, else bail!("replay cannot feed `{service}` ({})", i.ty));
+        lineage.push((service, samples));
+        feeds.push(f);
+    }
+    let lineage = std::rc::Rc::new(lineage);
+    let mut sinks: Vec<Box<dyn Sink>> = Vec::new();
+    for (k, o) in u.spec.outputs.iter().enumerate() {
+        let service = crate::nodes::intern(&o.service);
+        let l = lineage.clone();
+        let deps = move |h: &Header| -> Vec<(&'static str, u64)> {
+            l.iter()
+                .filter_map(|(s, v)| {
+                    let at = v.partition_point(|(src, _)| *src <= h.source_seq);
+                    (at > 0).then(|| (*s, v[at - 1].1))
+                })
+                .collect()
+        };
+        sinks.push(crate::with_message_type!(o.ty.as_str(),
+            T => sink::<T>(node, graph, rec, service, 2 * k as u32, move |m: &T| deps(Message::header(m)), never, keep)?,
+            else bail!("replay cannot compare `{service}` ({})", o.ty)));
+    }
+    Ok((feeds, sinks))
+}
