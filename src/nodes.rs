@@ -510,3 +510,25 @@ pub fn input_service(raw: &RawManifest, users: &[UserNode], stage: Component, se
         None => service.to_string(),
     }
 }
+
+/// `params.KEY=VALUE` overrides of a user node's parameters (a swap's `--set`); VALUE is TOML.
+pub fn set_params(u: &mut UserNode, sets: &[String]) -> Result<(), String> {
+    for kv in sets {
+        let Some((k, v)) = kv.split_once('=') else { return Err(format!("--set `{kv}`: expected KEY=VALUE")) };
+        let Some(key) = k.trim().strip_prefix("params.") else {
+            return Err(format!("--set `{kv}`: a user node takes `params.<key>=<value>` only"));
+        };
+        let value: toml::Value = toml::from_str::<toml::Table>(&format!("v = {}", v.trim()))
+            .ok()
+            .and_then(|mut t| t.remove("v"))
+            .ok_or_else(|| format!("--set `{kv}`: `{}` is not a TOML value", v.trim()))?;
+        let json = serde_json::to_value(value).map_err(|e| format!("--set `{kv}`: {e}"))?;
+        match &mut u.spec.params {
+            serde_json::Value::Object(m) => {
+                m.insert(key.to_string(), json);
+            }
+            other => *other = serde_json::json!({ key: json }),
+        }
+    }
+    Ok(())
+}

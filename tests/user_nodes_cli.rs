@@ -458,3 +458,63 @@ fn a_user_nodes_output_is_recorded_with_its_schema_and_replays_bit_identical() {
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("components: sensor") && stderr(&o).contains("lowpass"), "{}", stderr(&o));
 }
+
+/// A running graph's Python node swapped, make-before-break, to another cutoff: no cycle lost
+/// downstream, and the new generation's outputs follow the new filter.
+#[test]
+fn a_user_node_is_swapped_with_new_parameters_while_the_graph_runs() {
+    let _turn = realtime_turn();
+    let dir = scratch("user-swap");
+    let rec = dir.join("run.mcap");
+    let mut c = Command::new(env!("CARGO_BIN_EXE_cabwipe"));
+    c.args(["launch", "launch/examples/baxter_spiral_lowpass_py.toml", "--duration", "8", "--quiet", "--json"])
+        .arg("--record")
+        .arg(&rec)
+        .current_dir(root())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped());
+    if let Some(path) = python().get_envs().find(|(k, _)| *k == "PYTHONPATH").and_then(|(_, v)| v) {
+        c.env("PYTHONPATH", path);
+    }
+    let child = c.spawn().unwrap();
+    let launcher = child.id();
+    let graph = loop {
+        let l = json(&cabwipe(&["swap", "--list", "--json"]));
+        if let Some(g) = l.as_array().and_then(|a| a.iter().find(|x| x["pid"] == launcher)) {
+            break g["graph"].as_str().unwrap().to_string();
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    };
+    std::thread::sleep(std::time::Duration::from_secs(3));
+    // Only its parameters can be set; anything else is refused and the node keeps running.
+    let o = cabwipe(&["swap", "lowpass", "--graph", &graph, "--set", "admittance.kz=-0.01"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("params.<key>=<value>"), "{}", stderr(&o));
+    let o = cabwipe(&["swap", "lowpass", "--graph", &graph, "--set", "params.cutoff_hz=10.0", "--json"]);
+    let s: Value = serde_json::from_str(&stdout(&o)).unwrap_or(Value::Null);
+    assert!(o.status.success() && s["ok"] == true, "{s} {}", stderr(&o));
+    assert_eq!(s["new_generation"], 1, "{s}");
+    assert!(s["gap_cycles"].as_u64().unwrap() <= 1, "{s}");
+    let v = json(&child.wait_with_output().unwrap());
+    assert_eq!(v["stopped_cleanly"], true, "{v}");
+    // The new generation's filter gain, read off its consecutive outputs: y_k − y_{k−1} =
+    // α (x_k − y_{k−1}), α = 1 − exp(−2π·10/100).
+    let r = cabwipe_recording::Recording::open(&rec).unwrap();
+    let raw = r.topic::<cabwipe_interfaces::RawWrench>("/wrench/raw").unwrap();
+    let x: std::collections::HashMap<u64, [f64; 6]> =
+        raw.iter().map(|m| (m.msg.header.source_seq, m.msg.wrench)).collect();
+    let out = r.topic::<cabwipe_interfaces::RawWrench>("/node/lowpass/wrench").unwrap();
+    let new: Vec<_> = out.iter().filter(|m| m.msg.header.generation == 1).map(|m| m.msg).collect();
+    assert!(new.len() > 200, "the new generation published {}", new.len());
+    let want = 1.0 - (-2.0 * std::f64::consts::PI * 10.0 / 100.0f64).exp();
+    let mut checked = 0;
+    for w in new.windows(2).filter(|w| w[1].header.source_seq == w[0].header.source_seq + 1) {
+        let xk = x[&w[1].header.source_seq][2];
+        if (xk - w[0].wrench[2]).abs() > 1e-3 {
+            let alpha = (w[1].wrench[2] - w[0].wrench[2]) / (xk - w[0].wrench[2]);
+            assert!((alpha - want).abs() < 1e-9, "α = {alpha}, want {want}");
+            checked += 1;
+        }
+    }
+    assert!(checked > 100, "{checked}");
+}

@@ -117,7 +117,7 @@ impl Run {
         if let Some(stage) =
             self.swaps.tick(control, procs, e.opts, e.manifest, &self.gm, &self.counts, &mut self.witness)
         {
-            self.live.started(stage.name(), now);
+            self.live.started(stage, now);
             self.missed_window.reset();
             e.graph.cleanup_dead_nodes();
         }

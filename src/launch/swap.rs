@@ -62,7 +62,13 @@ pub(super) fn swap_failure(generation: Option<u32>, why: &str) -> SwapResponse {
 /// A replacement started and not yet in charge.
 pub(super) struct SwapInProgress {
     pub(super) request: cabwipe_runtime::ControlRequest,
-    pub(super) stage: Component,
+    /// The component's name, and the services of [`Component::swap_witness`] (a user node's
+    /// first output, both).
+    pub(super) name: &'static str,
+    pub(super) own: &'static str,
+    pub(super) downstream: &'static str,
+    /// A user node's plan with the swap's parameters, which the component keeps once swapped.
+    pub(super) plan: Option<Planned>,
     pub(super) index: usize,
     /// The replacement's process, until it moves into the component's `Proc`.
     pub(super) child: Option<Child>,
@@ -82,10 +88,10 @@ pub(super) struct SwapDone {
 }
 
 impl SwapDone {
-    pub(super) fn summary(&self, stage: Component) -> serde_json::Value {
+    pub(super) fn summary(&self, name: &str) -> serde_json::Value {
         let r = &self.response;
         serde_json::json!({
-            "component": stage.name(),
+            "component": name,
             "ok": r.ok == 1,
             "old_generation": r.old_generation,
             "new_generation": r.new_generation,
@@ -127,7 +133,7 @@ impl Coordinator {
         gm: &GraphMetrics,
         counts: &BTreeMap<&'static str, u64>,
         witness: &mut Witness,
-    ) -> Option<Component> {
+    ) -> Option<&'static str> {
         self.retiring.retain_mut(|(c, since)| match c.try_wait() {
             Ok(Some(_)) => false,
             _ if since.elapsed() > Duration::from_secs(3) => {
@@ -164,9 +170,9 @@ impl Coordinator {
             pr.generation = pr.generation.max(s.generation);
             pr.state = State::RestartingAt(Instant::now());
         }
-        self.summaries.push(done.summary(s.stage));
+        self.summaries.push(done.summary(s.name));
         cabwipe_runtime::answer(s.request, done.response);
-        Some(s.stage)
+        Some(s.name)
     }
 
     /// The launch is ending: the swap in progress is abandoned (its replacement killed, the
@@ -197,8 +203,13 @@ pub(super) fn start_swap(
 ) -> std::result::Result<SwapInProgress, Refused> {
     let r = *req.payload();
     let name = field_text(&r.component);
+    let sets: Vec<String> = field_text(&r.sets).lines().filter(|l| !l.trim().is_empty()).map(String::from).collect();
+    let backend = field_text(&r.backend);
+    if let Some(index) = procs.iter().position(|p| p.plan.user().is_some_and(|u| u.name() == name)) {
+        return start_user_swap(req, procs, index, opts, &sets, &backend, witness);
+    }
     let Some(stage) = Component::from_name(&name).filter(|s| !matches!(s, Component::Sim | Component::Recorder)) else {
-        return Err(Box::new((req, format!("`{name}` is not a component that can be swapped (sensor, frame_transform, admittance, path_tracker, ik_solver, actuator_bridge)"))));
+        return Err(Box::new((req, format!("`{name}` is not a component that can be swapped (sensor, frame_transform, admittance, path_tracker, ik_solver, actuator_bridge, or a user node)"))));
     };
     let Some(index) = procs.iter().position(|p| p.plan.is(stage)) else {
         return Err(Box::new((req, format!("`{name}` is not running in this launch"))));
@@ -206,8 +217,6 @@ pub(super) fn start_swap(
     if procs[index].child.is_none() {
         return Err(Box::new((req, format!("`{name}` is not running now ({})", procs[index].state.name()))));
     }
-    let sets: Vec<String> = field_text(&r.sets).lines().filter(|l| !l.trim().is_empty()).map(String::from).collect();
-    let backend = field_text(&r.backend);
     let manifest = if sets.is_empty() && backend.is_empty() {
         procs[index].swapped.as_ref().map(|(p, _)| p.clone()).map(|p| (p, None))
     } else {
@@ -235,17 +244,73 @@ pub(super) fn start_swap(
         Ok(x) => x,
         Err(e) => return Err(Box::new((req, format!("cannot start the replacement: {e}")))),
     };
-    witness.track(Component::swap_witness(stage).1);
+    let (own, downstream) = Component::swap_witness(stage);
+    witness.track(downstream);
     let timeout = Duration::from_millis(u64::from(r.timeout_ms.max(100)));
     Ok(SwapInProgress {
         request: req,
-        stage,
+        name: stage.name(),
+        own,
+        downstream,
+        plan: None,
         index,
         pid: child.id(),
         child: Some(child),
         generation,
         last_error,
         manifest: manifest.and_then(|(p, d)| d.map(|d| (p, d))),
+        started: Instant::now(),
+        deadline: Instant::now() + timeout,
+        handed_over: None,
+    })
+}
+
+/// A user node's swap: the same program, a new generation, with `params.KEY=VALUE` sets applied
+/// to its parameters; it has taken over once its first output carries the new generation.
+fn start_user_swap(
+    req: cabwipe_runtime::ControlRequest,
+    procs: &mut [Proc],
+    index: usize,
+    opts: &SpawnOptions,
+    sets: &[String],
+    backend: &str,
+    witness: &mut Witness,
+) -> std::result::Result<SwapInProgress, Refused> {
+    let pr = &procs[index];
+    let mut u = pr.plan.user().expect("a user node").clone();
+    if pr.child.is_none() {
+        return Err(Box::new((req, format!("`{}` is not running now ({})", u.name(), pr.state.name()))));
+    }
+    if !backend.is_empty() {
+        return Err(Box::new((req, format!("`{}` is a user node: it has no backends", u.name()))));
+    }
+    if let Err(e) = crate::nodes::set_params(&mut u, sets) {
+        return Err(Box::new((req, e)));
+    }
+    let Some(first) = u.spec.outputs.first() else {
+        return Err(Box::new((req, format!("`{}` publishes nothing: a swap could not see it take over", u.name()))));
+    };
+    let own = crate::nodes::intern(&first.service);
+    let plan = Planned { node: crate::process::Node::User(Arc::new(u)), ..pr.plan.clone() };
+    let generation = pr.generation + 1;
+    let (child, last_error) = match spawn(&plan, opts, generation, None) {
+        Ok(x) => x,
+        Err(e) => return Err(Box::new((req, format!("cannot start the replacement: {e}")))),
+    };
+    witness.track(own);
+    let timeout = Duration::from_millis(u64::from(req.payload().timeout_ms.max(100)));
+    Ok(SwapInProgress {
+        request: req,
+        name: plan.static_name(),
+        own,
+        downstream: own,
+        plan: Some(plan),
+        index,
+        pid: child.id(),
+        child: Some(child),
+        generation,
+        last_error,
+        manifest: None,
         started: Instant::now(),
         deadline: Instant::now() + timeout,
         handed_over: None,
@@ -260,7 +325,7 @@ impl SwapInProgress {
         witness: &Witness,
         retiring: &mut Vec<(Child, Instant)>,
     ) -> Option<SwapDone> {
-        let (own, downstream) = Component::swap_witness(self.stage);
+        let (own, downstream) = (self.own, self.downstream);
         if let Some((t, seen, old_gen, old_pid)) = self.handed_over {
             // Watch 20 more samples downstream (or 2 s) before reporting the gap.
             let now_seen = witness.seen.get(downstream).copied().unwrap_or(0);
@@ -277,7 +342,7 @@ impl SwapInProgress {
                     refused: 0,
                     gap_cycles: witness.skip(downstream),
                     duration_us: (t - self.started).as_micros() as u64,
-                    message: text_field(&format!("{} swapped", self.stage.name())),
+                    message: text_field(&format!("{} swapped", self.name)),
                 },
             });
         }
@@ -308,6 +373,9 @@ impl SwapInProgress {
             pr.state = State::Running;
             if let Some(mf) = self.manifest.take() {
                 pr.swapped = Some(mf);
+            }
+            if let Some(plan) = self.plan.take() {
+                pr.plan = plan;
             }
             self.handed_over =
                 Some((Instant::now(), witness.seen.get(downstream).copied().unwrap_or(0), old_gen, old_pid));
