@@ -7,6 +7,7 @@ pub mod kin;
 pub mod launch;
 pub mod replay;
 pub mod report;
+pub mod sdk;
 pub mod sim;
 pub mod swap;
 mod validate;
@@ -48,6 +49,8 @@ enum Command {
     /// Serve a device's wire protocol on this machine (`netft`: a Net F/T box), for checking a
     /// network set-up or a client without the device.
     Emulate(emulate::EmulateArgs),
+    /// The Python SDK module for user nodes (`cabwipe sdk python --out DIR`).
+    Sdk(sdk::SdkArgs),
     /// Run one built-in component of a launched graph (started by `cabwipe launch`).
     Component(crate::component::ComponentArgs),
     /// A passive observer of every service of a launched graph (`launch --observers N`).
@@ -71,6 +74,7 @@ pub fn main() -> ExitCode {
         Command::Bench(a) => bench::run(&a),
         Command::Emulate(a) => emulate::run(&a),
         Command::Observe(a) => crate::observe::run(&a),
+        Command::Sdk(a) => sdk::run(&a),
     };
     match result {
         Ok(code) => code,
