@@ -532,3 +532,51 @@ pub fn set_params(u: &mut UserNode, sets: &[String]) -> Result<(), String> {
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn node(params: serde_json::Value) -> UserNode {
+        UserNode {
+            spec: NodeSpec {
+                name: "n".into(),
+                rate_hz: 100.0,
+                inputs: Vec::new(),
+                outputs: Vec::new(),
+                params,
+                qos: BTreeMap::new(),
+            },
+            command: vec!["x".into()],
+            python: false,
+            restart: None,
+            max_restarts: None,
+            backoff_ms: None,
+        }
+    }
+
+    #[test]
+    fn swap_sets_change_only_params_with_toml_values() {
+        let mut u = node(serde_json::json!({ "cutoff_hz": 30.0, "axes": "xyz" }));
+        set_params(&mut u, &["params.cutoff_hz=10".into(), "params.on = true".into()]).unwrap();
+        assert_eq!(u.spec.params, serde_json::json!({ "cutoff_hz": 10, "axes": "xyz", "on": true }));
+        assert!(set_params(&mut u, &["admittance.kz=-0.01".into()]).unwrap_err().contains("params.<key>"));
+        assert!(set_params(&mut u, &["params.x=not toml".into()]).unwrap_err().contains("not a TOML value"));
+        assert!(set_params(&mut u, &["params.x".into()]).unwrap_err().contains("KEY=VALUE"));
+    }
+
+    #[test]
+    fn node_lines_are_found_per_table() {
+        let text = "[run]\nx = 1\n[[launch.node]]\nname = \"a\"\ninputs = {}\n[[launch.node]]\nname = \"b\"\n\ninputs = {}\n[sim]\n";
+        assert_eq!(node_line(text, 0, "inputs"), Some(5));
+        assert_eq!(node_line(text, 1, "inputs"), Some(9));
+        assert_eq!(node_line(text, 1, "outputs"), Some(6), "a key not written: the table's header");
+        assert_eq!(node_line(text, 2, "name"), None);
+    }
+
+    #[test]
+    fn names_are_identifiers_and_not_built_ins() {
+        assert!(identifier("notch_2") && !identifier("Notch") && !identifier("2x") && !identifier(""));
+        assert!(reserved("sensor") && reserved("recorder") && reserved("observer3") && !reserved("notch"));
+    }
+}
