@@ -71,6 +71,24 @@ impl Judged {
     }
 }
 
+/// `judged` in data-flow order: each after the components it reads from (the plant and the
+/// actuator bridge, the graph's delays, excepted), otherwise as given — so that the first silent
+/// component of the chain, a user node among the stages too, is the one blamed.
+pub fn data_flow_order(judged: Vec<Judged>) -> Vec<Judged> {
+    let delay = |j: &Judged| j.plant || j.name == Component::ActuatorBridge.name();
+    let mut rest = judged;
+    let mut out: Vec<Judged> = Vec::with_capacity(rest.len());
+    while !rest.is_empty() {
+        let ready = |j: &Judged, pending: &[Judged]| {
+            !pending.iter().any(|p| !delay(p) && p.name != j.name && p.outputs.iter().any(|o| j.inputs.contains(o)))
+        };
+        // The first whose feeders are all placed; in a cycle (refused by the manifest) the first.
+        let i = (0..rest.len()).find(|&i| ready(&rest[i], &rest)).unwrap_or(0);
+        out.push(rest.remove(i));
+    }
+    out
+}
+
 /// Last sightings of every monitored service and of every component's start.
 #[derive(Debug)]
 pub struct Liveness {
@@ -148,6 +166,13 @@ impl Liveness {
                     .max()
                     .copied()
                     .unwrap_or(*start);
+                // Its inputs went on for a while after its last output: when a stage upstream
+                // stops, the last input and the last answer to it are seen a monitor tick
+                // apart, and that is no hang.
+                let newest_input = stage.inputs.iter().filter_map(|s| seen_as(s).and_then(|s| self.seen.get(s))).min();
+                if newest_input.is_some_and(|t| t.saturating_duration_since(last) < self.timeout / 2) {
+                    continue;
+                }
                 return Some(Hung { name: stage.name, silent_for: now.duration_since(last) });
             }
         }
@@ -266,6 +291,53 @@ mod tests {
             flowing(&mut l2, t0 + Duration::from_millis(100 * k), silent);
         }
         assert_eq!(l2.hung(&chain(), t0 + Duration::from_millis(2950)), None, "silent 0.9 s only");
+    }
+
+    #[test]
+    fn a_user_node_is_judged_before_the_stages_it_feeds_and_a_stop_upstream_is_no_hang() {
+        let node = Judged { name: "notch", inputs: vec![RAW_WRENCH], outputs: vec!["node/notch/wrench"], plant: false };
+        let mut ft = Judged::stage(Component::FrameTransform);
+        ft.inputs = vec![JOINT_STATE, "node/notch/wrench"];
+        let mut all: Vec<Judged> = Component::ALL.into_iter().map(Judged::stage).collect();
+        all[3] = ft;
+        all.push(node);
+        let order: Vec<&str> = data_flow_order(all.clone()).iter().map(|j| j.name).collect();
+        let at = |n: &str| order.iter().position(|o| *o == n).unwrap();
+        assert!(at("sensor") < at("notch") && at("notch") < at("frame_transform"), "{order:?}");
+        assert!(at("frame_transform") < at("admittance") && at("admittance") < at("ik_solver"), "{order:?}");
+        // The node stops at t0 + 1 s; the contact state's last message and the tracker's answer
+        // to it are seen a monitor tick apart. At no time is the tracker blamed; the node is.
+        let t0 = Instant::now();
+        let mut l = Liveness::new(Duration::from_secs(1), false);
+        for j in &all {
+            l.started(j.name, t0);
+        }
+        let ordered = data_flow_order(all);
+        let mut blamed = Vec::new();
+        for k in 0..300u64 {
+            let t = t0 + Duration::from_millis(10 * k);
+            for s in [SIM_TRUTH, RAW_WRENCH, JOINT_STATE, ACTUATOR_STATUS] {
+                l.seen(s, 1, t);
+            }
+            if k <= 100 {
+                l.seen("node/notch/wrench", 1, t);
+            }
+            // The last contact states are seen a few ticks after the tracker's last status (the
+            // tracker's answer to it had not come when the monitor looked, and never does).
+            if k <= 105 {
+                for s in [CONTACT_STATE, FORCE_TWIST, JOINT_COMMAND] {
+                    l.seen(s, 1, t);
+                }
+            }
+            if k <= 100 {
+                l.seen(TRACKING_STATUS, 1, t);
+            }
+            if let Some(h) = l.hung(&ordered, t) {
+                blamed.push(h.name);
+                l.started(h.name, t);
+            }
+        }
+        assert!(!blamed.is_empty() && blamed.iter().all(|b| *b == "notch"), "{blamed:?}");
     }
 
     #[test]

@@ -156,6 +156,7 @@ impl Run {
             .filter(|(_, p)| !(p.plan.is(Component::Sensor) && (replay || p.swapped.is_some())))
             .map(|(_, p)| judged(e.manifest, &p.plan))
             .collect();
+        let judged = crate::liveness::data_flow_order(judged);
         if let Some(h) = self.live.hung(&judged, now) {
             kill_hung(procs, &h, e.args.lockstep, lp.stall_timeout_s);
             // Judged again only once it has been restarted and given its time.

@@ -233,7 +233,11 @@ fn open(a: &ReplayOptions) -> Result<(Option<Component>, cabwipe_recording::Reco
     let stage = Component::from_name(&a.component).filter(|s| REPLAYABLE.contains(s));
     if stage.is_none() && Component::from_name(&a.component).is_some() {
         let names: Vec<&str> = REPLAYABLE.iter().map(|s| s.name()).collect();
-        bail!("--component `{}`: cannot be replayed (stages: {}, or a user node)", a.component, names.join(", "));
+        bail!(
+            "--component `{}`: not a stage that can be replayed (stages: {}, or a user node)",
+            a.component,
+            names.join(", ")
+        );
     }
     if let Some(s) = a.speed {
         if !(s > 0.0 && s.is_finite()) {
