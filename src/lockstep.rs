@@ -57,7 +57,7 @@ impl Lockstep {
     pub fn new(m: &Manifest, seed: u64) -> Result<Lockstep, String> {
         let r = &m.raw;
         let chain = m.chain.clone();
-        let plant = Plant::new(chain.clone(), &r.tool, &r.sim, &r.robot.q0)?;
+        let plant = Plant::new(chain.clone(), &r.tool, &r.sim, &r.robot.q0)?.seeded(seed);
         let tracker = PathTracker::new(&r.path_tracker, 0)?;
         let ik = IkSolver::new(chain.clone(), &r.tool, &m.posture, &r.ik_solver, 0)?;
         let period_ns = (1e9 / r.run.rate_hz).round() as u64;

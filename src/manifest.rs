@@ -479,6 +479,7 @@ impl Manifest {
                 ));
             }
         }
+        check("sim", raw.sim.effects(n).map(|_| ()))?;
         if n > cabwipe_interfaces::MAX_JOINTS {
             return Err(at(
                 "robot",

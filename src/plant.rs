@@ -120,7 +120,7 @@ pub fn run(m: &Manifest, graph: &Graph, ports: &Ports, a: &ComponentArgs, stats:
         wrench: Out::open(ports, SIM_TRUE_WRENCH)?,
         truth: Out::open(ports, SIM_TRUTH)?,
     };
-    let mut plant = Plant::new(m.chain.clone(), &r.tool, &r.sim, &r.robot.q0).map_err(anyhow::Error::msg)?;
+    let mut plant = Plant::new(m.chain.clone(), &r.tool, &r.sim, &r.robot.q0).map_err(anyhow::Error::msg)?.seeded(seed);
     let period_ns = (1e9 / r.run.rate_hz).round() as u64;
     // Sample 0 at t = one period (then the lockstep loop and the real-time loop agree).
     plant.advance_to(period_ns);

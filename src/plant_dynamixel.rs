@@ -93,7 +93,7 @@ impl DxlHost {
     }
 
     /// The servos sense the joints; the clock's effects (watchdogs, faults) happen.
-    fn sense(&mut self, plant: &Plant) {
+    fn sense(&mut self, plant: &mut Plant) {
         let js = plant.joint_state();
         let now = self.now_s(plant);
         for (i, (j, s)) in self.joints.iter().zip(self.bus.servos.iter_mut()).enumerate() {

@@ -168,7 +168,7 @@ impl UrHost {
     }
 
     /// The controller senses the plant now.
-    fn sense(&mut self, plant: &Plant) {
+    fn sense(&mut self, plant: &mut Plant) {
         let js = plant.joint_state();
         let n = self.chain.dof();
         let q = &js.position[..n];

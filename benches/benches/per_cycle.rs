@@ -94,10 +94,22 @@ fn contact_model(c: &mut Criterion) {
             friction_velocity: 2e-3,
             face_offset: 0.01,
             points: 91,
+            relaxation: None,
+            relaxation_time: None,
+            static_friction: None,
+            stribeck_velocity: None,
+            patches: None,
+            ripple: None,
+            ripple_hz: None,
         },
         tool_mass: None,
         gravity: [0.0, 0.0, -9.81],
         command_timeout_s: 1e9,
+        profile: Default::default(),
+        joints: Default::default(),
+        encoder: Default::default(),
+        servo: Default::default(),
+        ft: Default::default(),
     };
     // The arm holds still with the pad pressed into the surface.
     let mut plant = Plant::new(chain, &tool(), &params, &q0).unwrap();

@@ -14,6 +14,8 @@
 //!   noise are the sensor stage's business (its `sim` backend).
 //! - Integrated at `physics_rate_hz` (1 kHz or finer) whatever the control rate.
 
+pub mod effects;
+pub mod profile;
 pub mod surface;
 
 use cabwipe_interfaces::{Header, JointState, RawWrench, MAX_JOINTS};
@@ -50,6 +52,27 @@ pub struct PadParams {
     /// Number of sample points on the face.
     #[serde(default = "default_points")]
     pub points: u32,
+    /// Viscoelastic pad: a Maxwell branch of this share of `stiffness` (its default: the profile's).
+    #[serde(default)]
+    pub relaxation: Option<f64>,
+    /// ... relaxing with this time constant (s).
+    #[serde(default)]
+    pub relaxation_time: Option<f64>,
+    /// Static friction (≥ `friction`, the kinetic one): stick-slip.
+    #[serde(default)]
+    pub static_friction: Option<f64>,
+    /// Speed (m/s) over which friction falls from static to kinetic.
+    #[serde(default)]
+    pub stribeck_velocity: Option<f64>,
+    /// Wet and dry patches over the surface.
+    #[serde(default)]
+    pub patches: Option<profile::PatchParams>,
+    /// A rotating brush: its normal force ripples by this share ...
+    #[serde(default)]
+    pub ripple: Option<f64>,
+    /// ... at this frequency (Hz; the tufts passing under the axis).
+    #[serde(default)]
+    pub ripple_hz: Option<f64>,
 }
 
 fn default_pad_damping() -> f64 {
@@ -88,6 +111,17 @@ pub struct SimParams {
     /// this long (s), the servos are commanded to zero velocity.
     #[serde(default = "default_command_timeout")]
     pub command_timeout_s: f64,
+    /// Whose effects the plant models by default (`ideal`: none; see [`profile`]).
+    #[serde(default)]
+    pub profile: profile::Profile,
+    #[serde(default)]
+    pub joints: profile::JointsParams,
+    #[serde(default)]
+    pub encoder: profile::EncoderParams,
+    #[serde(default)]
+    pub servo: profile::ServoParams,
+    #[serde(default)]
+    pub ft: profile::FtParams,
 }
 
 fn default_command_timeout() -> f64 {
@@ -105,6 +139,12 @@ fn default_gravity() -> [f64; 3] {
 }
 
 impl SimParams {
+    /// The effects the plant models for a chain of `n` joints: the profile's, overridden by the
+    /// manifest's tables.
+    pub fn effects(&self, n: usize) -> Result<profile::Effects, (&'static str, String)> {
+        profile::resolve(self.profile, n, &self.joints, &self.encoder, &self.servo, &self.ft, &self.pad)
+    }
+
     pub fn validate(&self) -> Result<(), (&'static str, String)> {
         cabwipe_params::within("physics_rate_hz", self.physics_rate_hz, 1000.0, 100_000.0, "Hz")?;
         positive("servo_time_constant", self.servo_time_constant)?;
@@ -204,6 +244,60 @@ pub struct Plant {
     wrench_f: [f64; 6],
     truth: Truth,
     seq: u64,
+    real: Real,
+}
+
+/// The realistic plant's state (all of it idle with the `ideal` profile).
+#[derive(Debug, Clone)]
+struct Real {
+    effects: profile::Effects,
+    /// Series-elastic joints: the motors' (θ, θ̇); `q`, `qdot` are then the links'.
+    elastic: Option<Vec<effects::ElasticJoint>>,
+    theta: Vec<f64>,
+    theta_dot: Vec<f64>,
+    /// The contact's torque on each joint (from the last contact computation).
+    tau_ext: Vec<f64>,
+    jac: nalgebra::Matrix6xX<f64>,
+    encoder: Option<effects::Encoder>,
+    path: Option<effects::CommandPath>,
+    target: Vec<f64>,
+    ft: Option<effects::FtSensor>,
+    sensed: [f64; 6],
+    relax: Vec<effects::Relaxing>,
+    /// Friction's law differs from Coulomb (stick-slip, patches).
+    friction_varies: bool,
+}
+
+impl Real {
+    fn new(e: profile::Effects, chain: &Chain, q0: &[f64], points: usize, seed: u64) -> Real {
+        let n = q0.len();
+        let elastic = e.joints.as_ref().map(|j| {
+            j.iter()
+                .map(|&(stiffness, damping, inertia)| effects::ElasticJoint { stiffness, damping, inertia })
+                .collect()
+        });
+        let encoder = (e.encoder_resolution > 0.0 || e.encoder_noise > 0.0)
+            .then(|| effects::Encoder::new(e.encoder_resolution, e.encoder_noise, seed));
+        let path = (e.delay_s > 0.0 || e.servo_rate_hz > 0.0)
+            .then(|| effects::CommandPath::new(n, e.delay_s, e.servo_rate_hz, e.jitter_s, seed));
+        let moving = e.ft_bandwidth_hz > 0.0 || e.ft_drift_walk > 0.0 || e.ft_drift_rate.iter().any(|r| *r != 0.0);
+        let ft = moving.then(|| effects::FtSensor::new(e.ft_bandwidth_hz, e.ft_drift_rate, e.ft_drift_walk, seed));
+        Real {
+            friction_varies: e.static_friction.is_some() || e.patches.is_some(),
+            elastic,
+            theta: q0.to_vec(),
+            theta_dot: vec![0.0; n],
+            tau_ext: vec![0.0; n],
+            jac: chain.jacobian_buffer(),
+            encoder,
+            path,
+            target: vec![0.0; n],
+            ft,
+            sensed: [0.0; 6],
+            relax: vec![effects::Relaxing::default(); points],
+            effects: e,
+        }
+    }
 }
 
 impl Plant {
@@ -233,6 +327,8 @@ impl Plant {
         if let Some(m) = p.tool_mass {
             tool.mass = m;
         }
+        let effects = p.effects(n).map_err(|(f, why)| format!("sim.{f}: {why}"))?;
+        let real = Real::new(effects, &chain, q0, np, 1);
         let mut plant = Plant {
             ws: chain.workspace(),
             chain,
@@ -260,9 +356,26 @@ impl Plant {
             wrench_f: [0.0; 6],
             truth: Truth::default(),
             seq: 0,
+            real,
         };
         plant.contact();
+        plant.real.sensed = plant.wrench_f;
         Ok(plant)
+    }
+
+    /// The same plant with its realistic effects' noise drawn from `seed` (encoders, servo
+    /// jitter, sensor drift); the ideal plant has none.
+    pub fn seeded(mut self, seed: u64) -> Plant {
+        let e = self.real.effects.clone();
+        self.real = Real::new(e, &self.chain, &self.q, self.samples.len(), seed);
+        self.contact();
+        self.real.sensed = self.wrench_f;
+        self
+    }
+
+    /// What the plant models beyond the ideal arm.
+    pub fn effects(&self) -> &profile::Effects {
+        &self.real.effects
     }
 
     pub fn dof(&self) -> usize {
@@ -295,6 +408,9 @@ impl Plant {
         for (i, c) in self.qdot_cmd.iter_mut().enumerate() {
             *c = v.get(i).copied().filter(|x| x.is_finite()).unwrap_or(0.0);
         }
+        if let Some(p) = &mut self.real.path {
+            p.send(self.t_ns, &self.qdot_cmd);
+        }
     }
 
     /// Integrates until `t_ns` (in whole physics steps).
@@ -309,26 +425,60 @@ impl Plant {
             && self.qdot_cmd.iter().any(|v| *v != 0.0)
         {
             self.qdot_cmd.iter_mut().for_each(|v| *v = 0.0);
+            if let Some(p) = &mut self.real.path {
+                p.stop();
+            }
             self.truth.robot_watchdog_stops += 1;
         }
+        // What the servos hold now: the command itself, or what the command path delivered.
+        match &mut self.real.path {
+            Some(p) => self.real.target.copy_from_slice(p.at(self.t_ns)),
+            None => self.real.target.copy_from_slice(&self.qdot_cmd),
+        }
+        let max_dv = self.real.effects.max_acceleration * self.dt;
         for i in 0..self.q.len() {
             let l = self.limits[i];
-            self.qdot[i] += (self.qdot_cmd[i] - self.qdot[i]) * self.servo_alpha;
-            self.qdot[i] = self.qdot[i].clamp(-l.velocity, l.velocity);
-            if l.velocity.is_finite() {
-                self.truth.max_velocity_ratio = self.truth.max_velocity_ratio.max(self.qdot[i].abs() / l.velocity);
+            let elastic = self.real.elastic.as_ref().map(|e| e[i]);
+            // The motor: the joint itself on a rigid arm, the spring's motor side on an SEA.
+            let (m, md) = match elastic {
+                None => (&mut self.q[i], &mut self.qdot[i]),
+                Some(_) => (&mut self.real.theta[i], &mut self.real.theta_dot[i]),
+            };
+            let mut dv = (self.real.target[i] - *md) * self.servo_alpha;
+            if max_dv > 0.0 {
+                dv = dv.clamp(-max_dv, max_dv);
             }
-            let next = self.q[i] + self.qdot[i] * self.dt;
+            *md += dv;
+            *md = md.clamp(-l.velocity, l.velocity);
+            if l.velocity.is_finite() {
+                self.truth.max_velocity_ratio = self.truth.max_velocity_ratio.max(md.abs() / l.velocity);
+            }
+            let next = *m + *md * self.dt;
             if next > l.upper || next < l.lower {
                 self.truth.limit_hits += 1;
-                self.q[i] = next.clamp(l.lower, l.upper);
-                self.qdot[i] = 0.0;
+                *m = next.clamp(l.lower, l.upper);
+                *md = 0.0;
             } else {
-                self.q[i] = next;
+                *m = next;
+            }
+            // The link, pulled by the spring.
+            if let Some(j) = elastic {
+                let motor = (self.real.theta[i], self.real.theta_dot[i]);
+                let (q, qd) = j.step(motor, (self.q[i], self.qdot[i]), self.real.tau_ext[i], self.dt);
+                if q > l.upper || q < l.lower {
+                    self.truth.limit_hits += 1;
+                    self.q[i] = q.clamp(l.lower, l.upper);
+                    self.qdot[i] = 0.0;
+                } else {
+                    (self.q[i], self.qdot[i]) = (q, qd);
+                }
             }
         }
         self.t_ns += self.dt_ns;
         self.contact();
+        if let Some(ft) = &mut self.real.ft {
+            self.real.sensed = ft.step(&self.wrench_f, self.dt);
+        }
     }
 
     /// Contact forces of the pad at the current configuration.
@@ -355,18 +505,36 @@ impl Plant {
             self.prev_face[j] = face;
             self.prev_pen[j] = pen;
             if pen <= 0.0 {
+                self.real.relax[j].release();
                 continue;
             }
             in_contact += 1;
-            let mut f_n = k * pen + c * pen_rate;
+            let e = &self.real.effects;
+            let mut f_n = if e.relaxation > 0.0 {
+                self.real.relax[j].force(k, k * e.relaxation, e.relaxation_time, pen, self.dt) + c * pen_rate
+            } else {
+                k * pen + c * pen_rate
+            };
+            if e.ripple > 0.0 {
+                f_n *= 1.0 + e.ripple * (2.0 * std::f64::consts::PI * e.ripple_hz * self.t_ns as f64 * 1e-9).sin();
+            }
             if pen > self.pad.thickness {
                 f_n += 100.0 * k * (pen - self.pad.thickness);
             }
             let f_n = f_n.max(0.0);
             let v_t = vel - n * vel.dot(&n);
-            let f_t =
-                -v_t * (self.pad.friction * f_n / (v_t.norm_squared() + self.pad.friction_velocity.powi(2)).sqrt());
             let point = face + n * pen;
+            let mu = if self.real.friction_varies {
+                let mu_s = e.static_friction.unwrap_or(self.pad.friction);
+                let patch = e.patches.map_or(1.0, |p| {
+                    effects::Patches { size: p.size, fraction: p.fraction, factor: p.factor, seed: 0 }
+                        .scale(point.x, point.y)
+                });
+                effects::stribeck(self.pad.friction, mu_s, e.stribeck_velocity, v_t.norm()) * patch
+            } else {
+                self.pad.friction
+            };
+            let f_t = -v_t * (mu * f_n / (v_t.norm_squared() + self.pad.friction_velocity.powi(2)).sqrt());
             self.contact_points.push(point);
             let f = n * f_n + f_t;
             force += f;
@@ -387,6 +555,21 @@ impl Plant {
         self.truth.surface_normal = normal;
         self.truth.tool_axis = z;
         self.truth.points_in_contact = in_contact;
+        if self.real.elastic.is_some() {
+            // The contact's torque on each joint: τ = Jᵀ (f, τ) at F's origin.
+            let jac = &mut self.real.jac;
+            if self.chain.jacobian(&self.ws, &self.n_t_f.translation.vector, jac).is_some() {
+                for (i, t) in self.real.tau_ext.iter_mut().enumerate() {
+                    let c = jac.column(i);
+                    *t = c[0] * force.x
+                        + c[1] * force.y
+                        + c[2] * force.z
+                        + c[3] * torque.x
+                        + c[4] * torque.y
+                        + c[5] * torque.z;
+                }
+            }
+        }
         let rinv = t_gf.rotation.inverse();
         let f_f = rinv * force;
         let t_f = rinv * torque;
@@ -395,19 +578,32 @@ impl Plant {
     }
 
     /// The noise-free wrench at F (contact + tool weight), stamped with the plant's time.
+    /// With the realistic sensor ([`effects::FtSensor`]) what its element reads: its own
+    /// bandwidth and drifting bias (the sensor stage adds its noise and fixed bias).
     pub fn true_wrench(&mut self) -> RawWrench {
         let h = Header { seq: self.seq, source_seq: self.seq, source_stamp_ns: self.t_ns, ..Default::default() };
         self.seq += 1;
-        RawWrench { header: h, wrench: self.wrench_f }
+        let wrench = if self.real.ft.is_some() { self.real.sensed } else { self.wrench_f };
+        RawWrench { header: h, wrench }
     }
 
-    /// The joint encoders.
-    pub fn joint_state(&self) -> JointState {
+    /// The joint encoders (with [`effects::Encoder`]: quantized and noisy, velocities from the
+    /// readings' differences).
+    pub fn joint_state(&mut self) -> JointState {
         let n = self.dof().min(MAX_JOINTS);
         let mut js = JointState { stamp_ns: self.t_ns, count: n as u32, ..Default::default() };
         js.header.source_stamp_ns = self.t_ns;
-        js.position[..n].copy_from_slice(&self.q[..n]);
-        js.velocity[..n].copy_from_slice(&self.qdot[..n]);
+        match &mut self.real.encoder {
+            Some(e) => {
+                let (p, v) = e.read(&self.q, &self.qdot, self.t_ns);
+                js.position[..n].copy_from_slice(&p[..n]);
+                js.velocity[..n].copy_from_slice(&v[..n]);
+            }
+            None => {
+                js.position[..n].copy_from_slice(&self.q[..n]);
+                js.velocity[..n].copy_from_slice(&self.qdot[..n]);
+            }
+        }
         js
     }
 }

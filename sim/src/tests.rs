@@ -22,6 +22,13 @@ fn pad() -> PadParams {
         friction_velocity: 1e-3,
         face_offset: 0.0,
         points: 400,
+        relaxation: None,
+        relaxation_time: None,
+        static_friction: None,
+        stribeck_velocity: None,
+        patches: None,
+        ripple: None,
+        ripple_hz: None,
     }
 }
 
@@ -35,6 +42,11 @@ fn params(pad: PadParams) -> SimParams {
         gravity: [0.0, 0.0, -9.81],
         // Long enough for the tests that hold one set-point for seconds.
         command_timeout_s: 10.0,
+        profile: Default::default(),
+        joints: Default::default(),
+        encoder: Default::default(),
+        servo: Default::default(),
+        ft: Default::default(),
     }
 }
 
@@ -158,4 +170,103 @@ fn the_robot_stops_itself_when_set_points_stop_coming() {
     let q = p.q()[0];
     p.advance_to(600_000_000);
     assert!((p.q()[0] - q).abs() < 1e-4, "and stays stopped");
+}
+
+/// A chain with one prismatic joint along G z, its flange N with the tool pointing down (S z =
+/// −G z) and S at height `h` when the joint is at 0: pressing is moving the joint negative.
+fn vertical_chain(h: f64) -> Chain {
+    Chain::from_parts(
+        "g",
+        "n",
+        vec![ChainJoint {
+            name: "lift".into(),
+            kind: JointKind::Prismatic,
+            axis: Unit::new_normalize(Vector3::z()),
+            limits: JointLimits { lower: -1.0, upper: 1.0, velocity: 0.5 },
+            pre: Isometry3::identity(),
+        }],
+        down_pose(h, 0.0),
+    )
+}
+
+#[test]
+fn an_elastic_joint_and_the_pad_share_the_compression_as_springs_in_series() {
+    // The motor is driven 10 mm into the plane (S starts on it). Rigid: the pad takes all of it,
+    // F = k_pad·x. Series-elastic (k_j): F = k_j k_pad / (k_j + k_pad) · x.
+    let (k_pad, k_j, x) = (1000.0, 3000.0, 0.01);
+    let mut sp = params(pad());
+    let mut rigid = Plant::new(vertical_chain(0.0), &tool(), &sp, &[0.0]).unwrap();
+    sp.joints =
+        profile::JointsParams { stiffness: Some(vec![k_j]), damping: Some(vec![200.0]), inertia: Some(vec![2.0]) };
+    let mut soft = Plant::new(vertical_chain(0.0), &tool(), &sp, &[0.0]).unwrap();
+    for p in [&mut rigid, &mut soft] {
+        p.set_command(&[-0.02]);
+        p.advance_to(500_000_000); // 0.5 s: the servo has gone 10 mm (and a bit of lag)
+        p.set_command(&[0.0]);
+    }
+    // Hold until the motor and the link have settled, then read the force.
+    for p in [&mut rigid, &mut soft] {
+        for k in 1..=40 {
+            p.set_command(&[0.0]);
+            p.advance_to(500_000_000 + k * 50_000_000);
+        }
+    }
+    let x_rigid = -rigid.q()[0];
+    assert!((rigid.truth().normal_force - k_pad * x_rigid).abs() < 1e-6, "rigid: {}", rigid.truth().normal_force);
+    // The soft plant's motor went as far as the rigid one's joint (same servo, same commands).
+    let series = k_j * k_pad / (k_j + k_pad);
+    let f = soft.truth().normal_force;
+    assert!((f - series * x_rigid).abs() / (series * x_rigid) < 0.01, "{f} vs {}", series * x_rigid);
+    // The link lags the motor by F/k_j.
+    assert!((-soft.q()[0] - (x_rigid - f / k_j)).abs() < 1e-4, "link {} vs {}", soft.q()[0], x_rigid - f / k_j);
+    assert!((x_rigid - x).abs() < 2e-3, "{x_rigid}");
+}
+
+#[test]
+fn the_encoder_quantizes_and_the_sensor_lags_with_its_bandwidth() {
+    let mut sp = params(pad());
+    sp.encoder = profile::EncoderParams { resolution: Some(1e-3), noise_std: None };
+    sp.ft = profile::FtParams { bandwidth_hz: Some(20.0), drift_rate: None, drift_walk: None };
+    // In the air, moving up at 0.1 m/s: positions in whole millimetres.
+    let mut p = Plant::new(vertical_chain(0.3), &tool(), &sp, &[0.0]).unwrap();
+    p.set_command(&[0.1]);
+    for k in 1..=50u64 {
+        p.advance_to(k * 10_000_000);
+        let js = p.joint_state();
+        let q = js.position[0];
+        assert!(((q / 1e-3).round() - q / 1e-3).abs() < 1e-9, "{q}");
+        assert!((q - p.q()[0]).abs() <= 0.5e-3 + 1e-12);
+    }
+    // Pressed into the plane at 0.5 m/s, the force rises faster than a 20 Hz sensor follows.
+    let mut p = Plant::new(vertical_chain(0.3), &tool(), &sp, &[0.0]).unwrap();
+    p.advance_to(1_000_000);
+    assert!(p.true_wrench().wrench[2].abs() < 1e-9, "in the air");
+    p.set_command(&[-0.5]);
+    // The first-order response to the true force, computed here step by step.
+    let a = 1.0 - (-2.0 * std::f64::consts::PI * 20.0 * 1e-3f64).exp();
+    let (mut y, mut worst_lag) = (0.0, 0.0f64);
+    for k in 2..=700u64 {
+        p.advance_to(k * 1_000_000);
+        let truth = -p.truth().normal_force;
+        y += a * (truth - y);
+        let read = p.true_wrench().wrench[2];
+        assert!((read - y).abs() < 1e-9 * (1.0 + y.abs()), "step {k}: {read} vs {y}");
+        worst_lag = worst_lag.max((read - truth).abs());
+    }
+    assert!(worst_lag > 1.0, "the pad was pressed: {worst_lag}");
+}
+
+#[test]
+fn a_rotating_brush_ripples_the_normal_force_at_its_frequency() {
+    let mut pp = pad();
+    pp.ripple = Some(0.3);
+    pp.ripple_hz = Some(5.0);
+    let delta = 0.004;
+    let mut p = Plant::new(chain_at(down_pose(-delta, 0.0)), &tool(), &params(pp), &[0.0]).unwrap();
+    // A quarter period (50 ms) on: (1 + 0.3)·k·δ; half a period: k·δ; three quarters: 0.7·k·δ.
+    for (t_ms, factor) in [(50u64, 1.3), (100, 1.0), (150, 0.7)] {
+        p.advance_to(t_ms * 1_000_000);
+        let f = p.truth().normal_force;
+        assert!((f - factor * 1000.0 * delta).abs() < 1e-9, "{t_ms} ms: {f}");
+    }
 }
