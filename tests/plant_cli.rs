@@ -73,3 +73,32 @@ fn bad_effect_settings_are_named() {
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("titan") && stderr(&o).contains("baxter"), "{}", stderr(&o));
 }
+
+/// On the realistic Baxter plant, the damped force law (integral on the normal-force error, a
+/// damping term on its rate) with a faster tracker and a 30 Hz sensor filter holds the mean force
+/// and tracks better than the paper's law with its gains — short of the targets still
+/// (BENCHMARKS.md).
+#[test]
+fn the_damped_force_law_does_better_than_the_papers_on_the_realistic_plant() {
+    let profile = "sim.profile=\"baxter\"";
+    let paper = sim("launch/baxter_spiral.toml", &[profile]);
+    let damped = sim(
+        "launch/baxter_spiral.toml",
+        &[
+            profile,
+            "admittance.law=\"damped\"",
+            "admittance.ki=-0.02",
+            "admittance.kd=-0.001",
+            "path_tracker.kp=150.0",
+            "sensor.cutoff_hz=30.0",
+        ],
+    );
+    assert_eq!(damped["completed"], true, "{damped}");
+    let mu = |v: &Value| f(v, &["tracking_error_mm", "mean"]);
+    let bias = |v: &Value| (f(v, &["force_z_n", "mean"]) + 10.0).abs();
+    let s = |v: &Value| f(v, &["force_z_n", "std"]);
+    assert!(mu(&damped) < 0.75 * mu(&paper), "μ_ε {} vs {}", mu(&damped), mu(&paper));
+    assert!(bias(&damped) <= 0.1 && bias(&damped) < bias(&paper), "|μ_fz − F| {} vs {}", bias(&damped), bias(&paper));
+    assert!(s(&damped) < s(&paper), "s_fz {} vs {}", s(&damped), s(&paper));
+    assert!(f(&damped, &["alignment_error_deg", "mean"]) <= 2.0, "{damped}");
+}

@@ -10,6 +10,20 @@
 use cabwipe_interfaces::{ContactState, ForceTwist, Header};
 use serde::Deserialize;
 
+/// The normal-force law (`admittance.law`).
+#[derive(Debug, Clone, Copy, Default, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum Law {
+    /// Eq. 3 on every axis: `ẋ = K (f_d − f)`.
+    #[default]
+    Paper,
+    /// On the normal force only: the error of a low-passed force (`force_cutoff_hz`), with an
+    /// integral (`ki`: the mean force exact on any surface stiffness) and a damping term on the
+    /// force's rate (`kd`: the pad–arm resonance damped instead of excited);
+    /// `ẋ_z = K_z e + K_i ∫e dt − K_d ḟ_z`. The torques keep eq. 3.
+    Damped,
+}
+
 /// Parameters (the manifest's `[admittance]` section).
 #[derive(Debug, Clone, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -32,6 +46,18 @@ pub struct AdmittanceParams {
     /// Saturation of the angular part of the output (rad/s), applied to its norm.
     #[serde(default = "default_max_angular")]
     pub max_angular: f64,
+    /// `paper` (default) or `damped` ([`Law`]).
+    #[serde(default)]
+    pub law: Law,
+    /// `damped`: integral gain on the normal-force error (m/(s²·N)).
+    #[serde(default)]
+    pub ki: f64,
+    /// `damped`: gain on the normal force's rate (m/N).
+    #[serde(default)]
+    pub kd: f64,
+    /// `damped`: cutoff of the normal force's low-pass (Hz; 0: none).
+    #[serde(default)]
+    pub force_cutoff_hz: f64,
 }
 
 fn default_max_linear() -> f64 {
@@ -69,6 +95,17 @@ impl AdmittanceParams {
         if !(self.max_angular > 0.0 && self.max_angular.is_finite()) {
             return Err(("max_angular", format!("must be positive, got {}", self.max_angular)));
         }
+        for (name, v) in [("ki", self.ki), ("kd", self.kd), ("force_cutoff_hz", self.force_cutoff_hz)] {
+            if !v.is_finite() {
+                return Err((name, format!("must be finite, got {v}")));
+            }
+        }
+        if self.force_cutoff_hz < 0.0 {
+            return Err(("force_cutoff_hz", format!("must be 0 (off) or positive, got {}", self.force_cutoff_hz)));
+        }
+        if self.law == Law::Paper && (self.ki != 0.0 || self.kd != 0.0 || self.force_cutoff_hz != 0.0) {
+            return Err(("law", "ki, kd and force_cutoff_hz belong to law = \"damped\"".into()));
+        }
         Ok(())
     }
 }
@@ -80,6 +117,15 @@ pub struct Admittance {
     setpoint: [f64; 6],
     max_linear: f64,
     max_angular: f64,
+    law: Law,
+    ki: f64,
+    kd: f64,
+    cutoff_hz: f64,
+    /// `damped`: the filtered normal force, its integral of the error, and the previous
+    /// sample (time ns, filtered force).
+    filtered: Option<f64>,
+    integral: f64,
+    last: Option<(u64, f64)>,
     seq: u64,
     generation: u32,
 }
@@ -91,9 +137,40 @@ impl Admittance {
             setpoint: p.setpoint_wrench(),
             max_linear: p.max_linear,
             max_angular: p.max_angular,
+            law: p.law,
+            ki: p.ki,
+            kd: p.kd,
+            cutoff_hz: p.force_cutoff_hz,
+            filtered: None,
+            integral: 0.0,
+            last: None,
             seq: 0,
             generation,
         }
+    }
+
+    /// The `damped` law's normal velocity for the force `f_z` sampled at `t_ns`.
+    fn damped_z(&mut self, f_z: f64, t_ns: u64) -> f64 {
+        let dt = self.last.map_or(0.0, |(t0, _)| t_ns.saturating_sub(t0) as f64 * 1e-9);
+        let f = match self.filtered {
+            Some(y) if self.cutoff_hz > 0.0 && dt > 0.0 => {
+                y + (1.0 - (-2.0 * std::f64::consts::PI * self.cutoff_hz * dt).exp()) * (f_z - y)
+            }
+            _ => f_z,
+        };
+        self.filtered = Some(f);
+        let rate = match self.last {
+            Some((_, f0)) if dt > 0.0 => (f - f0) / dt,
+            _ => 0.0,
+        };
+        self.last = Some((t_ns, f));
+        let e = self.setpoint[2] - f;
+        // The integral's share of the output stays within the saturation (no wind-up).
+        if self.ki != 0.0 {
+            let limit = self.max_linear / self.ki.abs();
+            self.integral = (self.integral + e * dt).clamp(-limit, limit);
+        }
+        self.gains[2] * e + self.ki * self.integral - self.kd * rate
     }
 
     /// One step: eq. 3 with saturation. Returns `None` for a contact state carrying non-finite
@@ -105,6 +182,9 @@ impl Admittance {
         let mut u = [0.0; 6];
         for (i, ui) in u.iter_mut().enumerate() {
             *ui = self.gains[i] * (self.setpoint[i] - c.wrench_s[i]);
+        }
+        if self.law == Law::Damped {
+            u[2] = self.damped_z(c.wrench_s[2], c.header.source_stamp_ns);
         }
         saturate(&mut u[0..3], self.max_linear);
         saturate(&mut u[3..6], self.max_angular);
@@ -140,6 +220,10 @@ mod tests {
             setpoint: None,
             max_linear: 0.05,
             max_angular: 0.5,
+            law: Law::Paper,
+            ki: 0.0,
+            kd: 0.0,
+            force_cutoff_hz: 0.0,
         }
     }
 
@@ -185,5 +269,56 @@ mod tests {
         let mut a = Admittance::new(&params(), 0);
         assert!(a.step(&contact([0.0, 0.0, f64::NAN, 0.0, 0.0, 0.0])).is_none());
         assert!(a.step(&contact([0.0, 0.0, 0.0, f64::INFINITY, 0.0, 0.0])).is_none());
+    }
+
+    fn at(t_ms: u64, fz: f64) -> ContactState {
+        let mut c = contact([0.0, 0.0, fz, 0.0, 0.0, 0.0]);
+        c.header.source_stamp_ns = t_ms * 1_000_000;
+        c
+    }
+
+    #[test]
+    fn the_damped_law_integrates_the_error_and_damps_the_force_rate() {
+        let mut p = params();
+        p.law = Law::Damped;
+        p.ki = -0.02;
+        p.kd = -0.001;
+        let mut a = Admittance::new(&p, 0);
+        // A constant 1 N short of the set-point (f_z = −9 N): the integral grows by e·dt each
+        // 10 ms; no rate.
+        let v0 = a.step(&at(0, -9.0)).unwrap().twist[2];
+        assert!((v0 - (-0.03 * -1.0)).abs() < 1e-12, "{v0}");
+        let v1 = a.step(&at(10, -9.0)).unwrap().twist[2];
+        assert!((v1 - (0.03 + -0.02 * (-1.0 * 0.01))).abs() < 1e-12, "{v1}");
+        let v2 = a.step(&at(20, -9.0)).unwrap().twist[2];
+        assert!((v2 - (0.03 + -0.02 * (-1.0 * 0.02))).abs() < 1e-12, "{v2}");
+        // The force rising by 0.1 N in 10 ms: −K_d·ḟ = 0.001 · 10 = +0.01 towards the surface.
+        let mut p = params();
+        p.law = Law::Damped;
+        p.kd = -0.001;
+        let mut a = Admittance::new(&p, 0);
+        a.step(&at(0, -10.0));
+        let v = a.step(&at(10, -9.9)).unwrap().twist[2];
+        assert!((v - (-0.03 * -0.1 + 0.001 * 10.0)).abs() < 1e-9, "{v}");
+        // The torques keep eq. 3.
+        let t = a.step(&contact([0.0, 0.0, -10.0, 0.01, 0.0, 0.0])).unwrap();
+        assert!((t.twist[3] - 0.07).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_damped_law_low_passes_the_force_it_regulates() {
+        let mut p = params();
+        p.law = Law::Damped;
+        p.force_cutoff_hz = 5.0;
+        let mut a = Admittance::new(&p, 0);
+        a.step(&at(0, -10.0));
+        // A 2 N step: after one 10 ms sample the filter has moved α = 1 − e^{−2π·5·0.01} of it.
+        let alpha = 1.0 - (-2.0 * std::f64::consts::PI * 5.0 * 0.01f64).exp();
+        let v = a.step(&at(10, -12.0)).unwrap().twist[2];
+        assert!((v - (-0.03 * (-10.0 - (-10.0 - 2.0 * alpha)))).abs() < 1e-12, "{v}");
+        // The paper's law refuses the damped law's keys.
+        let mut q = params();
+        q.ki = 0.1;
+        assert_eq!(q.validate().unwrap_err().0, "law");
     }
 }
