@@ -289,9 +289,10 @@ mod tests {
         let v0 = a.step(&at(0, -9.0)).unwrap().twist[2];
         assert!((v0 - (-0.03 * -1.0)).abs() < 1e-12, "{v0}");
         let v1 = a.step(&at(10, -9.0)).unwrap().twist[2];
-        assert!((v1 - (0.03 + -0.02 * (-1.0 * 0.01))).abs() < 1e-12, "{v1}");
+        // e = −1 N for 10 ms, then 20 ms: ∫e = −0.01, −0.02 N·s.
+        assert!((v1 - (0.03 + -0.02 * -0.01)).abs() < 1e-12, "{v1}");
         let v2 = a.step(&at(20, -9.0)).unwrap().twist[2];
-        assert!((v2 - (0.03 + -0.02 * (-1.0 * 0.02))).abs() < 1e-12, "{v2}");
+        assert!((v2 - (0.03 + -0.02 * -0.02)).abs() < 1e-12, "{v2}");
         // The force rising by 0.1 N in 10 ms: −K_d·ḟ = 0.001 · 10 = +0.01 towards the surface.
         let mut p = params();
         p.law = Law::Damped;
