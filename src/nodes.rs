@@ -239,19 +239,12 @@ impl Outputs<'_> {
     }
 }
 
-/// The checked user nodes of a manifest; errors name the file, the line and the field.
-pub fn check(path: &Path, text: &str, raw: &RawManifest) -> Result<Vec<UserNode>, ManifestError> {
+/// Each node as declared: its name, its program found, its outputs typed (inputs not yet wired).
+fn declared(path: &Path, text: &str, raw: &RawManifest) -> Result<Vec<UserNode>, ManifestError> {
     let dir = path.parent().unwrap_or(Path::new("."));
-    let nodes = &raw.launch.node;
-    let err = |i: usize, key: &str, reason: String| ManifestError {
-        file: path.to_path_buf(),
-        line: node_line(text, i, key),
-        field: Some(if key.is_empty() { format!("launch.node[{i}]") } else { format!("launch.node[{i}].{key}") }),
-        reason,
-    };
-    // Pass 1: names, programs, outputs (an input may name a later node's output).
+    let err = |i: usize, key: &str, reason: String| node_error(path, text, i, key, reason);
     let mut users: Vec<UserNode> = Vec::new();
-    for (i, n) in nodes.iter().enumerate() {
+    for (i, n) in raw.launch.node.iter().enumerate() {
         if !identifier(&n.name) {
             return Err(err(i, "name", format!("`{}`: lower-case letters, digits and `_`, at most 31", n.name)));
         }
@@ -313,7 +306,26 @@ pub fn check(path: &Path, text: &str, raw: &RawManifest) -> Result<Vec<UserNode>
             backoff_ms: n.backoff_ms,
         });
     }
-    // Pass 2: every input names one output; the input takes its type.
+    Ok(users)
+}
+
+/// A node table's error: file, line, `launch.node[i].key`.
+fn node_error(path: &Path, text: &str, i: usize, key: &str, reason: String) -> ManifestError {
+    ManifestError {
+        file: path.to_path_buf(),
+        line: node_line(text, i, key),
+        field: Some(if key.is_empty() { format!("launch.node[{i}]") } else { format!("launch.node[{i}].{key}") }),
+        reason,
+    }
+}
+
+/// The checked user nodes of a manifest; errors name the file, the line and the field.
+pub fn check(path: &Path, text: &str, raw: &RawManifest) -> Result<Vec<UserNode>, ManifestError> {
+    let nodes = &raw.launch.node;
+    let err = |i: usize, key: &str, reason: String| node_error(path, text, i, key, reason);
+    // An input may name a later node's output: first every node as declared, then the inputs.
+    let mut users = declared(path, text, raw)?;
+    // Every input names one output; the input takes its type.
     for (i, n) in nodes.iter().enumerate() {
         let mut inputs = Vec::new();
         for (name, reference) in &n.inputs {
