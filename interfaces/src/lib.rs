@@ -59,6 +59,8 @@ impl Header {
 /// Messages with a [`Header`].
 pub trait HasHeader {
     fn header(&self) -> &Header;
+    /// For publishers that write the lineage themselves (the SDK's outputs).
+    fn header_mut(&mut self) -> &mut Header;
 }
 
 /// What a stage must not see twice, or out of order: while two publishers of one service
@@ -377,6 +379,9 @@ macro_rules! has_header {
         impl HasHeader for $t {
             fn header(&self) -> &Header {
                 &self.header
+            }
+            fn header_mut(&mut self) -> &mut Header {
+                &mut self.header
             }
         }
     )*};

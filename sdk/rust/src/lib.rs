@@ -88,27 +88,7 @@ pub struct Output<T: Debug + ZeroCopySend + Copy + 'static> {
     generation: u32,
 }
 
-/// Messages whose header the SDK writes.
-pub trait WithHeader: HasHeader {
-    fn header_mut(&mut self) -> &mut Header;
-}
-
-macro_rules! with_header {
-    ($($t:ty),*) => {$(impl WithHeader for $t { fn header_mut(&mut self) -> &mut Header { &mut self.header } })*};
-}
-with_header!(
-    RawWrench,
-    JointState,
-    JointVelocityCommand,
-    ContactState,
-    ForceTwist,
-    MotionTwist,
-    TrackingStatus,
-    SimTruth,
-    ActuatorStatus
-);
-
-impl<T: Debug + ZeroCopySend + Copy + WithHeader + 'static> Output<T> {
+impl<T: Debug + ZeroCopySend + Copy + HasHeader + 'static> Output<T> {
     /// Publishes `msg` as descending from the message whose header is `from`: its header gets
     /// this output's next `seq`, the node's generation and `from`'s sample lineage.
     pub fn send(&self, mut msg: T, from: &Header) -> Result<()> {
@@ -236,7 +216,7 @@ impl Node {
     pub fn run<I, O>(&self, input: &Input<I>, mut step: impl FnMut(I) -> Option<O>, output: &Output<O>) -> Result<()>
     where
         I: Debug + ZeroCopySend + Copy + HasHeader + 'static,
-        O: Debug + ZeroCopySend + Copy + WithHeader + 'static,
+        O: Debug + ZeroCopySend + Copy + HasHeader + 'static,
     {
         self.serve(&[input], |node, _| {
             let mut got = Vec::new();
