@@ -264,8 +264,6 @@ struct Real {
     ft: Option<effects::FtSensor>,
     sensed: [f64; 6],
     relax: Vec<effects::Relaxing>,
-    /// Friction's law differs from Coulomb (stick-slip, patches).
-    friction_varies: bool,
 }
 
 impl Real {
@@ -283,7 +281,6 @@ impl Real {
         let moving = e.ft_bandwidth_hz > 0.0 || e.ft_drift_walk > 0.0 || e.ft_drift_rate.iter().any(|r| *r != 0.0);
         let ft = moving.then(|| effects::FtSensor::new(e.ft_bandwidth_hz, e.ft_drift_rate, e.ft_drift_walk, seed));
         Real {
-            friction_varies: e.static_friction.is_some() || e.patches.is_some(),
             elastic,
             theta: q0.to_vec(),
             theta_dot: vec![0.0; n],
@@ -371,11 +368,6 @@ impl Plant {
         self.contact();
         self.real.sensed = self.wrench_f;
         self
-    }
-
-    /// What the plant models beyond the ideal arm.
-    pub fn effects(&self) -> &profile::Effects {
-        &self.real.effects
     }
 
     pub fn dof(&self) -> usize {
@@ -524,7 +516,8 @@ impl Plant {
             let f_n = f_n.max(0.0);
             let v_t = vel - n * vel.dot(&n);
             let point = face + n * pen;
-            let mu = if self.real.friction_varies {
+            // Coulomb unless stick-slip or patches are on.
+            let mu = if e.static_friction.is_some() || e.patches.is_some() {
                 let mu_s = e.static_friction.unwrap_or(self.pad.friction);
                 let patch = e.patches.map_or(1.0, |p| {
                     effects::Patches { size: p.size, fraction: p.fraction, factor: p.factor, seed: 0 }

@@ -106,13 +106,6 @@ pub struct Effects {
     pub ripple_hz: f64,
 }
 
-impl Effects {
-    /// Whether anything differs from the ideal plant.
-    pub fn any(&self) -> bool {
-        *self != Profile::Ideal.defaults(self.joints.as_ref().map_or(0, |j| j.len()))
-    }
-}
-
 fn per_joint(v: &[f64], n: usize) -> Option<Vec<f64>> {
     match v.len() {
         1 => Some(vec![v[0]; n]),
