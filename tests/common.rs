@@ -158,18 +158,22 @@ pub fn kill9(pid: u32) {
 /// whose Python is externally managed, PEP 668).
 pub fn python() -> Command {
     let mut c = Command::new("python3");
-    let deps = root().join("target/pydeps");
-    let path = match std::env::var_os("PYTHONPATH") {
-        Some(p) if !p.is_empty() => {
-            let mut v = deps.into_os_string();
-            v.push(":");
-            v.push(p);
-            v
-        }
-        _ => deps.into_os_string(),
-    };
-    c.env("PYTHONPATH", path);
+    c.env("PYTHONPATH", pythonpath(&[]));
     c
+}
+
+/// The `PYTHONPATH` of [`python`], with `first` before the test packages (for a `cabwipe`
+/// whose Python nodes inherit it, or a node run by hand with the SDK's folder).
+pub fn pythonpath(first: &[&Path]) -> std::ffi::OsString {
+    let deps = root().join("target/pydeps");
+    let mut parts: Vec<&Path> = first.to_vec();
+    parts.push(&deps);
+    let mut v = std::env::join_paths(parts).expect("paths without ':'");
+    if let Some(p) = std::env::var_os("PYTHONPATH").filter(|p| !p.is_empty()) {
+        v.push(":");
+        v.push(p);
+    }
+    v
 }
 
 /// The acceptance bounds of a Table I experiment (the control-stages issue's) on a `sim` or

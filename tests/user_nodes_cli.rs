@@ -11,10 +11,7 @@ use std::process::Command;
 /// `cabwipe` with the test's Python packages (iceoryx2) on the path its Python nodes inherit.
 fn cabwipe_py(args: &[&str]) -> std::process::Output {
     let mut c = Command::new(env!("CARGO_BIN_EXE_cabwipe"));
-    c.args(args).current_dir(root());
-    if let Some(path) = python().get_envs().find(|(k, _)| *k == "PYTHONPATH").and_then(|(_, v)| v) {
-        c.env("PYTHONPATH", path);
-    }
+    c.args(args).current_dir(root()).env("PYTHONPATH", pythonpath(&[]));
     c.output().expect("run cabwipe")
 }
 
@@ -207,16 +204,10 @@ fn the_python_sdk_layouts_round_trip_every_message_type_with_the_rust_structs() 
     }
     .in_graph(&graph);
     let sdk = cabwipe::sdk::python_dir().unwrap();
-    let mut py = python();
-    let path = py.get_envs().find(|(k, _)| *k == "PYTHONPATH").and_then(|(_, v)| v.map(|v| v.to_owned()));
-    let mut pythonpath = sdk.into_os_string();
-    if let Some(p) = path {
-        pythonpath.push(":");
-        pythonpath.push(p);
-    }
     let mut child = KillOnDrop(
-        py.arg(root().join("tests/reference/roundtrip_node.py"))
-            .env("PYTHONPATH", pythonpath)
+        python()
+            .arg(root().join("tests/reference/roundtrip_node.py"))
+            .env("PYTHONPATH", pythonpath(&[&sdk]))
             .env(cabwipe_runtime::GRAPH_ENV, graph.prefix())
             .env("CABWIPE_NODE", serde_json::to_string(&spec).unwrap())
             .stdout(std::process::Stdio::piped())
@@ -472,10 +463,8 @@ fn a_user_node_is_swapped_with_new_parameters_while_the_graph_runs() {
         .arg(&rec)
         .current_dir(root())
         .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped());
-    if let Some(path) = python().get_envs().find(|(k, _)| *k == "PYTHONPATH").and_then(|(_, v)| v) {
-        c.env("PYTHONPATH", path);
-    }
+        .stderr(std::process::Stdio::piped())
+        .env("PYTHONPATH", pythonpath(&[]));
     let child = c.spawn().unwrap();
     let launcher = child.id();
     let graph = loop {
