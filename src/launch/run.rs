@@ -34,6 +34,8 @@ pub(super) struct Run {
     pub(super) recorder_error: Option<String>,
     pub(super) end_reason: &'static str,
     pub(super) finished: bool,
+    /// Every component as liveness judges it, in data-flow order (the wiring is fixed for the run).
+    wired: Vec<Judged>,
 }
 
 impl Run {
@@ -60,6 +62,7 @@ impl Run {
             recorder_error: None,
             end_reason: "interrupted",
             finished: false,
+            wired: crate::liveness::data_flow_order(procs.iter().map(|p| judged(e.manifest, &p.plan)).collect()),
         }
     }
 
@@ -147,16 +150,17 @@ impl Run {
     ) {
         let lp = &e.manifest.raw.launch;
         let replay = e.manifest.raw.sensor.backend == "replay";
-        let judged: Vec<Judged> = procs
-            .iter()
-            .enumerate()
-            .filter(|(i, p)| p.child.is_some() && swapping != Some(*i))
-            // A replayed stream that has run out is silent by design (a swapped-in sensor may be
-            // one: not judged either).
-            .filter(|(_, p)| !(p.plan.is(Component::Sensor) && (replay || p.swapped.is_some())))
-            .map(|(_, p)| judged(e.manifest, &p.plan))
-            .collect();
-        let judged = crate::liveness::data_flow_order(judged);
+        let judged_now = |j: &&Judged| {
+            procs.iter().enumerate().any(|(i, p)| {
+                p.plan.name() == j.name
+                    && p.child.is_some()
+                    && swapping != Some(i)
+                    // A replayed stream that has run out is silent by design (a swapped-in sensor
+                    // may be one: not judged either).
+                    && !(p.plan.is(Component::Sensor) && (replay || p.swapped.is_some()))
+            })
+        };
+        let judged: Vec<Judged> = self.wired.iter().filter(judged_now).cloned().collect();
         if let Some(h) = self.live.hung(&judged, now) {
             kill_hung(procs, &h, e.args.lockstep, lp.stall_timeout_s);
             // Judged again only once it has been restarted and given its time.
