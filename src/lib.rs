@@ -32,6 +32,7 @@ pub mod sdk;
 pub mod sets;
 pub mod skips;
 pub mod stats;
+pub mod taps;
 pub mod tempdir;
 pub mod topology;
 pub mod transport;

@@ -6,6 +6,7 @@ use crate::topology::Component;
 use anyhow::{bail, Result};
 use cabwipe_interfaces::services::*;
 use cabwipe_interfaces::*;
+use cabwipe_recording::Sink as _;
 use cabwipe_recording::{realtime_ns, to_cdr, topic_of, Message, Recording, Stamped, Writer};
 use cabwipe_runtime::ZeroCopySend;
 use cabwipe_runtime::{Input, Output};

@@ -98,9 +98,56 @@ pub struct RecordingInfo {
     pub run: BTreeMap<String, String>,
 }
 
-/// A channel opened with [`Writer::channel`] or [`Writer::view_channel`].
+/// A channel opened with [`Sink::channel`] or [`Sink::view_channel`]: the sink's own number.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct ChannelId(u16);
+pub struct ChannelId(pub u16);
+
+/// Where a graph's messages go, as `cdr` with `ros2msg` schemas: an MCAP file ([`Writer`]), or a
+/// live view's WebSocket channels. The taps that feed a sink (`cabwipe::taps`) are the same for
+/// both, so a live view shows exactly the channels a recording holds.
+pub trait Sink {
+    /// A channel of the schema `schema_name` (ros2msg text `schema`).
+    fn add(&mut self, topic: &str, schema_name: &str, schema: String) -> Result<ChannelId, RecordingError>;
+    /// Puts the CDR bytes `data` on `ch`.
+    fn put(&mut self, ch: ChannelId, log_time: u64, publish_time: u64, data: &[u8]) -> Result<(), RecordingError>;
+    /// The sink's CDR buffer, which `write` and `write_view` encode into.
+    fn cdr(&mut self) -> &mut cdr::CdrWriter;
+
+    /// A full-fidelity channel of `T`.
+    fn channel<T: Message>(&mut self, topic: &str) -> Result<ChannelId, RecordingError> {
+        self.add(topic, T::SCHEMA_NAME, schema_of::<T>())
+    }
+
+    /// A channel of a standard ROS 2 type.
+    fn view_channel(&mut self, topic: &str, view: &views::View) -> Result<ChannelId, RecordingError> {
+        self.add(topic, view.name, view.schema())
+    }
+
+    /// Writes `m` on a full-fidelity channel; `publish_time` is its lineage's sample time.
+    fn write<T: Message>(&mut self, ch: ChannelId, m: &T, log_time: u64) -> Result<(), RecordingError> {
+        let mut c = std::mem::take(self.cdr());
+        c.reset();
+        m.encode(&mut c);
+        let r = self.put(ch, log_time, m.header().source_stamp_ns, c.bytes());
+        *self.cdr() = c;
+        r
+    }
+
+    /// Writes a view message that `fill` encodes (it starts with [`cdr::CdrWriter::reset`]).
+    fn write_view(
+        &mut self,
+        ch: ChannelId,
+        log_time: u64,
+        publish_time: u64,
+        fill: impl FnOnce(&mut cdr::CdrWriter),
+    ) -> Result<(), RecordingError> {
+        let mut c = std::mem::take(self.cdr());
+        fill(&mut c);
+        let r = self.put(ch, log_time, publish_time, c.bytes());
+        *self.cdr() = c;
+        r
+    }
+}
 
 /// Writes a recording.
 pub struct Writer {
@@ -112,6 +159,39 @@ pub struct Writer {
     seq: HashMap<u16, u32>,
     written: BTreeMap<String, u64>,
     topics: HashMap<u16, String>,
+}
+
+impl Sink for Writer {
+    fn add(&mut self, topic: &str, schema_name: &str, schema: String) -> Result<ChannelId, RecordingError> {
+        let sid = match self.schemas.get(schema_name) {
+            Some(id) => *id,
+            None => {
+                let id =
+                    self.mcap.add_schema(schema_name, "ros2msg", schema.as_bytes()).map_err(|x| self.failure(x))?;
+                self.schemas.insert(schema_name.to_string(), id);
+                id
+            }
+        };
+        let id = self.mcap.add_channel(sid, topic, "cdr", &BTreeMap::new()).map_err(|x| self.failure(x))?;
+        self.topics.insert(id, topic.to_string());
+        self.written.entry(topic.to_string()).or_default();
+        Ok(ChannelId(id))
+    }
+
+    fn put(&mut self, ch: ChannelId, log_time: u64, publish_time: u64, data: &[u8]) -> Result<(), RecordingError> {
+        let seq = self.seq.entry(ch.0).or_default();
+        let header = mcap::records::MessageHeader { channel_id: ch.0, sequence: *seq, log_time, publish_time };
+        *seq = seq.wrapping_add(1);
+        self.mcap.write_to_known_channel(&header, data).map_err(|x| self.failure(x))?;
+        if let Some(t) = self.topics.get(&ch.0) {
+            *self.written.entry(t.clone()).or_default() += 1;
+        }
+        Ok(())
+    }
+
+    fn cdr(&mut self) -> &mut cdr::CdrWriter {
+        &mut self.cdr
+    }
 }
 
 impl Writer {
@@ -161,62 +241,6 @@ impl Writer {
     /// A write failure: the OS error the file met first, else the writer's own.
     fn failure(&self, x: mcap::McapError) -> RecordingError {
         io_err(&self.path)(self.os_error.borrow().clone().unwrap_or_else(|| x.to_string()))
-    }
-
-    fn add(&mut self, topic: &str, schema_name: &str, schema: String) -> Result<ChannelId, RecordingError> {
-        let sid = match self.schemas.get(schema_name) {
-            Some(id) => *id,
-            None => {
-                let id =
-                    self.mcap.add_schema(schema_name, "ros2msg", schema.as_bytes()).map_err(|x| self.failure(x))?;
-                self.schemas.insert(schema_name.to_string(), id);
-                id
-            }
-        };
-        let id = self.mcap.add_channel(sid, topic, "cdr", &BTreeMap::new()).map_err(|x| self.failure(x))?;
-        self.topics.insert(id, topic.to_string());
-        self.written.entry(topic.to_string()).or_default();
-        Ok(ChannelId(id))
-    }
-
-    /// A full-fidelity channel of `T`.
-    pub fn channel<T: Message>(&mut self, topic: &str) -> Result<ChannelId, RecordingError> {
-        self.add(topic, T::SCHEMA_NAME, schema_of::<T>())
-    }
-
-    /// A channel of a standard ROS 2 type.
-    pub fn view_channel(&mut self, topic: &str, view: &views::View) -> Result<ChannelId, RecordingError> {
-        self.add(topic, view.name, view.schema())
-    }
-
-    fn put(&mut self, ch: ChannelId, log_time: u64, publish_time: u64) -> Result<(), RecordingError> {
-        let seq = self.seq.entry(ch.0).or_default();
-        let header = mcap::records::MessageHeader { channel_id: ch.0, sequence: *seq, log_time, publish_time };
-        *seq = seq.wrapping_add(1);
-        self.mcap.write_to_known_channel(&header, self.cdr.bytes()).map_err(|x| self.failure(x))?;
-        if let Some(t) = self.topics.get(&ch.0) {
-            *self.written.entry(t.clone()).or_default() += 1;
-        }
-        Ok(())
-    }
-
-    /// Writes `m` on a full-fidelity channel; `publish_time` is its lineage's sample time.
-    pub fn write<T: Message>(&mut self, ch: ChannelId, m: &T, log_time: u64) -> Result<(), RecordingError> {
-        self.cdr.reset();
-        m.encode(&mut self.cdr);
-        self.put(ch, log_time, m.header().source_stamp_ns)
-    }
-
-    /// Writes a view message that `fill` encodes (it starts with [`cdr::CdrWriter::reset`]).
-    pub fn write_view(
-        &mut self,
-        ch: ChannelId,
-        log_time: u64,
-        publish_time: u64,
-        fill: impl FnOnce(&mut cdr::CdrWriter),
-    ) -> Result<(), RecordingError> {
-        fill(&mut self.cdr);
-        self.put(ch, log_time, publish_time)
     }
 
     /// Messages written per topic so far.
