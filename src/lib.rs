@@ -10,6 +10,7 @@ pub mod cmd;
 pub mod component;
 pub mod dynamixel_bridge;
 pub mod launch;
+pub mod live;
 pub mod liveness;
 pub mod lockstep;
 pub mod manifest;

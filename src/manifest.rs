@@ -157,6 +157,11 @@ pub struct LaunchParams {
     /// (0, the default: it sleeps at once). Spends a core's time to save a wake-up's latency.
     #[serde(default)]
     pub spin_us: f64,
+    /// Serve the run live to Foxglove on this `HOST:PORT` (`cabwipe launch --live`, which
+    /// overrides it; see `crate::live`). Another host than 127.0.0.1 opens the run, and its gains,
+    /// to the network.
+    #[serde(default)]
+    pub live: Option<String>,
 }
 
 fn default_restart() -> Restart {
@@ -193,6 +198,7 @@ impl Default for LaunchParams {
             missed_window_s: default_missed_window(),
             wakeup: WakeupMode::default(),
             spin_us: 0.0,
+            live: None,
         }
     }
 }
@@ -377,6 +383,9 @@ impl Manifest {
         check("launch", within("max_missed_pct", l.max_missed_pct, 0.0, 100.0, "%"))?;
         check("launch", within("missed_window_s", l.missed_window_s, 0.1, 3600.0, "s"))?;
         check("launch", within("spin_us", l.spin_us, 0.0, 10_000.0, "µs"))?;
+        if let Some(a) = &l.live {
+            crate::live::parse_addr(a).map_err(|e| at("launch", "live", format!("{e:#}")))?;
+        }
         if raw.sim.physics_rate_hz < run.rate_hz {
             return Err(at(
                 "sim",

@@ -69,6 +69,12 @@ pub struct Announced {
     pub pid: u32,
     pub manifest: String,
     pub name: String,
+    /// The graph's QoS, which every process that opens its services must share (`cabwipe live`
+    /// attaching to it).
+    #[serde(default)]
+    pub lossless: bool,
+    #[serde(default)]
+    pub extra_readers: usize,
 }
 
 /// Announces a launch; the file is removed by [`Announcement`]'s drop.

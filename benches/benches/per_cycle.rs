@@ -128,7 +128,7 @@ fn contact_model(c: &mut Criterion) {
 /// One recorder write: a ContactState encoded as CDR and appended to the open zstd chunk (the
 /// chunk is closed every 1000 writes, as the recorder closes one every 250 ms at 1 kHz x 4).
 fn recorder_write(c: &mut Criterion) {
-    use cabwipe_recording::{RecordingInfo, Writer};
+    use cabwipe_recording::{RecordingInfo, Sink, Writer};
     let path = std::env::temp_dir().join(format!("cabwipe-bench-{}.mcap", std::process::id()));
     let mut w = Writer::create(&path, &RecordingInfo::default()).unwrap();
     let ch = w.channel::<cabwipe_interfaces::ContactState>("/contact/state").unwrap();

@@ -39,6 +39,11 @@ pub struct LaunchArgs {
     /// (`cabwipe bench --payload-bytes`).
     #[arg(long, default_value_t = 0, value_name = "B")]
     payload_bytes: usize,
+    /// Serve the run live to Foxglove (WebSocket) on HOST:PORT (default 127.0.0.1:8765: this
+    /// machine only); the manifest's gains are its parameters, and setting one swaps the stage.
+    /// Another address opens the run and its gains to that network (no authentication).
+    #[arg(long, value_name = "HOST:PORT", num_args = 0..=1, default_missing_value = crate::live::DEFAULT_ADDR, conflicts_with = "unix_sockets")]
+    live: Option<String>,
 }
 
 impl LaunchArgs {
@@ -54,6 +59,7 @@ impl LaunchArgs {
             unix_sockets: self.unix_sockets,
             observers: self.observers,
             payload_bytes: self.payload_bytes,
+            live: self.live.clone(),
         }
     }
 }

@@ -5,6 +5,7 @@ pub mod emulate;
 mod graph;
 pub mod kin;
 pub mod launch;
+pub mod live;
 pub mod replay;
 pub mod report;
 pub mod sdk;
@@ -42,6 +43,8 @@ enum Command {
     Replay(replay::ReplayArgs),
     /// The Table I row and the paper's figures of a recorded run (PNG, SVG, Markdown).
     Report(report::ReportArgs),
+    /// Serve a running launch to Foxglove (WebSocket): its channels live, its gains as parameters.
+    Live(live::LiveArgs),
     /// Replace a component of a running launch (make-before-break), e.g. the simulated sensor.
     Swap(swap::SwapArgs),
     /// What the process graph costs: the stages in one process, over iceoryx2, over Unix sockets.
@@ -71,6 +74,7 @@ pub fn main() -> ExitCode {
         Command::Replay(a) => replay::run(&a),
         Command::Report(a) => report::run(&a),
         Command::Swap(a) => swap::run(&a),
+        Command::Live(a) => live::run(&a),
         Command::Bench(a) => bench::run(&a),
         Command::Emulate(a) => emulate::run(&a),
         Command::Observe(a) => crate::observe::run(&a),

@@ -59,6 +59,8 @@ pub struct LaunchOptions {
     pub observers: usize,
     /// Bytes per cycle of the large stream from the sensor to observer 0 (`crate::payload`).
     pub payload_bytes: usize,
+    /// Serve the run to Foxglove on this address (`crate::live`; overrides `[launch] live`).
+    pub live: Option<String>,
 }
 
 /// `cabwipe observe` × `n`, in the graph (not supervised: they are not in the data path).
@@ -273,6 +275,8 @@ pub fn launch(a: &LaunchOptions) -> Result<ExitCode> {
         pid: std::process::id(),
         manifest: m.path.display().to_string(),
         name: m.raw.run.name.clone(),
+        lossless: graph.lossless(),
+        extra_readers: graph.extra_readers(),
     })?;
     let mut procs: Vec<Proc> = Vec::new();
     let start = Instant::now();
@@ -296,6 +300,18 @@ pub fn launch(a: &LaunchOptions) -> Result<ExitCode> {
         payload_bytes: a.payload_bytes,
     };
     let gm = GraphMetrics::new(&m, planned.iter().any(|p| p.is(Component::Sim)))?;
+    let live_addr = a.live.clone().or_else(|| m.raw.launch.live.clone());
+    let mut live = match &live_addr {
+        Some(_) if uds.is_some() => bail!("--live watches the graph over iceoryx2: not with --unix-sockets"),
+        Some(addr) => {
+            let (child, url) = spawn::start_live(addr, &m.path, &graph)?;
+            eprintln!(
+                "live view: {url} (Foxglove: Open connection → Foxglove WebSocket; layout docs/foxglove/cabwipe.json)"
+            );
+            Some(child)
+        }
+        None => None,
+    };
     start_all(&planned, &opts, &graph, a.lockstep, a.record.is_some(), &mut procs)?;
     let mut observers = spawn_observers(a.observers, a.payload_bytes, &graph, opts.uds_dir.as_deref())?;
 
@@ -317,6 +333,14 @@ pub fn launch(a: &LaunchOptions) -> Result<ExitCode> {
     }
     r.swaps.finish();
     let stopped_cleanly = stop_all(&mut procs);
+    if let Some(c) = live.as_mut() {
+        if let Ok(Some(status)) = c.try_wait() {
+            eprintln!("warning: the live view stopped during the run ({status}); the run went on without it");
+        } else {
+            crate::process::signal(c.id(), libc::SIGTERM);
+            let _ = c.wait();
+        }
+    }
     for o in &mut observers {
         crate::process::signal(o.id(), libc::SIGTERM);
         let _ = o.wait();

@@ -126,3 +126,59 @@ pub(super) fn stop_one(p: &mut Proc, grace: Duration) -> bool {
         std::thread::sleep(Duration::from_millis(5));
     }
 }
+
+/// The live view (`launch --live`): `cabwipe live` in the graph, not supervised (it is not in the
+/// data path, and its death changes nothing for the robot). Returns once it listens, with the
+/// address it serves; a view that cannot listen (address in use) fails the launch by name.
+pub(super) fn start_live(addr: &str, manifest: &std::path::Path, graph: &Graph) -> Result<(Child, String)> {
+    use std::io::BufRead;
+    use std::os::unix::process::CommandExt;
+    let mut c = std::process::Command::new(std::env::current_exe()?);
+    c.args(["live", "--addr", addr, "--manifest"]).arg(manifest);
+    c.env(cabwipe_runtime::GRAPH_ENV, graph.prefix())
+        .env(cabwipe_runtime::LOSSLESS_ENV, if graph.lossless() { "1" } else { "0" })
+        .env(cabwipe_runtime::EXTRA_READERS_ENV, graph.extra_readers().to_string())
+        .stdin(std::process::Stdio::null())
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped());
+    // SAFETY: only async-signal-safe calls between fork and exec.
+    unsafe {
+        c.pre_exec(|| {
+            libc::setpgid(0, 0);
+            libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
+            Ok(())
+        });
+    }
+    let mut child = c.spawn().map_err(|e| anyhow::anyhow!("cannot start the live view: {e}"))?;
+    let err = child.stderr.take().ok_or_else(|| anyhow::anyhow!("the live view has no stderr"))?;
+    let (tx, rx) = std::sync::mpsc::channel::<String>();
+    std::thread::spawn(move || {
+        for line in std::io::BufReader::new(err).lines().map_while(|l| l.ok()) {
+            if std::env::var_os("CABWIPE_VERBOSE").is_some() {
+                eprintln!("[live] {line}");
+            }
+            let _ = tx.send(line);
+        }
+    });
+    let mut last = String::new();
+    let t0 = Instant::now();
+    while t0.elapsed() < Duration::from_secs(10) {
+        match rx.recv_timeout(Duration::from_millis(50)) {
+            Ok(line) => {
+                if let Some(url) = line.strip_prefix("live view: ") {
+                    return Ok((child, url.split_whitespace().next().unwrap_or(url).to_string()));
+                }
+                if line.starts_with("warning:") {
+                    eprintln!("{line}");
+                }
+                last = line;
+            }
+            Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => break,
+            Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {}
+        }
+    }
+    let _ = child.kill();
+    let _ = child.wait();
+    let why = last.strip_prefix("error: ").unwrap_or(&last);
+    bail!("the live view did not start: {}", if why.is_empty() { "no message" } else { why })
+}

@@ -1,0 +1,41 @@
+//! `cabwipe live [--graph G] [--addr HOST:PORT]`: serves a running launch to Foxglove
+//! (`crate::live`). `cabwipe launch --live` starts the same server with the graph.
+
+use crate::manifest::Manifest;
+use crate::registry::running;
+use anyhow::{Context, Result};
+use cabwipe_runtime::Graph;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(clap::Args)]
+pub struct LiveArgs {
+    /// The launch to watch (see `cabwipe swap --list`); needed only when several run.
+    #[arg(long)]
+    graph: Option<String>,
+    /// Where to listen. The default reaches this machine only; another address lets anyone on
+    /// that network watch the run and change its gains (there is no authentication).
+    #[arg(long, default_value = crate::live::DEFAULT_ADDR, value_name = "HOST:PORT")]
+    addr: String,
+    /// Started by `cabwipe launch --live`: the launch's manifest (the graph comes from the
+    /// environment, as for the components).
+    #[arg(long, hide = true)]
+    manifest: Option<PathBuf>,
+}
+
+pub fn run(a: &LiveArgs) -> Result<ExitCode> {
+    crate::live::parse_addr(&a.addr)?;
+    let (manifest, graph) = match &a.manifest {
+        Some(m) => (m.clone(), Graph::from_env()?),
+        None => {
+            let launches = running()?;
+            let l = crate::cmd::swap::find_launch(&launches, a.graph.as_deref())?;
+            let g = Graph::new(&l.graph)?.with_lossless(l.lossless).with_extra_readers(l.extra_readers);
+            (PathBuf::from(&l.manifest), g)
+        }
+    };
+    let m = Manifest::load(&manifest).with_context(|| format!("the launch's manifest {}", manifest.display()))?;
+    let node = graph.node("live")?;
+    crate::live::run(&m, &graph, &node, &a.addr)?;
+    Ok(ExitCode::SUCCESS)
+}

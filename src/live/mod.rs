@@ -1,0 +1,167 @@
+//! The live view (`cabwipe launch --live [ADDR:PORT]`, or `cabwipe live --graph G` attached to a
+//! running launch): a Foxglove WebSocket server (the `foxglove` crate's, subprotocol
+//! `foxglove.sdk.v1` / `foxglove.sdk.v1.1`) fed by the same taps as the recorder
+//! ([`crate::taps`]), so the layouts that work on a recording work live: the `cabwipe_msgs`
+//! channels, `/tf`, `/joint_states`, `/viz/wrench_*`, `/viz/twist_*`, `/robot_description`,
+//! all `cdr` with `ros2msg` schemas. It polls the graph (no wake-ups on the control path); the
+//! server keeps a bounded queue per client and drops its oldest messages for a client that
+//! falls behind, so a slow or stalled client never slows the loop. The manifest's values are
+//! Foxglove parameters; setting one swaps its component ([`params`]).
+
+pub mod params;
+
+use crate::manifest::Manifest;
+use anyhow::{bail, Context, Result};
+use cabwipe_recording::cdr::CdrWriter;
+use cabwipe_recording::{ChannelId, RecordingError, Sink};
+use cabwipe_runtime::{monotonic_ns, CallbackProgression, Graph, GraphNode, RuntimeError};
+use foxglove::websocket::Capability;
+use foxglove::{ChannelBuilder, Context as FoxgloveContext, PartialMetadata, RawChannel, Schema, WebSocketServer};
+use std::sync::Arc;
+use std::time::Duration;
+
+/// Where the live view listens unless told otherwise: this machine only.
+pub const DEFAULT_ADDR: &str = "127.0.0.1:8765";
+
+/// How often the taps are polled: far within the subscribers' 1 s of buffer at 1 kHz, and
+/// faster than a screen refreshes.
+const POLL: Duration = Duration::from_millis(5);
+
+/// `/robot_description` is sent again this often, for clients that connect after the start
+/// (the WebSocket protocol has no latched channels).
+const DESCRIBE_EVERY_NS: u64 = 2_000_000_000;
+
+/// `HOST:PORT` (port 0: any free one) → (host, port), with the error naming the argument.
+pub fn parse_addr(s: &str) -> Result<(String, u16)> {
+    let (host, port) = s
+        .rsplit_once(':')
+        .with_context(|| format!("live view address `{s}`: expected HOST:PORT, e.g. {DEFAULT_ADDR}"))?;
+    let port: u16 = port.parse().with_context(|| format!("live view address `{s}`: `{port}` is not a port number"))?;
+    let host = host.trim_start_matches('[').trim_end_matches(']');
+    if host.is_empty() {
+        bail!("live view address `{s}`: no host (use 127.0.0.1 for this machine only)");
+    }
+    if host.parse::<std::net::IpAddr>().is_err() && host != "localhost" {
+        bail!("live view address `{s}`: `{host}` is not an IP address");
+    }
+    Ok((host.to_string(), port))
+}
+
+/// Whether `host` reaches this machine only.
+pub fn is_loopback(host: &str) -> bool {
+    host == "localhost" || host.parse::<std::net::IpAddr>().is_ok_and(|ip| ip.is_loopback())
+}
+
+/// The live view's channels: one raw Foxglove channel per tap and view.
+pub struct LiveSink {
+    ctx: Arc<FoxgloveContext>,
+    channels: Vec<Arc<RawChannel>>,
+    cdr: CdrWriter,
+}
+
+impl Sink for LiveSink {
+    fn add(&mut self, topic: &str, schema_name: &str, schema: String) -> Result<ChannelId, RecordingError> {
+        let ch = ChannelBuilder::new(topic)
+            .message_encoding("cdr")
+            .schema(Schema::new(schema_name, "ros2msg", schema.into_bytes()))
+            .context(&self.ctx)
+            .build_raw()
+            .map_err(|e| RecordingError::Channel {
+                path: "live view".into(),
+                topic: topic.to_string(),
+                reason: e.to_string(),
+            })?;
+        self.channels.push(ch);
+        Ok(ChannelId((self.channels.len() - 1) as u16))
+    }
+
+    fn put(&mut self, ch: ChannelId, log_time: u64, _publish_time: u64, data: &[u8]) -> Result<(), RecordingError> {
+        if let Some(c) = self.channels.get(ch.0 as usize) {
+            // Encoded and queued only for clients subscribed to the channel.
+            c.log_with_meta(data, PartialMetadata { log_time: Some(log_time) });
+        }
+        Ok(())
+    }
+
+    fn cdr(&mut self) -> &mut CdrWriter {
+        &mut self.cdr
+    }
+}
+
+/// Serves the graph live on `addr` until SIGTERM / SIGINT. `node` is this process's node in
+/// the graph.
+pub fn run(m: &Manifest, graph: &Graph, node: &GraphNode, addr: &str) -> Result<()> {
+    let (host, port) = parse_addr(addr)?;
+    if !is_loopback(&host) {
+        eprintln!(
+            "warning: the live view listens on {host}:{port}: anyone who reaches it sees the run and can change \
+             its gains (there is no authentication)"
+        );
+    }
+    let urdf_path = m.path.parent().unwrap_or(std::path::Path::new(".")).join(&m.raw.robot.urdf);
+    let urdf_text =
+        std::fs::read_to_string(&urdf_path).with_context(|| format!("cannot read {}", urdf_path.display()))?;
+    let ctx = FoxgloveContext::new();
+    let params = params::Params::new(m.clone(), graph.prefix());
+    let server = WebSocketServer::new()
+        .name(format!("cabwipe {}", m.raw.run.name))
+        .bind(host.clone(), port)
+        .context(&ctx)
+        .capabilities([Capability::Parameters])
+        .parameter_handler(Arc::new(params::Handler(params.clone())))
+        .start_blocking()
+        .map_err(|e| anyhow::anyhow!("live view: cannot listen on {host}:{port}: {e}"))?;
+    // The port actually bound (with port 0), for whoever started us.
+    eprintln!("live view: ws://{host}:{} (Foxglove: Open connection → Foxglove WebSocket)", server.port());
+    if let Ok(mut h) = params.server.lock() {
+        *h = Some(server);
+    }
+    let mut sink = LiveSink { ctx: ctx.clone(), channels: Vec::new(), cdr: CdrWriter::new() };
+    let mut taps = crate::taps::Taps::open(m, graph, node, &mut sink, urdf_text)?;
+
+    let ws = graph.waitset()?;
+    let timer = cabwipe_runtime::PeriodicTimer::new(monotonic_ns() + POLL.as_nanos() as u64, POLL)?;
+    let timer_guard = ws.attach_notification(&timer).map_err(|e| RuntimeError::wait_set("attach the poll timer", e))?;
+    let mut described = monotonic_ns();
+    let mut failure: Option<anyhow::Error> = None;
+    let result = cabwipe_runtime::run_waitset(&ws, |id| {
+        if !id.has_event_from(&timer_guard) {
+            return CallbackProgression::Continue;
+        }
+        timer.expirations();
+        let mut step = || -> Result<()> {
+            taps.poll(&mut sink)?;
+            if monotonic_ns() - described >= DESCRIBE_EVERY_NS {
+                taps.describe(&mut sink)?;
+                described = monotonic_ns();
+            }
+            Ok(())
+        };
+        cabwipe_runtime::keep_going(step(), &mut failure)
+    });
+    if let Some(h) = params.server.lock().ok().and_then(|mut h| h.take()) {
+        h.stop().wait_blocking();
+    }
+    if let Some(e) = failure {
+        return Err(e.context("live view"));
+    }
+    result?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn addresses_are_parsed_or_refused_by_name() {
+        assert_eq!(parse_addr("127.0.0.1:8765").unwrap(), ("127.0.0.1".into(), 8765));
+        assert_eq!(parse_addr("[::1]:0").unwrap(), ("::1".into(), 0));
+        for bad in ["8765", "127.0.0.1:", "127.0.0.1:99999", ":8765", "robot.local:8765"] {
+            let e = parse_addr(bad).unwrap_err().to_string();
+            assert!(e.contains(bad), "{bad}: {e}");
+        }
+        assert!(is_loopback("127.0.0.1") && is_loopback("::1") && is_loopback("localhost"));
+        assert!(!is_loopback("0.0.0.0") && !is_loopback("192.168.1.5"));
+    }
+}
