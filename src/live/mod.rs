@@ -164,4 +164,56 @@ mod tests {
         assert!(is_loopback("127.0.0.1") && is_loopback("::1") && is_loopback("localhost"));
         assert!(!is_loopback("0.0.0.0") && !is_loopback("192.168.1.5"));
     }
+
+    /// Every message path of the shipped layout names a channel the live view (and a recording)
+    /// has, and a field of its schema: a renamed topic or field breaks this, not the user's view.
+    #[test]
+    fn the_shipped_foxglove_layout_names_existing_channels_and_fields() {
+        use cabwipe_recording::{schema_of, topic_of, views};
+        let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/docs/foxglove/cabwipe.json")).unwrap();
+        let layout: serde_json::Value = serde_json::from_str(&text).unwrap();
+        let mut schemas: std::collections::BTreeMap<String, String> = crate::taps::TAPPED
+            .iter()
+            .map(|(service, ty)| {
+                let schema = crate::with_message_type!(*ty, T => schema_of::<T>(), else panic!("{ty}"));
+                (topic_of(service), schema)
+            })
+            .collect();
+        for (topic, v) in [
+            ("/viz/wrench_s", &views::WRENCH_STAMPED),
+            ("/viz/wrench_f", &views::WRENCH_STAMPED),
+            ("/joint_states", &views::JOINT_STATE),
+            ("/robot_description", &views::STRING),
+        ] {
+            schemas.insert(topic.into(), v.schema());
+        }
+        let mut paths = Vec::new();
+        fn walk(v: &serde_json::Value, out: &mut Vec<String>) {
+            match v {
+                serde_json::Value::Object(m) => {
+                    for (k, x) in m {
+                        match (k.as_str(), x) {
+                            ("value" | "topic", serde_json::Value::String(s)) if s.starts_with('/') => out.push(s.clone()),
+                            _ => walk(x, out),
+                        }
+                    }
+                }
+                serde_json::Value::Array(a) => a.iter().for_each(|x| walk(x, out)),
+                _ => {}
+            }
+        }
+        walk(&layout["configById"], &mut paths);
+        assert!(paths.len() >= 6, "{paths:?}");
+        for p in paths {
+            let (topic, field) = p.split_once('.').unwrap_or((&p, ""));
+            let schema = schemas.get(topic).unwrap_or_else(|| panic!("{p}: no channel {topic}"));
+            let first = field.split(['.', '[']).next().unwrap();
+            if !first.is_empty() {
+                let declared = schema.lines().take_while(|l| !l.starts_with("===")).any(|l| {
+                    l.split('#').next().unwrap().split_whitespace().nth(1) == Some(first)
+                });
+                assert!(declared, "{p}: {topic} has no field {first}:\n{schema}");
+            }
+        }
+    }
 }
