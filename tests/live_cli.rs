@@ -34,14 +34,15 @@ fn a_live_client_sees_the_recorded_messages_of_a_lockstep_run() {
         &url,
     ]);
     // Until the server closes (the launch ended).
-    let o = client(&["watch", &format!("ws://{url}"), seen.to_str().unwrap(), "/tf,/viz/wrench_s", "300"]);
+    let o =
+        client(&["watch", &format!("ws://{url}"), seen.to_str().unwrap(), "/tf,/viz/wrench_s,/tracking/status", "300"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let out = launch.wait_with_output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let v: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["completed"], true, "{v}");
     let c = client_json(&["compare", seen.to_str().unwrap(), rec.to_str().unwrap()]);
-    for topic in ["/tf", "/viz/wrench_s"] {
+    for topic in ["/tf", "/viz/wrench_s", "/tracking/status"] {
         let t = &c[topic];
         // The whole wiping phase is seconds of lockstep; the client sees a good share of it.
         assert!(t["live"].as_u64().unwrap() > 100, "{topic}: {c}");
@@ -154,4 +155,36 @@ fn a_bad_live_address_is_named() {
     let o = cabwipe(&["live", "--graph", "nosuchgraph_"]);
     assert!(!o.status.success());
     assert!(stderr(&o).contains("nosuchgraph_"), "{}", stderr(&o));
+}
+
+#[test]
+fn cabwipe_live_attaches_to_a_running_launch() {
+    let _rt = realtime_turn();
+    let dir = scratch("live_attach");
+    let seen = dir.join("seen.json");
+    let launch = spawn_cabwipe(&["launch", "launch/baxter_spiral.toml", "--duration", "8", "--quiet", "--json"]);
+    let t0 = std::time::Instant::now();
+    let graph = loop {
+        let v: Value = serde_json::from_str(&stdout(&cabwipe(&["swap", "--list", "--json"]))).unwrap_or(Value::Null);
+        if let Some(l) = v.as_array().and_then(|a| a.iter().find(|l| l["pid"] == launch.id())) {
+            break l["graph"].as_str().unwrap().to_string();
+        }
+        assert!(t0.elapsed().as_secs() < 20, "the launch never announced itself");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    };
+    let addr = format!("127.0.0.1:{}", free_port());
+    let mut live = spawn_cabwipe(&["live", "--graph", &graph, "--addr", &addr]);
+    let o = client(&["watch", &format!("ws://{addr}"), seen.to_str().unwrap(), "/joint_states,/contact/state", "3"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    kill_int(live.id());
+    let lo = live.wait().unwrap();
+    let _ = launch.wait_with_output().unwrap();
+    let got: Value = serde_json::from_str(&std::fs::read_to_string(&seen).unwrap()).unwrap();
+    let msgs = got["messages"].as_array().unwrap();
+    for t in ["/joint_states", "/contact/state"] {
+        // 100 Hz for 3 s, from a view that attached while the robot worked.
+        let n = msgs.iter().filter(|m| m["topic"] == t).count();
+        assert!(n > 100, "{t}: {n} messages");
+    }
+    assert!(lo.success(), "cabwipe live ends cleanly on SIGINT: {lo}");
 }

@@ -193,7 +193,9 @@ mod tests {
                 serde_json::Value::Object(m) => {
                     for (k, x) in m {
                         match (k.as_str(), x) {
-                            ("value" | "topic", serde_json::Value::String(s)) if s.starts_with('/') => out.push(s.clone()),
+                            ("value" | "topic", serde_json::Value::String(s)) if s.starts_with('/') => {
+                                out.push(s.clone())
+                            }
                             _ => walk(x, out),
                         }
                     }
@@ -209,9 +211,10 @@ mod tests {
             let schema = schemas.get(topic).unwrap_or_else(|| panic!("{p}: no channel {topic}"));
             let first = field.split(['.', '[']).next().unwrap();
             if !first.is_empty() {
-                let declared = schema.lines().take_while(|l| !l.starts_with("===")).any(|l| {
-                    l.split('#').next().unwrap().split_whitespace().nth(1) == Some(first)
-                });
+                let declared = schema
+                    .lines()
+                    .take_while(|l| !l.starts_with("==="))
+                    .any(|l| l.split('#').next().unwrap().split_whitespace().nth(1) == Some(first));
                 assert!(declared, "{p}: {topic} has no field {first}:\n{schema}");
             }
         }

@@ -21,6 +21,7 @@ import time
 
 from mcap.records import Schema
 from mcap_ros2.decoder import DecoderFactory
+from websockets.exceptions import ConnectionClosed
 from websockets.sync.client import connect
 
 SUBPROTOCOL = "foxglove.sdk.v1"
@@ -67,10 +68,16 @@ def channels(ws, timeout=10.0):
 
 
 def stamp_of(topic, d):
+    """The sample time a message descends from: a std_msgs header's stamp, or a cabwipe_msgs
+    lineage header's (seq, source stamp) — a sample's messages on one channel are told apart by
+    their own seq."""
     if topic == "/tf":
         s = d["transforms"][0]["header"]["stamp"]
     else:
-        s = d["header"]["stamp"]
+        s = d["header"]
+        if "source_stamp_ns" in s:
+            return [s["generation"], s["seq"], s["source_stamp_ns"]]
+        s = s["stamp"]
     return s["sec"] * 1_000_000_000 + s["nanosec"]
 
 
@@ -97,7 +104,7 @@ def watch(url, out, topics, seconds):
                 topic, dec = decoders[sub]
                 d = plain(dec(m[13:]))
                 got.append({"topic": topic, "stamp": stamp_of(topic, d), "msg": d})
-    except Exception:  # the server closed (the launch ended) or the time is up
+    except (ConnectionClosed, TimeoutError):  # the server closed (the launch ended), or time is up
         pass
     json.dump({"advertised": sorted(chans), "messages": got}, open(out, "w"))
 
@@ -112,12 +119,12 @@ def compare(live, recording):
         reader = make_reader(f, decoder_factories=[DecoderFactory()])
         for _s, channel, _m, decoded in reader.iter_decoded_messages(topics=sorted(want)):
             d = plain(decoded)
-            rec[(channel.topic, stamp_of(channel.topic, d))] = d
+            rec[(channel.topic, json.dumps(stamp_of(channel.topic, d)))] = d
     out = {t: {"live": 0, "matched": 0, "different": 0, "missing": 0} for t in want}
     for m in live["messages"]:
         o = out[m["topic"]]
         o["live"] += 1
-        r = rec.get((m["topic"], m["stamp"]))
+        r = rec.get((m["topic"], json.dumps(m["stamp"])))
         if r is None:
             o["missing"] += 1
         elif r == m["msg"]:
