@@ -83,6 +83,12 @@ pub struct PathTrackerParams {
     pub contact_force: f64,
     #[serde(default = "default_contact_samples")]
     pub contact_samples: u32,
+    /// After contact, the tool stays on its spot under force control (the normal force and the
+    /// alignment settle: the admittance's transient, 15–20° of tilt on a compliant arm, is over)
+    /// for this long (s) before the pattern starts; still phase `approach`. 0 (the paper's):
+    /// the pattern starts at contact.
+    #[serde(default)]
+    pub settle_s: f64,
     /// The approach gives up (phase `aborted`) after this travel without contact (m).
     #[serde(default = "default_approach_max")]
     pub approach_max_travel: f64,
@@ -195,6 +201,7 @@ impl PathTrackerParams {
         positive("start_tolerance", self.start_tolerance)?;
         positive("retract_speed", self.retract_speed)?;
         positive("approach_max_travel", self.approach_max_travel)?;
+        within("settle_s", self.settle_s, 0.0, 60.0, "s")?;
         positive("end_tolerance", self.end_tolerance)?;
         positive("max_tracking_error", self.max_tracking_error)?;
         positive("max_force", self.max_force)?;
@@ -314,6 +321,8 @@ pub struct PathTracker {
     phase: u32,
     theta: f64,
     contact_count: u32,
+    /// When contact was made (settling since), with `settle_s`.
+    settled_from: Option<u64>,
     approach_start: Option<Vector3<f64>>,
     retract_start: Option<Vector3<f64>>,
     heading_ref: Option<f64>,
@@ -350,6 +359,7 @@ impl PathTracker {
             phase: PHASE_APPROACH,
             theta: 0.0,
             contact_count: 0,
+            settled_from: None,
             approach_start: None,
             retract_start: None,
             heading_ref: None,
@@ -456,8 +466,14 @@ impl PathTracker {
                 self.contact_count += 1;
             } else {
                 self.contact_count = 0;
+                self.settled_from = None;
             }
-            if self.contact_count >= self.p.contact_samples {
+            let settling = self.contact_count >= self.p.contact_samples
+                && now.saturating_sub(*self.settled_from.get_or_insert(now)) as f64 * 1e-9 < self.p.settle_s;
+            if settling {
+                // On the spot, force-controlled along z and in tilt (the IK's wiping selection).
+                selection = WIPING_SELECTION;
+            } else if self.contact_count >= self.p.contact_samples {
                 self.phase = PHASE_WIPING;
                 self.theta = self.pattern.closest_local(&x, 0.0, 0.0, self.window);
                 self.last_contact_ns = now;

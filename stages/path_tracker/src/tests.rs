@@ -107,6 +107,7 @@ fn closest_point_search_never_jumps_to_the_neighbouring_line() {
 
 fn params(pattern: PatternParams) -> PathTrackerParams {
     PathTrackerParams {
+        settle_s: 0.0,
         pattern,
         plane: PlaneParams { origin: [0.0; 3], x_axis: [1.0, 0.0, 0.0], y_axis: [0.0, 1.0, 0.0] },
         cv: 0.02,
@@ -359,4 +360,34 @@ fn a_pattern_that_stops_advancing_while_in_contact_is_abandoned() {
     let mut bad = params(raster(0.2, 0.06, 0.03));
     bad.stall_timeout_s = f64::NAN;
     assert_eq!(bad.validate().unwrap_err().0, "stall_timeout_s");
+}
+
+#[test]
+fn with_settle_s_the_tool_holds_its_spot_under_force_control_before_the_pattern() {
+    let mut p = params(raster(0.2, 0.06, 0.03));
+    p.settle_s = 0.5;
+    let mut t = PathTracker::new(&p, 0).unwrap();
+    let p0 = t.pattern().point(0.0);
+    let at = |ms: u64, fz: f64| contact_at([p0.x, p0.y, 0.0], down(), fz, ms * 1_000_000);
+    // Contact at 0 ms, then 490 ms of settling: approach, no motion, force-controlled axes free.
+    for ms in (0..500).step_by(10) {
+        let (m, _) = t.step(&at(ms, -10.0)).unwrap();
+        assert_eq!(m.phase, PHASE_APPROACH, "at {ms} ms");
+        assert_eq!(m.twist, [0.0; 6], "at {ms} ms");
+        assert_eq!(m.selection, WIPING_SELECTION, "at {ms} ms");
+    }
+    // 0.5 s after contact the pattern starts.
+    let (m, _) = t.step(&at(500, -10.0)).unwrap();
+    assert_eq!(m.phase, PHASE_WIPING);
+    assert!((m.twist[0] - 0.02).abs() < 1e-12, "{:?}", m.twist);
+    // Losing contact while settling starts the count again.
+    let mut t = PathTracker::new(&p, 0).unwrap();
+    t.step(&at(0, -10.0)).unwrap();
+    let (m, _) = t.step(&at(300, 0.0)).unwrap();
+    assert_eq!((m.phase, m.selection), (PHASE_APPROACH, [1.0; 6]), "descending again");
+    for ms in [310, 600] {
+        let (m, _) = t.step(&at(ms, -10.0)).unwrap();
+        assert_eq!(m.phase, PHASE_APPROACH, "settling again from 310 ms, at {ms} ms");
+    }
+    assert_eq!(t.step(&at(810, -10.0)).unwrap().0.phase, PHASE_WIPING);
 }
