@@ -20,7 +20,11 @@ pub enum Law {
     /// On the normal force only: the error of a low-passed force (`force_cutoff_hz`), with an
     /// integral (`ki`: the mean force exact on any surface stiffness) and a damping term on the
     /// force's rate (`kd`: the pad–arm resonance damped instead of excited);
-    /// `ẋ_z = K_z e + K_i ∫e dt − K_d ḟ_z`. The torques keep eq. 3.
+    /// `ẋ_z = K_z e + K_i ∫e dt − K_d ḟ_z`. The tilt torques through their own low-pass
+    /// (`torque_cutoff_hz`: the force noise, carried to S by the tool's lever arm, is what the
+    /// tilt gain turns into wobble), plus a feed-forward of the tool's measured tilt rate
+    /// (`curvature_ff`): on a curved surface the tool must keep turning at κ·v to stay normal,
+    /// which eq. 3 only does with a standing torque error.
     Damped,
 }
 
@@ -58,6 +62,20 @@ pub struct AdmittanceParams {
     /// `damped`: cutoff of the normal force's low-pass (Hz; 0: none).
     #[serde(default)]
     pub force_cutoff_hz: f64,
+    /// `damped`: cutoff of the tilt torques' low-pass (Hz; 0: none).
+    #[serde(default)]
+    pub torque_cutoff_hz: f64,
+    /// `damped`: share (0–1) of the tool's measured tilt rate (about S x and y, from the contact
+    /// frame's orientation) fed forward into the tilt command (0: none).
+    #[serde(default)]
+    pub curvature_ff: f64,
+    /// `damped`: time constant (s) over which that tilt rate is averaged.
+    #[serde(default = "default_curvature_tau")]
+    pub curvature_tau_s: f64,
+}
+
+fn default_curvature_tau() -> f64 {
+    0.5
 }
 
 fn default_max_linear() -> f64 {
@@ -95,16 +113,39 @@ impl AdmittanceParams {
         if !(self.max_angular > 0.0 && self.max_angular.is_finite()) {
             return Err(("max_angular", format!("must be positive, got {}", self.max_angular)));
         }
-        for (name, v) in [("ki", self.ki), ("kd", self.kd), ("force_cutoff_hz", self.force_cutoff_hz)] {
+        for (name, v) in [
+            ("ki", self.ki),
+            ("kd", self.kd),
+            ("force_cutoff_hz", self.force_cutoff_hz),
+            ("torque_cutoff_hz", self.torque_cutoff_hz),
+            ("curvature_ff", self.curvature_ff),
+            ("curvature_tau_s", self.curvature_tau_s),
+        ] {
             if !v.is_finite() {
                 return Err((name, format!("must be finite, got {v}")));
             }
         }
-        if self.force_cutoff_hz < 0.0 {
-            return Err(("force_cutoff_hz", format!("must be 0 (off) or positive, got {}", self.force_cutoff_hz)));
+        for (name, v) in [("force_cutoff_hz", self.force_cutoff_hz), ("torque_cutoff_hz", self.torque_cutoff_hz)] {
+            if v < 0.0 {
+                return Err((name, format!("must be 0 (off) or positive, got {v}")));
+            }
         }
-        if self.law == Law::Paper && (self.ki != 0.0 || self.kd != 0.0 || self.force_cutoff_hz != 0.0) {
-            return Err(("law", "ki, kd and force_cutoff_hz belong to law = \"damped\"".into()));
+        if !(0.0..=1.0).contains(&self.curvature_ff) {
+            return Err(("curvature_ff", format!("must be within 0–1, got {}", self.curvature_ff)));
+        }
+        if self.curvature_tau_s <= 0.0 {
+            return Err(("curvature_tau_s", format!("must be positive, got {}", self.curvature_tau_s)));
+        }
+        let damped_only = self.ki != 0.0
+            || self.kd != 0.0
+            || self.force_cutoff_hz != 0.0
+            || self.torque_cutoff_hz != 0.0
+            || self.curvature_ff != 0.0;
+        if self.law == Law::Paper && damped_only {
+            return Err((
+                "law",
+                "ki, kd, force_cutoff_hz, torque_cutoff_hz and curvature_ff belong to law = \"damped\"".into(),
+            ));
         }
         Ok(())
     }
@@ -126,6 +167,15 @@ pub struct Admittance {
     filtered: Option<f64>,
     integral: f64,
     last: Option<(u64, f64)>,
+    torque_cutoff_hz: f64,
+    curvature_ff: f64,
+    curvature_tau_s: f64,
+    /// `damped`: the filtered tilt torques, the averaged tilt rate, and the previous
+    /// orientation of S (time ns).
+    torques: Option<[f64; 2]>,
+    tilt_rate: [f64; 2],
+    last_pose: Option<(u64, nalgebra::UnitQuaternion<f64>)>,
+    last_tilt_ns: Option<u64>,
     seq: u64,
     generation: u32,
 }
@@ -144,6 +194,13 @@ impl Admittance {
             filtered: None,
             integral: 0.0,
             last: None,
+            torque_cutoff_hz: p.torque_cutoff_hz,
+            curvature_ff: p.curvature_ff,
+            curvature_tau_s: p.curvature_tau_s,
+            torques: None,
+            tilt_rate: [0.0; 2],
+            last_pose: None,
+            last_tilt_ns: None,
             seq: 0,
             generation,
         }
@@ -173,6 +230,39 @@ impl Admittance {
         self.gains[2] * e + self.ki * self.integral - self.kd * rate
     }
 
+    /// The `damped` law's tilt command (about S x, y) for the contact state `c`.
+    fn damped_tilt(&mut self, c: &ContactState) -> [f64; 2] {
+        let t_ns = c.header.source_stamp_ns;
+        let [qx, qy, qz, qw] = c.orientation_g;
+        let raw = nalgebra::Quaternion::new(qw, qx, qy, qz);
+        // No usable orientation (not finite, or not near unit length): no tilt rate from it.
+        let q = (raw.norm().is_finite() && (raw.norm() - 1.0).abs() < 1e-3)
+            .then(|| nalgebra::UnitQuaternion::from_quaternion(raw));
+        let dt = self.last_tilt_ns.map_or(0.0, |t0| t_ns.saturating_sub(t0) as f64 * 1e-9);
+        self.last_tilt_ns = Some(t_ns);
+        let tau = [c.wrench_s[3], c.wrench_s[4]];
+        let y = match self.torques {
+            Some(y) if self.torque_cutoff_hz > 0.0 && dt > 0.0 => {
+                let a = 1.0 - (-2.0 * std::f64::consts::PI * self.torque_cutoff_hz * dt).exp();
+                [y[0] + a * (tau[0] - y[0]), y[1] + a * (tau[1] - y[1])]
+            }
+            _ => tau,
+        };
+        self.torques = Some(y);
+        if let (Some((t0, q0)), Some(q)) = (self.last_pose, q) {
+            let dt = t_ns.saturating_sub(t0) as f64 * 1e-9;
+            if dt > 0.0 {
+                // The rotation since the last sample, in S (body) axes, as a rate.
+                let w = (q0.inverse() * q).scaled_axis() / dt;
+                let a = 1.0 - (-dt / self.curvature_tau_s).exp();
+                self.tilt_rate[0] += a * (w.x - self.tilt_rate[0]);
+                self.tilt_rate[1] += a * (w.y - self.tilt_rate[1]);
+            }
+        }
+        self.last_pose = q.map(|q| (t_ns, q));
+        [0, 1].map(|i| self.gains[3 + i] * (self.setpoint[3 + i] - y[i]) + self.curvature_ff * self.tilt_rate[i])
+    }
+
     /// One step: eq. 3 with saturation. Returns `None` for a contact state carrying non-finite
     /// values (rejected, nothing published).
     pub fn step(&mut self, c: &ContactState) -> Option<ForceTwist> {
@@ -185,6 +275,7 @@ impl Admittance {
         }
         if self.law == Law::Damped {
             u[2] = self.damped_z(c.wrench_s[2], c.header.source_stamp_ns);
+            [u[3], u[4]] = self.damped_tilt(c);
         }
         saturate(&mut u[0..3], self.max_linear);
         saturate(&mut u[3..6], self.max_angular);
@@ -224,6 +315,9 @@ mod tests {
             ki: 0.0,
             kd: 0.0,
             force_cutoff_hz: 0.0,
+            torque_cutoff_hz: 0.0,
+            curvature_ff: 0.0,
+            curvature_tau_s: 0.5,
         }
     }
 
@@ -321,5 +415,69 @@ mod tests {
         let mut q = params();
         q.ki = 0.1;
         assert_eq!(q.validate().unwrap_err().0, "law");
+    }
+
+    /// A contact state at `t_ms` with tilt torques `tau` and S rotated by `angle` about its x axis.
+    fn tilted(t_ms: u64, tau: [f64; 2], angle: f64) -> ContactState {
+        let mut c = at(t_ms, -10.0);
+        c.wrench_s[3] = tau[0];
+        c.wrench_s[4] = tau[1];
+        let (s, co) = (angle / 2.0).sin_cos();
+        c.orientation_g = [s, 0.0, 0.0, co];
+        c
+    }
+
+    #[test]
+    fn the_damped_law_low_passes_the_tilt_torques() {
+        let mut p = params();
+        p.law = Law::Damped;
+        p.torque_cutoff_hz = 2.0;
+        let mut a = Admittance::new(&p, 0);
+        a.step(&tilted(0, [0.0, 0.0], 0.0));
+        // A 0.1 N·m step about x: after one 10 ms sample, α = 1 − e^{−2π·2·0.01} of it, times K_xy.
+        let alpha = 1.0 - (-2.0 * std::f64::consts::PI * 2.0 * 0.01f64).exp();
+        let w = a.step(&tilted(10, [0.1, 0.0], 0.0)).unwrap().twist;
+        assert!((w[3] - (-7.0 * (0.0 - 0.1 * alpha))).abs() < 1e-12, "{w:?}");
+        assert_eq!(w[4], 0.0);
+    }
+
+    #[test]
+    fn the_curvature_feed_forward_keeps_a_steady_turn_without_a_torque_error() {
+        let mut p = params();
+        p.law = Law::Damped;
+        p.curvature_ff = 0.8;
+        p.curvature_tau_s = 0.2;
+        let mut a = Admittance::new(&p, 0);
+        // S turns at 0.1 rad/s about its own x axis (a surface curving under a moving tool), no torque.
+        let rate = 0.1;
+        let mut w = [0.0; 6];
+        for k in 0..300u64 {
+            w = a.step(&tilted(10 * k, [0.0, 0.0], rate * 0.01 * k as f64)).unwrap().twist;
+        }
+        // After 3 s ≫ τ the averaged rate is the true one: the command is ff · rate about x.
+        assert!((w[3] - 0.8 * rate).abs() < 1e-6, "{w:?}");
+        assert!(w[4].abs() < 1e-9, "{w:?}");
+        // An orientation that is not a rotation (all zeros) feeds nothing forward, and no NaN.
+        let mut b = Admittance::new(&p, 0);
+        for k in 0..3u64 {
+            let mut c = tilted(10 * k, [0.0, 0.0], 0.0);
+            c.orientation_g = [0.0; 4];
+            let t = b.step(&c).unwrap().twist;
+            assert!(t.iter().all(|x| x.is_finite()) && t[3] == 0.0, "{t:?}");
+        }
+    }
+
+    #[test]
+    fn the_damped_laws_new_keys_are_checked_by_name() {
+        let mut p = params();
+        p.law = Law::Damped;
+        p.curvature_ff = 1.5;
+        assert_eq!(p.validate().unwrap_err().0, "curvature_ff");
+        p.curvature_ff = 0.5;
+        p.torque_cutoff_hz = -1.0;
+        assert_eq!(p.validate().unwrap_err().0, "torque_cutoff_hz");
+        let mut q = params();
+        q.torque_cutoff_hz = 2.0;
+        assert_eq!(q.validate().unwrap_err().0, "law", "the paper's law has no torque filter");
     }
 }
