@@ -74,31 +74,28 @@ fn bad_effect_settings_are_named() {
     assert!(stderr(&o).contains("titan") && stderr(&o).contains("baxter"), "{}", stderr(&o));
 }
 
-/// On the realistic Baxter plant, the damped force law (integral on the normal-force error, a
-/// damping term on its rate) with a faster tracker and a 30 Hz sensor filter holds the mean force
-/// and tracks better than the paper's law with its gains — short of the targets still
-/// (BENCHMARKS.md).
+/// The targets on the realistic plant, all five experiments (seed 1 here; seeds 1–5 in
+/// README and BENCHMARKS.md): the tuned `damped` law (a PI-D normal force, low-passed tilt
+/// torques, curvature feed-forward, a settle before the pattern; `scripts/beyond_paper.sh`
+/// holds the settings, and `scripts/targets.py` the checks) — μ_ε ≤ ½ Table I, s_fz ≤ 0.7 N,
+/// |μ_fz − F_z| ≤ 0.1 N, alignment ≤ 2°, coverage ≥ 98 %; and the paper's law on the same plant
+/// misses them (so the check can fail).
 #[test]
-fn the_damped_force_law_does_better_than_the_papers_on_the_realistic_plant() {
-    let profile = "sim.profile=\"baxter\"";
-    let paper = sim("launch/baxter_spiral.toml", &[profile]);
-    let damped = sim(
-        "launch/baxter_spiral.toml",
-        &[
-            profile,
-            "admittance.law=\"damped\"",
-            "admittance.ki=-0.02",
-            "admittance.kd=-0.001",
-            "path_tracker.kp=150.0",
-            "sensor.cutoff_hz=30.0",
-        ],
-    );
-    assert_eq!(damped["completed"], true, "{damped}");
-    let mu = |v: &Value| f(v, &["tracking_error_mm", "mean"]);
-    let bias = |v: &Value| (f(v, &["force_z_n", "mean"]) + 10.0).abs();
-    let s = |v: &Value| f(v, &["force_z_n", "std"]);
-    assert!(mu(&damped) < 0.75 * mu(&paper), "μ_ε {} vs {}", mu(&damped), mu(&paper));
-    assert!(bias(&damped) <= 0.1 && bias(&damped) < bias(&paper), "|μ_fz − F| {} vs {}", bias(&damped), bias(&paper));
-    assert!(s(&damped) < s(&paper), "s_fz {} vs {}", s(&damped), s(&paper));
-    assert!(f(&damped, &["alignment_error_deg", "mean"]) <= 2.0, "{damped}");
+fn the_tuned_damped_law_meets_the_targets_on_the_realistic_plant_where_the_papers_does_not() {
+    let run = |law: &str| {
+        std::process::Command::new("bash")
+            .arg(root().join("scripts/beyond_paper.sh"))
+            .env("SEEDS", "1")
+            .env("LAW", law)
+            .env("BIN", env!("CARGO_BIN_EXE_cabwipe"))
+            .output()
+            .expect("bash")
+    };
+    let tuned = run("damped");
+    let lines = stdout(&tuned);
+    assert_eq!(lines.lines().filter(|l| l.ends_with("targets met")).count(), 5, "{lines}{}", stderr(&tuned));
+    assert!(tuned.status.success(), "{lines}");
+    let paper = run("paper");
+    assert!(!paper.status.success(), "the paper's law meets the targets too?\n{}", stdout(&paper));
+    assert!(stdout(&paper).contains("MISSED"), "{}", stdout(&paper));
 }

@@ -1,0 +1,25 @@
+#!/bin/bash
+# The five Table I experiments on the realistic plant (issue 18), seeds 1-5 (SEEDS="1 2 3 4 5"),
+# with the paper's law (LAW=paper) or the tuned `damped` law (LAW=damped, the default), checked
+# against the issue's targets: mu_e <= half of Table I, s_fz <= 0.7 N, |mu_fz - F| <= 0.1 N,
+# alignment <= 2 deg, coverage >= 98 %. Prints one line per run, then exits 1 if any missed.
+set -u
+cd "$(dirname "$0")/.."
+BIN=${BIN:-target/release/cabwipe}
+# The damped law's settings per robot (README "Beyond the paper on the realistic plant").
+BAXTER=(--set 'admittance.law="damped"' --set admittance.kxy=-3 --set admittance.ki=-0.02 --set admittance.kd=-0.001
+  --set admittance.torque_cutoff_hz=2 --set admittance.curvature_ff=0.8 --set path_tracker.kp=150
+  --set path_tracker.settle_s=2 --set sensor.cutoff_hz=30)
+PROTOTYPE=(--set 'admittance.law="damped"' --set admittance.kz=-0.05 --set admittance.ki=-0.1 --set admittance.kd=-0.003
+  --set admittance.torque_cutoff_hz=2 --set admittance.curvature_ff=0.8 --set path_tracker.kp=600
+  --set path_tracker.settle_s=2 --set sensor.cutoff_hz=30)
+miss=0
+for m in baxter_spiral baxter_raster_3cm baxter_raster_6cm prototype_raster_1p5cm prototype_raster_3cm; do
+  if [[ $m == prototype* ]]; then prof=prototype; tuned=("${PROTOTYPE[@]}"); else prof=baxter; tuned=("${BAXTER[@]}"); fi
+  [[ ${LAW:-damped} == paper ]] && tuned=()
+  for seed in ${SEEDS:-1 2 3 4 5}; do
+    out=$("$BIN" sim "launch/$m.toml" --seed "$seed" --set "sim.profile=\"$prof\"" "${tuned[@]}" --json --quiet) || { echo "$m seed $seed: failed"; miss=1; continue; }
+    echo "$out" | python3 scripts/targets.py "$m" "$seed" || miss=1
+  done
+done
+exit $miss
