@@ -7,8 +7,8 @@ set -u
 cd "$(dirname "$0")/.."
 BIN=${BIN:-target/release/cabwipe}
 # The damped law's settings per robot (README "Beyond the paper on the realistic plant").
-BAXTER=(--set 'admittance.law="damped"' --set admittance.kxy=-3 --set admittance.ki=-0.02 --set admittance.kd=-0.001
-  --set admittance.torque_cutoff_hz=2 --set admittance.curvature_ff=0.8 --set path_tracker.kp=150
+BAXTER=(--set 'admittance.law="damped"' --set admittance.kxy=-3 --set admittance.ki=-0.02 --set admittance.kd=-0.002
+  --set admittance.torque_cutoff_hz=2 --set admittance.curvature_ff=0.8 --set path_tracker.kp=300
   --set path_tracker.settle_s=2 --set sensor.cutoff_hz=30)
 PROTOTYPE=(--set 'admittance.law="damped"' --set admittance.kz=-0.05 --set admittance.ki=-0.1 --set admittance.kd=-0.003
   --set admittance.torque_cutoff_hz=2 --set admittance.curvature_ff=0.8 --set path_tracker.kp=600
