@@ -114,7 +114,7 @@ pub fn supervise(
             if let Ok(Some(status)) = child.try_wait() {
                 pr.child = None;
                 graph.cleanup_dead_nodes();
-                let err = pr.last_error.lock().map(|e| e.clone()).unwrap_or_default();
+                let err = last_words(&pr.last_error);
                 pr.state = after_exit(&pr.plan, pr.restarts, swapping == Some(index), Instant::now());
                 if pr.state == State::Failed {
                     let why = if err.is_empty() { format!("{status}") } else { err };
@@ -205,4 +205,18 @@ mod tests {
         assert!(!State::Running.restart_due(now) && !State::Failed.restart_due(now));
         assert_eq!(s.name(), "restarting");
     }
+}
+
+/// An exited component's last stderr line: its reader thread may still be taking it from the
+/// pipe when the exit is seen, so it is given a moment (the pipe ends with the process).
+fn last_words(last: &Mutex<String>) -> String {
+    let read = || last.lock().map(|e| e.clone()).unwrap_or_default();
+    for _ in 0..40 {
+        let e = read();
+        if !e.is_empty() {
+            return e;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    read()
 }
