@@ -175,6 +175,20 @@ pub fn kill_hung(procs: &mut [Proc], h: &Hung, lockstep: bool, stall_timeout_s: 
     signal(pr.pid, libc::SIGKILL);
 }
 
+/// An exited component's last stderr line: its reader thread may still be taking it from the
+/// pipe when the exit is seen, so it is given a moment (the pipe ends with the process).
+fn last_words(last: &Mutex<String>) -> String {
+    let read = || last.lock().map(|e| e.clone()).unwrap_or_default();
+    for _ in 0..40 {
+        let e = read();
+        if !e.is_empty() {
+            return e;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    read()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -205,18 +219,4 @@ mod tests {
         assert!(!State::Running.restart_due(now) && !State::Failed.restart_due(now));
         assert_eq!(s.name(), "restarting");
     }
-}
-
-/// An exited component's last stderr line: its reader thread may still be taking it from the
-/// pipe when the exit is seen, so it is given a moment (the pipe ends with the process).
-fn last_words(last: &Mutex<String>) -> String {
-    let read = || last.lock().map(|e| e.clone()).unwrap_or_default();
-    for _ in 0..40 {
-        let e = read();
-        if !e.is_empty() {
-            return e;
-        }
-        std::thread::sleep(Duration::from_millis(5));
-    }
-    read()
 }
