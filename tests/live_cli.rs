@@ -152,6 +152,18 @@ fn a_bad_live_address_is_named() {
     let o = cabwipe(&["launch", "launch/baxter_spiral.toml", "--live", &addr, "--duration", "1"]);
     assert!(!o.status.success());
     assert!(stderr(&o).contains("live view") && stderr(&o).contains(&addr), "{}", stderr(&o));
+    // The manifest's key is checked at load, with its line.
+    let text = std::fs::read_to_string(root().join("launch/baxter_spiral.toml")).unwrap();
+    let text = match text.find("[launch]") {
+        Some(i) => format!("{}[launch]\nlive = \"robot.local:8765\"{}", &text[..i], &text[i + "[launch]".len()..]),
+        None => format!("{text}\n[launch]\nlive = \"robot.local:8765\"\n"),
+    };
+    let dir = scratch("live_manifest");
+    let urdf = format!("urdf = {:?}", root().join("robots/baxter.urdf").display().to_string());
+    let m = write(&dir, "m.toml", &text.replace("urdf = \"../robots/baxter.urdf\"", &urdf));
+    let o = cabwipe(&["validate", m.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("live") && stderr(&o).contains("robot.local"), "{}", stderr(&o));
     let o = cabwipe(&["live", "--graph", "nosuchgraph_"]);
     assert!(!o.status.success());
     assert!(stderr(&o).contains("nosuchgraph_"), "{}", stderr(&o));
