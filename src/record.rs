@@ -11,7 +11,7 @@ use crate::taps::Taps;
 use crate::topology::Component;
 use anyhow::{Context, Result};
 use cabwipe_recording::{realtime_ns, RecordingInfo, Writer};
-use cabwipe_runtime::{monotonic_ns, CallbackProgression, Graph, RuntimeError};
+use cabwipe_runtime::{monotonic_ns, Graph};
 use std::collections::BTreeMap;
 use std::path::Path;
 use std::time::Duration;
@@ -77,32 +77,20 @@ pub fn run(
 
     w.flush()?;
 
-    let ws = graph.waitset()?;
-    let timer = cabwipe_runtime::PeriodicTimer::new(monotonic_ns() + 2_000_000, Duration::from_millis(2))?;
-    let timer_guard = ws.attach_notification(&timer).map_err(|e| RuntimeError::wait_set("attach the poll timer", e))?;
     let mut last_flush = monotonic_ns();
-    let mut failure: Option<anyhow::Error> = None;
-    let result = cabwipe_runtime::run_waitset(&ws, |id| {
-        if !id.has_event_from(&timer_guard) {
-            return CallbackProgression::Continue;
+    let result = crate::taps::poll_on_timer(graph, Duration::from_millis(2), || {
+        taps.poll(&mut w)?;
+        if monotonic_ns() - last_flush >= 250_000_000 {
+            w.flush()?;
+            last_flush = monotonic_ns();
         }
-        timer.expirations();
-        let mut step = || -> Result<()> {
-            taps.poll(&mut w)?;
-            if monotonic_ns() - last_flush >= 250_000_000 {
-                w.flush()?;
-                last_flush = monotonic_ns();
-            }
-            Ok(())
-        };
-        cabwipe_runtime::keep_going(step(), &mut failure)
+        Ok(())
     });
     // The first failure is the one to report (later writes only say that an earlier one failed).
     let on = || format!("recording to {}", out.display());
-    if let Some(e) = failure {
+    if let Some(e) = result? {
         return Err(e.context(on()));
     }
-    result?;
     // Stopped (SIGTERM from the launcher, after every other component): take what is left.
     taps.poll(&mut w).with_context(on)?;
     let mut counts = taps.counts(w.written());

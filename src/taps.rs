@@ -12,7 +12,7 @@ use cabwipe_interfaces::*;
 use cabwipe_kinematics::tree::LinkTree;
 use cabwipe_recording::{realtime_ns, topic_of, views, ChannelId, Message, Sink};
 use cabwipe_runtime::ZeroCopySend;
-use cabwipe_runtime::{Graph, GraphNode, Input};
+use cabwipe_runtime::{monotonic_ns, CallbackProgression, Graph, GraphNode, Input, RuntimeError};
 use nalgebra::Isometry3;
 use std::collections::BTreeMap;
 use std::fmt::Debug;
@@ -289,6 +289,32 @@ impl<S: Sink + 'static> Taps<S> {
         }
         out
     }
+}
+
+/// An observer's loop: `tick` on a `period` timer (not per message: the graph's producers ring
+/// nobody for it) until SIGTERM / SIGINT. Returns the first failure of `tick` (later ticks only
+/// repeat it), else the wait set's own outcome.
+pub fn poll_on_timer(
+    graph: &Graph,
+    period: std::time::Duration,
+    mut tick: impl FnMut() -> Result<()>,
+) -> Result<Option<anyhow::Error>> {
+    let ws = graph.waitset()?;
+    let timer = cabwipe_runtime::PeriodicTimer::new(monotonic_ns() + period.as_nanos() as u64, period)?;
+    let timer_guard = ws.attach_notification(&timer).map_err(|e| RuntimeError::wait_set("attach the poll timer", e))?;
+    let mut failure: Option<anyhow::Error> = None;
+    let result = cabwipe_runtime::run_waitset(&ws, |id| {
+        if !id.has_event_from(&timer_guard) {
+            return CallbackProgression::Continue;
+        }
+        timer.expirations();
+        cabwipe_runtime::keep_going(tick(), &mut failure)
+    });
+    if failure.is_some() {
+        return Ok(failure);
+    }
+    result?;
+    Ok(None)
 }
 
 #[cfg(test)]

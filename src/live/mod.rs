@@ -14,7 +14,7 @@ use crate::manifest::Manifest;
 use anyhow::{bail, Context, Result};
 use cabwipe_recording::cdr::CdrWriter;
 use cabwipe_recording::{ChannelId, RecordingError, Sink};
-use cabwipe_runtime::{monotonic_ns, CallbackProgression, Graph, GraphNode, RuntimeError};
+use cabwipe_runtime::{monotonic_ns, Graph, GraphNode};
 use foxglove::websocket::Capability;
 use foxglove::{ChannelBuilder, Context as FoxgloveContext, PartialMetadata, RawChannel, Schema, WebSocketServer};
 use std::sync::Arc;
@@ -119,34 +119,22 @@ pub fn run(m: &Manifest, graph: &Graph, node: &GraphNode, addr: &str) -> Result<
     let mut sink = LiveSink { ctx: ctx.clone(), channels: Vec::new(), cdr: CdrWriter::new() };
     let mut taps = crate::taps::Taps::open(m, graph, node, &mut sink, urdf_text)?;
 
-    let ws = graph.waitset()?;
-    let timer = cabwipe_runtime::PeriodicTimer::new(monotonic_ns() + POLL.as_nanos() as u64, POLL)?;
-    let timer_guard = ws.attach_notification(&timer).map_err(|e| RuntimeError::wait_set("attach the poll timer", e))?;
     let mut described = monotonic_ns();
-    let mut failure: Option<anyhow::Error> = None;
-    let result = cabwipe_runtime::run_waitset(&ws, |id| {
-        if !id.has_event_from(&timer_guard) {
-            return CallbackProgression::Continue;
+    let result = crate::taps::poll_on_timer(graph, POLL, || {
+        taps.poll(&mut sink)?;
+        if monotonic_ns() - described >= DESCRIBE_EVERY_NS {
+            taps.describe(&mut sink)?;
+            described = monotonic_ns();
         }
-        timer.expirations();
-        let mut step = || -> Result<()> {
-            taps.poll(&mut sink)?;
-            if monotonic_ns() - described >= DESCRIBE_EVERY_NS {
-                taps.describe(&mut sink)?;
-                described = monotonic_ns();
-            }
-            Ok(())
-        };
-        cabwipe_runtime::keep_going(step(), &mut failure)
+        Ok(())
     });
     if let Some(h) = params.server.lock().ok().and_then(|mut h| h.take()) {
         h.stop().wait_blocking();
     }
-    if let Some(e) = failure {
-        return Err(e.context("live view"));
+    match result? {
+        Some(e) => Err(e.context("live view")),
+        None => Ok(()),
     }
-    result?;
-    Ok(())
 }
 
 #[cfg(test)]
