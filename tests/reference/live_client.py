@@ -19,26 +19,13 @@ import struct
 import sys
 import time
 
+from decode_mcap import plain
 from mcap.records import Schema
 from mcap_ros2.decoder import DecoderFactory
 from websockets.exceptions import ConnectionClosed
 from websockets.sync.client import connect
 
 SUBPROTOCOL = "foxglove.sdk.v1"
-
-
-def plain(x):
-    if isinstance(x, (int, float, str, bool)) or x is None:
-        return x
-    if isinstance(x, (list, tuple)):
-        return [plain(v) for v in x]
-    if isinstance(x, (bytes, bytearray)):
-        return list(x)
-    if hasattr(x, "__slots__"):
-        return {k: plain(getattr(x, k)) for k in x.__slots__}
-    if hasattr(x, "__dict__"):
-        return {k: plain(v) for k, v in vars(x).items() if not k.startswith("_")}
-    return str(x)
 
 
 def open_ws(url, deadline=20.0):
