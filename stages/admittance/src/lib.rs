@@ -210,9 +210,7 @@ impl Admittance {
     fn damped_z(&mut self, f_z: f64, t_ns: u64) -> f64 {
         let dt = self.last.map_or(0.0, |(t0, _)| t_ns.saturating_sub(t0) as f64 * 1e-9);
         let f = match self.filtered {
-            Some(y) if self.cutoff_hz > 0.0 && dt > 0.0 => {
-                y + (1.0 - (-2.0 * std::f64::consts::PI * self.cutoff_hz * dt).exp()) * (f_z - y)
-            }
+            Some(y) if self.cutoff_hz > 0.0 && dt > 0.0 => y + smoothing(self.cutoff_hz, dt) * (f_z - y),
             _ => f_z,
         };
         self.filtered = Some(f);
@@ -243,7 +241,7 @@ impl Admittance {
         let tau = [c.wrench_s[3], c.wrench_s[4]];
         let y = match self.torques {
             Some(y) if self.torque_cutoff_hz > 0.0 && dt > 0.0 => {
-                let a = 1.0 - (-2.0 * std::f64::consts::PI * self.torque_cutoff_hz * dt).exp();
+                let a = smoothing(self.torque_cutoff_hz, dt);
                 [y[0] + a * (tau[0] - y[0]), y[1] + a * (tau[1] - y[1])]
             }
             _ => tau,
@@ -287,6 +285,12 @@ impl Admittance {
         self.seq += 1;
         Some(out)
     }
+}
+
+/// The step of a first-order low-pass with cutoff `hz` over a sample of `dt` seconds
+/// (`y += α (x − y)`).
+fn smoothing(hz: f64, dt: f64) -> f64 {
+    1.0 - (-2.0 * std::f64::consts::PI * hz * dt).exp()
 }
 
 /// Scales `v` down (direction kept) so that its norm is at most `max`.
