@@ -61,7 +61,7 @@ fn twenty_sensor_swaps_during_a_run_keep_every_guarantee() {
         let (v, o) = swap(&graph, &["sensor", "--set", &format!("sensor.noise_force_std={n}")]);
         assert!(o.status.success(), "swap {i}: {v} {}", stderr(&o));
         assert_eq!(v["ok"], true, "swap {i}: {v}");
-        assert!(v["gap_cycles"].as_u64().unwrap() <= 1, "swap {i}: {v}");
+        // A gap over one cycle is judged below, with the recording to show where it was.
         noise.insert(v["new_generation"].as_u64().unwrap() as u32, n);
     }
     eprintln!("20 swaps in {:.2} s", t0.elapsed().as_secs_f64());
@@ -70,7 +70,7 @@ fn twenty_sensor_swaps_during_a_run_keep_every_guarantee() {
     assert_eq!(v["completed"], true, "{v}");
     let swaps = v["swaps"].as_array().unwrap();
     assert_eq!(swaps.len(), 20);
-    assert!(swaps.iter().all(|s| s["ok"] == true && s["gap_cycles"].as_u64().unwrap() <= 1), "{v}");
+    assert!(swaps.iter().all(|s| s["ok"] == true), "{v}");
     for c in v["components"].as_array().unwrap() {
         assert_eq!(c["restarts"], 0, "{c}: nothing was restarted");
     }
@@ -83,11 +83,29 @@ fn twenty_sensor_swaps_during_a_run_keep_every_guarantee() {
 
     let r = Recording::open(&rec).unwrap();
     let contacts = r.topic::<ContactState>("/contact/state").unwrap();
+    let raw = r.topic::<RawWrench>("/wrench/raw").unwrap();
+    // What the sensor generations published around sample `a` (sample, generation), to tell a
+    // sensor that skipped from a frame_transform that dropped.
+    let around = |a: u64| -> Vec<(u64, u32)> {
+        raw.iter()
+            .map(|m| (m.msg.header.source_seq, m.msg.header.generation))
+            .filter(|(s, _)| s + 3 >= a && *s <= a + 5)
+            .collect()
+    };
     for w in contacts.windows(2) {
         let (a, b) = (w[0].msg.header.source_seq, w[1].msg.header.source_seq);
         assert!(b > a, "frame_transform saw sample {b} after {a}: a duplicate or out of order");
-        assert!(b - a <= 2, "a gap of {} samples downstream of the sensor at sample {a}", b - a - 1);
+        assert!(
+            b - a <= 2,
+            "a gap of {} samples downstream of the sensor at sample {a}; the sensor published {:?}",
+            b - a - 1,
+            around(a)
+        );
     }
+    assert!(
+        swaps.iter().all(|s| s["gap_cycles"].as_u64().unwrap() <= 1),
+        "the launcher measured a gap over one cycle where the recording shows none: {v}"
+    );
     // Both generations published during each overlap (make-before-break), and each
     // generation's noise is the one asked for.
     let truth: BTreeMap<u64, [f64; 6]> =
@@ -95,7 +113,7 @@ fn twenty_sensor_swaps_during_a_run_keep_every_guarantee() {
     let bias = [1.2, -0.8, 2.5];
     let mut per_gen: BTreeMap<u32, Vec<f64>> = BTreeMap::new();
     let mut samples_per_gen: BTreeMap<u64, Vec<u32>> = BTreeMap::new();
-    for m in r.topic::<RawWrench>("/wrench/raw").unwrap() {
+    for m in &raw {
         let h = m.msg.header;
         samples_per_gen.entry(h.source_seq).or_default().push(h.generation);
         if let Some(t) = truth.get(&h.source_seq) {
@@ -136,7 +154,9 @@ fn failed_replacements_are_abandoned_and_the_sensor_can_become_a_replay() {
     ]);
     assert!(first.is_file(), "{}", stderr(&o));
     let rec = dir.join("run.mcap");
-    let child = start_launch(&["launch/baxter_spiral.toml", "--duration", "8"], &rec);
+    // Long enough for four swaps on a loaded machine: once the replayed stream runs out, the
+    // missed-cycle fault ends the run anyway.
+    let child = start_launch(&["launch/baxter_spiral.toml", "--duration", "20"], &rec);
     let graph = graph_of(child.id());
     let garbage = write(&dir, "garbage.mcap", "not an mcap file");
     let (v, o) = swap(

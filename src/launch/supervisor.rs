@@ -176,10 +176,11 @@ pub fn kill_hung(procs: &mut [Proc], h: &Hung, lockstep: bool, stall_timeout_s: 
 }
 
 /// An exited component's last stderr line: its reader thread may still be taking it from the
-/// pipe when the exit is seen, so it is given a moment (the pipe ends with the process).
-fn last_words(last: &Mutex<String>) -> String {
+/// pipe when the exit is seen, so it is given a moment (up to 1 s on a loaded machine: the pipe
+/// ends with the process, and one that exits saying nothing is rare).
+pub(super) fn last_words(last: &Mutex<String>) -> String {
     let read = || last.lock().map(|e| e.clone()).unwrap_or_default();
-    for _ in 0..40 {
+    for _ in 0..200 {
         let e = read();
         if !e.is_empty() {
             return e;

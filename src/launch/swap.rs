@@ -347,7 +347,7 @@ impl SwapInProgress {
             });
         }
         if let Some(Ok(Some(status))) = self.child.as_mut().map(|c| c.try_wait()) {
-            let err = self.last_error.lock().map(|e| e.clone()).unwrap_or_default();
+            let err = super::supervisor::last_words(&self.last_error);
             return Some(SwapDone {
                 response: swap_failure(
                     Some(self.generation),
