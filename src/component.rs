@@ -377,6 +377,7 @@ fn run_stage(a: &ComponentArgs, m: &Manifest, graph: &Graph) -> Result<ExitCode>
         }
         Component::ActuatorBridge => crate::bridge::run(m, graph, &ports, a, &mut stats, &skips)?,
         Component::Sim => crate::plant::run(m, graph, &ports, a, &stats)?,
+        Component::Gateway => crate::gateway::run(m, graph, &ports, a, &mut stats)?,
         Component::Recorder => {
             let out = a.out.as_deref().context("the recorder needs --out FILE.mcap")?;
             crate::record::run(m, graph, &node, out, a.seed.unwrap_or(r.run.seed), a.lockstep)?

@@ -9,6 +9,8 @@ pub mod bridge;
 pub mod cmd;
 pub mod component;
 pub mod dynamixel_bridge;
+pub mod gateway;
+pub mod hosts;
 pub mod launch;
 pub mod live;
 pub mod liveness;

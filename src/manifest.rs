@@ -222,6 +222,11 @@ pub struct RawManifest {
     pub sim: SimParams,
     #[serde(default)]
     pub launch: LaunchParams,
+    /// One graph over several machines (`crate::hosts`): host name → its endpoints and components.
+    #[serde(default)]
+    pub hosts: std::collections::BTreeMap<String, crate::hosts::HostParams>,
+    #[serde(default)]
+    pub gateway: crate::hosts::GatewayParams,
 }
 
 /// A validated manifest.

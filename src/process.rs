@@ -96,6 +96,8 @@ pub struct SpawnOptions<'a> {
     pub observers: usize,
     /// Bytes per cycle of the sensor's large stream to observer 0 (`crate::payload`).
     pub payload_bytes: usize,
+    /// `launch --host`: the host whose share this is (the gateway's `CABWIPE_HOST`).
+    pub host: Option<String>,
 }
 
 impl SpawnOptions<'_> {
@@ -113,6 +115,7 @@ impl SpawnOptions<'_> {
             lockstep_peers: self.lockstep_peers.clone(),
             observers: self.observers,
             payload_bytes: self.payload_bytes,
+            host: self.host.clone(),
         }
     }
 }
@@ -162,6 +165,9 @@ pub fn spawn(
         .env(crate::observe::OBSERVERS_ENV, o.observers.to_string())
         .env(cabwipe_runtime::EXTRA_READERS_ENV, graph.extra_readers().to_string())
         .env(crate::payload::PAYLOAD_ENV, o.payload_bytes.to_string());
+    if let Some(h) = &o.host {
+        cmd.env(crate::gateway::HOST_ENV, h);
+    }
     if let Some(u) = p.user() {
         cmd.env(crate::nodes::NODE_ENV, serde_json::to_string(&u.spec.in_graph(graph))?);
         if u.python {

@@ -20,6 +20,9 @@ pub enum Component {
     Sim,
     /// Not a stage of the control graph: started by `launch --record`.
     Recorder,
+    /// Not a stage either: one host's share of a `[hosts]` graph joined to the others over
+    /// zenoh (`launch --host`, `crate::gateway`).
+    Gateway,
 }
 
 /// One service of the graph.
@@ -172,6 +175,7 @@ impl Component {
             ActuatorBridge => "actuator_bridge",
             Sim => "sim",
             Recorder => "recorder",
+            Gateway => "gateway",
         }
     }
 

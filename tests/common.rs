@@ -194,3 +194,26 @@ pub fn assert_table_i_bounds(v: &Value, what: &str, fz_setpoint: f64) {
     assert_eq!(v["joint_limit_hits"], 0, "{what}");
     assert!(f(v, &["max_joint_velocity_ratio"]) <= 1.0, "{what}");
 }
+
+/// While controller commands were missing (more than watchdog_cycles = 3 robot samples), the
+/// bridge stopped the robot: a zero-velocity stop within 3 + 1 samples of the last command.
+/// Returns how many such gaps there were.
+pub fn stops_within_watchdog(rec: &std::path::Path, what: &str) -> usize {
+    use cabwipe_interfaces::{JointVelocityCommand, COMMAND_WATCHDOG_STOP};
+    let cmds =
+        cabwipe_recording::Recording::open(rec).unwrap().topic::<JointVelocityCommand>("/sim/joint_command").unwrap();
+    let stop =
+        |c: &JointVelocityCommand| c.limited & COMMAND_WATCHDOG_STOP != 0 && c.velocity.iter().all(|v| *v == 0.0);
+    let controller: Vec<u64> = cmds.iter().filter(|c| !stop(&c.msg)).map(|c| c.msg.header.source_seq).collect();
+    let gaps: Vec<&[u64]> = controller.windows(2).filter(|w| w[1] > w[0] + 4).collect();
+    for w in &gaps {
+        assert!(
+            cmds.iter().any(|c| stop(&c.msg) && c.msg.header.source_seq > w[0] && c.msg.header.source_seq <= w[0] + 4),
+            "{what}: commands missing from sample {} to {}, and no stop by sample {}",
+            w[0],
+            w[1],
+            w[0] + 4
+        );
+    }
+    gaps.len()
+}

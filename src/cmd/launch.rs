@@ -44,6 +44,10 @@ pub struct LaunchArgs {
     /// Another address opens the run and its gains to that network (no authentication).
     #[arg(long, value_name = "HOST:PORT", num_args = 0..=1, default_missing_value = crate::live::DEFAULT_ADDR, conflicts_with = "unix_sockets")]
     live: Option<String>,
+    /// Start only this host's share of the manifest's `[hosts]` graph, and its gateway to the
+    /// other hosts over zenoh (run the same manifest with `--host` on each machine).
+    #[arg(long, value_name = "NAME")]
+    host: Option<String>,
 }
 
 impl LaunchArgs {
@@ -60,6 +64,7 @@ impl LaunchArgs {
             observers: self.observers,
             payload_bytes: self.payload_bytes,
             live: self.live.clone(),
+            host: self.host.clone(),
         }
     }
 }

@@ -61,6 +61,8 @@ pub struct LaunchOptions {
     pub payload_bytes: usize,
     /// Serve the run to Foxglove on this address (`crate::live`; overrides `[launch] live`).
     pub live: Option<String>,
+    /// Start only this host's share of a `[hosts]` graph, with its gateway (`crate::hosts`).
+    pub host: Option<String>,
 }
 
 /// `cabwipe observe` × `n`, in the graph (not supervised: they are not in the data path).
@@ -160,6 +162,7 @@ pub fn plan(m: &Manifest) -> Result<Vec<Planned>> {
         });
     }
     check_wiring(m, &out)?;
+    crate::hosts::check(m, &out)?;
     Ok(out)
 }
 
@@ -209,18 +212,49 @@ fn check_wiring(m: &Manifest, planned: &[Planned]) -> Result<()> {
     Ok(())
 }
 
+/// The components this launch starts: the whole graph, or with `--host` that host's share and
+/// its gateway (restarted like a stage; never judged hung, as what it imports stops when another
+/// host does).
+fn local_share(m: &Manifest, planned: Vec<Planned>, a: &LaunchOptions) -> Result<Vec<Planned>> {
+    let Some(host) = &a.host else { return Ok(planned) };
+    if a.lockstep {
+        bail!("--host with --lockstep: a graph across hosts runs in real time (the plant cannot wait for another machine's answer)");
+    }
+    if a.unix_sockets || a.observers > 0 {
+        bail!("--host: the gateway joins iceoryx2 graphs (not with --unix-sockets or --observers)");
+    }
+    let share = crate::hosts::share(m, &planned, host)?;
+    let l = &m.raw.launch;
+    let mut local: Vec<Planned> =
+        planned.into_iter().filter(|p| share.components.iter().any(|c| c == p.name())).collect();
+    local.push(Planned {
+        node: Node::Stage(Component::Gateway),
+        command: None,
+        restart: l.restart,
+        max_restarts: l.max_restarts,
+        backoff_ms: l.backoff_ms,
+    });
+    Ok(local)
+}
+
 pub fn launch(a: &LaunchOptions) -> Result<ExitCode> {
     let m = Manifest::load(&a.manifest)?;
-    let planned = plan(&m)?;
+    let whole = plan(&m)?;
+    let graph_has_sim = whole.iter().any(|p| p.is(Component::Sim));
+    let planned = local_share(&m, whole, a)?;
+    let here = |c: Component| planned.iter().any(|p| p.is(c));
     // A real box that does not answer is known before anything starts.
-    if let Some(n) = m.raw.sensor.netft.as_ref().filter(|n| m.raw.sensor.backend == "netft" && !n.emulate) {
+    if let Some(n) =
+        m.raw.sensor.netft.as_ref().filter(|n| m.raw.sensor.backend == "netft" && !n.emulate && here(Component::Sensor))
+    {
         crate::netft_sensor::preflight(n).map_err(|e| anyhow::anyhow!("sensor (netft): {e:#}"))?;
     }
     let bridge = &m.raw.actuator_bridge;
-    if let Some(d) = bridge.dynamixel.as_ref().filter(|d| bridge.backend == "dynamixel" && !d.emulate) {
+    let local_bridge = here(Component::ActuatorBridge);
+    if let Some(d) = bridge.dynamixel.as_ref().filter(|d| bridge.backend == "dynamixel" && !d.emulate && local_bridge) {
         crate::dynamixel_bridge::preflight(d, &m).map_err(|e| anyhow::anyhow!("actuator_bridge (dynamixel): {e:#}"))?;
     }
-    if let Some(u) = bridge.ur_rtde.as_ref().filter(|u| bridge.backend == "ur_rtde" && !u.emulate) {
+    if let Some(u) = bridge.ur_rtde.as_ref().filter(|u| bridge.backend == "ur_rtde" && !u.emulate && local_bridge) {
         crate::ur_bridge::preflight(u, &m).map_err(|e| anyhow::anyhow!("actuator_bridge (ur_rtde): {e:#}"))?;
     }
     if let Some(d) = a.duration {
@@ -298,8 +332,9 @@ pub fn launch(a: &LaunchOptions) -> Result<ExitCode> {
             .collect(),
         observers: a.observers,
         payload_bytes: a.payload_bytes,
+        host: a.host.clone(),
     };
-    let gm = GraphMetrics::new(&m, planned.iter().any(|p| p.is(Component::Sim)))?;
+    let gm = GraphMetrics::new(&m, graph_has_sim)?;
     let live_addr = a.live.clone().or_else(|| m.raw.launch.live.clone());
     let mut live = match &live_addr {
         Some(_) if uds.is_some() => bail!("--live watches the graph over iceoryx2: not with --unix-sockets"),

@@ -36,6 +36,8 @@ pub(super) struct Run {
     pub(super) finished: bool,
     /// Every component as liveness judges it, in data-flow order (the wiring is fixed for the run).
     wired: Vec<Judged>,
+    /// `launch --host`: since when another host of the cell has been away.
+    away_since: Option<Instant>,
 }
 
 impl Run {
@@ -63,6 +65,7 @@ impl Run {
             end_reason: "interrupted",
             finished: false,
             wired: crate::liveness::data_flow_order(procs.iter().map(|p| judged(e.manifest, &p.plan)).collect()),
+            away_since: None,
         }
     }
 
@@ -97,6 +100,7 @@ impl Run {
         );
         let accounts = &mut self.accounts;
         let _ = stats_in.drain(|s| accounts.insert(s));
+        self.judge_hosts(e, now);
         // 2. Pair status, contact and truth of each sample.
         self.gm.pair();
         // 3. Supervise.
@@ -136,6 +140,27 @@ impl Run {
             t.draw(&e.manifest.raw.run.name, &self.gm, &self.counts, procs, elapsed);
         }
         self.finished
+    }
+
+    /// While another host of the cell is away (by the gateway's account) the arm is held by the
+    /// bridge's watchdog and the cycles it misses are that host's absence, not this machine's
+    /// load: the missed-cycle window is not judged. Away longer than `[gateway] wait_for_peer_s`
+    /// ends the run with a named fault.
+    fn judge_hosts(&mut self, e: &Ends, now: Instant) {
+        let away = self.accounts.hosts_away();
+        if away == 0 {
+            self.away_since = None;
+            return;
+        }
+        self.missed_window.reset();
+        let since = *self.away_since.get_or_insert(now);
+        let wait = e.manifest.raw.gateway.wait_for_peer_s;
+        if now.duration_since(since).as_secs_f64() > wait && self.fatal.is_none() {
+            self.fatal = Some(format!(
+                "{away} other host(s) of the cell away for {wait} s ([gateway] wait_for_peer_s); the arm was held"
+            ));
+            self.fatal_end = Some("host away");
+        }
     }
 
     /// Alive but silent: a hung component is killed (the restart policy takes over); a silent

@@ -40,6 +40,30 @@ pub(super) struct ComponentSummary {
     /// the emulator in the plant).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub(super) device: Option<BTreeMap<&'static str, u64>>,
+    /// The gateway of a `launch --host` share (`crate::gateway`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub(super) gateway: Option<GatewaySummary>,
+}
+
+/// What a host's gateway carried, over all its generations, and the clock offset it measured
+/// last (to the first other host, by name).
+#[derive(Serialize, Debug, PartialEq)]
+pub(super) struct GatewaySummary {
+    pub(super) exported: u64,
+    pub(super) imported: u64,
+    /// Imported samples older than `[gateway] max_age_ms` on arrival, in this host's clock.
+    pub(super) dropped_stale: u64,
+    /// Imported before the sender's clock offset was known (at start, after a reconnection).
+    pub(super) dropped_unsynced: u64,
+    /// Overwritten in the gateway's queue by newer samples of the same service (a burst).
+    pub(super) dropped_overrun: u64,
+    /// Times another host left (its liveliness token went away).
+    pub(super) peers_lost: u64,
+    /// Other hosts away at the end.
+    pub(super) peers_away: u64,
+    /// The other host's clock minus this host's (µs), within ± half the round trip.
+    pub(super) clock_offset_us: f64,
+    pub(super) clock_rtt_us: f64,
 }
 
 /// What the recorder wrote, from the file it left: per channel, received and written messages
@@ -215,6 +239,34 @@ impl Accounts {
         Some(out)
     }
 
+    /// The gateway's counters (see `crate::gateway::GATEWAY_COUNTERS`): totals over its
+    /// generations, the clock of the last account.
+    fn gateway(&self) -> Option<GatewaySummary> {
+        let all: Vec<&ComponentStats> = self.of(Component::Gateway.name()).collect();
+        let last = all.last()?;
+        use crate::gateway::counter::*;
+        let sum = |i: usize| all.iter().map(|s| s.device[i]).sum::<u64>();
+        let (_, away) = crate::gateway::peers_of(last.device[PEERS]);
+        Some(GatewaySummary {
+            exported: sum(EXPORTED),
+            imported: sum(IMPORTED),
+            dropped_stale: sum(STALE),
+            dropped_unsynced: sum(UNSYNCED),
+            dropped_overrun: sum(OVERRUN),
+            peers_lost: all.iter().map(|s| crate::gateway::peers_of(s.device[PEERS]).0).sum(),
+            peers_away: away,
+            clock_offset_us: last.device[OFFSET] as i64 as f64 * 1e-3,
+            clock_rtt_us: last.device[RTT] as f64 * 1e-3,
+        })
+    }
+
+    /// Other hosts away now, by the newest account of the gateway (0 without one).
+    pub(super) fn hosts_away(&self) -> u64 {
+        self.of(Component::Gateway.name())
+            .last()
+            .map_or(0, |s| crate::gateway::peers_of(s.device[crate::gateway::counter::PEERS]).1)
+    }
+
     /// A component's line of the summary: its own counts over all generations, the latency of
     /// its inputs in the last one.
     pub(super) fn summary(&self, p: &Proc, m: &Manifest) -> ComponentSummary {
@@ -240,6 +292,7 @@ impl Accounts {
             dropped_inputs: sum(|s| s.dropped),
             cpu_s: sum(|s| s.cpu_ns) as f64 * 1e-9,
             device: p.plan.stage().and_then(|s| self.device(s, m)),
+            gateway: if p.plan.is(Component::Gateway) { self.gateway() } else { None },
             input_latency,
         }
     }

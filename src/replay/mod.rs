@@ -108,6 +108,7 @@ pub fn run(a: &ReplayOptions) -> Result<ExitCode> {
         uds_dir: None,
         observers: 0,
         payload_bytes: 0,
+        host: None,
     };
     let (child, last_error) = spawn(&planned, &opts, 0, None)?;
     let pid = child.id();

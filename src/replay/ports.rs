@@ -402,7 +402,7 @@ pub(super) fn ports(
                 |m| m.latency_ns = 0,
             )?,
         ],
-        Component::Sim | Component::Recorder => bail!("`{}` cannot be replayed", stage.name()),
+        Component::Sim | Component::Recorder | Component::Gateway => bail!("`{}` cannot be replayed", stage.name()),
     };
     Ok((feeds, sinks))
 }

@@ -149,6 +149,12 @@ impl StatsOut {
         Ok(())
     }
 
+    /// Publishes now (something the launcher must hear of at once changed).
+    pub fn send_now(&mut self, inputs: &[&InputTally], rejected: u64) -> Result<(), RuntimeError> {
+        self.last = monotonic_ns();
+        self.send(inputs, rejected, false)
+    }
+
     /// The last account, as the component stops.
     pub fn finish(&mut self, inputs: &[&InputTally], rejected: u64) {
         let _ = self.send(inputs, rejected, true);

@@ -1,0 +1,281 @@
+//! One graph over two hosts joined by zenoh (`[hosts]`, `launch --host`, the gateway), the
+//! hosts simulated on this machine: two launches, each its own iceoryx2 graph, joined only over
+//! zenoh on loopback — and, where the test may create them, in two network namespaces joined by a
+//! veth pair.
+mod common;
+use common::*;
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command};
+use std::time::Duration;
+
+/// The two-host example manifest with its own ports and graph name (tests run at once must not
+/// join each other's cells), written to `dir`.
+fn split_manifest(dir: &Path, graph: &str, arm: &str, pc: &str) -> PathBuf {
+    let text = std::fs::read_to_string(root().join("launch/examples/baxter_spiral_two_hosts.toml")).unwrap();
+    let urdf = root().join("robots/baxter.urdf");
+    let text = text
+        .replace("\"../../robots/baxter.urdf\"", &format!("{:?}", urdf.display().to_string()))
+        .replace("tcp/127.0.0.1:7447", arm)
+        .replace("tcp/127.0.0.1:7448", pc)
+        .replace("[gateway]", &format!("[gateway]\ngraph = \"{graph}\""));
+    write(dir, "two_hosts.toml", &text)
+}
+
+fn launch_host(manifest: &Path, host: &str, extra: &[&str]) -> Child {
+    let m = manifest.to_str().unwrap();
+    let mut args = vec!["launch", m, "--host", host, "--json", "--quiet"];
+    args.extend_from_slice(extra);
+    spawn_cabwipe(&args)
+}
+
+fn summary(child: Child, what: &str) -> Value {
+    let out = child.wait_with_output().unwrap();
+    serde_json::from_slice(&out.stdout)
+        .unwrap_or_else(|e| panic!("{what}: {e}: {}", String::from_utf8_lossy(&out.stderr)))
+}
+
+/// The gateway's clock offset to the other host: both hosts are this machine, so the true offset
+/// is 0 and the estimate must be within its own bound, half the round trip.
+fn assert_clock_within_its_bound(v: &Value, what: &str) {
+    let g = &component(v, "gateway")["gateway"];
+    let (offset, rtt) = (f(g, &["clock_offset_us"]), f(g, &["clock_rtt_us"]));
+    assert!(rtt > 0.0, "{what}: no clock exchange: {g}");
+    assert!(offset.abs() <= rtt / 2.0 + 0.001, "{what}: offset {offset} µs beyond ± rtt/2 = {} µs", rtt / 2.0);
+}
+
+#[test]
+fn manifest_errors_name_the_host_and_the_component() {
+    let dir = scratch("hosts-errors");
+    let good = std::fs::read_to_string(split_manifest(&dir, "errs", "tcp/127.0.0.1:1", "tcp/127.0.0.1:2")).unwrap();
+    let cases: [(&str, &str, &[&str]); 5] = [
+        (
+            r#"components = ["frame_transform", "admittance", "path_tracker", "ik_solver"]"#,
+            r#"components = ["frame_transform", "admittance", "path_tracker", "ik_solver", "sensor"]"#,
+            &["hosts.pc.components", "`sensor` is on host `arm` too"],
+        ),
+        (
+            r#"components = ["frame_transform", "admittance", "path_tracker", "ik_solver"]"#,
+            r#"components = ["frame_transform", "admittance", "path_tracker"]"#,
+            &["`ik_solver` is on no host", "hosts: arm, pc"],
+        ),
+        (
+            r#"components = ["sim", "sensor", "actuator_bridge"]"#,
+            r#"components = ["sim", "sensor", "actuator_bridge", "notch"]"#,
+            &["hosts.arm.components", "`notch` is not a component"],
+        ),
+        ("tcp/127.0.0.1:2", "quic/127.0.0.1:2", &["hosts.pc.endpoints", "not `quic`"]),
+        ("max_age_ms = 50.0", "max_age_ms = -1.0", &["gateway.max_age_ms"]),
+    ];
+    for (from, to, want) in cases {
+        let m = write(&dir, "bad.toml", &good.replacen(from, to, 1));
+        let o = cabwipe(&["launch", m.to_str().unwrap(), "--host", "arm"]);
+        assert_ne!(o.status.code(), Some(0), "{to}");
+        let e = stderr(&o);
+        assert!(!e.contains("panicked"), "{e}");
+        for w in want {
+            assert!(e.contains(w), "{to}: expected `{w}` in: {e}");
+        }
+    }
+    let m = write(&dir, "good.toml", &good);
+    let ms = m.to_str().unwrap();
+    for (args, want) in [
+        (vec!["launch", ms, "--host", "laptop"], "--host laptop: no such host"),
+        (vec!["launch", ms, "--host", "arm", "--lockstep"], "--host with --lockstep"),
+        (vec!["launch", "launch/baxter_spiral.toml", "--host", "arm"], "has no [hosts] table"),
+    ] {
+        let o = cabwipe(&args);
+        assert!(matches!(o.status.code(), Some(1 | 2)), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(want), "{args:?}: {}", stderr(&o));
+    }
+}
+
+/// The Baxter spiral split as (sim, sensor, actuator bridge) on `arm` and the four computing
+/// stages on `pc`: both hosts' runs complete within the Table I bounds; the gateways' clock
+/// estimates are within their bounds; and an independent zenoh client (the official Python
+/// package) joined to the cell receives the exported keys, whose CDR payloads decode with
+/// Foxglove's ROS 2 decoder to the messages the arm host recorded.
+#[test]
+fn the_spiral_split_over_two_hosts_meets_table_i_and_a_python_zenoh_client_reads_it() {
+    let _turn = realtime_turn();
+    let dir = scratch("hosts-split");
+    let (arm, pc) = (format!("tcp/127.0.0.1:{}", free_port()), format!("tcp/127.0.0.1:{}", free_port()));
+    let m = split_manifest(&dir, "split", &arm, &pc);
+    let rec = dir.join("arm.mcap");
+    let pc_run = launch_host(&m, "pc", &[]);
+    let arm_run = launch_host(&m, "arm", &["--record", rec.to_str().unwrap()]);
+    let captured = dir.join("captured.json");
+    let client = python()
+        .current_dir(root().join("tests/reference"))
+        .args(["zenoh_client.py", "listen", &arm, "cabwipe/split/**", "8"])
+        .arg(&captured)
+        .output()
+        .unwrap();
+    assert!(client.status.success(), "{}", stderr(&client));
+    let (a, p) = (summary(arm_run, "arm"), summary(pc_run, "pc"));
+    for (v, what) in [(&a, "arm"), (&p, "pc")] {
+        assert_table_i_bounds(v, what, -10.0);
+        assert_clock_within_its_bound(v, what);
+        for c in v["components"].as_array().unwrap() {
+            assert_eq!(c["restarts"], 0, "{what}: {c}");
+        }
+        let g = &component(v, "gateway")["gateway"];
+        assert!(f(g, &["imported"]) > 1000.0 && f(g, &["exported"]) > 1000.0, "{what}: {g}");
+    }
+    // Once the controller's commands flowed they never stopped for longer than the watchdog.
+    assert_eq!(stops_within_watchdog(&rec, "the split spiral"), 0);
+    let o = python()
+        .current_dir(root().join("tests/reference"))
+        .args(["zenoh_client.py", "compare"])
+        .arg(&captured)
+        .arg(&rec)
+        .arg("cabwipe/split")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let c: Value = serde_json::from_str(&stdout(&o)).unwrap();
+    // Exported by the arm (recorded as sent), and imported from the pc (recorded restamped).
+    for (topic, own) in
+        [("/wrench/raw", true), ("/joint/state", true), ("/contact/state", false), ("/joint/command", false)]
+    {
+        let t = &c[topic];
+        let n = f(t, &["captured"]);
+        assert!(n > 300.0, "{topic}: {c}");
+        assert_eq!(f(t, &["undecodable"]) + f(t, &["different"]), 0.0, "{topic}: {t}");
+        let same = if own { f(t, &["matched"]) } else { f(t, &["matched"]) + f(t, &["restamped"]) };
+        // The client may see a few samples the recorder had not started or had stopped for.
+        assert!(same >= n - 5.0, "{topic}: {t}");
+    }
+}
+
+/// Host `pc`'s gateway killed during the run: the arm is stopped within the watchdog, the pc
+/// launcher restarts its gateway, the hosts join again and commands resume; then the whole pc
+/// share is killed: the arm is stopped within the watchdog and stays stopped, and nothing on
+/// the arm host is restarted.
+#[test]
+fn a_lost_host_stops_the_arm_and_a_returning_gateway_is_joined_again() {
+    let _turn = realtime_turn();
+    let dir = scratch("hosts-faults");
+    let (arm, pc) = (format!("tcp/127.0.0.1:{}", free_port()), format!("tcp/127.0.0.1:{}", free_port()));
+    let m = split_manifest(&dir, "faults", &arm, &pc);
+    let rec = dir.join("arm.mcap");
+    let pc_run = launch_host(&m, "pc", &[]);
+    let arm_run = launch_host(&m, "arm", &["--record", rec.to_str().unwrap(), "--duration", "9"]);
+    let gateway = wait_for_child(pc_run.id(), "component gateway");
+    std::thread::sleep(Duration::from_millis(3000));
+    kill9(gateway);
+    std::thread::sleep(Duration::from_millis(3000));
+    kill9(pc_run.id());
+    let _ = pc_run.wait_with_output();
+    let a = summary(arm_run, "arm");
+    for c in a["components"].as_array().unwrap() {
+        assert_eq!(c["restarts"], 0, "arm: {c}");
+    }
+    let g = &component(&a, "gateway")["gateway"];
+    assert!(f(g, &["peers_lost"]) >= 2.0, "the pc left twice: {g}");
+    eprintln!("arm: {} after {} s; {}", a["end"], a["wall_time_s"], g);
+    assert_eq!(stops_within_watchdog(&rec, "pc's gateway"), 1, "one gap between commands: the gateway's restart");
+    // After the pc's last command the bridge stops the arm within the watchdog (3 samples) and
+    // holds it for the rest of the run.
+    use cabwipe_interfaces::{JointVelocityCommand, COMMAND_WATCHDOG_STOP};
+    let cmds =
+        cabwipe_recording::Recording::open(&rec).unwrap().topic::<JointVelocityCommand>("/sim/joint_command").unwrap();
+    let stop =
+        |c: &JointVelocityCommand| c.limited & COMMAND_WATCHDOG_STOP != 0 && c.velocity.iter().all(|v| *v == 0.0);
+    let last = cmds.iter().rposition(|c| !stop(&c.msg)).unwrap();
+    let seq = cmds[last].msg.header.source_seq;
+    let after = &cmds[last + 1..];
+    assert!(after.len() > 100, "the arm was held for the rest of the run ({} stops after)", after.len());
+    assert!(
+        after[0].msg.header.source_seq <= seq + 4,
+        "first stop at sample {} after the last command at {seq}",
+        after[0].msg.header.source_seq
+    );
+}
+
+/// Two network namespaces joined by a veth pair (and `tc netem` delay 1 ms, loss 1 % where the
+/// kernel has it): the split spiral completes within the Table I bounds. Skipped, saying why,
+/// where namespaces cannot be made (not root, no `ip`).
+#[test]
+fn two_network_namespaces_joined_by_a_veth_pair() {
+    let _turn = realtime_turn();
+    let Some(net) = Netns::new() else { return };
+    let dir = scratch("hosts-netns");
+    let m = split_manifest(&dir, "netns", &format!("udp/{}:7447", net.addr_a), &format!("udp/{}:7448", net.addr_b));
+    let exec = |ns: &str, host: &str| {
+        Command::new("ip")
+            .args(["netns", "exec", ns, env!("CARGO_BIN_EXE_cabwipe"), "launch"])
+            .arg(&m)
+            .args(["--host", host, "--json", "--quiet"])
+            .current_dir(root())
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap()
+    };
+    let pc_run = exec(&net.b, "pc");
+    let arm_run = exec(&net.a, "arm");
+    let (a, p) = (summary(arm_run, "arm"), summary(pc_run, "pc"));
+    eprintln!("netem: {}", if net.netem { "delay 1 ms, loss 1 %" } else { "not in this kernel: a plain veth" });
+    for (v, what) in [(&a, "arm"), (&p, "pc")] {
+        assert_table_i_bounds(v, what, -10.0);
+        assert_clock_within_its_bound(v, what);
+    }
+}
+
+/// Two namespaces `a`, `b` with a veth pair between them; removed on drop.
+struct Netns {
+    a: String,
+    b: String,
+    addr_a: String,
+    addr_b: String,
+    netem: bool,
+}
+
+impl Netns {
+    fn new() -> Option<Netns> {
+        let id = std::process::id() % 10_000;
+        let (a, b) = (format!("cwa{id}"), format!("cwb{id}"));
+        let ip = |args: &[&str]| Command::new("ip").args(args).output().is_ok_and(|o| o.status.success());
+        if !ip(&["netns", "add", &a]) {
+            eprintln!("skipped: cannot create a network namespace here (needs root and iproute2)");
+            return None;
+        }
+        let mut n = Netns {
+            a: a.clone(),
+            b: b.clone(),
+            addr_a: format!("10.{}.{}.1", 200 + id / 1000 % 50, id % 250),
+            addr_b: format!("10.{}.{}.2", 200 + id / 1000 % 50, id % 250),
+            netem: false,
+        };
+        let (va, vb) = (format!("cwva{id}"), format!("cwvb{id}"));
+        let ok = ip(&["netns", "add", &b])
+            && ip(&["link", "add", &va, "netns", &a, "type", "veth", "peer", "name", &vb, "netns", &b])
+            && ip(&["-n", &a, "addr", "add", &format!("{}/24", n.addr_a), "dev", &va])
+            && ip(&["-n", &b, "addr", "add", &format!("{}/24", n.addr_b), "dev", &vb])
+            && ip(&["-n", &a, "link", "set", &va, "up"])
+            && ip(&["-n", &b, "link", "set", &vb, "up"])
+            && ip(&["-n", &a, "link", "set", "lo", "up"])
+            && ip(&["-n", &b, "link", "set", "lo", "up"]);
+        assert!(ok, "the namespaces were made but the veth pair could not be set up");
+        let netem = |ns: &str, dev: &str| {
+            Command::new("ip")
+                .args([
+                    "netns", "exec", ns, "tc", "qdisc", "add", "dev", dev, "root", "netem", "delay", "1ms", "loss",
+                    "1%",
+                ])
+                .output()
+                .is_ok_and(|o| o.status.success())
+        };
+        n.netem = netem(&a, &va) && netem(&b, &vb);
+        Some(n)
+    }
+}
+
+impl Drop for Netns {
+    fn drop(&mut self) {
+        for ns in [&self.a, &self.b] {
+            let _ = Command::new("ip").args(["netns", "del", ns]).output();
+        }
+    }
+}
