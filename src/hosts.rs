@@ -32,7 +32,17 @@ pub struct GatewayParams {
     /// manifest's `run.name`). Every host of one cell must use the same; two cells must not.
     pub graph: Option<String>,
     /// `"cabwipe"`: keys `cabwipe/<graph>/<service>`, the payload the message's CDR.
+    /// `"rmw_zenoh"`: the same between the hosts, and one host (`ros2_host`) also serves the
+    /// standard ROS 2 views (`/joint_states`, `/tf`, `/viz/wrench_s`, …) on rmw_zenoh's keys, with
+    /// its liveliness tokens, for `ros2 topic echo` on a machine with rmw_zenoh.
     pub keys: String,
+    /// The ROS 2 domain of the views (`ROS_DOMAIN_ID`).
+    pub ros2_domain: u32,
+    /// The host that serves the ROS 2 views (default: the one with the actuator bridge).
+    pub ros2_host: Option<String>,
+    /// More zenoh endpoints every gateway connects to: a zenoh router (rmw_zenoh's `rmw_zenohd`
+    /// on the ROS 2 machine, `tcp/10.0.0.5:7447`), a recording laptop.
+    pub connect: Vec<String>,
     /// An imported sample older than this on arrival (its origin stamp, in the receiving host's
     /// clock) is dropped, not handed to the local stages (ms).
     pub max_age_ms: f64,
@@ -51,6 +61,9 @@ impl Default for GatewayParams {
         GatewayParams {
             graph: None,
             keys: "cabwipe".into(),
+            ros2_domain: 0,
+            ros2_host: None,
+            connect: Vec::new(),
             max_age_ms: 50.0,
             queue: 2,
             clock_period_s: 0.5,
@@ -68,6 +81,8 @@ pub struct Share {
     /// Where this host's gateway listens, and the other hosts' endpoints (it connects to them).
     pub listen: Vec<String>,
     pub peers: BTreeMap<String, Vec<String>>,
+    /// More endpoints to connect to (`[gateway] connect`).
+    pub connect: Vec<String>,
     /// The components of this host (names as planned).
     pub components: Vec<String>,
     /// (service, message type) published here and sent to the other hosts.
@@ -105,8 +120,17 @@ pub fn check(m: &Manifest, planned: &[Planned]) -> Result<(), crate::manifest::M
         return Ok(());
     }
     let g = &m.raw.gateway;
-    if g.keys != "cabwipe" {
-        return Err(m.error("gateway", "keys", format!("`{}`: the gateway's keys are \"cabwipe\"", g.keys)));
+    if !matches!(g.keys.as_str(), "cabwipe" | "rmw_zenoh") {
+        return Err(m.error("gateway", "keys", format!("`{}`: \"cabwipe\" or \"rmw_zenoh\"", g.keys)));
+    }
+    if let Some(h) = g.ros2_host.as_ref().filter(|h| !hosts.contains_key(*h)) {
+        return Err(m.error("gateway", "ros2_host", format!("`{h}` is not one of the [hosts]")));
+    }
+    if g.ros2_domain > 232 {
+        return Err(m.error("gateway", "ros2_domain", format!("{}: ROS 2 domains are 0–232", g.ros2_domain)));
+    }
+    for e in &g.connect {
+        check_endpoint(e).map_err(|why| m.error("gateway", "connect", why))?;
     }
     let graph = graph_name(m);
     if !name_ok(&graph) {
@@ -165,6 +189,13 @@ pub fn check(m: &Manifest, planned: &[Planned]) -> Result<(), crate::manifest::M
     Ok(())
 }
 
+/// The host that serves the ROS 2 views: `[gateway] ros2_host`, else the actuator bridge's.
+pub fn ros2_host(m: &Manifest) -> Option<String> {
+    m.raw.gateway.ros2_host.clone().or_else(|| {
+        m.raw.hosts.iter().find(|(_, h)| h.components.iter().any(|c| c == "actuator_bridge")).map(|(n, _)| n.clone())
+    })
+}
+
 /// The graph's name in the key expressions.
 pub fn graph_name(m: &Manifest) -> String {
     m.raw.gateway.graph.clone().unwrap_or_else(|| m.raw.run.name.clone())
@@ -204,6 +235,7 @@ pub fn share(m: &Manifest, planned: &[Planned], host: &str) -> anyhow::Result<Sh
         prefix: format!("cabwipe/{}", graph_name(m)),
         listen: me.endpoints.clone(),
         peers: hosts.iter().filter(|(n, _)| *n != host).map(|(n, h)| (n.clone(), h.endpoints.clone())).collect(),
+        connect: m.raw.gateway.connect.clone(),
         components: me.components.clone(),
         exports,
         imports,

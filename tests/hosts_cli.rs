@@ -101,17 +101,22 @@ fn the_spiral_split_over_two_hosts_meets_table_i_and_a_python_zenoh_client_reads
     let dir = scratch("hosts-split");
     let (arm, pc) = (format!("tcp/127.0.0.1:{}", free_port()), format!("tcp/127.0.0.1:{}", free_port()));
     let m = split_manifest(&dir, "split", &arm, &pc);
+    // And the ROS 2 views on rmw_zenoh's keys, served by the arm host (it has the bridge).
+    let text = std::fs::read_to_string(&m).unwrap().replace("[gateway]", "[gateway]\nkeys = \"rmw_zenoh\"");
+    std::fs::write(&m, text).unwrap();
     let rec = dir.join("arm.mcap");
     let pc_run = launch_host(&m, "pc", &[]);
     let arm_run = launch_host(&m, "arm", &["--record", rec.to_str().unwrap()]);
-    let captured = dir.join("captured.json");
-    let client = python()
-        .current_dir(root().join("tests/reference"))
-        .args(["zenoh_client.py", "listen", &arm, "cabwipe/split/**", "8"])
-        .arg(&captured)
-        .output()
-        .unwrap();
-    assert!(client.status.success(), "{}", stderr(&client));
+    let (captured, ros2_captured) = (dir.join("captured.json"), dir.join("ros2.json"));
+    let client = |args: &[&str], out: &Path| {
+        python().current_dir(root().join("tests/reference")).arg("zenoh_client.py").args(args).arg(out).spawn().unwrap()
+    };
+    let ros2_client = client(&["ros2", &arm, "8"], &ros2_captured);
+    let listen_client = client(&["listen", &arm, "cabwipe/split/**", "8"], &captured);
+    for c in [ros2_client, listen_client] {
+        let o = c.wait_with_output().unwrap();
+        assert!(o.status.success(), "a zenoh client failed");
+    }
     let (a, p) = (summary(arm_run, "arm"), summary(pc_run, "pc"));
     for (v, what) in [(&a, "arm"), (&p, "pc")] {
         assert_table_i_bounds(v, what, -10.0);
@@ -145,6 +150,27 @@ fn the_spiral_split_over_two_hosts_meets_table_i_and_a_python_zenoh_client_reads
         let same = if own { f(t, &["matched"]) } else { f(t, &["matched"]) + f(t, &["restamped"]) };
         // The client may see a few samples the recorder had not started or had stopped for.
         assert!(same >= n - 5.0, "{topic}: {t}");
+    }
+    // What `ros2 topic echo` over rmw_zenoh would subscribe to: the keys with the type names and
+    // REP 2011 hashes computed by the client, a publisher token per topic, payloads that decode
+    // with the standard definitions, attachments numbered one by one.
+    let o = python()
+        .current_dir(root().join("tests/reference"))
+        .args(["zenoh_client.py", "ros2check"])
+        .arg(&ros2_captured)
+        .arg(&rec)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let r: Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert!(f(&r, &["node_tokens"]) >= 1.0, "{r}");
+    for topic in ["/joint_states", "/tf", "/viz/wrench_s"] {
+        let t = &r[topic];
+        let n = f(t, &["samples"]);
+        assert!(n > 100.0, "{topic}: {r}");
+        assert_eq!(t["token"], true, "{topic}: {r}");
+        assert_eq!((f(t, &["decoded"]), f(t, &["attachment_ok"])), (n, n), "{topic}: {t}");
+        assert!(f(t, &["consecutive"]) >= n - 1.0, "{topic}: {t}");
     }
 }
 

@@ -19,6 +19,8 @@
 //!   that comes back is joined again without a restart.
 
 pub mod clock;
+pub mod ros2;
+pub mod views;
 
 use crate::component::ComponentArgs;
 use crate::hosts::Share;
@@ -210,7 +212,7 @@ impl<T: Message + Debug + ZeroCopySend> Export for Exported<T> {
 /// within the launcher's missed-cycle window (10 % of 5 s by default).
 fn config(share: &Share) -> Result<zenoh::Config> {
     let mut c = zenoh::Config::default();
-    let connect: Vec<&String> = share.peers.values().flatten().collect();
+    let connect: Vec<&String> = share.peers.values().flatten().chain(&share.connect).collect();
     let set = |c: &mut zenoh::Config, k: &str, v: String| {
         c.insert_json5(k, &v).map_err(|e| anyhow::anyhow!("gateway: zenoh configuration `{k}` = {v}: {e}"))
     };
@@ -290,6 +292,16 @@ pub fn run(m: &Manifest, graph: &Graph, ports: &Ports, _a: &ComponentArgs, stats
         .wait()
         .map_err(|e| anyhow::anyhow!("gateway: clock queryable: {e}"))?;
 
+    if g.keys == "rmw_zenoh" && crate::hosts::ros2_host(m).as_deref() == Some(host.as_str()) {
+        let (m, graph, session, domain) = (m.clone(), graph.clone(), session.clone(), g.ros2_domain);
+        std::thread::spawn(move || {
+            if let Err(e) = views::serve(&m, &graph, session, domain) {
+                // An observer: the gateway goes on without it.
+                eprintln!("gateway: the ROS 2 views stopped: {e:#}");
+            }
+        });
+        eprintln!("gateway: serving the ROS 2 views on rmw_zenoh keys (domain {})", g.ros2_domain);
+    }
     let exports = open_exports(ports, &session, &share)?;
     let inbound = Arc::new(Inbound {
         queues: Mutex::new(vec![VecDeque::new(); share.imports.len()]),
