@@ -23,5 +23,16 @@ pub fn run(a: &ValidateArgs) -> Result<ExitCode> {
         m.raw.robot.tip,
         m.raw.run.rate_hz
     );
+    // A graph over several hosts: what each runs and what crosses to it.
+    for host in m.raw.hosts.keys() {
+        let s = crate::hosts::share(&m, &p, host)?;
+        let imports: Vec<String> = s.imports.iter().map(|(sv, _, from)| format!("{sv} (from {from})")).collect();
+        println!(
+            "  host {host} on {}: {}; imports {}",
+            s.listen.join(", "),
+            s.components.join(", "),
+            if imports.is_empty() { "nothing".to_string() } else { imports.join(", ") }
+        );
+    }
     Ok(ExitCode::SUCCESS)
 }
