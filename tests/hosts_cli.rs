@@ -283,7 +283,11 @@ impl Netns {
             && ip(&["-n", &b, "link", "set", &vb, "up"])
             && ip(&["-n", &a, "link", "set", "lo", "up"])
             && ip(&["-n", &b, "link", "set", "lo", "up"]);
-        assert!(ok, "the namespaces were made but the veth pair could not be set up");
+        if !ok {
+            // Dropping `n` removes the namespaces made so far.
+            eprintln!("skipped: the namespaces were made but not a veth pair between them (no veth here?)");
+            return None;
+        }
         let netem = |ns: &str, dev: &str| {
             Command::new("ip")
                 .args([

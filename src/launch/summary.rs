@@ -239,8 +239,8 @@ impl Accounts {
         Some(out)
     }
 
-    /// The gateway's counters (see `crate::gateway::GATEWAY_COUNTERS`): totals over its
-    /// generations, the clock of the last account.
+    /// The gateway's counters (see `crate::gateway::counter`): totals over its generations,
+    /// the peers and the clock of the last account.
     fn gateway(&self) -> Option<GatewaySummary> {
         let all: Vec<&ComponentStats> = self.of(Component::Gateway.name()).collect();
         let last = all.last()?;
