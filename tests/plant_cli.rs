@@ -37,11 +37,9 @@ fn the_realistic_profiles_put_the_five_experiments_in_the_papers_range() {
             ratio(&["tracking_error_mm", "std"], "tracking_error_std_mm"),
             ratio(&["force_z_n", "std"], "force_z_std_n"),
         );
-        // The band is 0.5×–2×; Baxter's 3 cm raster is short of it on μ_ε (0.47–0.54×
-        // over seeds 1–5, BENCHMARKS.md), held here at what it reaches.
-        let low = if m.contains("baxter_raster_3cm") { 0.45 } else { 0.5 };
+        // The band: 0.5×–2× of Table I.
         for (what, r) in [("μ_ε", mu), ("s_ε", s), ("s_fz", sf)] {
-            assert!((low..=2.0).contains(&r), "{m} on `{profile}`: {what} is {r:.2}× the paper's: {v}");
+            assert!((0.5..=2.0).contains(&r), "{m} on `{profile}`: {what} is {r:.2}× the paper's: {v}");
         }
         // The realistic arm tracks worse than the ideal one: the effects are in the loop.
         assert!(

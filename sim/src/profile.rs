@@ -141,13 +141,13 @@ impl Profile {
             Profile::Baxter => {
                 // Shoulder and elbow springs stiffer than the wrist's; inertias of the links
                 // beyond each joint at the wiping pose (from the URDF's inertials, rounded).
-                let k: [f64; 7] = [350.0, 350.0, 350.0, 350.0, 100.0, 100.0, 100.0];
+                let k: [f64; 7] = [250.0, 250.0, 250.0, 250.0, 70.0, 70.0, 70.0];
                 let inertia: [f64; 7] = [2.5, 1.8, 0.6, 0.45, 0.08, 0.05, 0.02];
                 let joints = (0..n)
                     .map(|i| {
                         let (k, m) = (k[i.min(6)], inertia[i.min(6)]);
-                        // ζ = 0.7: the SEA's own damping plus the motor loop's.
-                        (k, 2.0 * 0.7 * (k * m).sqrt(), m)
+                        // ζ = 0.5: the SEA's own damping plus the motor loop's.
+                        (k, 2.0 * 0.5 * (k * m).sqrt(), m)
                     })
                     .collect();
                 Effects {
