@@ -242,6 +242,59 @@ struct Peers {
     ask_now: bool,
 }
 
+/// What this gateway declares to the others while it runs: its liveliness token, its
+/// subscription to theirs (joins and departures update `peers`), and the queryable that answers
+/// their clock requests with this host's clock.
+struct Presence {
+    _token: zenoh::liveliness::LivelinessToken,
+    _others: zenoh::pubsub::Subscriber<()>,
+    _clock: zenoh::query::Queryable<()>,
+}
+
+impl Presence {
+    fn declare(session: &zenoh::Session, share: &Share, host: &str, peers: &Arc<Mutex<Peers>>) -> Result<Presence> {
+        let token = session
+            .liveliness()
+            .declare_token(format!("{}/@host/{host}", share.prefix))
+            .wait()
+            .map_err(|e| anyhow::anyhow!("gateway: liveliness token: {e}"))?;
+        let (me, p) = (host.to_string(), peers.clone());
+        let others = session
+            .liveliness()
+            .declare_subscriber(format!("{}/@host/*", share.prefix))
+            .history(true)
+            .callback(move |s| {
+                let Some(other) = s.key_expr().as_str().rsplit('/').next().map(str::to_string) else { return };
+                if other == me {
+                    return;
+                }
+                let joined = s.kind() == zenoh::sample::SampleKind::Put;
+                if let Ok(mut p) = p.lock() {
+                    if !joined {
+                        p.lost += 1;
+                        // Its clock may be another when it comes back.
+                        if let Some(c) = p.clocks.get_mut(&other) {
+                            c.reset();
+                        }
+                    }
+                    p.present.insert(other.clone(), joined);
+                    p.ask_now |= joined;
+                }
+                eprintln!("gateway: host `{other}` {}", if joined { "joined" } else { "left" });
+            })
+            .wait()
+            .map_err(|e| anyhow::anyhow!("gateway: liveliness subscriber: {e}"))?;
+        let clock = session
+            .declare_queryable(format!("{}/@clock/{host}", share.prefix))
+            .callback(|q| {
+                let _ = q.reply(q.key_expr().clone(), monotonic_ns().to_le_bytes().to_vec()).wait();
+            })
+            .wait()
+            .map_err(|e| anyhow::anyhow!("gateway: clock queryable: {e}"))?;
+        Ok(Presence { _token: token, _others: others, _clock: clock })
+    }
+}
+
 /// `cabwipe component gateway`: this host's share of the manifest's `[hosts]` graph.
 pub fn run(m: &Manifest, graph: &Graph, ports: &Ports, _a: &ComponentArgs, stats: &mut StatsOut) -> Result<()> {
     let host = std::env::var(HOST_ENV).map_err(|_| anyhow::anyhow!("gateway: {HOST_ENV} names no host"))?;
@@ -252,45 +305,7 @@ pub fn run(m: &Manifest, graph: &Graph, ports: &Ports, _a: &ComponentArgs, stats
         .wait()
         .map_err(|e| anyhow::anyhow!("gateway: cannot open zenoh on {}: {e}", share.listen.join(", ")))?;
     let peers = Arc::new(Mutex::new(Peers::default()));
-    let _token = session
-        .liveliness()
-        .declare_token(format!("{}/@host/{host}", share.prefix))
-        .wait()
-        .map_err(|e| anyhow::anyhow!("gateway: liveliness token: {e}"))?;
-    let me = host.clone();
-    let p = peers.clone();
-    let _presence = session
-        .liveliness()
-        .declare_subscriber(format!("{}/@host/*", share.prefix))
-        .history(true)
-        .callback(move |s| {
-            let Some(other) = s.key_expr().as_str().rsplit('/').next().map(str::to_string) else { return };
-            if other == me {
-                return;
-            }
-            let joined = s.kind() == zenoh::sample::SampleKind::Put;
-            if let Ok(mut p) = p.lock() {
-                if !joined {
-                    p.lost += 1;
-                    // Its clock may be another when it comes back.
-                    if let Some(c) = p.clocks.get_mut(&other) {
-                        c.reset();
-                    }
-                }
-                p.present.insert(other.clone(), joined);
-                p.ask_now |= joined;
-            }
-            eprintln!("gateway: host `{other}` {}", if joined { "joined" } else { "left" });
-        })
-        .wait()
-        .map_err(|e| anyhow::anyhow!("gateway: liveliness subscriber: {e}"))?;
-    let _clock = session
-        .declare_queryable(format!("{}/@clock/{host}", share.prefix))
-        .callback(|q| {
-            let _ = q.reply(q.key_expr().clone(), monotonic_ns().to_le_bytes().to_vec()).wait();
-        })
-        .wait()
-        .map_err(|e| anyhow::anyhow!("gateway: clock queryable: {e}"))?;
+    let _presence = Presence::declare(&session, &share, &host, &peers)?;
 
     if g.keys == "rmw_zenoh" && crate::hosts::ros2_host(m).as_deref() == Some(host.as_str()) {
         let (m, graph, session, domain) = (m.clone(), graph.clone(), session.clone(), g.ros2_domain);
