@@ -139,7 +139,11 @@ fn the_spiral_split_over_two_hosts_meets_table_i_and_a_python_zenoh_client_reads
         .unwrap();
     assert!(o.status.success(), "{}", stderr(&o));
     let c: Value = serde_json::from_str(&stdout(&o)).unwrap();
-    // Exported by the arm (recorded as sent), and imported from the pc (recorded restamped).
+    // Exported by the arm (recorded as sent), and imported from the pc (recorded restamped) —
+    // but for what the arm's gateway dropped on import (before the pc's clock was measured, or
+    // too old), which the client, subscribed to the pc directly, still saw.
+    let g = &component(&a, "gateway")["gateway"];
+    let dropped = f(g, &["dropped_unsynced"]) + f(g, &["dropped_stale"]) + f(g, &["dropped_overrun"]);
     for (topic, own) in
         [("/wrench/raw", true), ("/joint/state", true), ("/contact/state", false), ("/joint/command", false)]
     {
@@ -147,9 +151,10 @@ fn the_spiral_split_over_two_hosts_meets_table_i_and_a_python_zenoh_client_reads
         let n = f(t, &["captured"]);
         assert!(n > 300.0, "{topic}: {c}");
         assert_eq!(f(t, &["undecodable"]) + f(t, &["different"]), 0.0, "{topic}: {t}");
-        let same = if own { f(t, &["matched"]) } else { f(t, &["matched"]) + f(t, &["restamped"]) };
+        let (same, excused) =
+            if own { (f(t, &["matched"]), 0.0) } else { (f(t, &["matched"]) + f(t, &["restamped"]), dropped) };
         // The client may see a few samples the recorder had not started or had stopped for.
-        assert!(same >= n - 5.0, "{topic}: {t}");
+        assert!(same >= n - 5.0 - excused, "{topic}: {t}; the arm's gateway dropped {dropped}");
     }
     // What `ros2 topic echo` over rmw_zenoh would subscribe to: the keys with the type names and
     // REP 2011 hashes computed by the client, a publisher token per topic, payloads that decode
@@ -220,31 +225,38 @@ fn a_lost_host_stops_the_arm_and_a_returning_gateway_is_joined_again() {
 }
 
 /// Two network namespaces joined by a veth pair (and `tc netem` delay 1 ms, loss 1 % where the
-/// kernel has it): the split spiral completes within the Table I bounds. Skipped, saying why,
-/// where namespaces cannot be made (not root, no `ip`).
+/// kernel has it), over UDP: 15 s of the split spiral (the whole run is the loopback test's) stay
+/// within the Table I bounds, miss under 1 % of the cycles, and the clocks are estimated within
+/// their bound. Skipped, saying why, where namespaces cannot be made (not root, no `ip`).
 #[test]
 fn two_network_namespaces_joined_by_a_veth_pair() {
     let _turn = realtime_turn();
     let Some(net) = Netns::new() else { return };
     let dir = scratch("hosts-netns");
     let m = split_manifest(&dir, "netns", &format!("udp/{}:7447", net.addr_a), &format!("udp/{}:7448", net.addr_b));
-    let exec = |ns: &str, host: &str| {
+    let exec = |ns: &str, host: &str, duration: &str| {
         Command::new("ip")
             .args(["netns", "exec", ns, env!("CARGO_BIN_EXE_cabwipe"), "launch"])
             .arg(&m)
-            .args(["--host", host, "--json", "--quiet"])
+            .args(["--host", host, "--json", "--quiet", "--duration", duration])
             .current_dir(root())
             .stdout(std::process::Stdio::piped())
             .stderr(std::process::Stdio::piped())
             .spawn()
             .unwrap()
     };
-    let pc_run = exec(&net.b, "pc");
-    let arm_run = exec(&net.a, "arm");
+    // The controller's host outlasts the arm's: the arm's run ends at its duration, driven to the end.
+    let pc_run = exec(&net.b, "pc", "18");
+    let arm_run = exec(&net.a, "arm", "15");
     let (a, p) = (summary(arm_run, "arm"), summary(pc_run, "pc"));
     eprintln!("netem: {}", if net.netem { "delay 1 ms, loss 1 %" } else { "not in this kernel: a plain veth" });
+    assert_eq!(a["end"], "duration reached", "{a}");
+    assert!(f(&a, &["contact_duration_s"]) > 5.0, "the wiping was under way: {a}");
+    assert!(f(&a, &["tracking_error_mm", "mean"]) <= f(&a, &["paper", "tracking_error_mean_mm"]), "{a}");
+    assert!(f(&a, &["tracking_error_mm", "std"]) <= f(&a, &["paper", "tracking_error_std_mm"]), "{a}");
+    assert!((f(&a, &["force_z_n", "mean"]) + 10.0).abs() <= 0.3 && f(&a, &["force_z_n", "std"]) <= 1.35, "{a}");
+    assert!(f(&a, &["missed_cycles_pct"]) < 1.0, "{a}");
     for (v, what) in [(&a, "arm"), (&p, "pc")] {
-        assert_table_i_bounds(v, what, -10.0);
         assert_clock_within_its_bound(v, what);
     }
 }
