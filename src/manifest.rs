@@ -331,6 +331,17 @@ impl Manifest {
         }
     }
 
+    /// The robot's URDF file (the manifest's `robot.urdf`, relative to the manifest).
+    pub fn urdf_path(&self) -> PathBuf {
+        self.path.parent().unwrap_or(Path::new(".")).join(&self.raw.robot.urdf)
+    }
+
+    /// The URDF's text (the observers store and publish it).
+    pub fn urdf_text(&self) -> anyhow::Result<String> {
+        let p = self.urdf_path();
+        std::fs::read_to_string(&p).map_err(|e| anyhow::anyhow!("cannot read {}: {e}", p.display()))
+    }
+
     /// Whether a built-in stage reads one of its inputs from another producer than its own
     /// (`[launch.components.<stage>] inputs`).
     pub fn remapped(&self, stage: crate::topology::Component) -> bool {

@@ -52,9 +52,7 @@ pub fn run(
     // that kills the recorder.
     // SAFETY: setting a signal's disposition to ignore has no preconditions.
     unsafe { libc::signal(libc::SIGXFSZ, libc::SIG_IGN) };
-    let urdf_path = m.path.parent().unwrap_or(Path::new(".")).join(&m.raw.robot.urdf);
-    let urdf_text =
-        std::fs::read_to_string(&urdf_path).with_context(|| format!("cannot read {}", urdf_path.display()))?;
+    let urdf_text = m.urdf_text()?;
     let info = RecordingInfo {
         manifest_text: m.text.clone(),
         urdf_text: urdf_text.clone(),

@@ -156,8 +156,7 @@ impl<S: Sink + 'static> Taps<S> {
     /// Opens every tap and channel on `w`; `urdf_text` is the manifest's robot (read by the
     /// caller, which also stores it). Writes `/robot_description` once.
     pub fn open(m: &Manifest, graph: &Graph, node: &GraphNode, w: &mut S, urdf_text: String) -> Result<Self> {
-        let urdf_path = m.path.parent().unwrap_or(std::path::Path::new(".")).join(&m.raw.robot.urdf);
-        let tree = LinkTree::from_urdf_str(&urdf_text, &urdf_path)?;
+        let tree = LinkTree::from_urdf_str(&urdf_text, &m.urdf_path())?;
         let [raw, js, cmd, contact, force, motion, status, act, truth, sim_w, sim_js, sim_cmd] = TAPPED.map(|(s, _)| s);
         let mut user: Vec<Box<dyn UserTap<S>>> = Vec::new();
         let mut taps = Taps {
@@ -294,6 +293,27 @@ impl<S: Sink + 'static> Taps<S> {
 /// An observer's loop: `tick` on a `period` timer (not per message: the graph's producers ring
 /// nobody for it) until SIGTERM / SIGINT. Returns the first failure of `tick` (later ticks only
 /// repeat it), else the wait set's own outcome.
+/// A live sink's loop (the live view's, the ROS 2 views'): polls `taps` onto `sink` every
+/// `period` until the process is told to stop, and sends `/robot_description` again every 2 s —
+/// live transports have no latched channels, and a client that joins late needs the URDF.
+pub fn serve_live<S: Sink + 'static>(
+    graph: &Graph,
+    taps: &mut Taps<S>,
+    sink: &mut S,
+    period: std::time::Duration,
+) -> Result<Option<anyhow::Error>> {
+    const DESCRIBE_EVERY_NS: u64 = 2_000_000_000;
+    let mut described = monotonic_ns();
+    poll_on_timer(graph, period, || {
+        taps.poll(sink)?;
+        if monotonic_ns() - described >= DESCRIBE_EVERY_NS {
+            taps.describe(sink)?;
+            described = monotonic_ns();
+        }
+        Ok(())
+    })
+}
+
 pub fn poll_on_timer(
     graph: &Graph,
     period: std::time::Duration,

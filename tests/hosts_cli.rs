@@ -22,6 +22,15 @@ fn split_manifest(dir: &Path, graph: &str, arm: &str, pc: &str) -> PathBuf {
     write(dir, "two_hosts.toml", &text)
 }
 
+/// A cell named `graph` on loopback, each host on a free TCP port: its scratch directory, the
+/// arm host's endpoint and the manifest.
+fn loopback_cell(graph: &str) -> (PathBuf, String, PathBuf) {
+    let dir = scratch(&format!("hosts-{graph}"));
+    let (arm, pc) = (format!("tcp/127.0.0.1:{}", free_port()), format!("tcp/127.0.0.1:{}", free_port()));
+    let m = split_manifest(&dir, graph, &arm, &pc);
+    (dir, arm, m)
+}
+
 fn launch_host(manifest: &Path, host: &str, extra: &[&str]) -> Child {
     let m = manifest.to_str().unwrap();
     let mut args = vec!["launch", m, "--host", host, "--json", "--quiet"];
@@ -98,9 +107,7 @@ fn manifest_errors_name_the_host_and_the_component() {
 #[test]
 fn the_spiral_split_over_two_hosts_meets_table_i_and_a_python_zenoh_client_reads_it() {
     let _turn = realtime_turn();
-    let dir = scratch("hosts-split");
-    let (arm, pc) = (format!("tcp/127.0.0.1:{}", free_port()), format!("tcp/127.0.0.1:{}", free_port()));
-    let m = split_manifest(&dir, "split", &arm, &pc);
+    let (dir, arm, m) = loopback_cell("split");
     // And the ROS 2 views on rmw_zenoh's keys, served by the arm host (it has the bridge).
     let text = std::fs::read_to_string(&m).unwrap().replace("[gateway]", "[gateway]\nkeys = \"rmw_zenoh\"");
     std::fs::write(&m, text).unwrap();
@@ -186,9 +193,7 @@ fn the_spiral_split_over_two_hosts_meets_table_i_and_a_python_zenoh_client_reads
 #[test]
 fn a_lost_host_stops_the_arm_and_a_returning_gateway_is_joined_again() {
     let _turn = realtime_turn();
-    let dir = scratch("hosts-faults");
-    let (arm, pc) = (format!("tcp/127.0.0.1:{}", free_port()), format!("tcp/127.0.0.1:{}", free_port()));
-    let m = split_manifest(&dir, "faults", &arm, &pc);
+    let (dir, _, m) = loopback_cell("faults");
     let rec = dir.join("arm.mcap");
     let pc_run = launch_host(&m, "pc", &[]);
     let arm_run = launch_host(&m, "arm", &["--record", rec.to_str().unwrap(), "--duration", "9"]);

@@ -6,10 +6,10 @@
 
 use super::ros2::{attachment, dds_type, gid_of, topic_key, type_hash, NodeId};
 use crate::manifest::Manifest;
-use anyhow::{Context, Result};
+use anyhow::Result;
 use cabwipe_recording::cdr::CdrWriter;
 use cabwipe_recording::{realtime_ns, ChannelId, RecordingError, Sink};
-use cabwipe_runtime::{monotonic_ns, Graph};
+use cabwipe_runtime::Graph;
 use zenoh::Wait;
 
 struct Topic {
@@ -81,23 +81,12 @@ impl Sink for Ros2Sink {
 
 /// Serves the views until the process is told to stop (its own iceoryx2 node, on this thread).
 pub fn serve(m: &Manifest, graph: &Graph, session: zenoh::Session, domain: u32) -> Result<()> {
-    let urdf_path = m.path.parent().unwrap_or(std::path::Path::new(".")).join(&m.raw.robot.urdf);
-    let urdf_text =
-        std::fs::read_to_string(&urdf_path).with_context(|| format!("cannot read {}", urdf_path.display()))?;
+    let urdf_text = m.urdf_text()?;
     let node = graph.node("gateway_ros2")?;
     let name = format!("cabwipe_{}", crate::hosts::graph_name(m));
     let mut sink = Ros2Sink::new(session, domain, &name)?;
     let mut taps = crate::taps::Taps::open(m, graph, &node, &mut sink, urdf_text)?;
-    let mut described = 0u64;
-    let r = crate::taps::poll_on_timer(graph, std::time::Duration::from_millis(5), || {
-        taps.poll(&mut sink)?;
-        // No latched topics over zenoh: the URDF again every 2 s for late subscribers.
-        if monotonic_ns() - described >= 2_000_000_000 {
-            taps.describe(&mut sink)?;
-            described = monotonic_ns();
-        }
-        Ok(())
-    })?;
+    let r = crate::taps::serve_live(graph, &mut taps, &mut sink, std::time::Duration::from_millis(5))?;
     match r {
         Some(e) => Err(e),
         None => Ok(()),

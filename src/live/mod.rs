@@ -14,7 +14,7 @@ use crate::manifest::Manifest;
 use anyhow::{bail, Context, Result};
 use cabwipe_recording::cdr::CdrWriter;
 use cabwipe_recording::{ChannelId, RecordingError, Sink};
-use cabwipe_runtime::{monotonic_ns, Graph, GraphNode};
+use cabwipe_runtime::{Graph, GraphNode};
 use foxglove::websocket::Capability;
 use foxglove::{ChannelBuilder, Context as FoxgloveContext, PartialMetadata, RawChannel, Schema, WebSocketServer};
 use std::sync::Arc;
@@ -26,10 +26,6 @@ pub const DEFAULT_ADDR: &str = "127.0.0.1:8765";
 /// How often the taps are polled: far within the subscribers' 1 s of buffer at 1 kHz, and
 /// faster than a screen refreshes.
 const POLL: Duration = Duration::from_millis(5);
-
-/// `/robot_description` is sent again this often, for clients that connect after the start
-/// (the WebSocket protocol has no latched channels).
-const DESCRIBE_EVERY_NS: u64 = 2_000_000_000;
 
 /// `HOST:PORT` (port 0: any free one) → (host, port), with the error naming the argument.
 pub fn parse_addr(s: &str) -> Result<(String, u16)> {
@@ -98,9 +94,7 @@ pub fn run(m: &Manifest, graph: &Graph, node: &GraphNode, addr: &str) -> Result<
              its gains (there is no authentication)"
         );
     }
-    let urdf_path = m.path.parent().unwrap_or(std::path::Path::new(".")).join(&m.raw.robot.urdf);
-    let urdf_text =
-        std::fs::read_to_string(&urdf_path).with_context(|| format!("cannot read {}", urdf_path.display()))?;
+    let urdf_text = m.urdf_text()?;
     let ctx = FoxgloveContext::new();
     let params = params::Params::new(m.clone(), graph.prefix());
     let server = WebSocketServer::new()
@@ -118,16 +112,7 @@ pub fn run(m: &Manifest, graph: &Graph, node: &GraphNode, addr: &str) -> Result<
     }
     let mut sink = LiveSink { ctx: ctx.clone(), channels: Vec::new(), cdr: CdrWriter::new() };
     let mut taps = crate::taps::Taps::open(m, graph, node, &mut sink, urdf_text)?;
-
-    let mut described = monotonic_ns();
-    let result = crate::taps::poll_on_timer(graph, POLL, || {
-        taps.poll(&mut sink)?;
-        if monotonic_ns() - described >= DESCRIBE_EVERY_NS {
-            taps.describe(&mut sink)?;
-            described = monotonic_ns();
-        }
-        Ok(())
-    });
+    let result = crate::taps::serve_live(graph, &mut taps, &mut sink, POLL);
     if let Some(h) = params.server.lock().ok().and_then(|mut h| h.take()) {
         h.stop().wait_blocking();
     }

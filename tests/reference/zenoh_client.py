@@ -23,13 +23,18 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
 
-def listen(connect, keyexpr, seconds, out):
+def peer_of(connect):
+    """A zenoh peer that joins the cell through the endpoint CONNECT only (no multicast)."""
     conf = zenoh.Config()
     conf.insert_json5("mode", '"peer"')
     conf.insert_json5("connect/endpoints", json.dumps([connect]))
     conf.insert_json5("scouting/multicast/enabled", "false")
+    return conf
+
+
+def listen(connect, keyexpr, seconds, out):
     got = []
-    with zenoh.open(conf) as session:
+    with zenoh.open(peer_of(connect)) as session:
         sub = session.declare_subscriber(
             keyexpr, lambda s: got.append({"key": str(s.key_expr), "payload": s.payload.to_bytes().hex()}))
         time.sleep(float(seconds))
@@ -123,12 +128,8 @@ def dds(name):
 
 
 def ros2(connect, seconds, out):
-    conf = zenoh.Config()
-    conf.insert_json5("mode", '"peer"')
-    conf.insert_json5("connect/endpoints", json.dumps([connect]))
-    conf.insert_json5("scouting/multicast/enabled", "false")
     got = []
-    with zenoh.open(conf) as session:
+    with zenoh.open(peer_of(connect)) as session:
         sub = session.declare_subscriber("0/**", lambda s: got.append(
             (str(s.key_expr), s.payload.to_bytes().hex(),
              s.attachment.to_bytes().hex() if s.attachment is not None else None)))
