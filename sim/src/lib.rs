@@ -148,28 +148,36 @@ impl SimParams {
     pub fn validate(&self) -> Result<(), (&'static str, String)> {
         cabwipe_params::within("physics_rate_hz", self.physics_rate_hz, 1000.0, 100_000.0, "Hz")?;
         positive("servo_time_constant", self.servo_time_constant)?;
+        cabwipe_params::within("servo_time_constant", self.servo_time_constant, 1e-5, 10.0, "s")?;
         positive("command_timeout_s", self.command_timeout_s)?;
+        cabwipe_params::within("command_timeout_s", self.command_timeout_s, 1e-4, 60.0, "s")?;
         let p = &self.pad;
         positive("pad.radius", p.radius)?;
         cabwipe_params::within("pad.radius", p.radius, 1e-3, 0.5, "m")?;
         positive("pad.thickness", p.thickness)?;
         cabwipe_params::within("pad.thickness", p.thickness, 1e-4, 0.5, "m")?;
         positive("pad.stiffness", p.stiffness)?;
+        // From a soft foam (1 N/m would sink a 1 N press by a metre) to a stiff rubber.
+        cabwipe_params::within("pad.stiffness", p.stiffness, 1.0, 1e7, "N/m")?;
         positive("pad.friction_velocity", p.friction_velocity)?;
+        cabwipe_params::within("pad.friction_velocity", p.friction_velocity, 1e-6, 10.0, "m/s")?;
         if !(p.damping >= 0.0 && p.damping.is_finite()) {
             return Err(("pad.damping", "must be zero or positive".into()));
         }
+        cabwipe_params::within("pad.damping", p.damping, 0.0, 1e5, "N·s/m")?;
         if !(p.friction >= 0.0 && p.friction.is_finite()) {
             return Err(("pad.friction", "must be zero or positive".into()));
         }
+        cabwipe_params::within("pad.friction", p.friction, 0.0, 10.0, "")?;
         if !p.face_offset.is_finite() {
             return Err(("pad.face_offset", "must be finite".into()));
         }
+        cabwipe_params::within("pad.face_offset", p.face_offset, -p.thickness, p.thickness, "m (± pad.thickness)")?;
         if !(1..=MAX_PAD_POINTS).contains(&p.points) {
             return Err(("pad.points", format!("must be in [1, {MAX_PAD_POINTS}], got {}", p.points)));
         }
-        if self.tool_mass.is_some_and(|m| !(m >= 0.0 && m.is_finite())) {
-            return Err(("tool_mass", "must be zero or positive".into()));
+        if self.tool_mass.is_some_and(|m| !(m >= 0.0 && m <= cabwipe_kinematics::tool::MAX_TOOL_MASS)) {
+            return Err(("tool_mass", format!("must be in [0, {}] kg", cabwipe_kinematics::tool::MAX_TOOL_MASS)));
         }
         self.surface.validate().map_err(|(f, why)| (surface_field(f), why))
     }

@@ -2,7 +2,7 @@
 //! outward normal.
 
 use cabwipe_kinematics::tool::PoseParams;
-use cabwipe_params::positive;
+use cabwipe_params::{positive, within};
 use nalgebra::{Isometry3, Point3, Vector3};
 use serde::Deserialize;
 
@@ -29,19 +29,31 @@ impl SurfaceParams {
             SurfaceParams::Plane { pose } => pose,
             SurfaceParams::Sphere { pose, radius } | SurfaceParams::Cylinder { pose, radius } => {
                 positive("radius", *radius)?;
+                within("radius", *radius, 1e-3, 1e3, "m")?;
                 pose
             }
             SurfaceParams::CabFront { pose, nose_radius, side_width, side_slope } => {
                 positive("nose_radius", *nose_radius)?;
+                within("nose_radius", *nose_radius, 1e-3, 1e4, "m")?;
                 positive("side_width", *side_width)?;
+                within("side_width", *side_width, 1e-3, 1e3, "m")?;
                 positive("side_slope", *side_slope)?;
+                within("side_slope", *side_slope, 1e-6, 1e3, "")?;
                 pose
             }
         };
-        if !pose.is_finite() {
-            return Err(("pose", "must be finite".into()));
+        // Where it stands against the arm's reach is the manifest's check (it knows the arm).
+        pose.check(f64::MAX).map_err(|why| ("pose", why))
+    }
+
+    /// The surface's pose in G.
+    pub fn pose(&self) -> &PoseParams {
+        match self {
+            SurfaceParams::Plane { pose }
+            | SurfaceParams::Sphere { pose, .. }
+            | SurfaceParams::Cylinder { pose, .. }
+            | SurfaceParams::CabFront { pose, .. } => pose,
         }
-        Ok(())
     }
 }
 

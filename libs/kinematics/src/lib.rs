@@ -278,6 +278,21 @@ impl Chain {
     pub fn tip(&self) -> &str {
         &self.tip
     }
+    /// An upper bound (m) on the tip's distance from the base in any configuration: the
+    /// lengths of the fixed offsets between joints added up, plus each prismatic joint's longest
+    /// travel (infinite for an unlimited one).
+    pub fn reach(&self) -> f64 {
+        let offsets: f64 = self.joints.iter().map(|j| j.pre.translation.vector.norm()).sum::<f64>()
+            + self.tip_offset.translation.vector.norm();
+        let travel: f64 = self
+            .joints
+            .iter()
+            .filter(|j| j.kind == JointKind::Prismatic)
+            .map(|j| j.limits.lower.abs().max(j.limits.upper.abs()))
+            .sum();
+        offsets + travel
+    }
+
     /// Number of movable joints.
     pub fn dof(&self) -> usize {
         self.joints.len()

@@ -26,7 +26,29 @@ impl PoseParams {
     pub fn is_finite(&self) -> bool {
         self.xyz.iter().chain(self.rpy.iter()).all(|v| v.is_finite())
     }
+
+    /// Finite, the translation within `reach` (m) of the origin and the angles within ±2π: why
+    /// not, when it is not.
+    pub fn check(&self, reach: f64) -> Result<(), String> {
+        if !self.is_finite() {
+            return Err("must be finite".into());
+        }
+        let d = self.xyz.iter().map(|v| v * v).sum::<f64>().sqrt();
+        if d > reach {
+            return Err(format!("xyz is {d} m from the origin: at most {reach} m"));
+        }
+        if let Some(a) = self.rpy.iter().find(|a| a.abs() > 2.0 * std::f64::consts::PI) {
+            return Err(format!("rpy {a} rad: each angle within ±2π"));
+        }
+        Ok(())
+    }
 }
+
+/// The largest tool offset (m) a manifest may give: sensor and contact frame from the flange,
+/// centre of mass from the sensor.
+pub const MAX_TOOL_OFFSET: f64 = 2.0;
+/// The heaviest tool (kg) below the sensor.
+pub const MAX_TOOL_MASS: f64 = 100.0;
 
 /// Tool geometry and mass (the manifest's `[tool]` section).
 #[derive(Debug, Clone, Deserialize, PartialEq)]
@@ -59,17 +81,17 @@ impl ToolParams {
         [f.x, f.y, f.z, t.x, t.y, t.z]
     }
     pub fn validate(&self) -> Result<(), (&'static str, String)> {
-        if !self.sensor.is_finite() {
-            return Err(("sensor", "must be finite".into()));
-        }
-        if !self.contact.is_finite() {
-            return Err(("contact", "must be finite".into()));
-        }
-        if !(self.mass >= 0.0 && self.mass.is_finite()) {
-            return Err(("mass", format!("must be zero or positive, got {}", self.mass)));
+        self.sensor.check(MAX_TOOL_OFFSET).map_err(|why| ("sensor", why))?;
+        self.contact.check(MAX_TOOL_OFFSET).map_err(|why| ("contact", why))?;
+        if !(self.mass >= 0.0 && self.mass <= MAX_TOOL_MASS) {
+            return Err(("mass", format!("must be in [0, {MAX_TOOL_MASS}] kg, got {}", self.mass)));
         }
         if !self.com.iter().all(|v| v.is_finite()) {
             return Err(("com", "must be finite".into()));
+        }
+        let d = self.com.iter().map(|v| v * v).sum::<f64>().sqrt();
+        if d > MAX_TOOL_OFFSET {
+            return Err(("com", format!("is {d} m from the sensor: at most {MAX_TOOL_OFFSET} m")));
         }
         Ok(())
     }

@@ -159,3 +159,33 @@ fn link_tree_transforms_compose_to_the_reference_tip_pose() {
         }
     }
 }
+
+/// `reach()` bounds the tip's distance on every robot, checked against the independent
+/// reference's tip positions and against many configurations of this crate's forward kinematics;
+/// and it is not loose by more than the folding of the arm allows (within 2× of the farthest seen).
+#[test]
+fn reach_bounds_every_tip_position() {
+    for c in &cases() {
+        let chain = Chain::from_urdf_file(&robots_dir().join(&c.urdf), &c.base, &c.tip).unwrap();
+        let d = Vector3::from(c.tip_position).norm();
+        assert!(d <= chain.reach() + 1e-9, "{} {}: {d} > {}", c.urdf, c.tip, chain.reach());
+    }
+    let chain = Chain::from_urdf_file(&robots_dir().join("ur5.urdf"), "base_link", "tool0").unwrap();
+    let mut ws = chain.workspace();
+    let mut farthest: f64 = 0.0;
+    // A deterministic sweep (a 7-point grid per joint over ±π on the first four joints).
+    let steps = [-3.0, -2.0, -1.0, 0.0, 1.0, 2.0, 3.0];
+    for a in steps {
+        for b in steps {
+            for e in steps {
+                for w in steps {
+                    let q = [a, b, e, w, 0.5, 0.0];
+                    let t = chain.forward(&q, &mut ws).unwrap();
+                    farthest = farthest.max(t.translation.vector.norm());
+                }
+            }
+        }
+    }
+    assert!(farthest <= chain.reach(), "{farthest} > {}", chain.reach());
+    assert!(chain.reach() < 2.0 * farthest, "reach {} is loose: farthest seen {farthest}", chain.reach());
+}

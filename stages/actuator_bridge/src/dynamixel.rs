@@ -156,14 +156,15 @@ impl DynamixelParams {
             if s.direction != 1.0 && s.direction != -1.0 {
                 return Err(("dynamixel.servos", format!("[{i}]: direction {} (must be 1 or -1)", s.direction)));
             }
-            if !s.offset.is_finite() {
-                return Err(("dynamixel.servos", format!("[{i}]: offset must be finite")));
+            if !(s.offset.is_finite() && s.offset.abs() <= 2.0 * std::f64::consts::PI) {
+                return Err(("dynamixel.servos", format!("[{i}]: offset must be within ±2π rad, got {}", s.offset)));
             }
         }
         if self.return_delay_us > 508 {
             return Err(("dynamixel.return_delay_us", format!("{}: at most 508 µs", self.return_delay_us)));
         }
         cabwipe_params::positive("dynamixel.timeout_ms", self.timeout_ms)?;
+        cabwipe_params::within("dynamixel.timeout_ms", self.timeout_ms, 0.0, 1000.0, "ms")?;
         let w = self.bus_watchdog_ms;
         if !(20.0..=2540.0).contains(&w) {
             return Err(("dynamixel.bus_watchdog_ms", format!("{w}: must be 20–2540 ms")));

@@ -138,6 +138,11 @@ impl UrParams {
         if !matches!(self.pace.as_str(), "graph" | "device") {
             return Err(("ur_rtde.pace", format!("`{}`: must be \"graph\" or \"device\"", self.pace)));
         }
+        // 1e9 rad/s² is as good as unbounded (the tests' "no bound"); minutes are no watchdog.
+        cabwipe_params::within("ur_rtde.accel", self.accel, 1e-3, 1e9, "rad/s²")?;
+        cabwipe_params::within("ur_rtde.watchdog_ms", self.watchdog_ms, 0.0, 10_000.0, "ms")?;
+        cabwipe_params::within("ur_rtde.stall_ms", self.stall_ms, 0.0, 60_000.0, "ms")?;
+        cabwipe_params::within("ur_rtde.timeout_s", self.timeout_s, 0.0, 600.0, "s")?;
         let period_ms = 1e3 / rate_hz;
         if self.watchdog_ms < 2.0 * period_ms {
             return Err((

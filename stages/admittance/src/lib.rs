@@ -8,6 +8,7 @@
 //! tool aligns with the surface normal.
 
 use cabwipe_interfaces::{ContactState, ForceTwist, Header};
+use cabwipe_params::within;
 use serde::Deserialize;
 
 /// The normal-force law (`admittance.law`).
@@ -94,25 +95,72 @@ impl AdmittanceParams {
         self.setpoint.unwrap_or([0.0, 0.0, self.fz, 0.0, 0.0, 0.0])
     }
     /// Checks values a manifest can get wrong; returns the field and the reason.
+    ///
+    /// Signs: wrenches are what the surface exerts on the tool, so a pressing force reads
+    /// f_z < 0, the set-point is negative and every gain is negative or zero (a positive gain
+    /// reverses the loop: the arm pushes harder the harder it presses). Ranges: what a wiping
+    /// loop can mean — a gain whose answer to a 1 N (or 1 N·m) error alone is beyond 1 m/s
+    /// (10 rad/s) saturates in one sample whatever the surface.
     pub fn validate(&self) -> Result<(), (&'static str, String)> {
+        const SIGNS: &str = "wrenches are what the surface exerts on the tool: a pressing force reads f_z < 0, \
+                             so the set-point and the gains are negative";
         let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
         for (name, v) in [("kz", self.kz), ("kxy", self.kxy), ("fz", self.fz)] {
             if !v.is_finite() {
                 return Err((name, format!("must be finite, got {v}")));
             }
         }
-        if self.gains.is_some_and(|g| !finite(&g)) {
-            return Err(("gains", "must be finite".into()));
+        if !(self.kz < 0.0) {
+            return Err((
+                "kz",
+                format!("must be negative, got {} ({SIGNS}; the paper's Baxter: -0.03 m/(s·N))", self.kz),
+            ));
         }
-        if self.setpoint.is_some_and(|g| !finite(&g)) {
-            return Err(("setpoint", "must be finite".into()));
+        if !(self.kxy <= 0.0) {
+            return Err((
+                "kxy",
+                format!("must be negative or 0, got {} ({SIGNS}; the paper's Baxter: -7 rad/(s·N·m))", self.kxy),
+            ));
         }
-        if !(self.max_linear > 0.0 && self.max_linear.is_finite()) {
-            return Err(("max_linear", format!("must be positive, got {}", self.max_linear)));
+        if !(self.fz < 0.0) {
+            return Err(("fz", format!("must be negative (a pressing force), got {} N ({SIGNS})", self.fz)));
         }
-        if !(self.max_angular > 0.0 && self.max_angular.is_finite()) {
-            return Err(("max_angular", format!("must be positive, got {}", self.max_angular)));
+        within("kz", self.kz, -1.0, 0.0, "m/(s·N)")?;
+        within("kxy", self.kxy, -100.0, 0.0, "rad/(s·N·m)")?;
+        if let Some(g) = self.gains {
+            if !finite(&g) {
+                return Err(("gains", "must be finite".into()));
+            }
+            if let Some(i) = g.iter().position(|v| *v > 0.0) {
+                return Err((
+                    "gains",
+                    format!("entry {} is {}: every gain must be negative or 0 ({SIGNS})", i + 1, g[i]),
+                ));
+            }
+            let (lin, ang) = (
+                g[..3].iter().fold(0.0_f64, |m, v| m.max(v.abs())),
+                g[3..].iter().fold(0.0_f64, |m, v| m.max(v.abs())),
+            );
+            if lin > 1.0 || ang > 100.0 {
+                return Err((
+                    "gains",
+                    "must be within [-1, 0] m/(s·N) (force axes) and [-100, 0] rad/(s·N·m) (torque axes)".into(),
+                ));
+            }
         }
+        if let Some(w) = self.setpoint {
+            if !finite(&w) {
+                return Err(("setpoint", "must be finite".into()));
+            }
+            if !(w[2] < 0.0) {
+                return Err((
+                    "setpoint",
+                    format!("its f_z (entry 3) must be negative (a pressing force), got {} ({SIGNS})", w[2]),
+                ));
+            }
+        }
+        within("max_linear", self.max_linear, 1e-6, 1.0, "m/s")?;
+        within("max_angular", self.max_angular, 1e-6, 10.0, "rad/s")?;
         for (name, v) in [
             ("ki", self.ki),
             ("kd", self.kd),
@@ -125,6 +173,12 @@ impl AdmittanceParams {
                 return Err((name, format!("must be finite, got {v}")));
             }
         }
+        if self.ki > 0.0 || self.kd > 0.0 {
+            let (name, v) = if self.ki > 0.0 { ("ki", self.ki) } else { ("kd", self.kd) };
+            return Err((name, format!("must be negative or 0 (as kz), got {v} ({SIGNS})")));
+        }
+        within("ki", self.ki, -100.0, 0.0, "m/(s²·N)")?;
+        within("kd", self.kd, -1.0, 0.0, "m/N")?;
         for (name, v) in [("force_cutoff_hz", self.force_cutoff_hz), ("torque_cutoff_hz", self.torque_cutoff_hz)] {
             if v < 0.0 {
                 return Err((name, format!("must be 0 (off) or positive, got {v}")));
@@ -136,6 +190,7 @@ impl AdmittanceParams {
         if self.curvature_tau_s <= 0.0 {
             return Err(("curvature_tau_s", format!("must be positive, got {}", self.curvature_tau_s)));
         }
+        within("curvature_tau_s", self.curvature_tau_s, 1e-3, 60.0, "s")?;
         let damped_only = self.ki != 0.0
             || self.kd != 0.0
             || self.force_cutoff_hz != 0.0
@@ -417,7 +472,7 @@ mod tests {
         assert!((v - (-0.03 * (-10.0 - (-10.0 - 2.0 * alpha)))).abs() < 1e-12, "{v}");
         // The paper's law refuses the damped law's keys.
         let mut q = params();
-        q.ki = 0.1;
+        q.ki = -0.1;
         assert_eq!(q.validate().unwrap_err().0, "law");
     }
 
@@ -483,5 +538,46 @@ mod tests {
         let mut q = params();
         q.torque_cutoff_hz = 2.0;
         assert_eq!(q.validate().unwrap_err().0, "law", "the paper's law has no torque filter");
+    }
+
+    /// A gain or set-point of the wrong sign reverses the force loop on a real arm: refused, with
+    /// the convention in the message; so are values no wiping loop can mean.
+    #[test]
+    fn wrong_signs_and_unphysical_values_are_refused_by_name() {
+        assert_eq!(params().validate(), Ok(()));
+        let cases: [(&str, fn(&mut AdmittanceParams)); 12] = [
+            ("kz", |p| p.kz = 0.03),
+            ("kz", |p| p.kz = 0.0),
+            ("kxy", |p| p.kxy = 7.0),
+            ("fz", |p| p.fz = 10.0),
+            ("fz", |p| p.fz = 0.0),
+            ("kxy", |p| p.kxy = -1e308),
+            ("kz", |p| p.kz = -5.0),
+            ("gains", |p| p.gains = Some([0.0, 0.0, -0.03, 7.0, -7.0, 0.0])),
+            ("gains", |p| p.gains = Some([0.0, 0.0, -3.0, -7.0, -7.0, 0.0])),
+            ("setpoint", |p| p.setpoint = Some([0.0, 0.0, 10.0, 0.0, 0.0, 0.0])),
+            ("max_linear", |p| p.max_linear = 1e308),
+            ("kd", |p| {
+                p.law = Law::Damped;
+                p.kd = 0.002
+            }),
+        ];
+        for (field, mutate) in cases {
+            let mut p = params();
+            mutate(&mut p);
+            let (f, why) = p.validate().unwrap_err();
+            assert_eq!(f, field, "{why}");
+        }
+        let mut p = params();
+        p.kz = 0.03;
+        let why = p.validate().unwrap_err().1;
+        assert!(why.contains("f_z < 0") && why.contains("negative"), "the convention is in the message: {why}");
+        // kxy = 0 (no alignment) and the tuned damped law's negative ki, kd are accepted.
+        let mut p = params();
+        p.kxy = 0.0;
+        assert_eq!(p.validate(), Ok(()));
+        p.law = Law::Damped;
+        (p.ki, p.kd) = (-0.02, -0.002);
+        assert_eq!(p.validate(), Ok(()));
     }
 }

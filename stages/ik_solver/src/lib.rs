@@ -92,6 +92,7 @@ impl IkParams {
     pub fn validate(&self) -> Result<(), (&'static str, String)> {
         non_negative("damping", self.damping)?;
         non_negative("posture_gain", self.posture_gain)?;
+        cabwipe_params::within("posture_gain", self.posture_gain, 0.0, 1e4, "1/s")?;
         non_negative("limit_margin", self.limit_margin)?;
         non_negative("limit_zone", self.limit_zone)?;
         if !(self.singular_threshold > 0.0 && self.singular_threshold.is_finite()) {

@@ -196,8 +196,13 @@ impl PathTrackerParams {
             return Err(("contact_force", format!("must be negative (a pressing force), got {}", self.contact_force)));
         }
         within("cv", self.cv, 1e-4, 1.0, "m/s")?;
-        positive("approach_speed", self.approach_speed)?;
-        positive("transfer_speed", self.transfer_speed)?;
+        within("approach_speed", self.approach_speed, 1e-5, 1.0, "m/s")?;
+        within("transfer_speed", self.transfer_speed, 1e-5, 1.0, "m/s")?;
+        within("retract_speed", self.retract_speed, 1e-5, 1.0, "m/s")?;
+        within("approach_max_travel", self.approach_max_travel, 1e-4, 5.0, "m")?;
+        within("retract_distance", self.retract_distance, 0.0, 5.0, "m")?;
+        within("max_tracking_error", self.max_tracking_error, 1e-5, 5.0, "m")?;
+        within("contact_force", self.contact_force, -1e5, 0.0, "N")?;
         positive("start_tolerance", self.start_tolerance)?;
         positive("retract_speed", self.retract_speed)?;
         positive("approach_max_travel", self.approach_max_travel)?;
@@ -221,6 +226,11 @@ impl PathTrackerParams {
         if !(self.kp >= 0.0 && self.kp.is_finite()) {
             return Err(("kp", format!("must be zero or positive, got {}", self.kp)));
         }
+        within("kp", self.kp, 0.0, 1e5, "1/s")?;
+        within("heading_gain", self.heading_gain, 0.0, 1e5, "1/s")?;
+        within("kd", self.kd, 0.0, 100.0, "")?;
+        within("stall_timeout_s", self.stall_timeout_s, 1e-3, 3600.0, "s")?;
+        within("contact_loss_timeout_s", self.contact_loss_timeout_s, 1e-3, 3600.0, "s")?;
         if !(self.heading_gain >= 0.0 && self.heading_gain.is_finite()) {
             return Err(("heading_gain", format!("must be zero or positive, got {}", self.heading_gain)));
         }
@@ -271,6 +281,10 @@ impl Plane {
         }
         if a.norm() < 1e-9 || b.norm() < 1e-9 {
             return Err("x_axis and y_axis must be non-zero".into());
+        }
+        // Directions: any length is one, but a length no one writes (or that overflows) is a typo.
+        if a.norm() > 1e3 || b.norm() > 1e3 || !(a.norm().is_finite() && b.norm().is_finite()) {
+            return Err("x_axis and y_axis are directions: give them a length of about 1".into());
         }
         let e1 = a.normalize();
         let b2 = b - e1 * e1.dot(&b);

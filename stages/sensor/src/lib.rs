@@ -106,6 +106,26 @@ impl SensorParams {
         if !(self.force_range > 0.0 && self.torque_range > 0.0) {
             return Err(("force_range", "ranges must be positive".into()));
         }
+        // The largest F/T sensors read tens of kN and kN·m.
+        cabwipe_params::within("force_range", self.force_range, 1e-3, 1e5, "N")?;
+        cabwipe_params::within("torque_range", self.torque_range, 1e-4, 1e4, "N·m")?;
+        cabwipe_params::within("noise_force_std", self.noise_force_std, 0.0, self.force_range, "N (force_range)")?;
+        cabwipe_params::within(
+            "noise_torque_std",
+            self.noise_torque_std,
+            0.0,
+            self.torque_range,
+            "N·m (torque_range)",
+        )?;
+        for (i, b) in self.bias.iter().enumerate() {
+            let (range, unit) = if i < 3 { (self.force_range, "N") } else { (self.torque_range, "N·m") };
+            if b.abs() > range {
+                return Err((
+                    "bias",
+                    format!("entry {} is {b} {unit}: beyond the sensor's range ({range} {unit})", i + 1),
+                ));
+            }
+        }
         Ok(())
     }
 }

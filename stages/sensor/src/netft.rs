@@ -101,8 +101,8 @@ impl NetFtParams {
         for (k, v) in
             [("netft.counts_per_force", self.counts_per_force), ("netft.counts_per_torque", self.counts_per_torque)]
         {
-            if !(v.is_finite() && v > 0.0) {
-                return Err((k, format!("{v}: must be positive")));
+            if !(v.is_finite() && v > 0.0 && v <= 1e9) {
+                return Err((k, format!("{v}: must be positive, at most 1e9 counts per unit")));
             }
         }
         if let Some(h) = &self.http {
