@@ -10,6 +10,7 @@ pub mod cmd;
 pub mod component;
 pub mod dynamixel_bridge;
 pub mod gateway;
+pub mod hardware;
 pub mod hosts;
 pub mod launch;
 pub mod live;

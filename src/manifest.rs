@@ -162,6 +162,10 @@ pub struct LaunchParams {
     /// to the network.
     #[serde(default)]
     pub live: Option<String>,
+    /// Allow a real actuator bridge with a simulated, recorded or emulated F/T sensor: a dry run
+    /// with the arm in the air (`crate::hardware`). Off: such a graph is refused.
+    #[serde(default)]
+    pub allow_mixed_sim: bool,
 }
 
 fn default_restart() -> Restart {
@@ -199,6 +203,7 @@ impl Default for LaunchParams {
             wakeup: WakeupMode::default(),
             spin_us: 0.0,
             live: None,
+            allow_mixed_sim: false,
         }
     }
 }
@@ -393,6 +398,13 @@ impl Manifest {
         if let Some(r) = &run.reference {
             let v = [r.tracking_error_mean_mm, r.tracking_error_std_mm, r.force_z_mean_n, r.force_z_std_n];
             check("run.reference", cabwipe_params::finite("", &v).map_err(|(_, why)| ("", why)))?;
+            if let Some(x) = v.iter().find(|x| x.abs() > 1e4) {
+                return Err(at(
+                    "run",
+                    "reference",
+                    format!("{x}: the paper's figures are millimetres and newtons (at most 1e4)"),
+                ));
+            }
         }
         let l = &raw.launch;
         check("launch", within("stall_timeout_s", l.stall_timeout_s, 0.1, 3600.0, "s"))?;
@@ -424,6 +436,7 @@ impl Manifest {
         }
         check("frame_transform", raw.frame_transform.validate())?;
         check("admittance", raw.admittance.validate())?;
+        forces_within_limits(&raw).map_err(|(s, k, why)| at(s, k, why))?;
         check("path_tracker", raw.path_tracker.validate())?;
         check("ik_solver", raw.ik_solver.validate())?;
         check("actuator_bridge", raw.actuator_bridge.validate())?;
@@ -444,6 +457,7 @@ impl Manifest {
             }
         }
         check("sim", raw.sim.validate())?;
+        crate::hardware::check(&raw).map_err(|(section, key, why)| at(&section, &key, why))?;
 
         let dir = path.parent().unwrap_or(Path::new("."));
         if let Some(f) = &raw.sensor.replay_file {
@@ -505,6 +519,7 @@ impl Manifest {
             }
         }
         check("sim", raw.sim.effects(n).map(|_| ()))?;
+        within_reach(&raw, chain.reach()).map_err(|(s, k, why)| at(s, k, why))?;
         if n > cabwipe_interfaces::MAX_JOINTS {
             return Err(at(
                 "robot",
@@ -535,3 +550,82 @@ impl Manifest {
         Ok(Manifest { path: abs, raw, text: text.to_string(), chain, posture, nodes })
     }
 }
+
+/// A refusal found across sections: section, key, why.
+type Across = (&'static str, &'static str, String);
+
+/// The force set-point within what the tracker allows and the sensor reads, and the
+/// admittance's filters below the control rate's Nyquist limit.
+fn forces_within_limits(raw: &RawManifest) -> Result<(), Across> {
+    let a = &raw.admittance;
+    let press = -a.setpoint_wrench()[2];
+    let max_force = raw.path_tracker.max_force;
+    if press >= max_force {
+        return Err((
+            "admittance",
+            "fz",
+            format!("asks for {press} N of pressure, at or above path_tracker.max_force ({max_force} N), which pauses the pattern"),
+        ));
+    }
+    if press > raw.sensor.force_range {
+        return Err((
+            "admittance",
+            "fz",
+            format!("asks for {press} N, beyond the sensor's range (sensor.force_range {} N)", raw.sensor.force_range),
+        ));
+    }
+    if max_force > raw.sensor.force_range {
+        return Err((
+            "path_tracker",
+            "max_force",
+            format!(
+                "{max_force} N is beyond the sensor's range (sensor.force_range {} N): it could never trip",
+                raw.sensor.force_range
+            ),
+        ));
+    }
+    let nyquist = 0.45 * raw.run.rate_hz;
+    for (key, hz) in [("force_cutoff_hz", a.force_cutoff_hz), ("torque_cutoff_hz", a.torque_cutoff_hz)] {
+        if hz >= nyquist {
+            return Err((
+                "admittance",
+                key,
+                format!("{hz} Hz: must be 0 (off) or below 0.45 × the control rate ({nyquist} Hz)"),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The pattern plane where the tool can reach it, and the simulated surface near enough to
+/// be touched: `reach` is the chain's bound on the flange's distance from the base.
+fn within_reach(raw: &RawManifest, reach: f64) -> Result<(), Across> {
+    let tool = raw.tool.contact.xyz.iter().map(|v| v * v).sum::<f64>().sqrt();
+    let norm = |v: &[f64; 3]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let d = norm(&raw.path_tracker.plane.origin);
+    if !(d <= reach + tool) {
+        return Err((
+            "path_tracker",
+            "plane",
+            format!(
+                "its origin is {d:.3} m from the base; the arm with its tool reaches at most {:.3} m",
+                reach + tool
+            ),
+        ));
+    }
+    // A surface farther than this can never be touched (a metre of slack for its extent).
+    let far = reach + tool + 1.0;
+    let s = norm(&raw.sim.surface.pose().xyz);
+    if !(s <= far) {
+        return Err((
+            "sim",
+            "surface",
+            format!("its pose is {s:.3} m from the base; the arm with its tool reaches at most {:.3} m", reach + tool),
+        ));
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+#[path = "manifest_tests.rs"]
+mod tests;

@@ -1,0 +1,337 @@
+//! What a manifest drives and reads: for the arm and the F/T sensor, whether each is the
+//! simulation, a recording, a device the sim plant emulates, or real hardware. Decided here once
+//! (from the backends and their `emulate` flags), and checked before anything runs:
+//!
+//! - a real arm must not be force-controlled on simulated, recorded or emulated forces (the real
+//!   arm would press on contact it cannot feel) unless `[launch] allow_mixed_sim = true` says it
+//!   is a dry run with the arm in the air;
+//! - a graph without the sim plant (`[launch.components.sim] enabled = false`) has nothing to
+//!   simulate, emulate or pace with: each backend that needs the plant is named with what to
+//!   change.
+
+use crate::manifest::RawManifest;
+
+/// Where one side of the cell (the arm, or the F/T sensor) comes from.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Source {
+    /// The sim plant's (backend `sim`).
+    Sim,
+    /// A recorded stream (the sensor's `replay` backend).
+    Replay,
+    /// A device protocol the sim plant serves (`emulate = true`): the section that says so.
+    Emulated(&'static str),
+    /// Real hardware: what it is and where, for the user (`the UR controller at 10.0.0.2`).
+    Real(String),
+}
+
+impl Source {
+    pub fn is_real(&self) -> bool {
+        matches!(self, Source::Real(_))
+    }
+
+    /// What it is, in a sentence's words.
+    pub fn describe(&self) -> String {
+        match self {
+            Source::Sim => "the simulation".into(),
+            Source::Replay => "a recording".into(),
+            Source::Emulated(section) => format!("a device the sim plant emulates ([{section}] emulate = true)"),
+            Source::Real(what) => what.clone(),
+        }
+    }
+}
+
+/// The arm and the sensor of a manifest.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Cell {
+    pub arm: Source,
+    pub sensor: Source,
+}
+
+impl Cell {
+    pub fn of(raw: &RawManifest) -> Cell {
+        let b = &raw.actuator_bridge;
+        let arm = match b.backend.as_str() {
+            "dynamixel" => match &b.dynamixel {
+                Some(d) if d.emulate => Source::Emulated("actuator_bridge.dynamixel"),
+                Some(d) => Source::Real(format!("the Dynamixel bus on {}", d.port)),
+                None => Source::Real("a Dynamixel bus".into()),
+            },
+            "ur_rtde" => match &b.ur_rtde {
+                Some(u) if u.emulate => Source::Emulated("actuator_bridge.ur_rtde"),
+                Some(u) => Source::Real(format!("the UR controller at {}", u.address)),
+                None => Source::Real("a UR controller".into()),
+            },
+            _ => Source::Sim,
+        };
+        let s = &raw.sensor;
+        let sensor = match s.backend.as_str() {
+            "replay" => Source::Replay,
+            "netft" => match &s.netft {
+                Some(n) if n.emulate => Source::Emulated("sensor.netft"),
+                Some(n) => Source::Real(format!("the Net F/T box at {}", n.address)),
+                None => Source::Real("a Net F/T box".into()),
+            },
+            "ur_rtde" => {
+                let own = s.ur_rtde.clone().unwrap_or_default();
+                let bridge = b.ur_rtde.as_ref();
+                if own.emulate || (own.address.is_empty() && bridge.is_some_and(|u| u.emulate)) {
+                    Source::Emulated(if own.emulate { "sensor.ur_rtde" } else { "actuator_bridge.ur_rtde" })
+                } else {
+                    let at = if own.address.is_empty() { bridge.map(|u| u.address.clone()) } else { Some(own.address) };
+                    Source::Real(format!("the UR wrist sensor at {}", at.unwrap_or_default()))
+                }
+            }
+            _ => Source::Sim,
+        };
+        Cell { arm, sensor }
+    }
+
+    /// Whether anything of the cell is real hardware.
+    pub fn any_real(&self) -> bool {
+        self.arm.is_real() || self.sensor.is_real()
+    }
+}
+
+/// Whether the manifest's graph has the sim plant.
+pub fn sim_enabled(raw: &RawManifest) -> bool {
+    raw.launch.components.get("sim").is_none_or(|c| c.enabled)
+}
+
+/// A refusal: the manifest's section and key it is about, and why (with what to change).
+pub type Refusal = (String, String, String);
+
+fn refuse(section: &str, key: &str, why: String) -> Refusal {
+    (section.to_string(), key.to_string(), why)
+}
+
+/// The checks of a real cell and of a graph without the plant (see the module's text).
+pub fn check(raw: &RawManifest) -> Result<(), Refusal> {
+    let cell = Cell::of(raw);
+    if cell.arm.is_real() && !cell.sensor.is_real() && !raw.launch.allow_mixed_sim {
+        return Err(refuse(
+            "sensor",
+            "backend",
+            format!(
+                "the actuator bridge drives real hardware ({}) but the forces would come from {}: the real arm \
+                 would be force-controlled on contact it cannot feel. Give the sensor its real backend \
+                 ([sensor] backend = \"netft\" with [sensor.netft] address, or \"ur_rtde\"), or, for a dry run \
+                 with the arm in the air, set [launch] allow_mixed_sim = true",
+                cell.arm.describe(),
+                cell.sensor.describe()
+            ),
+        ));
+    }
+    if !sim_enabled(raw) {
+        without_plant(raw, &cell)?;
+    }
+    Ok(())
+}
+
+/// A graph without the sim plant: every backend must be real hardware on its own clock.
+fn without_plant(raw: &RawManifest, cell: &Cell) -> Result<(), Refusal> {
+    const OFF: &str = "the sim plant is disabled ([launch.components.sim] enabled = false)";
+    match &cell.arm {
+        Source::Sim => {
+            return Err(refuse(
+                "actuator_bridge",
+                "backend",
+                format!(
+                    "`{}` drives the sim plant's joints, and {OFF}: set backend = \"dynamixel\" or \"ur_rtde\" \
+                     with its table (README, \"Connecting hardware\"), or enable the plant",
+                    raw.actuator_bridge.backend
+                ),
+            ))
+        }
+        Source::Emulated(section) => {
+            let key = if section.ends_with("dynamixel") { "port" } else { "address" };
+            return Err(refuse(
+                section,
+                "emulate",
+                format!("the sim plant serves the emulated device, and {OFF}: remove `emulate` and set `{key}` to the real device's"),
+            ));
+        }
+        _ => {}
+    }
+    match &cell.sensor {
+        Source::Sim | Source::Replay => {
+            return Err(refuse(
+                "sensor",
+                "backend",
+                format!(
+                    "`{}` reads {} on the sim plant's clock, and {OFF}: a graph without the plant needs a real \
+                     sensor backend ([sensor] backend = \"netft\" with [sensor.netft] address and pace = \"device\", \
+                     or \"ur_rtde\")",
+                    raw.sensor.backend,
+                    if cell.sensor == Source::Replay { "a recording" } else { "the simulated sensor" }
+                ),
+            ))
+        }
+        Source::Emulated(section) => {
+            return Err(refuse(
+                section,
+                "emulate",
+                format!("the sim plant serves the emulated device, and {OFF}: remove `emulate` and set `address` to the real device's"),
+            ))
+        }
+        Source::Real(_) => {}
+    }
+    let b = &raw.actuator_bridge;
+    let arm_pace = match b.backend.as_str() {
+        "dynamixel" => b.dynamixel.as_ref().map(|d| ("actuator_bridge.dynamixel", d.pace.as_str())),
+        _ => b.ur_rtde.as_ref().map(|u| ("actuator_bridge.ur_rtde", u.pace.as_str())),
+    };
+    let s = &raw.sensor;
+    let sensor_pace = match s.backend.as_str() {
+        "netft" => s.netft.as_ref().map(|n| ("sensor.netft", n.pace.as_str())),
+        _ => Some(("sensor.ur_rtde", s.ur_rtde.as_ref().map_or("graph", |u| u.pace.as_str()))),
+    };
+    for (section, pace) in [arm_pace, sensor_pace].into_iter().flatten() {
+        if pace != "device" {
+            return Err(refuse(
+                section,
+                "pace",
+                format!(
+                    "`{pace}`: the sim plant's clock paces it, and {OFF}: set pace = \"device\" in [{section}] (the \
+                     device's own clock at the control rate)"
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Before a launch whose arm is real hardware (and runs here): refuses `--lockstep` (the
+/// device runs on its own clock), shows what is about to move and with what limits, and waits for
+/// Enter on a terminal — unless `yes`. Without a terminal and without `yes` it refuses: a script
+/// must say so.
+pub fn confirm(m: &crate::manifest::Manifest, lockstep: bool, yes: bool, local_bridge: bool) -> anyhow::Result<()> {
+    use std::io::{BufRead, IsTerminal, Write};
+    let cell = Cell::of(&m.raw);
+    if !cell.any_real() {
+        return Ok(());
+    }
+    if lockstep {
+        anyhow::bail!(
+            "--lockstep steps the sim plant's clock, and this graph has real hardware (arm: {}; sensor: {}), which runs              on its own: run it without --lockstep",
+            cell.arm.describe(),
+            cell.sensor.describe()
+        );
+    }
+    if !(cell.arm.is_real() && local_bridge) {
+        return Ok(());
+    }
+    let r = &m.raw;
+    let t = &r.path_tracker;
+    let mut err = std::io::stderr().lock();
+    let _ = writeln!(
+        err,
+        "cabwipe launch: about to drive REAL hardware\n  arm:    {}\n  sensor: {}\n  press with {} N (admittance.fz),          pause above {} N (path_tracker.max_force); wipe at {} m/s (cv), approach at {} m/s\n  the bridge's watchdog          stops the arm after {} cycles without a command\n  keep the emergency stop in reach; start with the pattern          clear of the surface and low speeds (--first-contact halves them)",
+        cell.arm.describe(),
+        cell.sensor.describe(),
+        -r.admittance.setpoint_wrench()[2],
+        t.max_force,
+        t.cv,
+        t.approach_speed,
+        r.actuator_bridge.watchdog_cycles
+    );
+    if r.launch.allow_mixed_sim {
+        let _ = writeln!(err, "  [launch] allow_mixed_sim = true: a dry run — keep the arm in the air");
+    }
+    if yes {
+        return Ok(());
+    }
+    let stdin = std::io::stdin();
+    if !stdin.is_terminal() {
+        anyhow::bail!(
+            "{} drives real hardware ({}) and standard input is not a terminal: pass --yes to start it from a script",
+            m.path.display(),
+            cell.arm.describe()
+        );
+    }
+    let _ = write!(err, "Press Enter to start, Ctrl-C to abort: ");
+    let _ = err.flush();
+    let mut line = String::new();
+    match stdin.lock().read_line(&mut line) {
+        Ok(n) if n > 0 => Ok(()),
+        _ => anyhow::bail!("not started: no answer on standard input"),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn raw(text: &str) -> RawManifest {
+        let base =
+            std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/launch/examples/ur5_tilted_plane.toml"))
+                .unwrap();
+        toml::from_str(&format!("{base}\n{text}")).unwrap()
+    }
+
+    fn with(from: &str, to: &str) -> RawManifest {
+        let base =
+            std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/launch/examples/ur5_tilted_plane.toml"))
+                .unwrap();
+        assert!(base.contains(from), "{from}");
+        toml::from_str(&base.replacen(from, to, 1)).unwrap()
+    }
+
+    #[test]
+    fn the_shipped_emulated_cell_is_not_real() {
+        let r = raw("");
+        let c = Cell::of(&r);
+        assert_eq!(c.arm, Source::Emulated("actuator_bridge.ur_rtde"));
+        assert_eq!(c.sensor, Source::Sim);
+        assert!(!c.any_real());
+        assert_eq!(check(&r), Ok(()));
+    }
+
+    #[test]
+    fn a_real_arm_on_simulated_forces_is_refused_unless_asked_for() {
+        let r = with("\nemulate = true\n", "\naddress = \"10.0.0.2\"\n");
+        assert_eq!(Cell::of(&r).arm, Source::Real("the UR controller at 10.0.0.2".into()));
+        let (section, key, why) = check(&r).unwrap_err();
+        assert_eq!((section.as_str(), key.as_str()), ("sensor", "backend"));
+        assert!(why.contains("the UR controller at 10.0.0.2") && why.contains("the simulation"), "{why}");
+        assert!(why.contains("allow_mixed_sim"), "{why}");
+        let mut dry = r.clone();
+        dry.launch.allow_mixed_sim = true;
+        assert_eq!(check(&dry), Ok(()));
+        // The wrist sensor of that same (real) controller is real too.
+        let wrist = with("\nemulate = true\n", "\naddress = \"10.0.0.2\"\n");
+        let mut wrist = wrist;
+        wrist.sensor.backend = "ur_rtde".into();
+        assert_eq!(Cell::of(&wrist).sensor, Source::Real("the UR wrist sensor at 10.0.0.2".into()));
+        assert_eq!(check(&wrist), Ok(()));
+    }
+
+    #[test]
+    fn a_graph_without_the_plant_names_each_backend_that_needs_it() {
+        let off = "\n[launch.components.sim]\nenabled = false\n";
+        // Emulated arm first.
+        let (s, k, why) = check(&raw(off)).unwrap_err();
+        assert_eq!((s.as_str(), k.as_str()), ("actuator_bridge.ur_rtde", "emulate"), "{why}");
+        assert!(why.contains("address") && why.contains("enabled = false"), "{why}");
+        // A real arm and the simulated sensor (allowed as mixed, but there is no plant).
+        let mut r = with("\nemulate = true\n", "\naddress = \"10.0.0.2\"\n");
+        r.launch.allow_mixed_sim = true;
+        r.launch.components.insert("sim".into(), toml::from_str("enabled = false").unwrap());
+        let (s, _, why) = check(&r).unwrap_err();
+        assert_eq!(s, "sensor", "{why}");
+        assert!(why.contains("real sensor backend"), "{why}");
+        // A real sensor, paced by the plant's clock: pace named.
+        r.sensor.backend = "ur_rtde".into();
+        let (s, k, why) = check(&r).unwrap_err();
+        assert_eq!((s.as_str(), k.as_str()), ("actuator_bridge.ur_rtde", "pace"), "{why}");
+        r.actuator_bridge.ur_rtde.as_mut().unwrap().pace = "device".into();
+        let (s, k, _) = check(&r).unwrap_err();
+        assert_eq!((s.as_str(), k.as_str()), ("sensor.ur_rtde", "pace"));
+        r.sensor.ur_rtde = Some(toml::from_str("pace = \"device\"").unwrap());
+        assert_eq!(check(&r), Ok(()));
+        // The sim arm backend without the plant.
+        let mut sim_arm = raw(off);
+        sim_arm.actuator_bridge.backend = "sim".into();
+        let (s, k, _) = check(&sim_arm).unwrap_err();
+        assert_eq!((s.as_str(), k.as_str()), ("actuator_bridge", "backend"));
+    }
+}

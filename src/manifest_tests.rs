@@ -1,0 +1,118 @@
+//! The manifest loader against values no one can mean: every number of every shipped manifest,
+//! set one at a time to a huge value (and for the positive-only ones a vanishing one), must be
+//! refused by name — the loader's checks, found by mutating the files, not by listing fields.
+
+use super::Manifest;
+use std::path::{Path, PathBuf};
+
+/// Every shipped manifest.
+fn shipped() -> Vec<PathBuf> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("launch");
+    let mut out = Vec::new();
+    for dir in [root.clone(), root.join("examples"), root.join("hardware")] {
+        let Ok(rd) = std::fs::read_dir(&dir) else { continue };
+        for e in rd.flatten() {
+            if e.path().extension().is_some_and(|x| x == "toml") {
+                out.push(e.path());
+            }
+        }
+    }
+    out.sort();
+    assert!(out.len() >= 10, "{out:?}");
+    out
+}
+
+/// The dotted paths (array entries as numbers) of every float in `v`, but a user node's own
+/// parameters (the node's to check, not cabwipe's).
+fn floats(v: &toml::Value, at: String, out: &mut Vec<String>) {
+    match v {
+        toml::Value::Float(_) => out.push(at),
+        toml::Value::Table(t) => {
+            for (k, v) in t {
+                if k != "params" {
+                    floats(v, if at.is_empty() { k.clone() } else { format!("{at}.{k}") }, out);
+                }
+            }
+        }
+        toml::Value::Array(a) => {
+            for (i, v) in a.iter().enumerate() {
+                floats(v, format!("{at}.{i}"), out);
+            }
+        }
+        _ => {}
+    }
+}
+
+fn set(v: &mut toml::Value, path: &[&str], x: f64) {
+    let (first, rest) = path.split_first().expect("a path");
+    let next = match v {
+        toml::Value::Table(t) => t.get_mut(*first),
+        toml::Value::Array(a) => first.parse::<usize>().ok().and_then(|i| a.get_mut(i)),
+        _ => None,
+    }
+    .expect("the path exists");
+    if rest.is_empty() {
+        *next = toml::Value::Float(x);
+    } else {
+        set(next, rest, x);
+    }
+}
+
+/// `table` written beside `original` (so relative paths hold) and loaded.
+fn load(original: &Path, table: &toml::Value, tag: &str) -> Result<Manifest, super::ManifestError> {
+    let file = original.with_file_name(format!(".mutated-{}-{tag}.toml", std::process::id()));
+    std::fs::write(&file, toml::to_string(table).unwrap()).unwrap();
+    let r = Manifest::load(&file);
+    let _ = std::fs::remove_file(&file);
+    r
+}
+
+/// Whether `original` with the float at `path` set to `x` is refused.
+fn refused(original: &Path, table: &toml::Value, path: &str, x: f64) -> bool {
+    let mut t = table.clone();
+    set(&mut t, &path.split('.').collect::<Vec<_>>(), x);
+    load(original, &t, path).map_err(anyhow::Error::from).and_then(|m| crate::launch::plan(&m)).is_err()
+}
+
+#[test]
+fn every_number_of_every_shipped_manifest_refuses_1e308() {
+    let mut accepted = Vec::new();
+    let mut tried = 0;
+    for m in shipped() {
+        let text = std::fs::read_to_string(&m).unwrap();
+        let mut table: toml::Value = toml::from_str(&text).unwrap();
+        // A user node's program may not be built yet: any program on PATH stands in for it.
+        if let Some(nodes) = table.get_mut("launch").and_then(|l| l.get_mut("node")).and_then(|n| n.as_array_mut()) {
+            for n in nodes.iter_mut().filter_map(|n| n.get_mut("command")) {
+                *n = toml::Value::Array(vec![toml::Value::String("true".into())]);
+            }
+        }
+        if let Err(e) = load(&m, &table, "as-shipped") {
+            panic!("the shipped manifest is refused: {e}");
+        }
+        let mut paths = Vec::new();
+        floats(&table, String::new(), &mut paths);
+        for p in paths {
+            for x in [1e308, -1e308] {
+                tried += 1;
+                if !refused(&m, &table, &p, x) {
+                    accepted.push(format!("{}: {p} = {x:e}", m.file_name().unwrap().to_string_lossy()));
+                }
+            }
+        }
+    }
+    assert!(tried > 500, "{tried}");
+    assert!(accepted.is_empty(), "{} of {tried} accepted:\n{}", accepted.len(), accepted.join("\n"));
+}
+
+/// The mutation helper itself: a harmless change loads, so a refusal above is the value's.
+#[test]
+fn a_harmless_mutation_loads() {
+    let m = Path::new(env!("CARGO_MANIFEST_DIR")).join("launch/baxter_spiral.toml");
+    let table: toml::Value = toml::from_str(&std::fs::read_to_string(&m).unwrap()).unwrap();
+    let mut t = table.clone();
+    set(&mut t, &["admittance", "kz"], -0.02);
+    let loaded = load(&m, &t, "harmless").unwrap();
+    assert_eq!(loaded.raw.admittance.kz, -0.02);
+    assert!(refused(&m, &table, "admittance.kz", 0.02), "a positive gain is refused");
+}
