@@ -121,6 +121,44 @@ pub fn running() -> Result<Vec<Announced>> {
     Ok(out)
 }
 
+/// Every path of a manifest that is relative to its folder, made absolute against `base`: the
+/// URDF, a replayed recording, replaced components' and user nodes' programs (those named by a
+/// path, not looked up on PATH) and Python scripts.
+fn absolute_paths(table: &mut toml::Table, base: &Path) {
+    let join = |v: &mut toml::Value| {
+        if let toml::Value::String(p) = v {
+            *p = base.join(&*p).display().to_string();
+        }
+    };
+    let program = |cmd: Option<&mut toml::Value>| {
+        if let Some(toml::Value::String(p)) = cmd.and_then(|c| c.as_array_mut()).and_then(|a| a.first_mut()) {
+            if p.contains('/') {
+                *p = base.join(&*p).display().to_string();
+            }
+        }
+    };
+    if let Some(r) = table.get_mut("robot").and_then(|v| v.get_mut("urdf")) {
+        join(r);
+    }
+    if let Some(f) = table.get_mut("sensor").and_then(|v| v.get_mut("replay_file")) {
+        join(f);
+    }
+    let Some(launch) = table.get_mut("launch").and_then(|v| v.as_table_mut()) else { return };
+    if let Some(components) = launch.get_mut("components").and_then(|v| v.as_table_mut()) {
+        for (_, c) in components.iter_mut() {
+            program(c.get_mut("command"));
+        }
+    }
+    if let Some(nodes) = launch.get_mut("node").and_then(|v| v.as_array_mut()) {
+        for n in nodes {
+            program(n.get_mut("command"));
+            if let Some(py) = n.get_mut("python") {
+                join(py);
+            }
+        }
+    }
+}
+
 /// The manifest a replacement (or a `sim --set` run) runs with: the original, with `sets` and
 /// `backend` applied, written to `dir` with its relative paths made absolute. Checked like any
 /// manifest.
@@ -144,15 +182,7 @@ pub fn override_manifest(
         all.push(format!("{stage}.backend=\"{b}\""));
     }
     crate::sets::apply_sets(&mut table, &all)?;
-    let absolute = |t: &mut toml::Table, section: &str, key: &str| {
-        if let Some(toml::Value::Table(s)) = t.get_mut(section) {
-            if let Some(toml::Value::String(p)) = s.get_mut(key) {
-                *p = base.join(&*p).display().to_string();
-            }
-        }
-    };
-    absolute(&mut table, "robot", "urdf");
-    absolute(&mut table, "sensor", "replay_file");
+    absolute_paths(&mut table, &base);
     let out = dir.join("manifest.toml");
     std::fs::write(&out, toml::to_string(&table)?).with_context(|| format!("cannot write {}", out.display()))?;
     crate::manifest::Manifest::load(&out)

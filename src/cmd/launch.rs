@@ -48,6 +48,18 @@ pub struct LaunchArgs {
     /// other hosts over zenoh (run the same manifest with `--host` on each machine).
     #[arg(long, value_name = "NAME")]
     host: Option<String>,
+    /// Override a manifest value for this run, e.g. `--set admittance.kz=-0.02` (repeatable;
+    /// TOML values: strings in quotes). The recording keeps the manifest as run.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    sets: Vec<String>,
+    /// Real hardware: start without asking (scripts and CI; from a terminal the launcher shows
+    /// what it is about to drive and waits for Enter).
+    #[arg(long, short = 'y')]
+    yes: bool,
+    /// The first run on a real cell: the tangential speed (`path_tracker.cv`) and the approach
+    /// speed halved.
+    #[arg(long)]
+    first_contact: bool,
 }
 
 impl LaunchArgs {
@@ -65,6 +77,9 @@ impl LaunchArgs {
             payload_bytes: self.payload_bytes,
             live: self.live.clone(),
             host: self.host.clone(),
+            sets: self.sets.clone(),
+            yes: self.yes,
+            first_contact: self.first_contact,
         }
     }
 }

@@ -9,10 +9,19 @@ use std::process::ExitCode;
 #[derive(clap::Args)]
 pub struct ValidateArgs {
     pub manifest: PathBuf,
+    /// Check the manifest with this value overridden, e.g. `--set admittance.kz=-0.02`
+    /// (repeatable; as `launch --set`).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub sets: Vec<String>,
 }
 
 pub fn run(a: &ValidateArgs) -> Result<ExitCode> {
-    let m = Manifest::load(&a.manifest)?;
+    let dir = crate::tempdir::TempDir::new("validate")?;
+    let m = if a.sets.is_empty() {
+        Manifest::load(&a.manifest)?
+    } else {
+        Manifest::load(&crate::registry::override_manifest(&a.manifest, &a.sets, None, "", &dir.0)?)?
+    };
     let p = plan(&m)?;
     println!(
         "{}: ok — {} components, {} joints ({} → {}), {} Hz",
@@ -23,6 +32,8 @@ pub fn run(a: &ValidateArgs) -> Result<ExitCode> {
         m.raw.robot.tip,
         m.raw.run.rate_hz
     );
+    let cell = crate::hardware::Cell::of(&m.raw);
+    println!("  arm: {}; sensor: {}", cell.arm.describe(), cell.sensor.describe());
     // A graph over several hosts: what each runs and what crosses to it.
     for host in m.raw.hosts.keys() {
         let s = crate::hosts::share(&m, &p, host)?;

@@ -63,6 +63,12 @@ pub struct LaunchOptions {
     pub live: Option<String>,
     /// Start only this host's share of a `[hosts]` graph, with its gateway (`crate::hosts`).
     pub host: Option<String>,
+    /// `--set key=value` overrides of the manifest for this run.
+    pub sets: Vec<String>,
+    /// Real hardware: start without asking.
+    pub yes: bool,
+    /// Halve the tangential and the approach speed (a first run on a real cell).
+    pub first_contact: bool,
 }
 
 /// `cabwipe observe` × `n`, in the graph (not supervised: they are not in the data path).
@@ -88,6 +94,34 @@ fn spawn_observers(
             c.spawn().map_err(|e| anyhow::anyhow!("cannot start observer {i}: {e}"))
         })
         .collect()
+}
+
+/// The manifest a launch runs: the file, or with `--set` / `--first-contact` a copy with those
+/// applied (in a scratch folder that lives as long as the returned guard).
+fn manifest_as_run(a: &LaunchOptions) -> Result<(Manifest, Option<crate::tempdir::TempDir>)> {
+    if a.sets.is_empty() && !a.first_contact {
+        return Ok((Manifest::load(&a.manifest)?, None));
+    }
+    let dir = crate::tempdir::TempDir::new("launch")?;
+    let mut sets = a.sets.clone();
+    let derive = |sets: &[String]| -> Result<Manifest> {
+        Ok(Manifest::load(&crate::registry::override_manifest(&a.manifest, sets, None, "", &dir.0)?)?)
+    };
+    let mut m = derive(&sets)?;
+    if a.first_contact {
+        let t = &m.raw.path_tracker;
+        sets.push(format!("path_tracker.cv={:?}", t.cv / 2.0));
+        sets.push(format!("path_tracker.approach_speed={:?}", t.approach_speed / 2.0));
+        eprintln!(
+            "first contact: path_tracker.cv {} → {} m/s, approach_speed {} → {} m/s",
+            t.cv,
+            t.cv / 2.0,
+            t.approach_speed,
+            t.approach_speed / 2.0
+        );
+        m = derive(&sets)?;
+    }
+    Ok((m, Some(dir)))
 }
 
 /// The checked graph: the enabled components, their wiring verified.
@@ -238,7 +272,8 @@ fn local_share(m: &Manifest, planned: Vec<Planned>, a: &LaunchOptions) -> Result
 }
 
 pub fn launch(a: &LaunchOptions) -> Result<ExitCode> {
-    let m = Manifest::load(&a.manifest)?;
+    // The manifest as run (with --set and --first-contact: a derived file kept for the run).
+    let (m, _derived) = manifest_as_run(a)?;
     let whole = plan(&m)?;
     let graph_has_sim = whole.iter().any(|p| p.is(Component::Sim));
     let planned = local_share(&m, whole, a)?;
@@ -257,6 +292,7 @@ pub fn launch(a: &LaunchOptions) -> Result<ExitCode> {
     if let Some(u) = bridge.ur_rtde.as_ref().filter(|u| bridge.backend == "ur_rtde" && !u.emulate && local_bridge) {
         crate::ur_bridge::preflight(u, &m).map_err(|e| anyhow::anyhow!("actuator_bridge (ur_rtde): {e:#}"))?;
     }
+    crate::hardware::confirm(&m, a.lockstep, a.yes, local_bridge)?;
     if let Some(d) = a.duration {
         if !(d > 0.0 && d.is_finite()) {
             bail!("--duration {d}: must be a positive number of seconds");
