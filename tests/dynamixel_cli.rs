@@ -30,6 +30,10 @@ fn dxl_manifest(row: &str, name: &str, protocol: u8, extra: &str) -> PathBuf {
 /// ended for missing cycles when the machine is busy (the launcher's default ends it at 10 %).
 const LENIENT: &str = "\n[launch]\nmax_missed_pct = 50.0\n";
 
+/// Appended to a manifest that ends with `LENIENT`'s `[launch]`: a real (here: externally
+/// emulated) arm with the simulated sensor is a dry run the manifest must ask for.
+const DRY_RUN: &str = "allow_mixed_sim = true\n";
+
 fn n(v: &Value, key: &str) -> u64 {
     v[key].as_u64().unwrap_or_else(|| panic!("{key} missing in {v}"))
 }
@@ -243,7 +247,9 @@ fn a_run_on_the_bus_replays_and_the_bridge_is_refused() {
 fn a_missing_port_and_bad_tables_are_refused_up_front() {
     let _turn = realtime_turn();
     let m = dxl_manifest("prototype_raster_3cm", "dx-noport", 2, "");
-    let text = std::fs::read_to_string(&m).unwrap().replace("emulate = true", "port = \"/dev/ttyUSB-not-here\"");
+    // The arm on its (absent) bus, the sensor simulated: a dry run, said so.
+    let text =
+        std::fs::read_to_string(&m).unwrap().replace("emulate = true", "port = \"/dev/ttyUSB-not-here\"") + DRY_RUN;
     std::fs::write(&m, text).unwrap();
     let o = cabwipe(&["launch", m.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
@@ -287,9 +293,10 @@ fn a_missing_port_and_bad_tables_are_refused_up_front() {
     let m = dxl_manifest("prototype_raster_3cm", "dx-wrongmodel", 2, "");
     let text = std::fs::read_to_string(&m)
         .unwrap()
-        .replace("emulate = true", &format!("port = {:?}", link.display().to_string()));
+        .replace("emulate = true", &format!("port = {:?}", link.display().to_string()))
+        + DRY_RUN;
     std::fs::write(&m, text).unwrap();
-    let o = cabwipe(&["launch", m.to_str().unwrap()]);
+    let o = cabwipe(&["launch", m.to_str().unwrap(), "--yes"]);
     kill_int(emu.id());
     let _ = emu.wait();
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
@@ -340,7 +347,7 @@ fn a_graph_without_the_plant_runs_on_the_devices_clocks() {
     let box_ = spawn_cabwipe(&["emulate", "netft", "--rdt", &rdt_addr, "--http", &http_addr, "--duration", "30"]);
     wait_for_path(&link, "the emulated bus");
     std::thread::sleep(Duration::from_millis(300));
-    let o = cabwipe(&["launch", m.to_str().unwrap(), "--duration", "3", "--json", "--quiet"]);
+    let o = cabwipe(&["launch", m.to_str().unwrap(), "--yes", "--duration", "3", "--json", "--quiet"]);
     let v = json(&o);
     assert_eq!(v["end"], "duration reached", "{v}");
     let b = device(&v, "actuator_bridge");

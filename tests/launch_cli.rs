@@ -446,7 +446,9 @@ fn observers_read_every_service_in_both_transports() {
     assert!(stderr(&o).contains("real-time runs"), "{}", stderr(&o));
 }
 
-/// A sensor whose range is below some contact samples (6 N): the samples it rejects are counted
+/// A sensor whose torque range is below some contact samples (0.1 N·m: the tilt torques and the
+/// friction's lever arm at F exceed it while wiping; a force range below the set-point is
+/// refused by `validate`): the samples it rejects are counted
 /// in the summary, and the recording agrees — every plant sample either became a published raw
 /// wrench or was rejected.
 #[test]
@@ -455,7 +457,7 @@ fn rejected_inputs_are_counted_in_the_summary() {
     let text = std::fs::read_to_string(root().join("launch/baxter_spiral.toml"))
         .unwrap()
         .replace("\"../robots/baxter.urdf\"", &format!("{:?}", root().join("robots/baxter.urdf").display().to_string()))
-        .replacen("[sensor]\n", "[sensor]\nforce_range = 6.0\n", 1);
+        .replacen("[sensor]\n", "[sensor]\ntorque_range = 0.1\n", 1);
     let m = write(&dir, "m.toml", &text);
     let rec = dir.join("run.mcap");
     let (v, o) = launch_json(&[m.to_str().unwrap(), "--lockstep", "--record", rec.to_str().unwrap()]);

@@ -170,8 +170,9 @@ fn failed_replacements_are_abandoned_and_the_sensor_can_become_a_replay() {
         msg.contains("exited") && msg.contains("not an MCAP") && msg.contains("old process keeps running"),
         "{msg}"
     );
-    // All samples out of range: it runs but never publishes.
-    let (v, o) = swap(&graph, &["sensor", "--set", "sensor.force_range=0.001", "--timeout", "1"]);
+    // All samples out of range (every torque beyond 0.1 mN·m; a force range below the set-point is
+    // refused by validation): it runs but never publishes.
+    let (v, o) = swap(&graph, &["sensor", "--set", "sensor.torque_range=0.0001", "--timeout", "1"]);
     assert_eq!(o.status.code(), Some(1), "{v}");
     assert!(v["message"].as_str().unwrap().contains("did not publish within 1.0 s"), "{v}");
     // A bad override is the caller's error (exit 2), not a failed replacement.
@@ -226,7 +227,7 @@ fn a_component_that_dies_during_a_failing_swap_is_restarted_after_it() {
     assert_eq!(old.len(), 1);
     let g = graph.clone();
     let swapper =
-        std::thread::spawn(move || swap(&g, &["sensor", "--set", "sensor.force_range=0.001", "--timeout", "1.5"]));
+        std::thread::spawn(move || swap(&g, &["sensor", "--set", "sensor.torque_range=0.0001", "--timeout", "1.5"]));
     std::thread::sleep(Duration::from_millis(400));
     kill9(old[0]);
     let (v, o) = swapper.join().unwrap();

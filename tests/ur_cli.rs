@@ -22,6 +22,10 @@ fn ur_manifest(name: &str, extra: &str) -> PathBuf {
 /// load its two cores (the stall itself is tested in lockstep).
 const PATIENT: &str = "stall_ms = 1000.0\n";
 
+/// A real (here: externally emulated) arm with the simulated sensor: a dry run the manifest must
+/// ask for (appended after the manifest's last table).
+const DRY_RUN: &str = "\n[launch]\nallow_mixed_sim = true\n";
+
 fn n(v: &Value, key: &str) -> u64 {
     v[key].as_u64().unwrap_or_else(|| panic!("{key} missing in {v}"))
 }
@@ -157,7 +161,8 @@ fn bad_set_ups_are_one_clear_error_before_anything_moves() {
     // No robot at the address: the preflight says so, exit 2. (127.0.0.2: loopback, and no
     // `cabwipe emulate ur` of another test listens there.)
     let m = ur_manifest("ur-refused", "");
-    let text = std::fs::read_to_string(&m).unwrap().replacen("\nemulate = true\n", "\naddress = \"127.0.0.2\"\n", 1);
+    let text =
+        std::fs::read_to_string(&m).unwrap().replacen("\nemulate = true\n", "\naddress = \"127.0.0.2\"\n", 1) + DRY_RUN;
     let m = write(&scratch("ur-refused2"), "m.toml", &text);
     let o = cabwipe(&["launch", m.to_str().unwrap(), "--lockstep", "--quiet"]);
     {
@@ -195,7 +200,8 @@ fn the_preflight_refuses_a_wrong_version_and_local_control() {
         ("127.0.0.4", "remote_control = false", "in local control"),
     ] {
         let text = ur_example_manifest_text().replacen("\nemulate = true\n", &format!("\naddress = \"{host}\"\n"), 1)
-            + &format!("\n[actuator_bridge.ur_rtde.emulator]\n{emulator}\n");
+            + &format!("\n[actuator_bridge.ur_rtde.emulator]\n{emulator}\n")
+            + DRY_RUN;
         let m = write(&scratch(&format!("ur-pre-{host}")), "m.toml", &text);
         let mut emu =
             spawn_cabwipe(&["emulate", "ur", "--manifest", m.to_str().unwrap(), "--host", host, "--duration", "20"]);
@@ -244,7 +250,7 @@ fn a_graph_without_the_plant_drives_an_external_controller() {
         assert!(t0.elapsed() < Duration::from_secs(10), "the emulator never listened");
         std::thread::sleep(Duration::from_millis(50));
     }
-    let o = cabwipe(&["launch", m.to_str().unwrap(), "--duration", "3", "--json", "--quiet"]);
+    let o = cabwipe(&["launch", m.to_str().unwrap(), "--yes", "--duration", "3", "--json", "--quiet"]);
     kill_int(emu.id());
     let e: Value = serde_json::from_slice(&emu.wait_with_output().unwrap().stdout).unwrap();
     let v = json(&o);
