@@ -225,7 +225,7 @@ pub fn confirm(m: &crate::manifest::Manifest, lockstep: bool, yes: bool, local_b
     let mut err = std::io::stderr().lock();
     let _ = writeln!(
         err,
-        "cabwipe launch: about to drive REAL hardware\n  arm:    {}\n  sensor: {}\n  press with {} N (admittance.fz),          pause above {} N (path_tracker.max_force); wipe at {} m/s (cv), approach at {} m/s\n  the bridge's watchdog          stops the arm after {} cycles without a command\n  keep the emergency stop in reach; start with the pattern          clear of the surface and low speeds (--first-contact halves them)",
+        "cabwipe launch: about to drive REAL hardware\n  arm:    {}\n  sensor: {}\n  press with {} N (admittance.fz), pause above {} N (path_tracker.max_force); wipe at {} m/s (cv), approach at {} m/s\n  the bridge's watchdog stops the arm after {} cycles without a command\n  keep the emergency stop in reach; start with the pattern clear of the surface and low speeds (--first-contact halves them)",
         cell.arm.describe(),
         cell.sensor.describe(),
         -r.admittance.setpoint_wrench()[2],

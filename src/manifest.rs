@@ -603,7 +603,7 @@ fn within_reach(raw: &RawManifest, reach: f64) -> Result<(), Across> {
     let tool = raw.tool.contact.xyz.iter().map(|v| v * v).sum::<f64>().sqrt();
     let norm = |v: &[f64; 3]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
     let d = norm(&raw.path_tracker.plane.origin);
-    if !(d <= reach + tool) {
+    if d > reach + tool {
         return Err((
             "path_tracker",
             "plane",
@@ -616,7 +616,7 @@ fn within_reach(raw: &RawManifest, reach: f64) -> Result<(), Across> {
     // A surface farther than this can never be touched (a metre of slack for its extent).
     let far = reach + tool + 1.0;
     let s = norm(&raw.sim.surface.pose().xyz);
-    if !(s <= far) {
+    if s > far {
         return Err((
             "sim",
             "surface",

@@ -176,7 +176,7 @@ impl SimParams {
         if !(1..=MAX_PAD_POINTS).contains(&p.points) {
             return Err(("pad.points", format!("must be in [1, {MAX_PAD_POINTS}], got {}", p.points)));
         }
-        if self.tool_mass.is_some_and(|m| !(m >= 0.0 && m <= cabwipe_kinematics::tool::MAX_TOOL_MASS)) {
+        if self.tool_mass.is_some_and(|m| !(0.0..=cabwipe_kinematics::tool::MAX_TOOL_MASS).contains(&m)) {
             return Err(("tool_mass", format!("must be in [0, {}] kg", cabwipe_kinematics::tool::MAX_TOOL_MASS)));
         }
         self.surface.validate().map_err(|(f, why)| (surface_field(f), why))

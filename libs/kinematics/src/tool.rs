@@ -83,7 +83,7 @@ impl ToolParams {
     pub fn validate(&self) -> Result<(), (&'static str, String)> {
         self.sensor.check(MAX_TOOL_OFFSET).map_err(|why| ("sensor", why))?;
         self.contact.check(MAX_TOOL_OFFSET).map_err(|why| ("contact", why))?;
-        if !(self.mass >= 0.0 && self.mass <= MAX_TOOL_MASS) {
+        if !(0.0..=MAX_TOOL_MASS).contains(&self.mass) {
             return Err(("mass", format!("must be in [0, {MAX_TOOL_MASS}] kg, got {}", self.mass)));
         }
         if !self.com.iter().all(|v| v.is_finite()) {

@@ -110,19 +110,19 @@ impl AdmittanceParams {
                 return Err((name, format!("must be finite, got {v}")));
             }
         }
-        if !(self.kz < 0.0) {
+        if self.kz >= 0.0 {
             return Err((
                 "kz",
                 format!("must be negative, got {} ({SIGNS}; the paper's Baxter: -0.03 m/(s·N))", self.kz),
             ));
         }
-        if !(self.kxy <= 0.0) {
+        if self.kxy > 0.0 {
             return Err((
                 "kxy",
                 format!("must be negative or 0, got {} ({SIGNS}; the paper's Baxter: -7 rad/(s·N·m))", self.kxy),
             ));
         }
-        if !(self.fz < 0.0) {
+        if self.fz >= 0.0 {
             return Err(("fz", format!("must be negative (a pressing force), got {} N ({SIGNS})", self.fz)));
         }
         within("kz", self.kz, -1.0, 0.0, "m/(s·N)")?;
@@ -152,7 +152,7 @@ impl AdmittanceParams {
             if !finite(&w) {
                 return Err(("setpoint", "must be finite".into()));
             }
-            if !(w[2] < 0.0) {
+            if w[2] >= 0.0 {
                 return Err((
                     "setpoint",
                     format!("its f_z (entry 3) must be negative (a pressing force), got {} ({SIGNS})", w[2]),
@@ -545,7 +545,8 @@ mod tests {
     #[test]
     fn wrong_signs_and_unphysical_values_are_refused_by_name() {
         assert_eq!(params().validate(), Ok(()));
-        let cases: [(&str, fn(&mut AdmittanceParams)); 12] = [
+        type Mutation = fn(&mut AdmittanceParams);
+        let cases: [(&str, Mutation); 12] = [
             ("kz", |p| p.kz = 0.03),
             ("kz", |p| p.kz = 0.0),
             ("kxy", |p| p.kxy = 7.0),

@@ -109,20 +109,14 @@ impl SensorParams {
         // The largest F/T sensors read tens of kN and kN·m.
         cabwipe_params::within("force_range", self.force_range, 1e-3, 1e5, "N")?;
         cabwipe_params::within("torque_range", self.torque_range, 1e-4, 1e4, "N·m")?;
-        cabwipe_params::within("noise_force_std", self.noise_force_std, 0.0, self.force_range, "N (force_range)")?;
-        cabwipe_params::within(
-            "noise_torque_std",
-            self.noise_torque_std,
-            0.0,
-            self.torque_range,
-            "N·m (torque_range)",
-        )?;
+        cabwipe_params::within("noise_force_std", self.noise_force_std, 0.0, 1e4, "N")?;
+        cabwipe_params::within("noise_torque_std", self.noise_torque_std, 0.0, 1e3, "N·m")?;
         for (i, b) in self.bias.iter().enumerate() {
-            let (range, unit) = if i < 3 { (self.force_range, "N") } else { (self.torque_range, "N·m") };
+            let (range, unit) = if i < 3 { (1e5, "N") } else { (1e4, "N·m") };
             if b.abs() > range {
                 return Err((
                     "bias",
-                    format!("entry {} is {b} {unit}: beyond the sensor's range ({range} {unit})", i + 1),
+                    format!("entry {} is {b} {unit}: beyond what any F/T sensor reads ({range} {unit})", i + 1),
                 ));
             }
         }
