@@ -159,6 +159,21 @@ fn absolute_paths(table: &mut toml::Table, base: &Path) {
     }
 }
 
+/// A manifest as a command runs it: the file itself, or with `sets` a derived copy (written by
+/// [`override_manifest`] into a scratch folder that lives as long as the returned guard: the
+/// components of a launch read it from there).
+pub fn load_with_sets(
+    path: &Path,
+    sets: &[String],
+) -> Result<(crate::manifest::Manifest, Option<crate::tempdir::TempDir>)> {
+    if sets.is_empty() {
+        return Ok((crate::manifest::Manifest::load(path)?, None));
+    }
+    let dir = crate::tempdir::TempDir::new("manifest")?;
+    let m = crate::manifest::Manifest::load(&override_manifest(path, sets, None, "", &dir.0)?)?;
+    Ok((m, Some(dir)))
+}
+
 /// The manifest a replacement (or a `sim --set` run) runs with: the original, with `sets` and
 /// `backend` applied, written to `dir` with its relative paths made absolute. Checked like any
 /// manifest.

@@ -31,12 +31,7 @@ pub struct SimArgs {
 }
 
 pub fn run(a: &SimArgs) -> Result<ExitCode> {
-    let dir = crate::tempdir::TempDir::new("sim")?;
-    let m = if a.sets.is_empty() {
-        Manifest::load(&a.manifest)?
-    } else {
-        Manifest::load(&crate::registry::override_manifest(&a.manifest, &a.sets, None, "", &dir.0)?)?
-    };
+    let (m, _derived) = crate::registry::load_with_sets(&a.manifest, &a.sets)?;
     let seed = a.seed.unwrap_or(m.raw.run.seed);
     let mut ls = Lockstep::new(&m, seed).map_err(|e| anyhow::anyhow!("{}: {e}", a.manifest.display()))?;
     let mut csv = match &a.csv {

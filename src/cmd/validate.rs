@@ -1,7 +1,6 @@
 //! `cabwipe validate MANIFEST`: every check `launch` makes, nothing started.
 
 use crate::launch::plan;
-use crate::manifest::Manifest;
 use anyhow::Result;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -16,12 +15,7 @@ pub struct ValidateArgs {
 }
 
 pub fn run(a: &ValidateArgs) -> Result<ExitCode> {
-    let dir = crate::tempdir::TempDir::new("validate")?;
-    let m = if a.sets.is_empty() {
-        Manifest::load(&a.manifest)?
-    } else {
-        Manifest::load(&crate::registry::override_manifest(&a.manifest, &a.sets, None, "", &dir.0)?)?
-    };
+    let (m, _derived) = crate::registry::load_with_sets(&a.manifest, &a.sets)?;
     let p = plan(&m)?;
     println!(
         "{}: ok — {} components, {} joints ({} → {}), {} Hz",

@@ -99,29 +99,21 @@ fn spawn_observers(
 /// The manifest a launch runs: the file, or with `--set` / `--first-contact` a copy with those
 /// applied (in a scratch folder that lives as long as the returned guard).
 fn manifest_as_run(a: &LaunchOptions) -> Result<(Manifest, Option<crate::tempdir::TempDir>)> {
-    if a.sets.is_empty() && !a.first_contact {
-        return Ok((Manifest::load(&a.manifest)?, None));
+    let (m, derived) = crate::registry::load_with_sets(&a.manifest, &a.sets)?;
+    if !a.first_contact {
+        return Ok((m, derived));
     }
-    let dir = crate::tempdir::TempDir::new("launch")?;
+    // Halved from the values as set (defaults included), then the copy written once more.
+    let t = &m.raw.path_tracker;
+    let (cv, approach) = (t.cv / 2.0, t.approach_speed / 2.0);
+    eprintln!(
+        "first contact: path_tracker.cv {} → {cv} m/s, approach_speed {} → {approach} m/s",
+        t.cv, t.approach_speed
+    );
     let mut sets = a.sets.clone();
-    let derive = |sets: &[String]| -> Result<Manifest> {
-        Ok(Manifest::load(&crate::registry::override_manifest(&a.manifest, sets, None, "", &dir.0)?)?)
-    };
-    let mut m = derive(&sets)?;
-    if a.first_contact {
-        let t = &m.raw.path_tracker;
-        sets.push(format!("path_tracker.cv={:?}", t.cv / 2.0));
-        sets.push(format!("path_tracker.approach_speed={:?}", t.approach_speed / 2.0));
-        eprintln!(
-            "first contact: path_tracker.cv {} → {} m/s, approach_speed {} → {} m/s",
-            t.cv,
-            t.cv / 2.0,
-            t.approach_speed,
-            t.approach_speed / 2.0
-        );
-        m = derive(&sets)?;
-    }
-    Ok((m, Some(dir)))
+    sets.push(format!("path_tracker.cv={cv:?}"));
+    sets.push(format!("path_tracker.approach_speed={approach:?}"));
+    crate::registry::load_with_sets(&a.manifest, &sets)
 }
 
 /// The checked graph: the enabled components, their wiring verified.
