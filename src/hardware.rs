@@ -9,7 +9,7 @@
 //!   simulate, emulate or pace with: each backend that needs the plant is named with what to
 //!   change.
 
-use crate::manifest::RawManifest;
+use crate::manifest::{RawManifest, Refusal};
 
 /// Where one side of the cell (the arm, or the F/T sensor) comes from.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -97,18 +97,11 @@ pub fn sim_enabled(raw: &RawManifest) -> bool {
     raw.launch.components.get("sim").is_none_or(|c| c.enabled)
 }
 
-/// A refusal: the manifest's section and key it is about, and why (with what to change).
-pub type Refusal = (String, String, String);
-
-fn refuse(section: &str, key: &str, why: String) -> Refusal {
-    (section.to_string(), key.to_string(), why)
-}
-
 /// The checks of a real cell and of a graph without the plant (see the module's text).
 pub fn check(raw: &RawManifest) -> Result<(), Refusal> {
     let cell = Cell::of(raw);
     if cell.arm.is_real() && !cell.sensor.is_real() && !raw.launch.allow_mixed_sim {
-        return Err(refuse(
+        return Err((
             "sensor",
             "backend",
             format!(
@@ -132,7 +125,7 @@ fn without_plant(raw: &RawManifest, cell: &Cell) -> Result<(), Refusal> {
     const OFF: &str = "the sim plant is disabled ([launch.components.sim] enabled = false)";
     match &cell.arm {
         Source::Sim => {
-            return Err(refuse(
+            return Err((
                 "actuator_bridge",
                 "backend",
                 format!(
@@ -144,7 +137,7 @@ fn without_plant(raw: &RawManifest, cell: &Cell) -> Result<(), Refusal> {
         }
         Source::Emulated(section) => {
             let key = if section.ends_with("dynamixel") { "port" } else { "address" };
-            return Err(refuse(
+            return Err((
                 section,
                 "emulate",
                 format!("the sim plant serves the emulated device, and {OFF}: remove `emulate` and set `{key}` to the real device's"),
@@ -154,7 +147,7 @@ fn without_plant(raw: &RawManifest, cell: &Cell) -> Result<(), Refusal> {
     }
     match &cell.sensor {
         Source::Sim | Source::Replay => {
-            return Err(refuse(
+            return Err((
                 "sensor",
                 "backend",
                 format!(
@@ -167,7 +160,7 @@ fn without_plant(raw: &RawManifest, cell: &Cell) -> Result<(), Refusal> {
             ))
         }
         Source::Emulated(section) => {
-            return Err(refuse(
+            return Err((
                 section,
                 "emulate",
                 format!("the sim plant serves the emulated device, and {OFF}: remove `emulate` and set `address` to the real device's"),
@@ -187,7 +180,7 @@ fn without_plant(raw: &RawManifest, cell: &Cell) -> Result<(), Refusal> {
     };
     for (section, pace) in [arm_pace, sensor_pace].into_iter().flatten() {
         if pace != "device" {
-            return Err(refuse(
+            return Err((
                 section,
                 "pace",
                 format!(
@@ -212,7 +205,7 @@ pub fn confirm(m: &crate::manifest::Manifest, lockstep: bool, yes: bool, local_b
     }
     if lockstep {
         anyhow::bail!(
-            "--lockstep steps the sim plant's clock, and this graph has real hardware (arm: {}; sensor: {}), which runs              on its own: run it without --lockstep",
+            "--lockstep steps the sim plant's clock, and this graph has real hardware (arm: {}; sensor: {}), which runs on its own: run it without --lockstep",
             cell.arm.describe(),
             cell.sensor.describe()
         );
@@ -291,7 +284,7 @@ mod tests {
         let r = with("\nemulate = true\n", "\naddress = \"10.0.0.2\"\n");
         assert_eq!(Cell::of(&r).arm, Source::Real("the UR controller at 10.0.0.2".into()));
         let (section, key, why) = check(&r).unwrap_err();
-        assert_eq!((section.as_str(), key.as_str()), ("sensor", "backend"));
+        assert_eq!((section, key), ("sensor", "backend"));
         assert!(why.contains("the UR controller at 10.0.0.2") && why.contains("the simulation"), "{why}");
         assert!(why.contains("allow_mixed_sim"), "{why}");
         let mut dry = r.clone();
@@ -310,7 +303,7 @@ mod tests {
         let off = "\n[launch.components.sim]\nenabled = false\n";
         // Emulated arm first.
         let (s, k, why) = check(&raw(off)).unwrap_err();
-        assert_eq!((s.as_str(), k.as_str()), ("actuator_bridge.ur_rtde", "emulate"), "{why}");
+        assert_eq!((s, k), ("actuator_bridge.ur_rtde", "emulate"), "{why}");
         assert!(why.contains("address") && why.contains("enabled = false"), "{why}");
         // A real arm and the simulated sensor (allowed as mixed, but there is no plant).
         let mut r = with("\nemulate = true\n", "\naddress = \"10.0.0.2\"\n");
@@ -322,16 +315,16 @@ mod tests {
         // A real sensor, paced by the plant's clock: pace named.
         r.sensor.backend = "ur_rtde".into();
         let (s, k, why) = check(&r).unwrap_err();
-        assert_eq!((s.as_str(), k.as_str()), ("actuator_bridge.ur_rtde", "pace"), "{why}");
+        assert_eq!((s, k), ("actuator_bridge.ur_rtde", "pace"), "{why}");
         r.actuator_bridge.ur_rtde.as_mut().unwrap().pace = "device".into();
         let (s, k, _) = check(&r).unwrap_err();
-        assert_eq!((s.as_str(), k.as_str()), ("sensor.ur_rtde", "pace"));
+        assert_eq!((s, k), ("sensor.ur_rtde", "pace"));
         r.sensor.ur_rtde = Some(toml::from_str("pace = \"device\"").unwrap());
         assert_eq!(check(&r), Ok(()));
         // The sim arm backend without the plant.
         let mut sim_arm = raw(off);
         sim_arm.actuator_bridge.backend = "sim".into();
         let (s, k, _) = check(&sim_arm).unwrap_err();
-        assert_eq!((s.as_str(), k.as_str()), ("actuator_bridge", "backend"));
+        assert_eq!((s, k), ("actuator_bridge", "backend"));
     }
 }

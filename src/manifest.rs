@@ -457,7 +457,7 @@ impl Manifest {
             }
         }
         check("sim", raw.sim.validate())?;
-        crate::hardware::check(&raw).map_err(|(section, key, why)| at(&section, &key, why))?;
+        crate::hardware::check(&raw).map_err(|(s, k, why)| at(s, k, why))?;
 
         let dir = path.parent().unwrap_or(Path::new("."));
         if let Some(f) = &raw.sensor.replay_file {
@@ -551,12 +551,13 @@ impl Manifest {
     }
 }
 
-/// A refusal found across sections: section, key, why.
-type Across = (&'static str, &'static str, String);
+/// A refusal found across sections (`forces_within_limits`, `within_reach`, `crate::hardware`):
+/// the section and the key it is about, and why (with what to change).
+pub type Refusal = (&'static str, &'static str, String);
 
 /// The force set-point within what the tracker allows and the sensor reads, and the
 /// admittance's filters below the control rate's Nyquist limit.
-fn forces_within_limits(raw: &RawManifest) -> Result<(), Across> {
+fn forces_within_limits(raw: &RawManifest) -> Result<(), Refusal> {
     let a = &raw.admittance;
     let press = -a.setpoint_wrench()[2];
     let max_force = raw.path_tracker.max_force;
@@ -599,10 +600,10 @@ fn forces_within_limits(raw: &RawManifest) -> Result<(), Across> {
 
 /// The pattern plane where the tool can reach it, and the simulated surface near enough to
 /// be touched: `reach` is the chain's bound on the flange's distance from the base.
-fn within_reach(raw: &RawManifest, reach: f64) -> Result<(), Across> {
-    let tool = raw.tool.contact.xyz.iter().map(|v| v * v).sum::<f64>().sqrt();
-    let norm = |v: &[f64; 3]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
-    let d = norm(&raw.path_tracker.plane.origin);
+fn within_reach(raw: &RawManifest, reach: f64) -> Result<(), Refusal> {
+    let norm = |v: [f64; 3]| nalgebra::Vector3::from(v).norm();
+    let tool = norm(raw.tool.contact.xyz);
+    let d = norm(raw.path_tracker.plane.origin);
     if d > reach + tool {
         return Err((
             "path_tracker",
@@ -615,7 +616,7 @@ fn within_reach(raw: &RawManifest, reach: f64) -> Result<(), Across> {
     }
     // A surface farther than this can never be touched (a metre of slack for its extent).
     let far = reach + tool + 1.0;
-    let s = norm(&raw.sim.surface.pose().xyz);
+    let s = norm(raw.sim.surface.pose().xyz);
     if s > far {
         return Err((
             "sim",

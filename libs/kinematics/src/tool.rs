@@ -33,7 +33,7 @@ impl PoseParams {
         if !self.is_finite() {
             return Err("must be finite".into());
         }
-        let d = self.xyz.iter().map(|v| v * v).sum::<f64>().sqrt();
+        let d = Vector3::from(self.xyz).norm();
         if d > reach {
             return Err(format!("xyz is {d} m from the origin: at most {reach} m"));
         }
@@ -89,7 +89,7 @@ impl ToolParams {
         if !self.com.iter().all(|v| v.is_finite()) {
             return Err(("com", "must be finite".into()));
         }
-        let d = self.com.iter().map(|v| v * v).sum::<f64>().sqrt();
+        let d = Vector3::from(self.com).norm();
         if d > MAX_TOOL_OFFSET {
             return Err(("com", format!("is {d} m from the sensor: at most {MAX_TOOL_OFFSET} m")));
         }
