@@ -77,6 +77,11 @@ fn default_torque_range() -> f64 {
     50.0
 }
 
+/// The most any F/T sensor reads (the largest read tens of kN and kN·m): the bound of the
+/// manifest's ranges and bias.
+pub const MAX_FORCE: f64 = 1e5;
+pub const MAX_TORQUE: f64 = 1e4;
+
 /// Known backends.
 pub const BACKENDS: &[&str] = &["sim", "replay", "netft", "ur_rtde"];
 
@@ -106,13 +111,12 @@ impl SensorParams {
         if !(self.force_range > 0.0 && self.torque_range > 0.0) {
             return Err(("force_range", "ranges must be positive".into()));
         }
-        // The largest F/T sensors read tens of kN and kN·m.
-        cabwipe_params::within("force_range", self.force_range, 1e-3, 1e5, "N")?;
-        cabwipe_params::within("torque_range", self.torque_range, 1e-4, 1e4, "N·m")?;
+        cabwipe_params::within("force_range", self.force_range, 1e-3, MAX_FORCE, "N")?;
+        cabwipe_params::within("torque_range", self.torque_range, 1e-4, MAX_TORQUE, "N·m")?;
         cabwipe_params::within("noise_force_std", self.noise_force_std, 0.0, 1e4, "N")?;
         cabwipe_params::within("noise_torque_std", self.noise_torque_std, 0.0, 1e3, "N·m")?;
         for (i, b) in self.bias.iter().enumerate() {
-            let (range, unit) = if i < 3 { (1e5, "N") } else { (1e4, "N·m") };
+            let (range, unit) = if i < 3 { (MAX_FORCE, "N") } else { (MAX_TORQUE, "N·m") };
             if b.abs() > range {
                 return Err((
                     "bias",
