@@ -20,7 +20,7 @@ pub enum Source {
     Replay,
     /// A device protocol the sim plant serves (`emulate = true`): the section that says so.
     Emulated(&'static str),
-    /// Real hardware: what it is and where, for the user (`the UR controller at 10.0.0.2`).
+    /// Real hardware: what it is and where, for the user (`the UR controller at ADDRESS`).
     Real(String),
 }
 
@@ -281,20 +281,20 @@ mod tests {
 
     #[test]
     fn a_real_arm_on_simulated_forces_is_refused_unless_asked_for() {
-        let r = with("\nemulate = true\n", "\naddress = \"10.0.0.2\"\n");
-        assert_eq!(Cell::of(&r).arm, Source::Real("the UR controller at 10.0.0.2".into()));
+        let r = with("\nemulate = true\n", "\naddress = \"127.0.0.2\"\n");
+        assert_eq!(Cell::of(&r).arm, Source::Real("the UR controller at 127.0.0.2".into()));
         let (section, key, why) = check(&r).unwrap_err();
         assert_eq!((section, key), ("sensor", "backend"));
-        assert!(why.contains("the UR controller at 10.0.0.2") && why.contains("the simulation"), "{why}");
+        assert!(why.contains("the UR controller at 127.0.0.2") && why.contains("the simulation"), "{why}");
         assert!(why.contains("allow_mixed_sim"), "{why}");
         let mut dry = r.clone();
         dry.launch.allow_mixed_sim = true;
         assert_eq!(check(&dry), Ok(()));
         // The wrist sensor of that same (real) controller is real too.
-        let wrist = with("\nemulate = true\n", "\naddress = \"10.0.0.2\"\n");
+        let wrist = with("\nemulate = true\n", "\naddress = \"127.0.0.2\"\n");
         let mut wrist = wrist;
         wrist.sensor.backend = "ur_rtde".into();
-        assert_eq!(Cell::of(&wrist).sensor, Source::Real("the UR wrist sensor at 10.0.0.2".into()));
+        assert_eq!(Cell::of(&wrist).sensor, Source::Real("the UR wrist sensor at 127.0.0.2".into()));
         assert_eq!(check(&wrist), Ok(()));
     }
 
@@ -306,7 +306,7 @@ mod tests {
         assert_eq!((s, k), ("actuator_bridge.ur_rtde", "emulate"), "{why}");
         assert!(why.contains("address") && why.contains("enabled = false"), "{why}");
         // A real arm and the simulated sensor (allowed as mixed, but there is no plant).
-        let mut r = with("\nemulate = true\n", "\naddress = \"10.0.0.2\"\n");
+        let mut r = with("\nemulate = true\n", "\naddress = \"127.0.0.2\"\n");
         r.launch.allow_mixed_sim = true;
         r.launch.components.insert("sim".into(), toml::from_str("enabled = false").unwrap());
         let (s, _, why) = check(&r).unwrap_err();

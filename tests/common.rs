@@ -143,6 +143,32 @@ pub fn wait_for_path(path: &Path, what: &str) {
     }
 }
 
+/// Waits (up to 10 s) until something listens on TCP `host:port` (an emulator's port).
+pub fn wait_for_tcp(host: &str, port: u16) {
+    let t0 = Instant::now();
+    while std::net::TcpStream::connect((host, port)).is_err() {
+        assert!(t0.elapsed() < Duration::from_secs(10), "the emulator on {host}:{port} never listened");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+/// `cabwipe emulate dynamixel` serving `manifest`'s servos for 30 s on a pseudo-terminal linked
+/// at `link`, returned once the link is there.
+pub fn emulated_bus(manifest: &Path, link: &Path) -> Child {
+    let bus = spawn_cabwipe(&[
+        "emulate",
+        "dynamixel",
+        "--manifest",
+        manifest.to_str().unwrap(),
+        "--link",
+        link.to_str().unwrap(),
+        "--duration",
+        "30",
+    ]);
+    wait_for_path(link, "the emulated bus");
+    bus
+}
+
 /// SIGINT (an emulator's clean stop).
 pub fn kill_int(pid: u32) {
     let _ = Command::new("kill").args(["-INT", &pid.to_string()]).status();

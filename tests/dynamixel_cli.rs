@@ -279,17 +279,7 @@ fn a_missing_port_and_bad_tables_are_refused_up_front() {
         (1..=6).map(|id| format!("[[actuator_bridge.dynamixel.servos]]\nid = {id}\nmodel = \"xl430\"\n")).collect();
     let xl = dxl_manifest("prototype_raster_3cm", "dx-xl430", 2, &servos);
     let link = xl.with_file_name("bus");
-    let mut emu = spawn_cabwipe(&[
-        "emulate",
-        "dynamixel",
-        "--manifest",
-        xl.to_str().unwrap(),
-        "--link",
-        link.to_str().unwrap(),
-        "--duration",
-        "30",
-    ]);
-    wait_for_path(&link, "the emulated bus");
+    let mut emu = emulated_bus(&xl, &link);
     let m = dxl_manifest("prototype_raster_3cm", "dx-wrongmodel", 2, "");
     let text = std::fs::read_to_string(&m)
         .unwrap()
@@ -331,21 +321,10 @@ fn a_graph_without_the_plant_runs_on_the_devices_clocks() {
         )
         + "\n[launch.components.sim]\nenabled = false\n";
     let m = write(&dir, "m.toml", &text);
-    let bus = spawn_cabwipe(&[
-        "emulate",
-        "dynamixel",
-        "--manifest",
-        m.to_str().unwrap(),
-        "--link",
-        link.to_str().unwrap(),
-        "--duration",
-        "30",
-        "--json",
-    ]);
+    let bus = emulated_bus(&m, &link);
     let rdt_addr = format!("127.0.0.1:{rdt}");
     let http_addr = format!("127.0.0.1:{http}");
     let box_ = spawn_cabwipe(&["emulate", "netft", "--rdt", &rdt_addr, "--http", &http_addr, "--duration", "30"]);
-    wait_for_path(&link, "the emulated bus");
     std::thread::sleep(Duration::from_millis(300));
     let o = cabwipe(&["launch", m.to_str().unwrap(), "--yes", "--duration", "3", "--json", "--quiet"]);
     let v = json(&o);

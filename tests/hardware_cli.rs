@@ -7,43 +7,51 @@
 mod common;
 use common::*;
 use serde_json::Value;
-use std::path::PathBuf;
-use std::time::{Duration, Instant};
+use std::path::{Path, PathBuf};
+use std::time::Duration;
 
 const HARDWARE: [&str; 3] = ["prototype_dynamixel_onrobot", "ur5e_wrist_sensor", "ur5_netft"];
 
-/// A hardware manifest's text with its URDF path absolute (so a copy can be written anywhere) and
-/// the missed-cycle limit relaxed (these tests check the wiring, not this machine's timing).
-fn hardware_text(name: &str) -> String {
+/// A loopback copy of a hardware manifest, written to `dir`: its URDF path absolute, the
+/// missed-cycle limit relaxed (these tests check the wiring, not this machine's timing), and each
+/// `(dotted key, value)` of `edits` set — the devices' addresses pointed at emulators on this
+/// machine. The keys must be there already (the shipped file's addresses are replaced, never
+/// used).
+fn loopback_copy(name: &str, dir: &Path, edits: &[(&str, toml::Value)]) -> PathBuf {
     let text = std::fs::read_to_string(root().join(format!("launch/hardware/{name}.toml"))).unwrap();
-    let robots = root().join("robots");
-    text.replace("\"../../robots/", &format!("\"{}/", robots.display())) + "\n[launch]\nmax_missed_pct = 50.0\n"
+    let mut t: toml::Table = toml::from_str(&text).unwrap();
+    // Relative to the shipped file's folder, wherever the copy goes.
+    let urdf = root().join("launch/hardware").join(t["robot"]["urdf"].as_str().unwrap());
+    t["robot"]["urdf"] = string(&urdf.display().to_string());
+    t["launch"].as_table_mut().unwrap().insert("max_missed_pct".into(), 50.0.into());
+    for (key, value) in edits {
+        let (parents, leaf) = key.rsplit_once('.').unwrap();
+        let table = parents.split('.').fold(&mut t, |t, k| t[k].as_table_mut().unwrap_or_else(|| panic!("{key}")));
+        assert!(table.contains_key(leaf) || leaf == "http", "{name}: `{key}` is not in the manifest");
+        table.insert(leaf.to_string(), value.clone());
+    }
+    write(dir, "m.toml", &toml::to_string(&t).unwrap())
+}
+
+fn string(s: &str) -> toml::Value {
+    toml::Value::String(s.to_string())
 }
 
 fn n(v: &Value, key: &str) -> u64 {
     v[key].as_u64().unwrap_or_else(|| panic!("{key} missing in {v}"))
 }
 
-/// Replaces `from` (which must be there) by `to`.
-fn swap(text: &str, from: &str, to: &str) -> String {
-    assert!(text.contains(from), "`{from}` is not in the manifest");
-    text.replacen(from, to, 1)
-}
-
-fn wait_for_tcp(host: &str, port: u16) {
-    let t0 = Instant::now();
-    while std::net::TcpStream::connect((host, port)).is_err() {
-        assert!(t0.elapsed() < Duration::from_secs(10), "the emulator on {host}:{port} never listened");
-        std::thread::sleep(Duration::from_millis(50));
-    }
-}
-
-/// A Net F/T emulator on loopback (free ports): the child, the manifest's `[sensor.netft]` lines.
-fn netft_box() -> (std::process::Child, String) {
+/// A Net F/T emulator on loopback (free ports): the child, the `[sensor.netft]` keys that reach it.
+fn netft_box() -> (std::process::Child, Vec<(&'static str, toml::Value)>) {
     let (rdt, http) = (free_port(), free_port());
     let (rdt, http) = (format!("127.0.0.1:{rdt}"), format!("127.0.0.1:{http}"));
     let child = spawn_cabwipe(&["emulate", "netft", "--rdt", &rdt, "--http", &http, "--duration", "30"]);
-    (child, format!("address = \"{rdt}\"\nhttp = \"{http}\"\ncalibration = \"fetch\""))
+    let keys = vec![
+        ("sensor.netft.address", string(&rdt)),
+        ("sensor.netft.http", string(&http)),
+        ("sensor.netft.calibration", string("fetch")),
+    ];
+    (child, keys)
 }
 
 fn stop(children: Vec<std::process::Child>) {
@@ -71,10 +79,11 @@ fn every_hardware_manifest_validates_as_shipped_and_names_its_devices() {
 fn the_ur_wrist_sensor_cell_runs_against_the_emulated_controller() {
     let _turn = realtime_turn();
     let host = "127.0.0.6";
-    let text =
-        swap(&hardware_text("ur5e_wrist_sensor"), "address = \"192.168.1.10\"", &format!("address = \"{host}\""));
-    let text = swap(&text, "stall_ms = 100.0", "stall_ms = 1000.0");
-    let m = write(&scratch("hw-ur"), "m.toml", &text);
+    let m = loopback_copy(
+        "ur5e_wrist_sensor",
+        &scratch("hw-ur"),
+        &[("actuator_bridge.ur_rtde.address", string(host)), ("actuator_bridge.ur_rtde.stall_ms", 1000.0.into())],
+    );
     let emu = spawn_cabwipe(&["emulate", "ur", "--manifest", m.to_str().unwrap(), "--host", host, "--duration", "30"]);
     wait_for_tcp(host, 29999);
     let o = cabwipe(&["launch", m.to_str().unwrap(), "--duration", "3", "--json", "--quiet"]);
@@ -104,12 +113,10 @@ fn the_ur_wrist_sensor_cell_runs_against_the_emulated_controller() {
 fn the_ur_netft_cell_runs_against_two_emulators() {
     let _turn = realtime_turn();
     let host = "127.0.0.7";
-    let (box_, netft) = netft_box();
-    let text = swap(&hardware_text("ur5_netft"), "address = \"192.168.1.10\"", &format!("address = \"{host}\""));
-    let text = swap(&text, "address = \"192.168.1.1\"", &netft);
-    let text = swap(&text, "calibration = \"fetch\"       # counts per unit from the box's calibration page\n", "");
-    let text = swap(&text, "stall_ms = 100.0", "stall_ms = 1000.0");
-    let m = write(&scratch("hw-ur-netft"), "m.toml", &text);
+    let (box_, mut edits) = netft_box();
+    edits.push(("actuator_bridge.ur_rtde.address", string(host)));
+    edits.push(("actuator_bridge.ur_rtde.stall_ms", 1000.0.into()));
+    let m = loopback_copy("ur5_netft", &scratch("hw-ur-netft"), &edits);
     let emu = spawn_cabwipe(&["emulate", "ur", "--manifest", m.to_str().unwrap(), "--host", host, "--duration", "30"]);
     wait_for_tcp(host, 29999);
     let o = cabwipe(&["launch", m.to_str().unwrap(), "--yes", "--duration", "3", "--json", "--quiet"]);
@@ -127,24 +134,10 @@ fn the_prototype_cell_runs_against_the_emulated_bus_and_box() {
     let _turn = realtime_turn();
     let dir = scratch("hw-dxl");
     let link: PathBuf = dir.join("bus");
-    let (box_, netft) = netft_box();
-    let text = hardware_text("prototype_dynamixel_onrobot");
-    let port = text.lines().find(|l| l.starts_with("port = ")).unwrap().to_string();
-    let text = swap(&text, &port, &format!("port = {:?}", link.display().to_string()));
-    let text = swap(&text, "address = \"192.168.1.1\"", &netft);
-    let text = swap(&text, "calibration = \"manifest\"    # set: counts per unit from the box's web page\n", "");
-    let m = write(&dir, "m.toml", &text);
-    let bus = spawn_cabwipe(&[
-        "emulate",
-        "dynamixel",
-        "--manifest",
-        m.to_str().unwrap(),
-        "--link",
-        link.to_str().unwrap(),
-        "--duration",
-        "30",
-    ]);
-    wait_for_path(&link, "the emulated bus");
+    let (box_, mut edits) = netft_box();
+    edits.push(("actuator_bridge.dynamixel.port", string(&link.display().to_string())));
+    let m = loopback_copy("prototype_dynamixel_onrobot", &dir, &edits);
+    let bus = emulated_bus(&m, &link);
     std::thread::sleep(Duration::from_millis(300));
     let o = cabwipe(&["launch", m.to_str().unwrap(), "--yes", "--duration", "3", "--json", "--quiet"]);
     stop(vec![bus, box_]);

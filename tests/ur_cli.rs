@@ -205,11 +205,7 @@ fn the_preflight_refuses_a_wrong_version_and_local_control() {
         let m = write(&scratch(&format!("ur-pre-{host}")), "m.toml", &text);
         let mut emu =
             spawn_cabwipe(&["emulate", "ur", "--manifest", m.to_str().unwrap(), "--host", host, "--duration", "20"]);
-        let t0 = std::time::Instant::now();
-        while std::net::TcpStream::connect((host, 29999)).is_err() {
-            assert!(t0.elapsed() < Duration::from_secs(10), "the emulator on {host} never listened");
-            std::thread::sleep(Duration::from_millis(50));
-        }
+        wait_for_tcp(host, 29999);
         let o = cabwipe(&["launch", m.to_str().unwrap(), "--lockstep", "--quiet"]);
         let _ = emu.kill();
         let _ = emu.wait();
@@ -245,11 +241,7 @@ fn a_graph_without_the_plant_drives_an_external_controller() {
         "30",
         "--json",
     ]);
-    let t0 = std::time::Instant::now();
-    while std::net::TcpStream::connect((host, 29999)).is_err() {
-        assert!(t0.elapsed() < Duration::from_secs(10), "the emulator never listened");
-        std::thread::sleep(Duration::from_millis(50));
-    }
+    wait_for_tcp(host, 29999);
     let o = cabwipe(&["launch", m.to_str().unwrap(), "--yes", "--duration", "3", "--json", "--quiet"]);
     kill_int(emu.id());
     let e: Value = serde_json::from_slice(&emu.wait_with_output().unwrap().stdout).unwrap();
@@ -271,11 +263,7 @@ fn a_graph_without_the_plant_drives_an_external_controller() {
 fn the_ur_rtde_python_client_reads_the_standalone_emulator() {
     let m = root().join("launch/examples/ur5_tilted_plane.toml");
     let mut emu = spawn_cabwipe(&["emulate", "ur", "--manifest", m.to_str().unwrap(), "--duration", "8", "--json"]);
-    let t0 = std::time::Instant::now();
-    while std::net::TcpStream::connect("127.0.0.1:29999").is_err() {
-        assert!(t0.elapsed() < Duration::from_secs(10), "the emulator never listened");
-        std::thread::sleep(Duration::from_millis(50));
-    }
+    wait_for_tcp("127.0.0.1", 29999);
     let o = python().arg(root().join("tests/reference/ur_rtde_check.py")).output().unwrap();
     let _ = emu.kill();
     let _ = emu.wait();
