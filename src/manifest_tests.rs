@@ -43,7 +43,7 @@ fn floats(v: &toml::Value, at: String, out: &mut Vec<String>) {
     }
 }
 
-fn set(v: &mut toml::Value, path: &[&str], x: f64) {
+fn set(v: &mut toml::Value, path: &[&str], x: impl Into<toml::Value> + Clone) {
     let (first, rest) = path.split_first().expect("a path");
     let next = match v {
         toml::Value::Table(t) => t.get_mut(*first),
@@ -52,7 +52,7 @@ fn set(v: &mut toml::Value, path: &[&str], x: f64) {
     }
     .expect("the path exists");
     if rest.is_empty() {
-        *next = toml::Value::Float(x);
+        *next = x.into();
     } else {
         set(next, rest, x);
     }
@@ -115,4 +115,37 @@ fn a_harmless_mutation_loads() {
     let loaded = load(&m, &t, "harmless").unwrap();
     assert_eq!(loaded.raw.admittance.kz, -0.02);
     assert!(refused(&m, &table, "admittance.kz", 0.02), "a positive gain is refused");
+}
+
+/// The checks across sections, each by the field it names: a set-point the force limit would
+/// pause on, a force limit the sensor cannot read, a filter above the Nyquist limit, a pattern
+/// plane beyond the arm's reach.
+#[test]
+fn limits_across_sections_are_named() {
+    let m = Path::new(env!("CARGO_MANIFEST_DIR")).join("launch/baxter_spiral.toml");
+    let table: toml::Value = toml::from_str(&std::fs::read_to_string(&m).unwrap()).unwrap();
+    let refusal = |edits: &[(&str, toml::Value)]| {
+        let mut t = table.clone();
+        for (k, v) in edits {
+            let path: Vec<&str> = k.split('.').collect();
+            let (leaf, parents) = path.split_last().unwrap();
+            let parent = parents.iter().fold(&mut t, |t, k| t.get_mut(*k).unwrap());
+            parent.as_table_mut().unwrap().insert(leaf.to_string(), v.clone());
+        }
+        let e = load(&m, &t, "across").expect_err("refused");
+        (e.field.unwrap_or_default(), e.reason)
+    };
+    let (field, why) = refusal(&[("admittance.fz", (-35.0).into())]);
+    assert_eq!(field, "admittance.fz", "{why}");
+    assert!(why.contains("max_force"), "{why}");
+    let (field, why) = refusal(&[("sensor.force_range", 20.0.into())]);
+    assert_eq!(field, "path_tracker.max_force", "{why}");
+    let (field, why) = refusal(&[("path_tracker.max_force", 12.0.into()), ("sensor.force_range", 8.0.into())]);
+    assert_eq!(field, "admittance.fz", "{why}");
+    assert!(why.contains("sensor's range"), "{why}");
+    let (field, why) = refusal(&[("admittance.law", "damped".into()), ("admittance.force_cutoff_hz", 50.0.into())]);
+    assert_eq!(field, "admittance.force_cutoff_hz", "{why}");
+    let far = toml::Value::Array(vec![5.0.into(), 0.0.into(), 0.0.into()]);
+    let (field, why) = refusal(&[("path_tracker.plane.origin", far)]);
+    assert_eq!(field, "path_tracker.plane", "{why}");
 }
