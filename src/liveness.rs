@@ -194,15 +194,22 @@ impl Liveness {
         }
     }
 
-    /// How long the plant has published nothing, if it started and that is at least `timeout`.
+    /// How long the plant has published nothing, if it started and that is at least `timeout`
+    /// (before its first sample: at least [`STARTUP_GRACE`] too, since a graph of seven
+    /// processes starting at once on a busy machine can take seconds to open its ports).
     /// A component's (re)start gives the graph the timeout again.
     pub fn plant_stalled(&self, now: Instant) -> Option<Duration> {
         self.started.get(Component::Sim.name())?;
-        let last = self.started.values().chain(self.seen.get(SIM_TRUTH)).max()?;
+        let first = self.seen.get(SIM_TRUTH);
+        let last = self.started.values().chain(first).max()?;
         let silent = now.duration_since(*last);
-        (silent >= self.timeout).then_some(silent)
+        let allowed = if first.is_some() { self.timeout } else { self.timeout.max(STARTUP_GRACE) };
+        (silent >= allowed).then_some(silent)
     }
 }
+
+/// The least time a graph is given from its components' start to the plant's first sample.
+pub const STARTUP_GRACE: Duration = Duration::from_secs(10);
 
 /// The rate of missed control cycles over a sliding window of wall time.
 #[derive(Debug)]
@@ -359,6 +366,24 @@ mod tests {
         l.started("ik_solver", later + Duration::from_millis(1100));
         flowing(&mut l, later + Duration::from_millis(1500), &[Component::IkSolver]);
         assert_eq!(l.hung(&chain(), later + Duration::from_millis(1600)), None);
+    }
+
+    #[test]
+    fn a_graph_is_given_the_startup_grace_before_its_first_sample_and_the_timeout_after() {
+        let t0 = Instant::now();
+        let mut l = Liveness::new(Duration::from_secs(2), true);
+        for s in Component::ALL {
+            l.started(s.name(), t0);
+        }
+        // No sample yet: slow to start is not stalled, until the grace runs out.
+        assert_eq!(l.plant_stalled(t0 + Duration::from_secs(3)), None);
+        assert_eq!(l.plant_stalled(t0 + STARTUP_GRACE - Duration::from_millis(1)), None);
+        assert_eq!(l.plant_stalled(t0 + STARTUP_GRACE), Some(STARTUP_GRACE));
+        // Once the plant has sampled, silence for the timeout is a stall.
+        let first = t0 + Duration::from_secs(4);
+        l.seen(SIM_TRUTH, 1, first);
+        assert_eq!(l.plant_stalled(first + Duration::from_millis(1999)), None);
+        assert_eq!(l.plant_stalled(first + Duration::from_secs(2)), Some(Duration::from_secs(2)));
     }
 
     #[test]
