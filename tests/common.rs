@@ -10,13 +10,36 @@ pub fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
-/// The real-time tests of one test binary take turns: several real-time graphs (and emulators)
-/// at once on a two-core machine starve each other's loops, and the launcher rightly ends a run
-/// that misses too many cycles. Hold the guard for the whole test.
-pub fn realtime_turn() -> std::sync::MutexGuard<'static, ()> {
-    static REALTIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
-    REALTIME.lock().unwrap_or_else(|e| e.into_inner())
+/// The real-time tests take turns, within a test binary and across binaries and `cargo test`
+/// runs on the machine: several real-time graphs (and emulators) at once on a two-core machine
+/// starve each other's loops. A mutex orders the threads of one binary; an exclusive lock on one
+/// file in the temporary folder (released by the kernel when the holder exits, even killed)
+/// orders the processes. Hold the guard for the whole test.
+pub struct RealtimeTurn {
+    _file: std::fs::File,
+    _thread: std::sync::MutexGuard<'static, ()>,
 }
+
+pub fn realtime_turn() -> RealtimeTurn {
+    static REALTIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    let thread = REALTIME.lock().unwrap_or_else(|e| e.into_inner());
+    let path = std::env::temp_dir().join("cabwipe-tests-realtime.lock");
+    let file = std::fs::OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(&path)
+        .unwrap_or_else(|e| panic!("cannot open the real-time tests' lock {}: {e}", path.display()));
+    file.lock().unwrap_or_else(|e| panic!("cannot take the real-time tests' lock {}: {e}", path.display()));
+    RealtimeTurn { _file: file, _thread: thread }
+}
+
+/// Appended to a real-time `launch` whose test is not about missed cycles: the launcher's limit
+/// on them (`launch.max_missed_pct`, 10 % by default) off. CI's two virtual cores lose up to 40 %
+/// of their time to the hypervisor (steal, `/proc/stat`), and a run there misses a fifth to a half
+/// of its cycles while its results stay those of the simulation (measured in BENCHMARKS.md);
+/// the limit itself is tested by `reliability_cli`.
+pub const NO_MISSED_LIMIT: [&str; 2] = ["--set", "launch.max_missed_pct=100"];
 
 pub fn cabwipe(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_cabwipe")).args(args).current_dir(root()).output().expect("run cabwipe")
@@ -30,12 +53,43 @@ pub fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
-/// A fresh scratch directory for one test.
+/// The graph name of the launch whose launcher is `launcher`, once `cabwipe swap --list`
+/// shows it (its control service is up); a panic after 30 s.
+pub fn graph_of(launcher: u32) -> String {
+    let t0 = Instant::now();
+    loop {
+        let o = cabwipe(&["swap", "--list", "--json"]);
+        let v: Value = serde_json::from_str(&stdout(&o)).unwrap_or(Value::Null);
+        if let Some(l) = v.as_array().and_then(|a| a.iter().find(|l| l["pid"] == launcher)) {
+            return l["graph"].as_str().unwrap().to_string();
+        }
+        assert!(t0.elapsed() < Duration::from_secs(30), "launch {launcher} never announced itself: {v}");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// A fresh scratch directory for one test, `$TMPDIR/cabwipe-test-<pid>-<name>`. The first call
+/// of a test binary removes the scratch directories of test processes that have ended (their
+/// recordings are hundreds of MB a run); a test's own stay for a look after a failure.
 pub fn scratch(name: &str) -> PathBuf {
+    static SWEPT: std::sync::Once = std::sync::Once::new();
+    SWEPT.call_once(sweep_ended_scratch);
     let d = std::env::temp_dir().join(format!("cabwipe-test-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
+}
+
+fn sweep_ended_scratch() {
+    let Ok(entries) = std::fs::read_dir(std::env::temp_dir()) else { return };
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        let Some(pid) = name.strip_prefix("cabwipe-test-").and_then(|r| r.split('-').next()) else { continue };
+        let Ok(pid) = pid.parse::<u32>() else { continue };
+        if pid != std::process::id() && !Path::new(&format!("/proc/{pid}")).exists() {
+            let _ = std::fs::remove_dir_all(e.path());
+        }
+    }
 }
 
 /// The example manifest with its URDF path made absolute, so that it can be written anywhere,
@@ -222,24 +276,39 @@ pub fn assert_table_i_bounds(v: &Value, what: &str, fz_setpoint: f64) {
 }
 
 /// While controller commands were missing (more than watchdog_cycles = 3 robot samples), the
-/// bridge stopped the robot: a zero-velocity stop within 3 + 1 samples of the last command.
-/// Returns how many such gaps there were.
+/// bridge stopped the robot: a zero-velocity stop within 3 + 1 samples of the last command — or,
+/// where the machine did not run the bridge then (it published no joint state for those
+/// samples: CI's virtual cores lose up to 40 % of their time to the hypervisor), at the first
+/// sample it ran for after them. Returns how many such gaps there were (in real time, a busy
+/// machine's late commands make gaps of their own).
 pub fn stops_within_watchdog(rec: &std::path::Path, what: &str) -> usize {
-    use cabwipe_interfaces::{JointVelocityCommand, COMMAND_WATCHDOG_STOP};
-    let cmds =
-        cabwipe_recording::Recording::open(rec).unwrap().topic::<JointVelocityCommand>("/sim/joint_command").unwrap();
+    use cabwipe_interfaces::{JointState, JointVelocityCommand, COMMAND_WATCHDOG_STOP};
+    let r = cabwipe_recording::Recording::open(rec).unwrap();
+    let cmds = r.topic::<JointVelocityCommand>("/sim/joint_command").unwrap();
+    let ran: std::collections::BTreeSet<u64> =
+        r.topic::<JointState>("/joint/state").unwrap().iter().map(|s| s.msg.header.source_seq).collect();
     let stop =
         |c: &JointVelocityCommand| c.limited & COMMAND_WATCHDOG_STOP != 0 && c.velocity.iter().all(|v| *v == 0.0);
     let controller: Vec<u64> = cmds.iter().filter(|c| !stop(&c.msg)).map(|c| c.msg.header.source_seq).collect();
     let gaps: Vec<&[u64]> = controller.windows(2).filter(|w| w[1] > w[0] + 4).collect();
     for w in &gaps {
+        // The watchdog ran out at sample w0 + 4; the bridge's first sample from then on.
+        let due = ran.range(w[0] + 4..w[1]).next().copied().unwrap_or(w[0] + 4);
         assert!(
-            cmds.iter().any(|c| stop(&c.msg) && c.msg.header.source_seq > w[0] && c.msg.header.source_seq <= w[0] + 4),
-            "{what}: commands missing from sample {} to {}, and no stop by sample {}",
+            cmds.iter().any(|c| stop(&c.msg) && c.msg.header.source_seq > w[0] && c.msg.header.source_seq <= due),
+            "{what}: commands missing from sample {} to {}, and no stop by sample {due} (the bridge ran for {:?})",
             w[0],
             w[1],
-            w[0] + 4
+            ran.range(w[0]..w[1].min(w[0] + 20)).collect::<Vec<_>>()
         );
     }
     gaps.len()
+}
+
+/// The first plant sample from `from` on for which the bridge published its joint state (it
+/// was running): when a stop is due at `from`, this is when the bridge could give it.
+pub fn bridge_ran_from(rec: &std::path::Path, from: u64) -> u64 {
+    let r = cabwipe_recording::Recording::open(rec).unwrap();
+    let js = r.topic::<cabwipe_interfaces::JointState>("/joint/state").unwrap();
+    js.iter().map(|s| s.msg.header.source_seq).filter(|k| *k >= from).min().unwrap_or(from)
 }
