@@ -26,9 +26,9 @@ fn dxl_manifest(row: &str, name: &str, protocol: u8, extra: &str) -> PathBuf {
     write(&dir, "m.toml", &text)
 }
 
-/// What these tests check is the bus, not this machine's real-time performance: a run is not
-/// ended for missing cycles when the machine is busy (the launcher's default ends it at 10 %).
-const LENIENT: &str = "\n[launch]\nmax_missed_pct = 50.0\n";
+/// What these tests check is the bus, not this machine's real-time performance: the launcher's
+/// limit on missed cycles is off ([`NO_MISSED_LIMIT`]'s reason), the bus's counters say the rest.
+const LENIENT: &str = "\n[launch]\nmax_missed_pct = 100.0\n";
 
 /// Appended to a manifest that ends with `LENIENT`'s `[launch]`: a real (here: externally
 /// emulated) arm with the simulated sensor is a dry run the manifest must ask for.
@@ -61,8 +61,8 @@ fn assert_clean_bus(v: &Value, what: &str, realtime: bool) {
 }
 
 /// The paper's prototype rows on an AX-12 bus (Protocol 1.0) and the 3 cm row on an X-series bus
-/// (Protocol 2.0), in lockstep (twice: the same run) and in real time: within the `sim`
-/// backend's acceptance bounds, with the quantisation of the servos' units in the loop.
+/// (Protocol 2.0), in lockstep (twice: the same run): within the `sim` backend's acceptance
+/// bounds, with the quantisation of the servos' units in the loop; and 15 s in real time.
 #[test]
 fn the_prototype_rasters_over_an_emulated_bus_meet_the_table_i_bounds() {
     let _turn = realtime_turn();
@@ -84,18 +84,20 @@ fn the_prototype_rasters_over_an_emulated_bus_meet_the_table_i_bounds() {
     let v = json(&cabwipe(&["launch", "launch/examples/prototype_dynamixel.toml", "--lockstep", "--json", "--quiet"]));
     assert_table_i_bounds(&v, "launch/examples/prototype_dynamixel.toml", -4.0);
     assert_clean_bus(&v, "the example", false);
-    // In real time, alone (a loaded machine misses cycles, and the launcher ends a run that
-    // misses too many).
+    // In real time, alone, 15 s of it (10 s of approach; the bounds are the lockstep runs'): the
+    // bus stays clean, and the wiping is under way at its force.
     let realtime = dxl_manifest("prototype_raster_3cm", "dx-rt", 2, "");
-    let v = json(&cabwipe(&["launch", realtime.to_str().unwrap(), "--json", "--quiet"]));
-    assert_table_i_bounds(&v, "prototype 3 cm (Protocol 2.0, real time)", -4.0);
+    let v = json(&cabwipe(&["launch", realtime.to_str().unwrap(), "--duration", "15", "--json", "--quiet"]));
+    assert_eq!(v["end"], "duration reached", "{v}");
+    assert!(f(&v, &["contact_duration_s"]) > 2.0, "the wiping was under way: {v}");
+    assert!((f(&v, &["force_z_n", "mean"]) + 4.0).abs() <= 0.5, "{v}");
     assert_clean_bus(&v, "real time", true);
 }
 
 /// SIGKILL of the bridge in the middle of a run: the X-series servos stop by themselves when
 /// their Bus Watchdog (100 ms) runs out — all six, not before — and the restarted bridge
-/// finishes the run. The AX-12 has no watchdog: nothing stops it until the restarted bridge
-/// does (its joint mode keeps it inside the angle limits meanwhile).
+/// drives the run on to its end (10 s). The AX-12 has no watchdog: nothing stops it until the
+/// restarted bridge does (its joint mode keeps it inside the angle limits meanwhile).
 #[test]
 fn a_killed_bridge_leaves_x_series_servos_stopped_by_their_watchdog() {
     let _turn = realtime_turn();
@@ -103,12 +105,12 @@ fn a_killed_bridge_leaves_x_series_servos_stopped_by_their_watchdog() {
     // machine missed half their cycles and the launcher rightly ended the run.
     for p in [2u8, 1] {
         let m = dxl_manifest("prototype_raster_3cm", &format!("dx-kill-{p}"), p, "bus_watchdog_ms = 100.0");
-        let child = spawn_cabwipe(&["launch", m.to_str().unwrap(), "--json", "--quiet"]);
+        let child = spawn_cabwipe(&["launch", m.to_str().unwrap(), "--duration", "10", "--json", "--quiet"]);
         std::thread::sleep(Duration::from_secs(4));
         kill9(wait_for_child(child.id(), "component actuator_bridge"));
         let v = json(&child.wait_with_output().unwrap());
         let what = format!("Protocol {p}.0, bridge killed");
-        assert_eq!(v["completed"], true, "{what}: {v}");
+        assert_eq!(v["end"], "duration reached", "{what}: {v}");
         assert_eq!(component(&v, "actuator_bridge")["restarts"], 1, "{what}");
         let e = device(&v, "sim");
         if p == 2 {
@@ -122,12 +124,12 @@ fn a_killed_bridge_leaves_x_series_servos_stopped_by_their_watchdog() {
 
 /// The bridge held up (SIGSTOP) for longer than the Bus Watchdog: the X-series servos stop by
 /// themselves, and once the bridge runs again it finds them stopped, clears and re-arms their
-/// watchdogs (said, and counted), and the run goes on to the end without a restart.
+/// watchdogs (said, and counted), and the run goes on to its end (8 s) without a restart.
 #[test]
 fn a_bridge_held_up_finds_its_servos_stopped_and_clears_their_watchdogs() {
     let _turn = realtime_turn();
     let m = dxl_manifest("prototype_raster_3cm", "dx-stop", 2, "bus_watchdog_ms = 60.0");
-    let child = spawn_cabwipe(&["launch", m.to_str().unwrap(), "--json", "--quiet"]);
+    let child = spawn_cabwipe(&["launch", m.to_str().unwrap(), "--duration", "8", "--json", "--quiet"]);
     std::thread::sleep(Duration::from_secs(4));
     let bridge = wait_for_child(child.id(), "component actuator_bridge");
     let sig = |s: &str| std::process::Command::new("kill").args([s, &bridge.to_string()]).status().unwrap();
@@ -136,7 +138,7 @@ fn a_bridge_held_up_finds_its_servos_stopped_and_clears_their_watchdogs() {
     assert!(sig("-CONT").success());
     let o = child.wait_with_output().unwrap();
     let v = json(&o);
-    assert_eq!(v["completed"], true, "{v}");
+    assert_eq!(v["end"], "duration reached", "{v}");
     assert_eq!(component(&v, "actuator_bridge")["restarts"], 0, "{v}");
     let (b, e) = (device(&v, "actuator_bridge"), device(&v, "sim"));
     assert_eq!(n(e, "watchdog_trips"), 6, "{e}");

@@ -23,7 +23,7 @@ fn loopback_copy(name: &str, dir: &Path, edits: &[(&str, toml::Value)]) -> PathB
     // Relative to the shipped file's folder, wherever the copy goes.
     let urdf = root().join("launch/hardware").join(t["robot"]["urdf"].as_str().unwrap());
     t["robot"]["urdf"] = string(&urdf.display().to_string());
-    t["launch"].as_table_mut().unwrap().insert("max_missed_pct".into(), 50.0.into());
+    t["launch"].as_table_mut().unwrap().insert("max_missed_pct".into(), 100.0.into());
     for (key, value) in edits {
         let (parents, leaf) = key.rsplit_once('.').unwrap();
         let table = parents.split('.').fold(&mut t, |t, k| t[k].as_table_mut().unwrap_or_else(|| panic!("{key}")));

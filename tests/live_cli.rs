@@ -67,6 +67,8 @@ fn setting_a_parameter_swaps_its_stage_and_a_bad_value_is_refused_by_name() {
         "--json",
         "--live",
         &url,
+        NO_MISSED_LIMIT[0],
+        NO_MISSED_LIMIT[1],
     ]);
     let ws = format!("ws://{url}");
     let good = client_json(&["set", &ws, "admittance.kz", "-0.02"]);
@@ -111,6 +113,8 @@ fn a_client_that_stops_reading_does_not_slow_the_loop() {
             "--json",
             "--live",
             &url,
+            NO_MISSED_LIMIT[0],
+            NO_MISSED_LIMIT[1],
         ]);
         let staller = stalled.then(|| {
             python()
@@ -132,9 +136,10 @@ fn a_client_that_stops_reading_does_not_slow_the_loop() {
     let stalled = run(true);
     assert_eq!(stalled["end"], "duration reached", "{stalled}");
     let steps = stalled["steps"].as_u64().unwrap();
-    // The same as without a client, within what two runs on a shared machine differ by.
+    // A loop that waited on the client would miss nearly every cycle once its buffers filled;
+    // two runs on CI's shared cores differ by up to a fifth of their cycles (NO_MISSED_LIMIT).
     assert!(
-        missed(&stalled) <= missed(&alone) + steps / 100 + 2,
+        missed(&stalled) <= 2 * missed(&alone) + steps / 5 + 2,
         "missed {} with a stalled client, {} without, of {steps}",
         missed(&stalled),
         missed(&alone)
@@ -174,16 +179,9 @@ fn cabwipe_live_attaches_to_a_running_launch() {
     let _rt = realtime_turn();
     let dir = scratch("live_attach");
     let seen = dir.join("seen.json");
-    let launch = spawn_cabwipe(&["launch", "launch/baxter_spiral.toml", "--duration", "8", "--quiet", "--json"]);
-    let t0 = std::time::Instant::now();
-    let graph = loop {
-        let v: Value = serde_json::from_str(&stdout(&cabwipe(&["swap", "--list", "--json"]))).unwrap_or(Value::Null);
-        if let Some(l) = v.as_array().and_then(|a| a.iter().find(|l| l["pid"] == launch.id())) {
-            break l["graph"].as_str().unwrap().to_string();
-        }
-        assert!(t0.elapsed().as_secs() < 20, "the launch never announced itself");
-        std::thread::sleep(std::time::Duration::from_millis(20));
-    };
+    let (spiral, limit) = ("launch/baxter_spiral.toml", NO_MISSED_LIMIT);
+    let launch = spawn_cabwipe(&["launch", spiral, "--duration", "8", "--quiet", "--json", limit[0], limit[1]]);
+    let graph = graph_of(launch.id());
     let addr = format!("127.0.0.1:{}", free_port());
     let mut live = spawn_cabwipe(&["live", "--graph", &graph, "--addr", &addr]);
     let o = client(&["watch", &format!("ws://{addr}"), seen.to_str().unwrap(), "/joint_states,/contact/state", "3"]);

@@ -35,7 +35,12 @@ fn every_message_is_recorded_and_the_launch_summary_says_so() {
     let rec = &v["recording"];
     assert_eq!(rec["closed_cleanly"], true, "{rec}");
     let steps = v["steps"].as_u64().unwrap();
-    for (topic, c) in rec["channels"].as_object().unwrap() {
+    let channels = rec["channels"].as_object().unwrap();
+    // Not vacuous: the graph's channels are there by name, with their counts.
+    for topic in ["/wrench/raw", "/joint/state", "/joint/command", "/sim/truth", "/sim/joint_command"] {
+        assert!(channels.get(topic).is_some_and(|c| c["received"].is_u64()), "{topic} missing: {rec}");
+    }
+    for (topic, c) in channels {
         if c.get("received").is_none() {
             continue; // a view channel
         }
@@ -211,7 +216,7 @@ fn bad_recordings_and_arguments_are_clear_errors() {
         &["replay", other.to_str().unwrap(), "--component", "admittance"],
         &["other.mcap", "not a cabwipe recording"],
     );
-    // Cut to its first 2 kB: the attachments survive, no messages do.
+    // Cut to its first 200 B (the magic, the header and the start of the first record).
     let bytes = std::fs::read(file).unwrap();
     let cut = write_bytes(&dir, "cut.mcap", &bytes[..200]);
     expect_error(&["report", cut.to_str().unwrap()], &["cut.mcap"]);
@@ -256,6 +261,8 @@ fn a_killed_recorder_leaves_a_readable_file_and_the_run_goes_on() {
         "--quiet",
         "--record",
         file.to_str().unwrap(),
+        NO_MISSED_LIMIT[0],
+        NO_MISSED_LIMIT[1],
     ]);
     std::thread::sleep(std::time::Duration::from_millis(2500));
     let pids = children(child.id(), &format!("--out {}", file.display()));

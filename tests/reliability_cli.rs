@@ -138,7 +138,8 @@ fn a_hung_stage_is_found_named_and_restarted() {
     let dir = scratch("hung");
     let text = format!("{}\n[launch]\nstall_timeout_s = 1.0\n", example_manifest_text());
     let m = write(&dir, "m.toml", &text);
-    let child = spawn_cabwipe(&["launch", m.to_str().unwrap(), "--duration", "5", "--json", "--quiet"]);
+    let (m, limit) = (m.to_str().unwrap(), NO_MISSED_LIMIT);
+    let child = spawn_cabwipe(&["launch", m, "--duration", "5", "--json", "--quiet", limit[0], limit[1]]);
     let pid = wait_for_child(child.id(), "component admittance");
     std::thread::sleep(Duration::from_millis(1500));
     signal(pid, libc::SIGSTOP);
@@ -482,6 +483,8 @@ fn a_recording_that_fails_mid_run_is_reported() {
         "--quiet",
         "--record",
         rec.to_str().unwrap(),
+        NO_MISSED_LIMIT[0],
+        NO_MISSED_LIMIT[1],
     ]);
     let pid = wait_for_child(child.id(), "component recorder");
     std::thread::sleep(Duration::from_millis(500));

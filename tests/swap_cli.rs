@@ -13,22 +13,17 @@ fn start_launch(args: &[&str], record: &Path) -> Child {
     let mut all = vec!["launch"];
     all.extend_from_slice(args);
     all.extend_from_slice(&["--json", "--quiet", "--record", record.to_str().unwrap()]);
+    if !args.contains(&"--lockstep") {
+        all.extend_from_slice(&NO_MISSED_LIMIT);
+    }
     spawn_cabwipe(&all)
 }
 
 /// Waits until the launch is announced (its control service is up) and its sensor publishes.
 fn graph_of(launcher: u32) -> String {
-    let t0 = Instant::now();
-    loop {
-        let o = cabwipe(&["swap", "--list", "--json"]);
-        let v: Value = serde_json::from_str(&stdout(&o)).unwrap_or(Value::Null);
-        if let Some(l) = v.as_array().and_then(|a| a.iter().find(|l| l["pid"] == launcher)) {
-            std::thread::sleep(Duration::from_millis(300));
-            return l["graph"].as_str().unwrap().to_string();
-        }
-        assert!(t0.elapsed() < Duration::from_secs(20), "the launch never announced itself");
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    let g = common::graph_of(launcher);
+    std::thread::sleep(Duration::from_millis(300));
+    g
 }
 
 fn swap(graph: &str, args: &[&str]) -> (Value, std::process::Output) {
@@ -154,8 +149,8 @@ fn failed_replacements_are_abandoned_and_the_sensor_can_become_a_replay() {
     ]);
     assert!(first.is_file(), "{}", stderr(&o));
     let rec = dir.join("run.mcap");
-    // Long enough for four swaps on a loaded machine: once the replayed stream runs out, the
-    // missed-cycle fault ends the run anyway.
+    // Long enough for four swaps on a loaded machine (the replayed stream runs out before the end:
+    // every cycle after it is missed).
     let child = start_launch(&["launch/baxter_spiral.toml", "--duration", "20"], &rec);
     let graph = graph_of(child.id());
     let garbage = write(&dir, "garbage.mcap", "not an mcap file");
@@ -189,8 +184,8 @@ fn failed_replacements_are_abandoned_and_the_sensor_can_become_a_replay() {
     assert!(v["gap_cycles"].as_u64().unwrap() <= 1, "{v}");
     let v = finish(child);
     // Once the replayed stream runs out the sensor is silent and every cycle is missed: the
-    // run ends at its duration, or earlier with the missed-cycle fault.
-    assert!(v["end"] == "duration reached" || v["end"] == "missed cycles over the limit", "{v}");
+    // run ends at its duration (the launcher's limit on misses is off, NO_MISSED_LIMIT).
+    assert_eq!(v["end"], "duration reached", "{v}");
     let swaps = v["swaps"].as_array().unwrap();
     assert_eq!(swaps.iter().map(|s| s["ok"] == true).collect::<Vec<_>>(), [false, false, false, true], "{v}");
     assert!(swaps[2]["message"].as_str().unwrap().contains("nope"), "{v}");

@@ -17,10 +17,11 @@ fn ur_manifest(name: &str, extra: &str) -> PathBuf {
     write(&scratch(name), "m.toml", &text)
 }
 
-/// The real-time tests take turns, and their bridges allow a second of silence (`stall_ms`): they
+/// The real-time tests take turns, and their bridges allow a second of silence (`stall_ms`) and ten
+/// seconds for the set-up (`timeout_s`, the program's start among it): they
 /// check the wire and the watchdog, not this VM's real-time performance while the lockstep tests
 /// load its two cores (the stall itself is tested in lockstep).
-const PATIENT: &str = "stall_ms = 1000.0\n";
+const PATIENT: &str = "stall_ms = 1000.0\ntimeout_s = 10.0\n";
 
 /// A real (here: externally emulated) arm with the simulated sensor: a dry run the manifest must
 /// ask for (appended after the manifest's last table).
@@ -123,7 +124,7 @@ fn a_dropped_connection_stops_the_arm_and_is_named() {
     let (v, o) = lockstep(&ur_manifest("ur-drop", "[actuator_bridge.ur_rtde.faults]\ndrop_connections_at_s = 3.0"));
     assert!(!o.status.success());
     let b = component(&v, "actuator_bridge");
-    assert!(b["last_error"].as_str().unwrap().contains("connection to the robot was lost"), "{b}");
+    assert!(b["last_error"].as_str().unwrap().contains("connection to the robot was lost"), "{v}\n{}", stderr(&o));
     assert_eq!(n(device(&v, "sim"), "dropped_connections"), 1);
     assert!(f(&v, &["duration_s"]) < 3.5, "{v}");
 }
@@ -144,7 +145,7 @@ fn a_stalled_stream_stops_the_arm_and_is_named() {
 fn a_killed_bridge_leaves_the_arm_stopped_by_the_programs_watchdog() {
     let _turn = realtime_turn();
     let text = ur_example_manifest_text().replacen("\nemulate = true\n", &format!("\nemulate = true\n{PATIENT}"), 1);
-    let m = write(&scratch("ur-kill"), "m.toml", &format!("{text}\n[launch]\nmax_missed_pct = 50.0\n"));
+    let m = write(&scratch("ur-kill"), "m.toml", &format!("{text}\n[launch]\nmax_missed_pct = 100.0\n"));
     let child = spawn_cabwipe(&["launch", m.to_str().unwrap(), "--json", "--quiet"]);
     std::thread::sleep(Duration::from_secs(4));
     kill9(wait_for_child(child.id(), "component actuator_bridge"));
@@ -228,7 +229,7 @@ fn a_graph_without_the_plant_drives_an_external_controller() {
         .replace("\"../../robots/ur5.urdf\"", &format!("{:?}", root().join("robots/ur5.urdf").display().to_string()))
         .replacen("\nemulate = true\n", &format!("\naddress = \"{host}\"\npace = \"device\"\n{PATIENT}"), 1)
         .replacen("\n[admittance]", "\n[sensor.ur_rtde]\npace = \"device\"\n\n[admittance]", 1)
-        + "\n[launch]\nmax_missed_pct = 50.0\n\n[launch.components.sim]\nenabled = false\n";
+        + "\n[launch]\nmax_missed_pct = 100.0\n\n[launch.components.sim]\nenabled = false\n";
     let m = write(&scratch("ur-noplant"), "m.toml", &text);
     let emu = spawn_cabwipe(&[
         "emulate",

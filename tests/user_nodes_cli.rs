@@ -373,7 +373,8 @@ fn a_node_that_never_publishes_or_publishes_nan_is_found_hung_and_the_arm_stoppe
              node.serve([inp], on)"
         );
         let m = python_filter(&dir, name, &body, "max_restarts = 1\nbackoff_ms = 10\nstall_timeout_s = 1.0");
-        let (v, o) = run_json(&["launch", m.to_str().unwrap(), "--duration", "10", "--quiet", "--json"]);
+        let (m, limit) = (m.to_str().unwrap(), NO_MISSED_LIMIT);
+        let (v, o) = run_json(&["launch", m, "--duration", "10", "--quiet", "--json", limit[0], limit[1]]);
         assert_eq!(o.status.code(), Some(1), "{name}: {v}");
         let c = component(&v, "notch");
         assert!(c["hangs"].as_u64().unwrap() >= 1, "{name}: found hung: {c}");
@@ -461,19 +462,14 @@ fn a_user_node_is_swapped_with_new_parameters_while_the_graph_runs() {
     c.args(["launch", "launch/examples/baxter_spiral_lowpass_py.toml", "--duration", "8", "--quiet", "--json"])
         .arg("--record")
         .arg(&rec)
+        .args(NO_MISSED_LIMIT)
         .current_dir(root())
         .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::piped())
         .env("PYTHONPATH", pythonpath(&[]));
     let child = c.spawn().unwrap();
     let launcher = child.id();
-    let graph = loop {
-        let l = json(&cabwipe(&["swap", "--list", "--json"]));
-        if let Some(g) = l.as_array().and_then(|a| a.iter().find(|x| x["pid"] == launcher)) {
-            break g["graph"].as_str().unwrap().to_string();
-        }
-        std::thread::sleep(std::time::Duration::from_millis(50));
-    };
+    let graph = graph_of(launcher);
     std::thread::sleep(std::time::Duration::from_secs(3));
     // Only its parameters can be set; anything else is refused and the node keeps running.
     let o = cabwipe(&["swap", "lowpass", "--graph", &graph, "--set", "admittance.kz=-0.01"]);
