@@ -275,6 +275,19 @@ pub fn assert_table_i_bounds(v: &Value, what: &str, fz_setpoint: f64) {
     assert!(f(v, &["max_joint_velocity_ratio"]) <= 1.0, "{what}");
 }
 
+/// A real-time run cut at its `--duration` while it wiped: ended by the duration, in contact for
+/// more than 2 s, the mean normal force within 0.5 N of the set-point, the tool within 5° of the
+/// normal on average (the first contact tilts it by up to 11° while it aligns, which weighs more
+/// in a short run: a whole run's mean is ~2.4°), no joint limit met. (The Table I bounds are the
+/// lockstep runs'.)
+pub fn assert_wiping(v: &Value, what: &str, fz_setpoint: f64) {
+    assert_eq!(v["end"], "duration reached", "{what}: {v}");
+    assert!(f(v, &["contact_duration_s"]) > 2.0, "{what}: the wiping was not under way: {v}");
+    assert!((f(v, &["force_z_n", "mean"]) - fz_setpoint).abs() <= 0.5, "{what}: μ_fz: {v}");
+    assert!(f(v, &["alignment_error_deg", "mean"]) <= 5.0, "{what}: alignment: {v}");
+    assert_eq!(v["joint_limit_hits"], 0, "{what}: {v}");
+}
+
 /// While controller commands were missing (more than watchdog_cycles = 3 robot samples), the
 /// bridge stopped the robot: a zero-velocity stop within 3 + 1 samples of the last command — or,
 /// where the machine did not run the bridge then (it published no joint state for those

@@ -75,34 +75,35 @@ fn the_five_table_i_rows_over_the_emulated_box() {
     }
 }
 
-/// 2 % of the datagrams lost and 2 % reordered (and 1 % duplicated): the run still meets its
-/// bounds, and the sensor counts exactly what the emulator did.
+/// 2 % of the datagrams lost and 2 % reordered (and 1 % duplicated), 15 s in real time: the
+/// wiping goes on, and the sensor counts exactly what the emulator did.
 #[test]
 fn loss_reordering_and_duplicates_are_counted_exactly() {
     let _turn = realtime_turn();
     let faults = "[sensor.netft.faults]\nloss_pct = 2.0\nreorder_pct = 2.0\nduplicate_pct = 1.0\nseed = 3";
     let m = netft_manifest("prototype_raster_3cm", "nf-faults", "netft", faults);
-    let o = cabwipe(&["launch", m.to_str().unwrap(), "--json", "--quiet"]);
+    let o = cabwipe(&["launch", m.to_str().unwrap(), "--duration", "15", "--json", "--quiet"]);
     let v = json(&o);
-    assert_table_i_bounds(&v, "prototype 3 cm with faults", -4.0);
+    assert_wiping(&v, "prototype 3 cm with faults", -4.0);
     let (d, e) = (device(&v, "sensor"), device(&v, "sim"));
-    assert!(e["dropped"].as_u64().unwrap() > 300, "{e}");
+    // 2 % of ~15 000 records.
+    assert!(e["dropped"].as_u64().unwrap() > 150, "{e}");
     assert_eq!(d["lost"], e["dropped"], "sensor {d} emulator {e}");
     assert_eq!(d["late"], e["reordered"], "sensor {d} emulator {e}");
     assert_eq!(d["duplicates"], e["duplicated"], "sensor {d} emulator {e}");
 }
 
 /// 300 ms of silence from the box mid-run: the sensor goes silent, the actuator bridge's
-/// watchdog holds the arm, the start request is sent again, the stream resumes and the run
-/// completes within its bounds.
+/// watchdog holds the arm, the start request is sent again, the stream resumes and the wiping
+/// goes on (18 s of the run).
 #[test]
 fn a_silent_box_holds_the_arm_and_the_stream_resumes() {
     let _turn = realtime_turn();
     let extra = "timeout_s = 0.1\n[sensor.netft.faults]\nsilence_at_s = 12.0\nsilence_ms = 300.0";
     let m = netft_manifest("prototype_raster_3cm", "nf-silence", "netft", extra);
-    let o = cabwipe(&["launch", m.to_str().unwrap(), "--json", "--quiet"]);
+    let o = cabwipe(&["launch", m.to_str().unwrap(), "--duration", "18", "--json", "--quiet"]);
     let v = json(&o);
-    assert_table_i_bounds(&v, "prototype 3 cm with 300 ms of silence", -4.0);
+    assert_wiping(&v, "prototype 3 cm with 300 ms of silence", -4.0);
     let (d, e) = (device(&v, "sensor"), device(&v, "sim"));
     assert!(e["silenced"].as_u64().unwrap() >= 250, "{e}");
     assert!(d["start_requests"].as_u64().unwrap() >= 2, "the start request was sent again: {d}");
@@ -119,7 +120,7 @@ fn a_silent_box_holds_the_arm_and_the_stream_resumes() {
 fn the_sensor_is_swapped_from_sim_to_the_emulated_box() {
     let _turn = realtime_turn();
     let m = netft_manifest("prototype_raster_3cm", "nf-swap", "sim", "");
-    let child = spawn_cabwipe(&["launch", m.to_str().unwrap(), "--json", "--quiet"]);
+    let child = spawn_cabwipe(&["launch", m.to_str().unwrap(), "--duration", "14", "--json", "--quiet"]);
     let launcher = child.id();
     let graph = graph_of(launcher);
     std::thread::sleep(Duration::from_secs(3));
@@ -128,9 +129,10 @@ fn the_sensor_is_swapped_from_sim_to_the_emulated_box() {
     assert!(o.status.success() && s["ok"] == true, "{s} {}", stderr(&o));
     assert!(s["gap_cycles"].as_u64().unwrap() <= 1, "{s}");
     let v = json(&child.wait_with_output().unwrap());
-    assert_table_i_bounds(&v, "prototype 3 cm, swapped to netft", -4.0);
+    assert_wiping(&v, "prototype 3 cm, swapped to netft", -4.0);
     let d = device(&v, "sensor");
-    assert!(d["records"].as_u64().unwrap() > 10_000, "the box was read after the swap: {d}");
+    // 1 kHz for the ~10 s after the swap.
+    assert!(d["records"].as_u64().unwrap() > 5_000, "the box was read after the swap: {d}");
 }
 
 /// Bad set-ups are known before start: one `error:` line naming the box, exit 2.
@@ -239,13 +241,13 @@ fn the_fetched_calibration_scales_the_forces() {
 }
 
 /// Paced by the box's own stream (`pace = "device"`, as in a graph whose arm is real and has no
-/// plant clock): one sample per ten records; the run meets its bounds.
+/// plant clock): one sample per ten records; the wiping goes on (15 s of the run).
 #[test]
 fn the_box_can_pace_the_sensor_itself() {
     let _turn = realtime_turn();
     let m = netft_manifest("prototype_raster_3cm", "nf-device", "netft", "pace = \"device\"");
-    let v = json(&cabwipe(&["launch", m.to_str().unwrap(), "--json", "--quiet"]));
-    assert_table_i_bounds(&v, "prototype 3 cm, device-paced", -4.0);
+    let v = json(&cabwipe(&["launch", m.to_str().unwrap(), "--duration", "15", "--json", "--quiet"]));
+    assert_wiping(&v, "prototype 3 cm, device-paced", -4.0);
     let d = device(&v, "sensor");
     assert_eq!(d["lost"], 0, "{d}");
     // About ten records per published sample, and (the graph's clock aside) about one per cycle.
