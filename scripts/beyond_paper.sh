@@ -6,13 +6,11 @@
 set -u
 cd "$(dirname "$0")/.."
 BIN=${BIN:-target/release/cabwipe}
-# The damped law's settings per robot (README "Beyond the paper on the realistic plant").
-BAXTER=(--set 'admittance.law="damped"' --set admittance.kxy=-3 --set admittance.ki=-0.02 --set admittance.kd=-0.002
-  --set admittance.torque_cutoff_hz=2 --set admittance.curvature_ff=0.8 --set path_tracker.kp=300
-  --set path_tracker.settle_s=2 --set sensor.cutoff_hz=30)
-PROTOTYPE=(--set 'admittance.law="damped"' --set admittance.kz=-0.05 --set admittance.ki=-0.1 --set admittance.kd=-0.003
-  --set admittance.torque_cutoff_hz=2 --set admittance.curvature_ff=0.8 --set path_tracker.kp=600
-  --set path_tracker.settle_s=2 --set sensor.cutoff_hz=30)
+# The damped law's settings per robot (README "Beyond the paper on the realistic plant"), one
+# `--set` per line of scripts/damped/<profile>.sets (the golden tests read the same files).
+sets() { local out=(); while IFS= read -r l; do [[ -z $l || $l == \#* ]] || out+=(--set "$l"); done < "scripts/damped/$1.sets"; printf '%s\0' "${out[@]}"; }
+mapfile -d '' BAXTER < <(sets baxter)
+mapfile -d '' PROTOTYPE < <(sets prototype)
 miss=0
 for m in baxter_spiral baxter_raster_3cm baxter_raster_6cm prototype_raster_1p5cm prototype_raster_3cm; do
   if [[ $m == prototype* ]]; then prof=prototype; tuned=("${PROTOTYPE[@]}"); else prof=baxter; tuned=("${BAXTER[@]}"); fi

@@ -74,8 +74,8 @@ fn bad_effect_settings_are_named() {
 
 /// The targets on the realistic plant, all five experiments (seed 1 here; seeds 1–5 in
 /// README and BENCHMARKS.md): the tuned `damped` law (a PI-D normal force, low-passed tilt
-/// torques, curvature feed-forward, a settle before the pattern; `scripts/beyond_paper.sh`
-/// holds the settings, and `scripts/targets.py` the checks) — μ_ε ≤ ½ Table I, s_fz ≤ 0.7 N,
+/// torques, curvature feed-forward, a settle before the pattern; `scripts/damped/*.sets` hold
+/// the settings, `scripts/beyond_paper.sh` runs them, and `scripts/targets.py` checks them) — μ_ε ≤ ½ Table I, s_fz ≤ 0.7 N,
 /// |μ_fz − F_z| ≤ 0.1 N, alignment ≤ 2°, coverage ≥ 98 %; and the paper's law on the same plant
 /// misses them (so the check can fail).
 #[test]
