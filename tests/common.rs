@@ -197,12 +197,21 @@ pub fn wait_for_path(path: &Path, what: &str) {
     }
 }
 
-/// Waits (up to 10 s) until something listens on TCP `host:port` (an emulator's port).
-pub fn wait_for_tcp(host: &str, port: u16) {
+/// Waits (up to 10 s) until `emulator` listens on TCP `host:port`. Someone else's server on the port would answer too: an emulator that cannot
+/// bind exits at once, so it must still be running 200 ms after the port answered.
+pub fn wait_for_tcp(emulator: &mut Child, host: &str, port: u16) {
     let t0 = Instant::now();
+    let exited = |e: &mut Child| e.try_wait().expect("the emulator's status");
     while std::net::TcpStream::connect((host, port)).is_err() {
+        if let Some(status) = exited(emulator) {
+            panic!("the emulator for {host}:{port} exited ({status}) before it listened");
+        }
         assert!(t0.elapsed() < Duration::from_secs(10), "the emulator on {host}:{port} never listened");
         std::thread::sleep(Duration::from_millis(50));
+    }
+    std::thread::sleep(Duration::from_millis(200));
+    if let Some(status) = exited(emulator) {
+        panic!("the emulator for {host}:{port} exited ({status}): is another program on that port?");
     }
 }
 

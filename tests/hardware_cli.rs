@@ -84,8 +84,9 @@ fn the_ur_wrist_sensor_cell_runs_against_the_emulated_controller() {
         &scratch("hw-ur"),
         &[("actuator_bridge.ur_rtde.address", string(host)), ("actuator_bridge.ur_rtde.stall_ms", 1000.0.into())],
     );
-    let emu = spawn_cabwipe(&["emulate", "ur", "--manifest", m.to_str().unwrap(), "--host", host, "--duration", "30"]);
-    wait_for_tcp(host, 29999);
+    let mut emu =
+        spawn_cabwipe(&["emulate", "ur", "--manifest", m.to_str().unwrap(), "--host", host, "--duration", "30"]);
+    wait_for_tcp(&mut emu, host, 29999);
     let o = cabwipe(&["launch", m.to_str().unwrap(), "--duration", "3", "--json", "--quiet"]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     let e = stderr(&o);
@@ -117,8 +118,9 @@ fn the_ur_netft_cell_runs_against_two_emulators() {
     edits.push(("actuator_bridge.ur_rtde.address", string(host)));
     edits.push(("actuator_bridge.ur_rtde.stall_ms", 1000.0.into()));
     let m = loopback_copy("ur5_netft", &scratch("hw-ur-netft"), &edits);
-    let emu = spawn_cabwipe(&["emulate", "ur", "--manifest", m.to_str().unwrap(), "--host", host, "--duration", "30"]);
-    wait_for_tcp(host, 29999);
+    let mut emu =
+        spawn_cabwipe(&["emulate", "ur", "--manifest", m.to_str().unwrap(), "--host", host, "--duration", "30"]);
+    wait_for_tcp(&mut emu, host, 29999);
     let o = cabwipe(&["launch", m.to_str().unwrap(), "--yes", "--duration", "3", "--json", "--quiet"]);
     stop(vec![emu, box_]);
     let v = json(&o);

@@ -196,6 +196,8 @@ fn bad_set_ups_are_one_clear_error_before_anything_moves() {
 /// control. One `error:` line, exit 2, before any component starts.
 #[test]
 fn the_preflight_refuses_a_wrong_version_and_local_control() {
+    // The controller's fixed ports: taken in turn with every other test on the machine.
+    let _turn = realtime_turn();
     for (host, emulator, want) in [
         ("127.0.0.3", "version = [1, 8, 0, 0]", "runs software 1.8.0"),
         ("127.0.0.4", "remote_control = false", "in local control"),
@@ -206,7 +208,7 @@ fn the_preflight_refuses_a_wrong_version_and_local_control() {
         let m = write(&scratch(&format!("ur-pre-{host}")), "m.toml", &text);
         let mut emu =
             spawn_cabwipe(&["emulate", "ur", "--manifest", m.to_str().unwrap(), "--host", host, "--duration", "20"]);
-        wait_for_tcp(host, 29999);
+        wait_for_tcp(&mut emu, host, 29999);
         let o = cabwipe(&["launch", m.to_str().unwrap(), "--lockstep", "--quiet"]);
         let _ = emu.kill();
         let _ = emu.wait();
@@ -231,7 +233,7 @@ fn a_graph_without_the_plant_drives_an_external_controller() {
         .replacen("\n[admittance]", "\n[sensor.ur_rtde]\npace = \"device\"\n\n[admittance]", 1)
         + "\n[launch]\nmax_missed_pct = 100.0\n\n[launch.components.sim]\nenabled = false\n";
     let m = write(&scratch("ur-noplant"), "m.toml", &text);
-    let emu = spawn_cabwipe(&[
+    let mut emu = spawn_cabwipe(&[
         "emulate",
         "ur",
         "--manifest",
@@ -242,7 +244,7 @@ fn a_graph_without_the_plant_drives_an_external_controller() {
         "30",
         "--json",
     ]);
-    wait_for_tcp(host, 29999);
+    wait_for_tcp(&mut emu, host, 29999);
     let o = cabwipe(&["launch", m.to_str().unwrap(), "--yes", "--duration", "3", "--json", "--quiet"]);
     kill_int(emu.id());
     let e: Value = serde_json::from_slice(&emu.wait_with_output().unwrap().stdout).unwrap();
@@ -262,9 +264,11 @@ fn a_graph_without_the_plant_drives_an_external_controller() {
 /// answers. It connects to the standard ports, which only this test uses.
 #[test]
 fn the_ur_rtde_python_client_reads_the_standalone_emulator() {
+    // The controller's fixed ports: taken in turn with every other test on the machine.
+    let _turn = realtime_turn();
     let m = root().join("launch/examples/ur5_tilted_plane.toml");
     let mut emu = spawn_cabwipe(&["emulate", "ur", "--manifest", m.to_str().unwrap(), "--duration", "8", "--json"]);
-    wait_for_tcp("127.0.0.1", 29999);
+    wait_for_tcp(&mut emu, "127.0.0.1", 29999);
     let o = python().arg(root().join("tests/reference/ur_rtde_check.py")).output().unwrap();
     let _ = emu.kill();
     let _ = emu.wait();
