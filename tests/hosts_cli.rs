@@ -190,6 +190,53 @@ fn the_spiral_split_over_two_hosts_meets_table_i_and_a_python_zenoh_client_reads
     }
 }
 
+/// The pc's share in a Linux time namespace whose monotonic clock runs 3 s ahead of the arm's
+/// (`unshare --time --monotonic 3`, as root): each gateway measures the other's clock 3 s off,
+/// with opposite signs, within its own bound (± rtt/2); and the commands the pc stamps on its clock
+/// are taken on the arm's, so the arm wipes at its force and the watchdog stops it only where
+/// commands were late. (The loopback test's hosts share one clock, where any estimate near 0
+/// passes.)
+#[test]
+fn a_host_whose_clock_is_seconds_ahead_is_measured_and_restamped() {
+    let _turn = realtime_turn();
+    let probe = Command::new("unshare").args(["--time", "--monotonic", "3", "--fork", "true"]).output();
+    assert!(
+        probe.as_ref().is_ok_and(|o| o.status.success()),
+        "this test needs `unshare --time` (util-linux, Linux ≥ 5.6, as root): {probe:?}"
+    );
+    let (dir, _, m) = loopback_cell("clock");
+    let rec = dir.join("arm.mcap");
+    let pc_run = Command::new("unshare")
+        .args(["--time", "--monotonic", "3", "--fork", env!("CARGO_BIN_EXE_cabwipe"), "launch"])
+        .arg(&m)
+        .args(["--host", "pc", "--json", "--quiet", "--duration", "16"])
+        .args(NO_MISSED_LIMIT)
+        .current_dir(root())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let arm_run = launch_host(&m, "arm", &["--record", rec.to_str().unwrap(), "--duration", "12"]);
+    let (a, p) = (summary(arm_run, "arm"), summary(pc_run, "pc"));
+    assert_wiping(&a, "arm, the pc 3 s ahead", -10.0);
+    let clock = |v: &Value| {
+        let g = &component(v, "gateway")["gateway"];
+        (f(g, &["clock_offset_us"]), f(g, &["clock_rtt_us"]))
+    };
+    let ((arm_off, arm_rtt), (pc_off, pc_rtt)) = (clock(&a), clock(&p));
+    eprintln!("clock: arm sees {arm_off} µs (rtt {arm_rtt}), pc sees {pc_off} µs (rtt {pc_rtt})");
+    // Remote minus local: the pc's clock seen from the arm is 3 s ahead, the arm's from the pc behind.
+    assert!((arm_off - 3e6).abs() <= arm_rtt / 2.0 + 1.0, "arm: offset {arm_off} µs, rtt {arm_rtt} µs");
+    assert!((pc_off + 3e6).abs() <= pc_rtt / 2.0 + 1.0, "pc: offset {pc_off} µs, rtt {pc_rtt} µs");
+    // Latencies stay honest: the commands are not taken as 3 s old (nor from the future).
+    let g = &component(&a, "gateway")["gateway"];
+    assert!(f(g, &["imported"]) > 500.0, "the arm took the pc's commands: {g}");
+    assert!(f(g, &["dropped_stale"]) < 0.05 * f(g, &["imported"]), "{g}");
+    let lat = f(&a, &["latency_sample_to_bridge", "p50_us"]);
+    assert!(lat > 0.0 && lat < 1e6, "sample → bridge p50 {lat} µs across the shifted clock: {a}");
+    stops_within_watchdog(&rec, "the pc 3 s ahead");
+}
+
 /// Host `pc`'s gateway killed during the run: the arm is stopped within the watchdog, the pc
 /// launcher restarts its gateway, the hosts join again and commands resume; then the whole pc
 /// share is killed: the arm is stopped within the watchdog and stays stopped, and nothing on
