@@ -119,8 +119,19 @@ fn a_killed_stage_is_restarted_and_the_run_completes() {
             assert_eq!(c["lost_before_recorder"], 0, "{stage} {topic}");
         }
         if stage != "actuator_bridge" {
-            stops_within_watchdog(&rec, stage);
+            // In lockstep the killed stage holds the sample: exactly its restart's gap, stopped.
+            let gaps = stops_within_watchdog(&rec, stage);
+            assert!(gaps <= 1, "{stage}: {gaps} gaps in the commands");
         }
+        // The tracker took up the pattern where it was: θ̂ never went back (a tracker started
+        // afresh would begin again at 0), and it advanced over the run to the pattern's end.
+        let r = cabwipe_recording::Recording::open(&rec).unwrap();
+        let st = r.topic::<cabwipe_interfaces::TrackingStatus>("/tracking/status").unwrap();
+        let theta: Vec<f64> = st.iter().map(|s| s.msg.theta_hat).collect();
+        let back = theta.windows(2).map(|w| w[0] - w[1]).fold(0.0f64, f64::max);
+        assert!(back < 1e-3, "{stage}: θ̂ went back by {back} m");
+        let end = st.last().unwrap().msg.path_length;
+        assert!(theta.last().unwrap() / end > 0.99, "{stage}: θ̂ ended at {} of {end} m", theta.last().unwrap());
     }
 }
 

@@ -102,12 +102,16 @@ fn lockstep_under_load_records_everything() {
     let o = cabwipe(&["launch", m, "--lockstep", "--json", "--quiet", "--record", rec.to_str().unwrap()]);
     let v = json(&o);
     assert_eq!(v["completed"], true, "{v}");
+    let mut checked = 0;
     for (topic, c) in
         v["recording"]["channels"].as_object().unwrap().iter().filter(|(_, c)| c.get("received").is_some())
     {
         assert_eq!(c["lost_before_recorder"], 0, "{topic}");
         assert_eq!(c["received"], c["written"], "{topic}");
+        checked += 1;
     }
+    // Not vacuous: the graph's dozen channels were there to check.
+    assert!(checked >= 10, "{checked} channels with counts in {}", v["recording"]);
     assert_equals_sim(m, &v);
 }
 
@@ -445,9 +449,13 @@ fn replay_refuses_what_it_cannot_do_and_leaves_nothing() {
     let o = cabwipe(&["replay", cut.to_str().unwrap(), "--component", "ik_solver", "--fast", "--json"]);
     assert_eq!(o.status.code(), Some(0), "{}\n{}", stdout(&o), stderr(&o));
     let v = json(&o);
-    for (topic, c) in v["channels"].as_object().unwrap() {
+    let channels = v["channels"].as_object().unwrap();
+    assert!(!channels.is_empty(), "nothing compared: {v}");
+    for (topic, c) in channels {
         assert_eq!(c["missing"], 0, "{topic}: {c}");
         assert_eq!(c["differing"], 0, "{topic}: {c}");
+        // Something of what is left was compared (the cut keeps 60 % of the run).
+        assert!(c["compared"].as_u64().is_some_and(|n| n > 100), "{topic}: {c}");
     }
 }
 

@@ -119,6 +119,8 @@ fn twenty_sensor_swaps_during_a_run_keep_every_guarantee() {
     }
     let overlapped = samples_per_gen.values().filter(|g| g.len() > 1).count();
     assert!(overlapped >= 20, "samples published by two generations: {overlapped}");
+    // Not vacuous: every generation that ran long enough to measure was measured (at least two).
+    assert!(per_gen.values().filter(|e| e.len() >= 300).count() >= 2, "{:?}", per_gen.keys());
     for (g, e) in &per_gen {
         if e.len() < 300 {
             continue;
