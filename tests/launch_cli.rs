@@ -403,10 +403,32 @@ fn bench_reports_all_four_variants() {
         let l = &w["latency_sample_to_bridge"];
         let (p50, p99, max) = (f(l, &["p50_us"]), f(l, &["p99_us"]), f(l, &["max_us"]));
         assert!(p50 > 0.0 && p50 <= p99 && p99 <= max, "{k}: {l}");
-        assert_eq!(w["hops"].as_array().unwrap().len(), 6, "{k}");
-        // Arrival at the bridge is the end-to-end latency: the last hop's median is the same
-        // figure measured by another stage (the bridge's own input tally vs its status).
+        let hops = w["hops"].as_array().unwrap();
+        assert_eq!(hops.len(), 6, "{k}");
+        // Every hop is timed from the sensor sample, and the bridge is downstream of them all:
+        // for each sample it arrives last, so its median is the largest.
+        let p50s: Vec<f64> = hops.iter().map(|h| f(h, &["latency", "p50_us"])).collect();
+        let bridge = *p50s.last().unwrap();
+        assert!(p50s.iter().all(|p| *p >= 0.0 && *p <= bridge), "{k}: {p50s:?}");
+        // Arrival at the bridge is the end-to-end latency: the last hop is the same figure
+        // measured by another account (the bridge's input tally, whole µs, vs the summary's).
+        assert!((bridge - p50).abs() <= 1.0 + 0.02 * p50, "{k}: last hop {bridge} µs vs {p50} µs");
+        let counts = (f(&hops[5], &["latency", "count"]), f(l, &["count"]));
+        assert!((counts.0 - counts.1).abs() <= 1.0, "{k}: {counts:?}");
         assert!(f(w, &["cpu_us_per_cycle"]) > 0.0, "{k}");
+    }
+    // The ratios are the figures' quotients (computed again here).
+    let p = |k: &str, q: &str| f(&v, &[k, "latency_sample_to_bridge", q]);
+    for q in ["p50", "p99"] {
+        let key = format!("{q}_us");
+        let pairs = [
+            ("ratio_iceoryx2_to_in_process", p("iceoryx2_graph", &key) / p("in_process", &key)),
+            ("ratio_unix_sockets_to_iceoryx2", p("unix_socket_graph", &key) / p("iceoryx2_graph", &key)),
+        ];
+        for (name, want) in pairs {
+            let got = f(&v, &[name, q]);
+            assert!((got - want).abs() <= 1e-9 * want.abs(), "{name}.{q}: {got} vs {want}");
+        }
     }
     assert!(f(&v, &["ratio_iceoryx2_to_in_process", "p50"]) > 1.0, "{v}");
     // The machine's own timer floor, measured in the same invocation.
