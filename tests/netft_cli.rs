@@ -222,8 +222,16 @@ fn an_independent_python_client_reads_the_standalone_emulator() {
     // The `NetFT` package's one measurement: the wrench in counts (1e6 per N, 1e3 per N·m).
     let counts: Vec<i64> = v["netft_library_counts"].as_array().unwrap().iter().map(|x| x.as_i64().unwrap()).collect();
     assert_eq!(counts, [1_500_000, -2_000_000, 10_000_000, 100, -50, 2], "{v}");
+    // Its streaming API: 500 records, each the same wrench, numbered one by one.
+    let st = &v["netft_library_stream"];
+    assert_eq!(st["records"], 500, "{st}");
+    assert_eq!(st["all_equal_to_the_first"], true, "{st}");
+    let first: Vec<i64> = st["first"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap() as i64).collect();
+    assert_eq!(first, [1_500_000, -2_000_000, 10_000_000, 100, -50, 2], "{st}");
+    assert_eq!(st["sequences_increase"], true, "{st}");
     let e = json(&emu.wait_with_output().unwrap());
-    assert!(e["sent"].as_u64().unwrap() >= 500 && e["requests"].as_u64().unwrap() >= 2, "{e}");
+    // 500 + 1 + 500 records; start (500), start (1), start streaming, stop, stop.
+    assert!(e["sent"].as_u64().unwrap() >= 1001 && e["requests"].as_u64().unwrap() >= 4, "{e}");
 }
 
 /// A calibration page that claims twice the true counts per newton: the stage believes it, reads

@@ -3,7 +3,7 @@ uint16 header 0x1234, uint16 command, uint32 sample count; RDT record: uint32 rd
 uint32 ft_sequence, uint32 status, then six int32 counts; all big-endian) and the calibration
 page /netftcalapi.xml (calcpf, calcpt). Independent of cabwipe's Rust client: it checks that the
 emulator speaks the protocol a third-party client expects; then the open-source `NetFT` package
-(PyPI) reads one measurement, unchanged.
+(PyPI) reads one measurement and then N records with its streaming API, unchanged.
 
 usage: netft_client.py HOST RDT_PORT HTTP_PORT N  -> JSON on stdout
 """
@@ -13,6 +13,21 @@ import struct
 import sys
 import urllib.request
 import xml.etree.ElementTree as ET
+
+
+class _Recording:
+    """A socket whose received datagrams are also appended to `raw` (everything else passes)."""
+
+    def __init__(self, sock, raw):
+        self._sock, self._raw = sock, raw
+
+    def recv(self, size):
+        data = self._sock.recv(size)
+        self._raw.append(data)
+        return data
+
+    def __getattr__(self, name):
+        return getattr(self._sock, name)
 
 
 def main():
@@ -45,8 +60,23 @@ def main():
     lib.sock.connect((host, rdt_port))
     lib.sock.settimeout(2.0)
     lib_counts = lib.getMeasurement()
+    # Its streaming API (start with count 0, receive record by record, stop), for `n` records.
+    # The records it decodes are kept as they came (a wrapper around its socket's recv) for
+    # their RDT sequence numbers, which the package itself drops.
+    raw = []
+    lib.sock = _Recording(lib.sock, raw)
+    lib.startStreaming(handler=False)
+    streamed = [list(lib.receive()) for _ in range(n)]
+    lib.stopStreaming()
+    stream_seqs = [struct.unpack(">I", r[:4])[0] for r in raw]
     print(json.dumps({
         "netft_library_counts": list(lib_counts),
+        "netft_library_stream": {
+            "records": len(streamed),
+            "all_equal_to_the_first": all(r == streamed[0] for r in streamed),
+            "first": streamed[0],
+            "sequences_increase": all(b == a + 1 for a, b in zip(stream_seqs, stream_seqs[1:])),
+        },
         "records": len(seqs),
         "counts_per_force": cpf,
         "counts_per_torque": cpt,
