@@ -388,6 +388,11 @@ fn robotis_dynamixel_sdk_talks_to_the_emulator_unchanged() {
             assert_eq!(v["present_before"], 512);
             assert!((v["present_after"].as_i64().unwrap() - 600).abs() <= 2, "{v}");
             assert_eq!(v["moving_speed"], 200);
+            // Its GroupSyncWrite reached every servo, each with its own goal (512 + 10 id).
+            for id in 1..=6i64 {
+                let p = v["synced_present"][id.to_string()].as_i64().unwrap();
+                assert!((p - (512 + 10 * id)).abs() <= 2, "servo {id}: {v}");
+            }
         } else {
             assert!(v["eeprom_with_torque_on"].as_str().unwrap().contains("not available"), "{v}");
             for id in 1..=6 {

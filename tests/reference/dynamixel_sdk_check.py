@@ -3,7 +3,8 @@
 Usage: dynamixel_sdk_check.py PORT PROTOCOL ID... ; prints one JSON object.
 
 Pings every id (model number), reads and writes the control table with the SDK's own packet
-handlers, and for Protocol 2.0 uses its GroupSyncWrite / GroupSyncRead. The test that runs it
+handlers, and drives every servo with its GroupSyncWrite (Protocol 1.0: goal positions and
+speeds, read back servo by servo; 2.0: goal velocities, read back with its GroupSyncRead). The test that runs it
 checks the numbers against the e-Manual (model numbers, units) and what the servos did.
 """
 
@@ -50,7 +51,21 @@ def main():
         ok(result, error, "read Present Position")
         out["moving_speed"], result, error = ph.read2ByteTxRx(port, first, 32)
         ok(result, error, "read Moving Speed")
-        ok(*ph.write1ByteTxRx(port, first, 24, 0), "torque off")
+        # The bridge's path: one GroupSyncWrite of Goal Position (30) and Moving Speed (32) to
+        # every servo, each its own goal; then each servo's Present Position read back.
+        for i in ids:
+            ok(*ph.write1ByteTxRx(port, i, 24, 1), f"torque on {i}")
+        sw = GroupSyncWrite(port, ph, 30, 4)
+        for i in ids:
+            sw.addParam(i, list((512 + 10 * i).to_bytes(2, "little")) + list((300).to_bytes(2, "little")))
+        if sw.txPacket() != COMM_SUCCESS:
+            raise SystemExit("GroupSyncWrite")
+        time.sleep(1.0)
+        out["synced_present"] = {}
+        for i in ids:
+            out["synced_present"][str(i)], result, error = ph.read2ByteTxRx(port, i, 36)
+            ok(result, error, f"read Present Position {i}")
+            ok(*ph.write1ByteTxRx(port, i, 24, 0), f"torque off {i}")
     else:
         # X-series: Operating Mode (11) = 1, Torque Enable (64), Goal Velocity (104) by
         # GroupSyncWrite, Present Velocity (128) by GroupSyncRead.
