@@ -164,6 +164,10 @@ fn the_spiral_split_over_two_hosts_meets_table_i_and_a_python_zenoh_client_reads
         assert_eq!(f(t, &["undecodable"]) + f(t, &["different"]), 0.0, "{topic}: {t}");
         let (same, excused) =
             if own { (f(t, &["matched"]), 0.0) } else { (f(t, &["matched"]) + f(t, &["restamped"]), dropped) };
+        // What matched the recording in value matched the independent encoder's bytes too.
+        if f(t, &["matched"]) > 0.0 {
+            assert_eq!(f(t, &["bytes_identical"]), f(t, &["matched"]), "{topic}: {t}");
+        }
         // The client may see a few samples the recorder had not started or had stopped for.
         assert!(same >= n - 5.0 - excused, "{topic}: {t}; the arm's gateway dropped {dropped}");
     }

@@ -47,6 +47,7 @@ fn a_live_client_sees_the_recorded_messages_of_a_lockstep_run() {
         // The whole wiping phase is seconds of lockstep; the client sees a good share of it.
         assert!(t["live"].as_u64().unwrap() > 100, "{topic}: {c}");
         assert_eq!(t["matched"], t["live"], "{topic}: every live message is in the recording, equal: {c}");
+        assert_eq!(t["bytes_identical"], t["live"], "{topic}: the bytes are Foxglove's encoder's: {c}");
     }
     let advertised: Vec<&str> = c["_advertised"].as_array().unwrap().iter().map(|x| x.as_str().unwrap()).collect();
     for t in ["/robot_description", "/joint_states", "/viz/wrench_f", "/contact/state", "/tracking/status"] {

@@ -74,6 +74,8 @@ fn the_ros2_tooling_decodes_every_channel_without_cabwipe() {
     for (topic, n) in r.counts() {
         assert_eq!(py[&topic]["count"].as_u64(), Some(n), "{topic}");
         assert_eq!(py[&topic]["encoding"], "cdr");
+        // Foxglove's encoder, given the decoded values, writes cabwipe's bytes exactly.
+        assert_eq!(py[&topic]["reencoded_identical"].as_u64(), Some(n), "{topic}: {}", py[&topic]);
     }
     for (topic, schema) in [
         ("/joint_states", "sensor_msgs/msg/JointState"),

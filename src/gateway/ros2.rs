@@ -238,9 +238,16 @@ mod tests {
             type_hash("std_msgs/msg/String", &views::STRING.schema()).unwrap(),
             "RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18"
         );
-        // sensor_msgs/msg/JointState: a joint_state_publisher's token begins RIHS01_a13ee3.
-        let js = type_hash(views::JOINT_STATE.name, &views::JOINT_STATE.schema()).unwrap();
-        assert!(js.starts_with("RIHS01_a13ee3"), "{js}");
+        // The three views the gateway offers to ROS 2: the hashes ROS 2 Jazzy installs
+        // (share/<package>/msg/<Name>.json, `type_hashes[0].hash_string`), which `ros2 topic
+        // info -v` prints as the topic type hash — all 64 hex digits.
+        for (view, published) in [
+            (&views::JOINT_STATE, "RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e"),
+            (&views::WRENCH_STAMPED, "RIHS01_8dc3deaf06b2ab281f9f9a742a8961c328ca7cec16e3fd6586d3a5c83fa78f77"),
+            (&views::TF_MESSAGE, "RIHS01_e369d0f05a23ae52508854b66f6aa0437f3449d652e8cbf22d5abe85d020f087"),
+        ] {
+            assert_eq!(type_hash(view.name, &view.schema()).unwrap(), published, "{}", view.name);
+        }
     }
 
     #[test]

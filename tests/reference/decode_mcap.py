@@ -1,13 +1,15 @@
 """Decodes a cabwipe recording with Foxglove's own Python MCAP reader and ROS 2 decoder
 (PyPI: mcap, mcap-ros2-support), independently of cabwipe's code: every message of every
-channel must decode from the schema text in the file. Prints JSON: per topic, the schema, the
-message count and the first and last message as plain values; and, from the last /tf message
+channel must decode from the schema text in the file, and encode back to the same bytes with the
+package's own encoder. Prints JSON: per topic, the schema, the message count, how many messages
+re-encoded to identical bytes, and the first and last message as plain values; and, from the last /tf message
 alone, the origin of the contact frame S in the chain's base frame, composed here from the
 transforms (with the contact state of the same sample, to compare)."""
 import json
 import sys
 
 from mcap.reader import make_reader
+from mcap_ros2._dynamic import serialize_dynamic
 from mcap_ros2.decoder import DecoderFactory
 
 
@@ -61,8 +63,15 @@ def main(path):
         summary = reader.get_summary()
         out["_profile"] = reader.get_header().profile
         out["_attachments"] = sorted(a.name for a in reader.iter_attachments())
+        encoders = {}
         for schema, channel, message, decoded in reader.iter_decoded_messages(log_time_order=False):
-            t = out.setdefault(channel.topic, {"schema": schema.name, "encoding": channel.message_encoding, "count": 0})
+            t = out.setdefault(channel.topic, {"schema": schema.name, "encoding": channel.message_encoding, "count": 0,
+                                               "reencoded_identical": 0})
+            # The decoded values encoded again by the same package's own CDR encoder, from the schema
+            # text alone: the bytes cabwipe wrote must be those.
+            if channel.topic not in encoders:
+                encoders[channel.topic] = serialize_dynamic(schema.name, schema.data.decode())[schema.name]
+            t["reencoded_identical"] += int(bytes(encoders[channel.topic](decoded)) == bytes(message.data))
             if t["count"] == 0:
                 t["first"] = plain(decoded)
                 t["first_publish_time"] = message.publish_time

@@ -8,7 +8,8 @@ from the schema the server advertised.
       server closes or SECONDS pass; write them (topic, decoded) to OUT.json
   live_client.py compare OUT.json RECORDING.mcap
       the same messages in the recording of the same run (matched by header stamp), decoded by
-      the same decoder: prints JSON per topic {live, matched, different}
+      the same decoder: prints JSON per topic {live, matched, different, bytes_identical} —
+      bytes_identical: the message as sent is what Foxglove's encoder writes for its values
   live_client.py stall URL SECONDS
       connect, subscribe to every channel, then never read (a client that stopped reading)
   live_client.py set URL NAME VALUE_JSON
@@ -21,6 +22,7 @@ import time
 
 from decode_mcap import plain
 from mcap.records import Schema
+from mcap_ros2._dynamic import serialize_dynamic
 from mcap_ros2.decoder import DecoderFactory
 from websockets.exceptions import ConnectionClosed
 from websockets.sync.client import connect
@@ -78,7 +80,10 @@ def watch(url, out, topics, seconds):
     for i, t in enumerate(topics):
         c = chans[t]
         schema = Schema(id=c["id"], name=c["schemaName"], encoding=c["schemaEncoding"], data=c["schema"].encode())
-        decoders[i] = (t, factory.decoder_for(c["encoding"], schema))
+        # The decoder, and Foxglove's own encoder for the same schema: each message's decoded values
+        # encoded again must be the bytes the server sent (not only decode to the same values).
+        encoder = serialize_dynamic(c["schemaName"], c["schema"])[c["schemaName"]]
+        decoders[i] = (t, factory.decoder_for(c["encoding"], schema), encoder)
         subs.append({"id": i, "channelId": c["id"]})
     ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
     got = []
@@ -88,9 +93,11 @@ def watch(url, out, topics, seconds):
             m = ws.recv(timeout=max(0.1, seconds - (time.time() - t0)))
             if isinstance(m, bytes) and m[0] == 0x01:
                 sub, _log_time = struct.unpack_from("<IQ", m, 1)
-                topic, dec = decoders[sub]
-                d = plain(dec(m[13:]))
-                got.append({"topic": topic, "stamp": stamp_of(topic, d), "msg": d})
+                topic, dec, enc = decoders[sub]
+                decoded = dec(m[13:])
+                d = plain(decoded)
+                same = bytes(enc(decoded)) == bytes(m[13:])
+                got.append({"topic": topic, "stamp": stamp_of(topic, d), "msg": d, "bytes_identical": same})
     except (ConnectionClosed, TimeoutError):  # the server closed (the launch ended), or time is up
         pass
     json.dump({"advertised": sorted(chans), "messages": got}, open(out, "w"))
@@ -111,6 +118,7 @@ def compare(live, recording):
     for m in live["messages"]:
         o = out[m["topic"]]
         o["live"] += 1
+        o["bytes_identical"] = o.get("bytes_identical", 0) + int(m.get("bytes_identical", False))
         r = rec.get((m["topic"], json.dumps(m["stamp"])))
         if r is None:
             o["missing"] += 1

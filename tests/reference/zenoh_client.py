@@ -7,8 +7,9 @@ eclipse-zenoh) and Foxglove's ROS 2 decoder (mcap-ros2-support), none of cabwipe
   zenoh_client.py compare CAPTURED.json RECORDING.mcap PREFIX
       decodes each captured payload with the schema the recording gives the topic of its key
       (PREFIX/wrench/raw -> /wrench/raw) and compares it with the recording's message of the
-      same header (seq, generation): prints JSON per topic {captured, matched, restamped,
-      different, missing, undecodable} — restamped: equal but for header.origin_wall_ns, which
+      same header (seq, generation): prints JSON per topic {captured, matched, bytes_identical,
+      restamped, different, missing, undecodable} — bytes_identical: matched, and the payload is
+      byte for byte what Foxglove's encoder writes for the recorded values; restamped: equal but for header.origin_wall_ns, which
       the recording host's gateway moved into its own clock (a service it imported).
 """
 import hashlib
@@ -20,6 +21,7 @@ import time
 import zenoh
 from decode_mcap import plain
 from mcap.reader import make_reader
+from mcap_ros2._dynamic import serialize_dynamic
 from mcap_ros2.decoder import DecoderFactory
 
 
@@ -52,15 +54,19 @@ def compare(captured, recording, prefix):
     with open(captured) as f:
         samples = json.load(f)
     factory = DecoderFactory()
-    decoders, recorded = {}, {}
+    decoders, recorded, encoded = {}, {}, {}
     with open(recording, "rb") as f:
         reader = make_reader(f, decoder_factories=[factory])
         for schema, channel, _m, decoded in reader.iter_decoded_messages():
             if channel.topic not in decoders:
                 decoders[channel.topic] = factory.decoder_for(channel.message_encoding, schema)
+                encoded[channel.topic] = serialize_dynamic(schema.name, schema.data.decode())[schema.name]
             d = plain(decoded)
             h = d.get("header", {})
-            recorded.setdefault(channel.topic, {})[(h.get("seq"), h.get("generation"))] = d
+            key = (h.get("seq"), h.get("generation"))
+            recorded.setdefault(channel.topic, {})[key] = d
+            # The recorded values encoded by Foxglove's own CDR encoder: the bytes the wire must carry.
+            encoded.setdefault("_bytes", {}).setdefault(channel.topic, {})[key] = bytes(encoded[channel.topic](decoded))
     out = {}
     for s in samples:
         topic = "/" + s["key"][len(prefix) + 1:]
@@ -77,11 +83,15 @@ def compare(captured, recording, prefix):
             o["undecodable"] += 1
             continue
         h = d["header"]
-        r = recorded.get(topic, {}).get((h["seq"], h["generation"]))
+        key = (h["seq"], h["generation"])
+        r = recorded.get(topic, {}).get(key)
         if r is None:
             o["missing"] += 1
         elif r == d:
             o["matched"] += 1
+            # Not only the values: the payload's bytes are those the independent encoder writes.
+            same = encoded["_bytes"][topic][key] == bytes.fromhex(s["payload"])
+            o["bytes_identical"] = o.get("bytes_identical", 0) + int(same)
         elif unstamped(r) == unstamped(d):
             o["restamped"] += 1
         else:
@@ -142,8 +152,17 @@ def ros2(connect, seconds, out):
 
 
 def ros2check(captured, recording):
-    # The published hash of std_msgs/String (rmw_zenoh's README): this computation is REP 2011's.
-    assert rihs01("std_msgs/msg/String") == "RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18"
+    # The published hashes: std_msgs/String's in rmw_zenoh's README, and those ROS 2 Jazzy installs for
+    # the three views (share/<pkg>/msg/<Name>.json, as `ros2 topic info -v` prints them): this
+    # computation is REP 2011's, and the keys below must carry exactly these.
+    published = {
+        "std_msgs/msg/String": "RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18",
+        "sensor_msgs/msg/JointState": "RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e",
+        "geometry_msgs/msg/WrenchStamped": "RIHS01_8dc3deaf06b2ab281f9f9a742a8961c328ca7cec16e3fd6586d3a5c83fa78f77",
+        "tf2_msgs/msg/TFMessage": "RIHS01_e369d0f05a23ae52508854b66f6aa0437f3449d652e8cbf22d5abe85d020f087",
+    }
+    for name, h in published.items():
+        assert rihs01(name) == h, f"{name}: {rihs01(name)} != published {h}"
     want = {"/joint_states": "sensor_msgs/msg/JointState", "/tf": "tf2_msgs/msg/TFMessage",
             "/viz/wrench_s": "geometry_msgs/msg/WrenchStamped"}
     with open(captured) as f:
