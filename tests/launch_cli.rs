@@ -235,7 +235,10 @@ fn invalid_graphs_are_rejected_before_anything_starts() {
     assert!(
         dot.contains("\"sensor\" -> \"frame_transform\"") && dot.contains("\"ik_solver\" -> \"actuator_bridge\""),
         "{dot}"
-    );
+    ); // One output format at a time: both asked for is an error, not one of them silently.
+    let o = cabwipe(&["graph", "launch/baxter_spiral.toml", "--dot", "--json"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--dot") && stderr(&o).contains("--json"), "{}", stderr(&o));
 }
 
 #[test]

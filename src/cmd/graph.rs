@@ -10,8 +10,9 @@ use std::process::ExitCode;
 pub struct GraphArgs {
     manifest: PathBuf,
     /// Graphviz DOT instead of text.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "json")]
     dot: bool,
+    /// JSON instead of text: every component with its inputs and outputs (service, type).
     #[arg(long)]
     json: bool,
 }

@@ -10,8 +10,8 @@ use std::process::ExitCode;
 pub struct ReplayArgs {
     /// A recording made with `cabwipe launch --record`.
     file: PathBuf,
-    /// The stage to re-run: sensor, frame_transform, admittance, path_tracker, ik_solver,
-    /// actuator_bridge.
+    /// The stage to re-run (sensor, frame_transform, admittance, path_tracker, ik_solver,
+    /// actuator_bridge), or a user node (`[[launch.node]]`) recorded in the run, by its name.
     #[arg(long)]
     component: String,
     /// Change a manifest parameter for the replay (repeatable), e.g. `admittance.kz=-0.05`.

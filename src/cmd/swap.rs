@@ -11,8 +11,8 @@ use std::time::Duration;
 
 #[derive(clap::Args)]
 pub struct SwapArgs {
-    /// The component to replace (sensor, frame_transform, admittance, path_tracker, ik_solver,
-    /// actuator_bridge).
+    /// The component to replace: a stage (sensor, frame_transform, admittance, path_tracker,
+    /// ik_solver, actuator_bridge) or a user node (`[[launch.node]]`) by its name.
     #[arg(required_unless_present = "list")]
     component: Option<String>,
     /// Change a manifest parameter for the replacement (repeatable), e.g. `sensor.noise_force_std=1.0`.
