@@ -49,7 +49,7 @@ enum Command {
     Swap(swap::SwapArgs),
     /// What the process graph costs: the stages in one process, over iceoryx2, over Unix sockets.
     Bench(bench::BenchArgs),
-    /// Serve a device's wire protocol on this machine, with the simulated arm behind it (`netft`: a
+    /// Serve a device's wire protocol on this machine (`netft`: a
     /// Net F/T box; `dynamixel`: a Dynamixel bus on a pseudo-terminal; `ur`: a UR controller's
     /// RTDE, secondary and dashboard ports), for checking a set-up or a client without the device.
     Emulate(emulate::EmulateArgs),
