@@ -98,11 +98,20 @@ pub struct Liveness {
     /// Newest plant sample (`header.source_seq`) each monitored service has carried.
     newest: BTreeMap<&'static str, u64>,
     started: BTreeMap<&'static str, Instant>,
+    /// When each service began to flow again after a silence of `timeout` (or first flowed).
+    resumed: BTreeMap<&'static str, Instant>,
 }
 
 impl Liveness {
     pub fn new(timeout: Duration, lockstep: bool) -> Liveness {
-        Liveness { timeout, lockstep, seen: BTreeMap::new(), newest: BTreeMap::new(), started: BTreeMap::new() }
+        Liveness {
+            timeout,
+            lockstep,
+            seen: BTreeMap::new(),
+            newest: BTreeMap::new(),
+            started: BTreeMap::new(),
+            resumed: BTreeMap::new(),
+        }
     }
 
     /// A message of `service` descending from plant sample `source_seq` was seen.
@@ -118,7 +127,12 @@ impl Liveness {
     /// `n` new messages of `service` were seen at `now`.
     pub fn seen(&mut self, service: &'static str, n: usize, now: Instant) {
         if n > 0 {
-            self.seen.insert(service, now);
+            if let Some(prev) = self.seen.insert(service, now) {
+                if now.duration_since(prev) < self.timeout {
+                    return;
+                }
+            }
+            self.resumed.insert(service, now);
         }
     }
 
@@ -130,7 +144,7 @@ impl Liveness {
     /// The launcher itself was not running (stopped, or descheduled) until `now`: nothing it did
     /// not see can be held against the components, so every clock starts again.
     pub fn resume(&mut self, now: Instant) {
-        for t in self.seen.values_mut().chain(self.started.values_mut()) {
+        for t in self.seen.values_mut().chain(self.started.values_mut()).chain(self.resumed.values_mut()) {
             *t = now;
         }
     }
@@ -158,7 +172,12 @@ impl Liveness {
             }
             let inputs_flow = stage.inputs.iter().all(|s| self.fresh(s, now));
             let outputs_flow = stage.outputs.iter().any(|s| self.fresh(s, now));
-            if inputs_flow && !outputs_flow {
+            // An input that began to flow again less than `timeout` ago (a user node upstream
+            // restarted after a silence) gives the stage that long to answer it.
+            let input_resumed =
+                stage.inputs.iter().filter_map(|s| seen_as(s).and_then(|s| self.resumed.get(s))).max().copied();
+            let answering = input_resumed.is_some_and(|r| now.duration_since(r) < self.timeout);
+            if inputs_flow && !outputs_flow && !answering {
                 let last = stage
                     .outputs
                     .iter()
@@ -366,6 +385,37 @@ mod tests {
         l.started("ik_solver", later + Duration::from_millis(1100));
         flowing(&mut l, later + Duration::from_millis(1500), &[Component::IkSolver]);
         assert_eq!(l.hung(&chain(), later + Duration::from_millis(1600)), None);
+    }
+
+    /// The flake of `user_nodes_cli` (frame_transform found hung): the node upstream stopped,
+    /// was found hung and restarted; its first new output reached the monitor a tick before
+    /// frame_transform's answer to it, and frame_transform, silent since the node stopped, was
+    /// blamed. A stage whose input resumes after a silence has the timeout to answer it.
+    #[test]
+    fn a_stage_whose_input_resumes_after_a_silence_is_given_time_to_answer() {
+        let mut ft = Judged::stage(Component::FrameTransform);
+        ft.inputs = vec![JOINT_STATE, "node/notch/wrench"];
+        let t0 = Instant::now();
+        let mut l = Liveness::new(Duration::from_secs(1), false);
+        l.started(ft.name, t0);
+        let at = |ms: u64| t0 + Duration::from_millis(ms);
+        for k in 0..=200u64 {
+            l.seen(JOINT_STATE, 1, at(10 * k));
+            if k <= 100 {
+                // Up to 1 s: the node publishes and frame_transform answers.
+                l.seen("node/notch/wrench", 1, at(10 * k));
+                l.seen(CONTACT_STATE, 1, at(10 * k));
+            }
+        }
+        // At 2 s the restarted node's first output is seen, frame_transform's answer not yet.
+        l.seen("node/notch/wrench", 1, at(2000));
+        assert_eq!(l.hung(std::slice::from_ref(&ft), at(2000)), None);
+        // Still unanswered a whole timeout later: that is a hang.
+        for k in 201..=310u64 {
+            l.seen(JOINT_STATE, 1, at(10 * k));
+            l.seen("node/notch/wrench", 1, at(10 * k));
+        }
+        assert_eq!(l.hung(std::slice::from_ref(&ft), at(3100)).map(|h| h.name), Some("frame_transform"));
     }
 
     #[test]
