@@ -271,6 +271,13 @@ impl MissedWindow {
 mod tests {
     use super::*;
 
+    /// Every built-in component started at `t`.
+    fn all_started(l: &mut Liveness, t: Instant) {
+        for s in Component::ALL {
+            l.started(s.name(), t);
+        }
+    }
+
     // Every stage in data-flow order; `hung` never judges the plant itself.
     fn chain() -> Vec<Judged> {
         Component::ALL.into_iter().map(Judged::stage).collect()
@@ -291,9 +298,7 @@ mod tests {
     fn a_silent_stage_whose_inputs_flow_is_hung_and_only_it_is_blamed() {
         let t0 = Instant::now();
         let mut l = Liveness::new(Duration::from_secs(1), false);
-        for s in Component::ALL {
-            l.started(s.name(), t0);
-        }
+        all_started(&mut l, t0);
         // Everything flows for 2 s: nobody is hung.
         for k in 0..20 {
             flowing(&mut l, t0 + Duration::from_millis(100 * k), &[]);
@@ -309,9 +314,7 @@ mod tests {
         assert!(h.silent_for >= Duration::from_millis(1900), "{h:?}");
         // Just under the timeout, not yet.
         let mut l2 = Liveness::new(Duration::from_secs(1), false);
-        for s in Component::ALL {
-            l2.started(s.name(), t0);
-        }
+        all_started(&mut l2, t0);
         for k in 0..30 {
             let silent: &[Component] = if k >= 21 { &[Component::Admittance] } else { &[] };
             flowing(&mut l2, t0 + Duration::from_millis(100 * k), silent);
@@ -370,9 +373,7 @@ mod tests {
     fn a_freshly_started_stage_and_a_paused_launcher_are_given_time() {
         let t0 = Instant::now();
         let mut l = Liveness::new(Duration::from_secs(1), false);
-        for s in Component::ALL {
-            l.started(s.name(), t0);
-        }
+        all_started(&mut l, t0);
         flowing(&mut l, t0, &[]);
         // The launcher was stopped for 5 s: nothing was seen, but that is its own doing.
         let later = t0 + Duration::from_secs(5);
@@ -422,9 +423,7 @@ mod tests {
     fn a_graph_is_given_the_startup_grace_before_its_first_sample_and_the_timeout_after() {
         let t0 = Instant::now();
         let mut l = Liveness::new(Duration::from_secs(2), true);
-        for s in Component::ALL {
-            l.started(s.name(), t0);
-        }
+        all_started(&mut l, t0);
         // No sample yet: slow to start is not stalled, until the grace runs out.
         assert_eq!(l.plant_stalled(t0 + Duration::from_secs(3)), None);
         assert_eq!(l.plant_stalled(t0 + STARTUP_GRACE - Duration::from_millis(1)), None);
@@ -440,9 +439,7 @@ mod tests {
     fn in_lockstep_the_stage_holding_the_outstanding_sample_is_blamed() {
         let t0 = Instant::now();
         let mut l = Liveness::new(Duration::from_secs(1), true);
-        for s in Component::ALL {
-            l.started(s.name(), t0);
-        }
+        all_started(&mut l, t0);
         // Samples 0..=9 answered all the way; sample 10 reached admittance and path_tracker,
         // the tracker answered, admittance did not.
         for k in 0..=10u64 {

@@ -197,8 +197,9 @@ pub fn wait_for_path(path: &Path, what: &str) {
     }
 }
 
-/// Waits (up to 10 s) until `emulator` listens on TCP `host:port`. Someone else's server on the port would answer too: an emulator that cannot
-/// bind exits at once, so it must still be running 200 ms after the port answered.
+/// Waits (up to 10 s) until `emulator` listens on TCP `host:port`. Someone else's server on the
+/// port would answer too: an emulator that cannot bind exits at once, so it must still be running
+/// 200 ms after the port answered.
 pub fn wait_for_tcp(emulator: &mut Child, host: &str, port: u16) {
     let t0 = Instant::now();
     let exited = |e: &mut Child| e.try_wait().expect("the emulator's status");
@@ -304,20 +305,18 @@ pub fn assert_wiping(v: &Value, what: &str, fz_setpoint: f64) {
 /// sample it ran for after them. Returns how many such gaps there were (in real time, a busy
 /// machine's late commands make gaps of their own).
 pub fn stops_within_watchdog(rec: &std::path::Path, what: &str) -> usize {
-    use cabwipe_interfaces::{JointState, JointVelocityCommand, COMMAND_WATCHDOG_STOP};
     let r = cabwipe_recording::Recording::open(rec).unwrap();
-    let cmds = r.topic::<JointVelocityCommand>("/sim/joint_command").unwrap();
-    let ran: std::collections::BTreeSet<u64> =
-        r.topic::<JointState>("/joint/state").unwrap().iter().map(|s| s.msg.header.source_seq).collect();
-    let stop =
-        |c: &JointVelocityCommand| c.limited & COMMAND_WATCHDOG_STOP != 0 && c.velocity.iter().all(|v| *v == 0.0);
-    let controller: Vec<u64> = cmds.iter().filter(|c| !stop(&c.msg)).map(|c| c.msg.header.source_seq).collect();
+    let cmds = r.topic::<cabwipe_interfaces::JointVelocityCommand>("/sim/joint_command").unwrap();
+    let ran = bridge_ran(&r);
+    let controller: Vec<u64> =
+        cmds.iter().filter(|c| !watchdog_stop(&c.msg)).map(|c| c.msg.header.source_seq).collect();
     let gaps: Vec<&[u64]> = controller.windows(2).filter(|w| w[1] > w[0] + 4).collect();
     for w in &gaps {
         // The watchdog ran out at sample w0 + 4; the bridge's first sample from then on.
         let due = ran.range(w[0] + 4..w[1]).next().copied().unwrap_or(w[0] + 4);
         assert!(
-            cmds.iter().any(|c| stop(&c.msg) && c.msg.header.source_seq > w[0] && c.msg.header.source_seq <= due),
+            cmds.iter()
+                .any(|c| watchdog_stop(&c.msg) && c.msg.header.source_seq > w[0] && c.msg.header.source_seq <= due),
             "{what}: commands missing from sample {} to {}, and no stop by sample {due} (the bridge ran for {:?})",
             w[0],
             w[1],
@@ -327,10 +326,19 @@ pub fn stops_within_watchdog(rec: &std::path::Path, what: &str) -> usize {
     gaps.len()
 }
 
+/// The bridge's zero-velocity stop for missing commands (its watchdog), as recorded.
+pub fn watchdog_stop(c: &cabwipe_interfaces::JointVelocityCommand) -> bool {
+    c.limited & cabwipe_interfaces::COMMAND_WATCHDOG_STOP != 0 && c.velocity.iter().all(|v| *v == 0.0)
+}
+
+/// The plant samples for which the bridge published its joint state: those it ran for.
+fn bridge_ran(r: &cabwipe_recording::Recording) -> std::collections::BTreeSet<u64> {
+    r.topic::<cabwipe_interfaces::JointState>("/joint/state").unwrap().iter().map(|s| s.msg.header.source_seq).collect()
+}
+
 /// The first plant sample from `from` on for which the bridge published its joint state (it
 /// was running): when a stop is due at `from`, this is when the bridge could give it.
 pub fn bridge_ran_from(rec: &std::path::Path, from: u64) -> u64 {
     let r = cabwipe_recording::Recording::open(rec).unwrap();
-    let js = r.topic::<cabwipe_interfaces::JointState>("/joint/state").unwrap();
-    js.iter().map(|s| s.msg.header.source_seq).filter(|k| *k >= from).min().unwrap_or(from)
+    bridge_ran(&r).range(from..).next().copied().unwrap_or(from)
 }

@@ -32,11 +32,31 @@ fn loopback_cell(graph: &str) -> (PathBuf, String, PathBuf) {
 }
 
 fn launch_host(manifest: &Path, host: &str, extra: &[&str]) -> Child {
-    let m = manifest.to_str().unwrap();
-    let mut args = vec!["launch", m, "--host", host, "--json", "--quiet"];
-    args.extend_from_slice(&NO_MISSED_LIMIT);
-    args.extend_from_slice(extra);
-    spawn_cabwipe(&args)
+    launch_host_in(&[], manifest, host, extra)
+}
+
+/// `launch --host` run by `wrapper` (e.g. `ip netns exec NS`, `unshare --time …`), or directly
+/// when it is empty.
+fn launch_host_in(wrapper: &[&str], manifest: &Path, host: &str, extra: &[&str]) -> Child {
+    let bin = env!("CARGO_BIN_EXE_cabwipe");
+    let mut c = match wrapper.split_first() {
+        Some((program, rest)) => {
+            let mut c = Command::new(program);
+            c.args(rest).arg(bin);
+            c
+        }
+        None => Command::new(bin),
+    };
+    c.arg("launch")
+        .arg(manifest)
+        .args(["--host", host, "--json", "--quiet"])
+        .args(NO_MISSED_LIMIT)
+        .args(extra)
+        .current_dir(root())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap()
 }
 
 fn summary(child: Child, what: &str) -> Value {
@@ -210,16 +230,7 @@ fn a_host_whose_clock_is_seconds_ahead_is_measured_and_restamped() {
     );
     let (dir, _, m) = loopback_cell("clock");
     let rec = dir.join("arm.mcap");
-    let pc_run = Command::new("unshare")
-        .args(["--time", "--monotonic", "3", "--fork", env!("CARGO_BIN_EXE_cabwipe"), "launch"])
-        .arg(&m)
-        .args(["--host", "pc", "--json", "--quiet", "--duration", "16"])
-        .args(NO_MISSED_LIMIT)
-        .current_dir(root())
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
+    let pc_run = launch_host_in(&["unshare", "--time", "--monotonic", "3", "--fork"], &m, "pc", &["--duration", "16"]);
     let arm_run = launch_host(&m, "arm", &["--record", rec.to_str().unwrap(), "--duration", "12"]);
     let (a, p) = (summary(arm_run, "arm"), summary(pc_run, "pc"));
     assert_wiping(&a, "arm, the pc 3 s ahead", -10.0);
@@ -268,12 +279,11 @@ fn a_lost_host_stops_the_arm_and_a_returning_gateway_is_joined_again() {
     assert!(stops_within_watchdog(&rec, "pc's gateway") >= 1, "no gap between commands: no gateway restart?");
     // After the pc's last command the bridge stops the arm within the watchdog (3 samples; or as
     // soon as this machine ran it after them) and holds it for the rest of the run.
-    use cabwipe_interfaces::{JointVelocityCommand, COMMAND_WATCHDOG_STOP};
-    let cmds =
-        cabwipe_recording::Recording::open(&rec).unwrap().topic::<JointVelocityCommand>("/sim/joint_command").unwrap();
-    let stop =
-        |c: &JointVelocityCommand| c.limited & COMMAND_WATCHDOG_STOP != 0 && c.velocity.iter().all(|v| *v == 0.0);
-    let last = cmds.iter().rposition(|c| !stop(&c.msg)).unwrap();
+    let cmds = cabwipe_recording::Recording::open(&rec)
+        .unwrap()
+        .topic::<cabwipe_interfaces::JointVelocityCommand>("/sim/joint_command")
+        .unwrap();
+    let last = cmds.iter().rposition(|c| !watchdog_stop(&c.msg)).unwrap();
     let seq = cmds[last].msg.header.source_seq;
     let after = &cmds[last + 1..];
     assert!(after.len() > 100, "the arm was held for the rest of the run ({} stops after)", after.len());
@@ -296,16 +306,7 @@ fn two_network_namespaces_joined_by_a_veth_pair() {
     let dir = scratch("hosts-netns");
     let m = split_manifest(&dir, "netns", &format!("udp/{}:7447", net.addr_a), &format!("udp/{}:7448", net.addr_b));
     let exec = |ns: &str, host: &str, duration: &str| {
-        Command::new("ip")
-            .args(["netns", "exec", ns, env!("CARGO_BIN_EXE_cabwipe"), "launch"])
-            .arg(&m)
-            .args(["--host", host, "--json", "--quiet", "--duration", duration])
-            .args(NO_MISSED_LIMIT)
-            .current_dir(root())
-            .stdout(std::process::Stdio::piped())
-            .stderr(std::process::Stdio::piped())
-            .spawn()
-            .unwrap()
+        launch_host_in(&["ip", "netns", "exec", ns], &m, host, &["--duration", duration])
     };
     // The controller's host outlasts the arm's: the arm's run ends at its duration, driven to the end.
     let pc_run = exec(&net.b, "pc", "18");
