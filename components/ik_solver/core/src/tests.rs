@@ -4,7 +4,7 @@ use nalgebra::DMatrix;
 use std::path::PathBuf;
 
 fn robots() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../robots")
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../robots")
 }
 
 fn tool() -> ToolParams {
