@@ -326,6 +326,37 @@ pub fn find_line(text: &str, section: &str, key: &str) -> Option<usize> {
 }
 
 impl Manifest {
+    /// The sim plant's clock input that a device paces instead of `c`, in this manifest (a Net F/T box
+    /// a Dynamixel bus or a UR controller with `pace = "device"`): a graph without the plant lacks it.
+    pub fn paced_by_device(&self, c: cabwipe_graph::Component) -> Option<&'static str> {
+        use cabwipe_interfaces::services::{SIM_JOINT_STATE, SIM_TRUE_WRENCH};
+        use cabwipe_graph::Component::{ActuatorBridge, Sensor};
+        let r = &self.raw;
+        match c {
+            Sensor if r.sensor.backend == "netft" && r.sensor.netft.as_ref().is_some_and(|n| n.pace == "device") => {
+                Some(SIM_TRUE_WRENCH)
+            }
+            Sensor
+                if r.sensor.backend == "ur_rtde" && r.sensor.ur_rtde.as_ref().is_some_and(|n| n.pace == "device") =>
+            {
+                Some(SIM_TRUE_WRENCH)
+            }
+            ActuatorBridge
+                if r.actuator_bridge.backend == "dynamixel"
+                    && r.actuator_bridge.dynamixel.as_ref().is_some_and(|d| d.pace == "device") =>
+            {
+                Some(SIM_JOINT_STATE)
+            }
+            ActuatorBridge
+                if r.actuator_bridge.backend == "ur_rtde"
+                    && r.actuator_bridge.ur_rtde.as_ref().is_some_and(|d| d.pace == "device") =>
+            {
+                Some(SIM_JOINT_STATE)
+            }
+            _ => None,
+        }
+    }
+
     /// An error about `section.key` of this manifest.
     pub fn error(&self, section: &str, key: &str, reason: String) -> ManifestError {
         ManifestError {

@@ -17,20 +17,10 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 /// The message types a user node may publish (`cabwipe_interfaces`, type names `cabwipe/v1/<T>`).
-pub const MESSAGE_TYPES: [&str; 9] = [
-    "RawWrench",
-    "JointState",
-    "JointVelocityCommand",
-    "ContactState",
-    "ForceTwist",
-    "MotionTwist",
-    "TrackingStatus",
-    "SimTruth",
-    "ActuatorStatus",
-];
+pub use cabwipe_graph::MESSAGE_TYPES;
 
 /// Environment variable carrying a user node's [`NodeSpec`] as JSON.
-pub const NODE_ENV: &str = "CABWIPE_NODE";
+pub use cabwipe_graph::names::NODE_ENV;
 
 /// One `[[launch.node]]` table as written.
 #[derive(Debug, Clone, Deserialize, PartialEq)]

@@ -16,23 +16,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
 
-/// Environment variable through which the launcher tells every component how many observers
-/// the graph has (the Unix-socket publishers send to each).
-pub const OBSERVERS_ENV: &str = "CABWIPE_OBSERVERS";
-
-/// The most observers a graph takes (each service then admits as many more subscribers:
-/// `cabwipe_runtime::EXTRA_READERS_ENV`).
-pub const MAX_OBSERVERS: usize = 16;
-
-/// How many observers this process's graph has.
-pub fn observers() -> usize {
-    std::env::var(OBSERVERS_ENV).ok().and_then(|v| v.parse().ok()).unwrap_or(0)
-}
-
-/// The name of observer `i`: its node's, and its sockets' prefix.
-pub fn name(i: usize) -> String {
-    format!("observer{i}")
-}
+pub use cabwipe_graph::names::{observer_name as name, observers, MAX_OBSERVERS, OBSERVERS_ENV};
 
 #[derive(clap::Args)]
 pub struct ObserveArgs {

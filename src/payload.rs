@@ -17,19 +17,9 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 
-/// Environment variable through which the launcher tells the sensor and observer 0 the size of
-/// each frame (0 or absent: no stream).
-pub const PAYLOAD_ENV: &str = "CABWIPE_PAYLOAD_BYTES";
-
-/// The largest frame `--payload-bytes` takes.
-pub const MAX_PAYLOAD_BYTES: usize = 64 << 20;
+pub use cabwipe_graph::names::{payload_bytes, MAX_PAYLOAD_BYTES, PAYLOAD_ENV};
 
 const SERVICE: &str = "bench/payload";
-
-/// This process's graph's frame size (0: no stream).
-pub fn payload_bytes() -> usize {
-    std::env::var(PAYLOAD_ENV).ok().and_then(|v| v.parse().ok()).unwrap_or(0)
-}
 
 fn socket(dir: &Path) -> PathBuf {
     dir.join(format!("{}-payload.sock", crate::observe::name(0)))

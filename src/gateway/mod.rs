@@ -40,8 +40,7 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 use zenoh::Wait;
 
-/// The environment variable that names the host a gateway serves (set by `launch --host`).
-pub const HOST_ENV: &str = "CABWIPE_HOST";
+pub use cabwipe_graph::names::HOST_ENV;
 
 /// The gateway's counters in its component account (`ComponentStats::device`): exported,
 /// imported, dropped stale, dropped unsynced, dropped overrun, the peers (see [`peers_word`]),

@@ -201,7 +201,7 @@ fn check_wiring(m: &Manifest, planned: &[Planned]) -> Result<()> {
             None => "launch.node".to_string(),
         };
         for (service, ty) in inputs {
-            if c.stage().and_then(|s| s.paced_by_device(m)) == Some(service.as_str()) {
+            if c.stage().and_then(|s| m.paced_by_device(s)) == Some(service.as_str()) {
                 continue;
             }
             let producers: Vec<(&Planned, &String)> = planned

@@ -21,7 +21,7 @@ pub enum Component {
     /// Not a stage of the control graph: started by `launch --record`.
     Recorder,
     /// Not a stage either: one host's share of a `[hosts]` graph joined to the others over
-    /// zenoh (`launch --host`, `crate::gateway`).
+    /// zenoh (`launch --host`, the gateway crate).
     Gateway,
 }
 
@@ -187,35 +187,6 @@ impl Component {
     /// and no stage depends on it: none here.
     pub fn inputs(self) -> Vec<(&'static str, &'static str)> {
         EDGES.iter().filter(|e| e.consumers.contains(&self)).map(|e| (e.service, e.ty)).collect()
-    }
-
-    /// The sim plant's clock input that a device paces instead, in this manifest (a Net F/T box
-    /// a Dynamixel bus or a UR controller with `pace = "device"`): a graph without the plant lacks it.
-    pub fn paced_by_device(self, m: &crate::manifest::Manifest) -> Option<&'static str> {
-        let r = &m.raw;
-        match self {
-            Sensor if r.sensor.backend == "netft" && r.sensor.netft.as_ref().is_some_and(|n| n.pace == "device") => {
-                Some(SIM_TRUE_WRENCH)
-            }
-            Sensor
-                if r.sensor.backend == "ur_rtde" && r.sensor.ur_rtde.as_ref().is_some_and(|n| n.pace == "device") =>
-            {
-                Some(SIM_TRUE_WRENCH)
-            }
-            ActuatorBridge
-                if r.actuator_bridge.backend == "dynamixel"
-                    && r.actuator_bridge.dynamixel.as_ref().is_some_and(|d| d.pace == "device") =>
-            {
-                Some(SIM_JOINT_STATE)
-            }
-            ActuatorBridge
-                if r.actuator_bridge.backend == "ur_rtde"
-                    && r.actuator_bridge.ur_rtde.as_ref().is_some_and(|d| d.pace == "device") =>
-            {
-                Some(SIM_JOINT_STATE)
-            }
-            _ => None,
-        }
     }
 
     /// Whether the stage sleeps on a futex inbox that `service` rings (`launch.wakeup = "inbox"`):
