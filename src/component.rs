@@ -4,6 +4,8 @@
 //! end the loop; ports are released on the way out. Started by `cabwipe launch`.
 
 use crate::manifest::Manifest;
+pub use cabwipe_node::kit::ComponentArgs;
+pub(crate) use cabwipe_node::kit::{drain_fresh, one_input, serve, Outcome};
 use crate::resume::Resume;
 use crate::skips::Skips;
 use crate::stats::{InputTally, StatsOut};
@@ -16,113 +18,11 @@ use cabwipe_ik_solver::IkSolver;
 use cabwipe_interfaces::services::*;
 use cabwipe_interfaces::*;
 use cabwipe_path_tracker::PathTracker;
-use cabwipe_recording::Message;
 pub(crate) use cabwipe_runtime::Wake;
 use cabwipe_runtime::{monotonic_ns, periods, Graph};
 use cabwipe_sensor::SimSensor;
 use std::collections::BTreeMap;
-use std::path::PathBuf;
 use std::process::ExitCode;
-
-#[derive(clap::Args)]
-pub struct ComponentArgs {
-    /// Which stage to run.
-    pub stage: Component,
-    /// The graph's manifest.
-    #[arg(long)]
-    pub manifest: PathBuf,
-    /// Generation of this process (0 at launch, +1 at each restart).
-    #[arg(long, default_value_t = 0)]
-    pub generation: u32,
-    /// State left by a previous instance, as JSON (written by the launcher; see `resume.rs`).
-    #[arg(long)]
-    pub resume: Option<String>,
-    /// Seed of the simulated sensor noise (default: the manifest's).
-    #[arg(long)]
-    pub seed: Option<u64>,
-    /// sim only: advance one control period per joint command instead of in real time.
-    #[arg(long)]
-    pub lockstep: bool,
-    /// sim with --lockstep: the components (comma-separated) whose ports must be open before
-    /// the first sample is published (each says so on `lockstep/skip`).
-    #[arg(long, value_delimiter = ',')]
-    pub lockstep_peers: Vec<String>,
-    /// Carry the data over Unix-domain sockets in this directory instead of iceoryx2 (for
-    /// `cabwipe bench`).
-    #[arg(long)]
-    pub uds_dir: Option<PathBuf>,
-    /// recorder only: the MCAP file to write.
-    #[arg(long, required_if_eq("stage", "recorder"))]
-    pub out: Option<PathBuf>,
-}
-
-/// The runtime's wait loop with this crate's error type.
-pub(crate) fn serve(
-    graph: &Graph,
-    inputs: &[(cabwipe_runtime::Wakeup, Option<std::time::Duration>)],
-    interval: Option<std::time::Duration>,
-    on: impl FnMut(Wake) -> Result<bool>,
-) -> Result<()> {
-    cabwipe_runtime::serve(graph, inputs, interval, on)
-}
-
-/// What a stage did with one sample.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(crate) enum Outcome {
-    Published,
-    /// Rejected (counted in the stats), nothing published.
-    Rejected,
-    /// Nothing to publish (e.g. a replayed stream that ran out).
-    Nothing,
-}
-
-/// The loop of a stage with one input: every sample, oldest first, goes to `f`. The input's
-/// deadline (5 periods) only marks silence; the stage itself has nothing to publish then.
-/// A sample that yields nothing is reported to a lockstep plant (see [`Skips`]).
-pub(crate) fn one_input<T: std::fmt::Debug + cabwipe_runtime::ZeroCopySend + Message + HasHeader>(
-    graph: &Graph,
-    input: &In<T>,
-    rate: f64,
-    stats: &mut StatsOut,
-    skips: &Skips,
-    mut f: impl FnMut(T) -> Result<Outcome>,
-) -> Result<()> {
-    let mut tally = InputTally::default();
-    let mut rejected = 0u64;
-    skips.ready()?;
-    let r = serve(graph, &[(input.wakeup(), Some(periods(rate, 5.0)))], None, |w| {
-        if w == Wake::Data(0) {
-            let mut samples = Vec::new();
-            drain_fresh(input, &mut tally, |x| samples.push(x))?;
-            for x in samples {
-                let h = *HasHeader::header(&x);
-                let outcome = f(x)?;
-                rejected += (outcome == Outcome::Rejected) as u64;
-                if outcome != Outcome::Published {
-                    skips.skip(&h)?;
-                }
-            }
-        }
-        stats.tick(&[&tally], rejected)?;
-        Ok(true)
-    });
-    stats.finish(&[&tally], rejected);
-    r
-}
-
-/// Drains `input`, handing on only fresh messages (see [`Freshness`]): while a swapped
-/// component's replacement and its predecessor both publish, each sample is seen once, in order.
-pub(crate) fn drain_fresh<T: std::fmt::Debug + cabwipe_runtime::ZeroCopySend + Message + HasHeader>(
-    input: &In<T>,
-    tally: &mut InputTally,
-    mut f: impl FnMut(T),
-) -> Result<usize> {
-    input.drain(|x| {
-        if tally.accept(HasHeader::header(&x)) {
-            f(x)
-        }
-    })
-}
 
 pub fn run(a: &ComponentArgs) -> Result<ExitCode> {
     let m = Manifest::load(&a.manifest)?;

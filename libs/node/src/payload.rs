@@ -22,7 +22,7 @@ pub use cabwipe_graph::names::{payload_bytes, MAX_PAYLOAD_BYTES, PAYLOAD_ENV};
 const SERVICE: &str = "bench/payload";
 
 fn socket(dir: &Path) -> PathBuf {
-    dir.join(format!("{}-payload.sock", crate::observe::name(0)))
+    dir.join(format!("{}-payload.sock", cabwipe_graph::names::observer_name(0)))
 }
 
 /// The sensor's end.

@@ -16,7 +16,7 @@
 //! `launch --observers`), best effort: a consumer not there yet, or whose receive buffer is full,
 //! loses the message.
 
-use crate::topology::Component;
+use cabwipe_graph::Component;
 use anyhow::{Context, Result};
 use cabwipe_recording::cdr::{CdrReader, CdrWriter};
 use cabwipe_recording::Message;
@@ -182,12 +182,12 @@ impl<T: Message + Debug + ZeroCopySend> Out<T> {
                     .filter(|s| s.inputs().iter().any(|(i, _)| *i == service))
                     .map(|s| socket_path(dir, s.name(), service))
                     .collect();
-                if crate::topology::monitored().any(|s| s == service) {
+                if cabwipe_graph::topology::monitored().any(|s| s == service) {
                     consumers.push(socket_path(dir, "launcher", service));
                 }
                 // Passive observers (`launch --observers N`): one more datagram each.
                 consumers.extend(
-                    (0..crate::observe::observers()).map(|i| socket_path(dir, &crate::observe::name(i), service)),
+                    (0..cabwipe_graph::names::observers()).map(|i| socket_path(dir, &cabwipe_graph::names::observer_name(i), service)),
                 );
                 let sock = UnixDatagram::unbound()?;
                 sock.set_nonblocking(true)?;

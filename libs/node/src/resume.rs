@@ -10,7 +10,7 @@ use cabwipe_path_tracker::ResumeState as PathTrackerResume;
 use cabwipe_sensor::ReplayResume;
 use serde::{Deserialize, Serialize};
 
-use crate::topology::Component;
+use cabwipe_graph::Component;
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case", deny_unknown_fields)]
