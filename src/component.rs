@@ -4,8 +4,6 @@
 //! end the loop; ports are released on the way out. Started by `cabwipe launch`.
 
 use crate::manifest::Manifest;
-pub use cabwipe_node::kit::ComponentArgs;
-pub(crate) use cabwipe_node::kit::{drain_fresh, one_input, serve, Outcome};
 use crate::resume::Resume;
 use crate::skips::Skips;
 use crate::stats::{InputTally, StatsOut};
@@ -17,6 +15,8 @@ use cabwipe_frame_transform::FrameTransform;
 use cabwipe_ik_solver::IkSolver;
 use cabwipe_interfaces::services::*;
 use cabwipe_interfaces::*;
+pub use cabwipe_node::kit::ComponentArgs;
+pub(crate) use cabwipe_node::kit::{drain_fresh, one_input, serve, Outcome};
 use cabwipe_path_tracker::PathTracker;
 pub(crate) use cabwipe_runtime::Wake;
 use cabwipe_runtime::{monotonic_ns, periods, Graph};

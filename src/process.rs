@@ -3,7 +3,6 @@
 //! the launcher and replay, which both start stages.
 
 use crate::component::Component;
-use crate::manifest::Restart;
 use anyhow::Result;
 use cabwipe_runtime::Graph;
 use std::io::BufRead;
@@ -12,72 +11,8 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::sync::{Arc, Mutex};
 
-/// What a planned process is: a built-in component, or one of the user's nodes.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Node {
-    Stage(Component),
-    User(std::sync::Arc<crate::nodes::UserNode>),
-}
-
-/// A component of the graph as the launcher runs it.
-#[derive(Debug, Clone)]
-pub struct Planned {
-    pub node: Node,
-    /// Program and arguments; `None` for the built-in `cabwipe component <stage>`.
-    pub command: Option<Vec<String>>,
-    pub restart: Restart,
-    pub max_restarts: u32,
-    pub backoff_ms: u64,
-}
-
-impl Planned {
-    pub fn name(&self) -> &str {
-        match &self.node {
-            Node::Stage(c) => c.name(),
-            Node::User(u) => u.name(),
-        }
-    }
-
-    /// The name as a `&'static str` (the launcher's tables are keyed by it).
-    pub fn static_name(&self) -> &'static str {
-        match &self.node {
-            Node::Stage(c) => c.name(),
-            Node::User(u) => crate::nodes::intern(u.name()),
-        }
-    }
-
-    /// The built-in component, if it is one.
-    pub fn stage(&self) -> Option<Component> {
-        match &self.node {
-            Node::Stage(c) => Some(*c),
-            Node::User(_) => None,
-        }
-    }
-
-    /// Whether it is the built-in component `c`.
-    pub fn is(&self, c: Component) -> bool {
-        self.stage() == Some(c)
-    }
-
-    /// The user's node, if it is one.
-    pub fn user(&self) -> Option<&crate::nodes::UserNode> {
-        match &self.node {
-            Node::User(u) => Some(u),
-            Node::Stage(_) => None,
-        }
-    }
-}
-
-/// Whether the file has an execute bit (for its owner, group or others).
-pub fn executable(p: &Path) -> bool {
-    use std::os::unix::fs::PermissionsExt;
-    std::fs::metadata(p).is_ok_and(|m| m.is_file() && m.permissions().mode() & 0o111 != 0)
-}
-
-/// The program `name` as the shell would find it on PATH.
-pub fn on_path(name: &str) -> Option<PathBuf> {
-    std::env::split_paths(&std::env::var_os("PATH")?).map(|d| d.join(name)).find(|p| p.is_file())
-}
+use cabwipe_config::nodes::NodeSpec;
+pub use cabwipe_config::plan::{executable, on_path, Node, Planned};
 
 /// What every component of one launch is started with.
 pub struct SpawnOptions<'a> {
@@ -169,7 +104,7 @@ pub fn spawn(
         cmd.env(crate::gateway::HOST_ENV, h);
     }
     if let Some(u) = p.user() {
-        cmd.env(crate::nodes::NODE_ENV, serde_json::to_string(&u.spec.in_graph(graph))?);
+        cmd.env(crate::nodes::NODE_ENV, serde_json::to_string(&spec_in_graph(&u.spec, graph))?);
         if u.python {
             let sdk = crate::sdk::python_dir()?;
             let path = match std::env::var_os("PYTHONPATH") {
@@ -248,4 +183,27 @@ pub fn signal(pid: u32, sig: i32) {
     unsafe {
         libc::kill(pid as libc::pid_t, sig);
     }
+}
+
+/// The spec with the QoS of every service the node opens in `graph`.
+pub fn spec_in_graph(spec: &NodeSpec, graph: &Graph) -> NodeSpec {
+    use cabwipe_interfaces::services::{COMPONENT_STATS, LOCKSTEP_SKIP};
+    let mut s = spec.clone();
+    let services = spec.inputs.iter().chain(&spec.outputs).map(|p| p.service.as_str());
+    for service in services.chain([COMPONENT_STATS, LOCKSTEP_SKIP]) {
+        let q = graph.service_qos(service);
+        s.qos.insert(
+            service.to_string(),
+            serde_json::json!({
+                "max_publishers": q.max_publishers,
+                "max_subscribers": q.max_subscribers,
+                "max_nodes": q.max_nodes,
+                "buffer": q.buffer,
+                "lossless": q.lossless,
+                "max_notifiers": q.max_notifiers,
+                "max_listeners": q.max_listeners,
+            }),
+        );
+    }
+    s
 }

@@ -194,15 +194,17 @@ fn the_python_sdk_layouts_round_trip_every_message_type_with_the_rust_structs() 
     let node = graph.node("roundtrip_test").unwrap();
     let types = cabwipe::nodes::MESSAGE_TYPES;
     let port = |t: &str, dir: &str| NodePort { name: t.into(), service: format!("rt/{t}/{dir}"), ty: t.into() };
-    let spec = NodeSpec {
-        name: "roundtrip".into(),
-        rate_hz: 100.0,
-        inputs: types.iter().map(|t| port(t, "to_py")).collect(),
-        outputs: types.iter().map(|t| port(t, "from_py")).collect(),
-        params: serde_json::json!({}),
-        qos: Default::default(),
-    }
-    .in_graph(&graph);
+    let spec = cabwipe::process::spec_in_graph(
+        &NodeSpec {
+            name: "roundtrip".into(),
+            rate_hz: 100.0,
+            inputs: types.iter().map(|t| port(t, "to_py")).collect(),
+            outputs: types.iter().map(|t| port(t, "from_py")).collect(),
+            params: serde_json::json!({}),
+            qos: Default::default(),
+        },
+        &graph,
+    );
     let sdk = cabwipe::sdk::python_dir().unwrap();
     let mut child = KillOnDrop(
         python()

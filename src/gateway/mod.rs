@@ -469,6 +469,23 @@ mod tests {
     use super::*;
     use cabwipe_interfaces::Header;
 
+    /// The configuration checks endpoints without linking zenoh; zenoh's own parser is the
+    /// second opinion, on the forms people write and the ones it refuses.
+    #[test]
+    fn the_manifest_check_of_a_locator_is_zenohs() {
+        let cases = [
+            "tcp/127.0.0.1:7447", "udp/[::1]:7447", "tcp/host:1", "tcp/127.0.0.1:7447#iface=lo",
+            "tcp/127.0.0.1:7447?prio=6-7;rel=0", "tcp/a:1?x=1#y=2", "tcp/a:1?;x", "tcp/a:1?=1",
+            "tcp/a:1#", "tcp/a:1?", "tcp/a:1#?x=1", "tcp/a:1?x#", "/a:1", "tcp/", "tcp", "tcp/a:1?;;",
+            "tcp/a:1#x;=2", "tcp/a:1?x=1?y=2",
+        ];
+        for e in cases {
+            let ours = cabwipe_config::hosts::locator_well_formed(e).is_ok();
+            let zenohs = e.parse::<zenoh::config::EndPoint>().is_ok();
+            assert_eq!(ours, zenohs, "{e}: config says {ours}, zenoh {zenohs}");
+        }
+    }
+
     fn synced(offset_ns: i64) -> ClockSync {
         let mut c = ClockSync::default();
         c.add(Exchange { rtt_ns: 1000, offset_ns });

@@ -6,6 +6,8 @@
 //! the graph in order — actuator bridge first, so the robot is commanded to zero velocity before
 //! anything else goes. Children die with the launcher (PR_SET_PDEATHSIG), even if it is killed.
 
+#[cfg(test)]
+mod manifest_tests;
 mod monitor;
 mod run;
 mod spawn;

@@ -11,7 +11,7 @@
 pub mod params;
 
 use crate::manifest::Manifest;
-use anyhow::{bail, Context, Result};
+use anyhow::Result;
 use cabwipe_recording::cdr::CdrWriter;
 use cabwipe_recording::{ChannelId, RecordingError, Sink};
 use cabwipe_runtime::{Graph, GraphNode};
@@ -20,33 +20,11 @@ use foxglove::{ChannelBuilder, Context as FoxgloveContext, PartialMetadata, RawC
 use std::sync::Arc;
 use std::time::Duration;
 
-/// Where the live view listens unless told otherwise: this machine only.
-pub const DEFAULT_ADDR: &str = "127.0.0.1:8765";
+pub use cabwipe_config::addr::{is_loopback, parse_addr, DEFAULT_ADDR};
 
 /// How often the taps are polled: far within the subscribers' 1 s of buffer at 1 kHz, and
 /// faster than a screen refreshes.
 const POLL: Duration = Duration::from_millis(5);
-
-/// `HOST:PORT` (port 0: any free one) → (host, port), with the error naming the argument.
-pub fn parse_addr(s: &str) -> Result<(String, u16)> {
-    let (host, port) = s
-        .rsplit_once(':')
-        .with_context(|| format!("live view address `{s}`: expected HOST:PORT, e.g. {DEFAULT_ADDR}"))?;
-    let port: u16 = port.parse().with_context(|| format!("live view address `{s}`: `{port}` is not a port number"))?;
-    let host = host.trim_start_matches('[').trim_end_matches(']');
-    if host.is_empty() {
-        bail!("live view address `{s}`: no host (use 127.0.0.1 for this machine only)");
-    }
-    if host.parse::<std::net::IpAddr>().is_err() && host != "localhost" {
-        bail!("live view address `{s}`: `{host}` is not an IP address");
-    }
-    Ok((host.to_string(), port))
-}
-
-/// Whether `host` reaches this machine only.
-pub fn is_loopback(host: &str) -> bool {
-    host == "localhost" || host.parse::<std::net::IpAddr>().is_ok_and(|ip| ip.is_loopback())
-}
 
 /// The live view's channels: one raw Foxglove channel per tap and view.
 pub struct LiveSink {

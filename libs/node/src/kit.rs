@@ -111,4 +111,3 @@ pub fn drain_fresh<T: std::fmt::Debug + cabwipe_runtime::ZeroCopySend + Message 
         }
     })
 }
-

@@ -16,8 +16,8 @@
 //! `launch --observers`), best effort: a consumer not there yet, or whose receive buffer is full,
 //! loses the message.
 
-use cabwipe_graph::Component;
 use anyhow::{Context, Result};
+use cabwipe_graph::Component;
 use cabwipe_recording::cdr::{CdrReader, CdrWriter};
 use cabwipe_recording::Message;
 use cabwipe_runtime::{DatagramSocket as Socket, Doorbell, Inbox, Input, Output};
@@ -187,7 +187,8 @@ impl<T: Message + Debug + ZeroCopySend> Out<T> {
                 }
                 // Passive observers (`launch --observers N`): one more datagram each.
                 consumers.extend(
-                    (0..cabwipe_graph::names::observers()).map(|i| socket_path(dir, &cabwipe_graph::names::observer_name(i), service)),
+                    (0..cabwipe_graph::names::observers())
+                        .map(|i| socket_path(dir, &cabwipe_graph::names::observer_name(i), service)),
                 );
                 let sock = UnixDatagram::unbound()?;
                 sock.set_nonblocking(true)?;

@@ -11,7 +11,7 @@
 //! launch's isolated graph. The node learns its ports from `CABWIPE_NODE` (JSON, [`NodeSpec`]).
 
 use crate::manifest::{find_line, ManifestError, RawManifest, Restart};
-use crate::topology::{Component, EDGES};
+use cabwipe_graph::topology::{Component, EDGES};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -69,34 +69,9 @@ pub struct NodeSpec {
     pub inputs: Vec<NodePort>,
     pub outputs: Vec<NodePort>,
     pub params: serde_json::Value,
-    /// Service → its [`cabwipe_runtime::ServiceQos`] (ports, `component/stats`, `lockstep/skip`).
+    /// Service → its `cabwipe_runtime::ServiceQos` (ports, `component/stats`, `lockstep/skip`).
     #[serde(default)]
     pub qos: BTreeMap<String, serde_json::Value>,
-}
-
-impl NodeSpec {
-    /// The spec with the QoS of every service the node opens in `graph`.
-    pub fn in_graph(&self, graph: &cabwipe_runtime::Graph) -> NodeSpec {
-        use cabwipe_interfaces::services::{COMPONENT_STATS, LOCKSTEP_SKIP};
-        let mut s = self.clone();
-        let services = self.inputs.iter().chain(&self.outputs).map(|p| p.service.as_str());
-        for service in services.chain([COMPONENT_STATS, LOCKSTEP_SKIP]) {
-            let q = graph.service_qos(service);
-            s.qos.insert(
-                service.to_string(),
-                serde_json::json!({
-                    "max_publishers": q.max_publishers,
-                    "max_subscribers": q.max_subscribers,
-                    "max_nodes": q.max_nodes,
-                    "buffer": q.buffer,
-                    "lossless": q.lossless,
-                    "max_notifiers": q.max_notifiers,
-                    "max_listeners": q.max_listeners,
-                }),
-            );
-        }
-        s
-    }
 }
 
 /// A checked user node.
@@ -185,14 +160,14 @@ pub fn resolve_program(dir: &Path, program: &str) -> Result<PathBuf, String> {
         if !exe.is_file() {
             return Err(format!("{} is not a file", exe.display()));
         }
-        if !crate::process::executable(&exe) {
+        if !crate::plan::executable(&exe) {
             return Err(format!("{} is not executable (chmod +x it)", exe.display()));
         }
         return Ok(exe);
     }
-    match crate::process::on_path(program) {
+    match crate::plan::on_path(program) {
         None => Err(format!("`{program}` is not a program on PATH")),
-        Some(e) if !crate::process::executable(&e) => Err(format!("{} is not executable (chmod +x it)", e.display())),
+        Some(e) if !crate::plan::executable(&e) => Err(format!("{} is not executable (chmod +x it)", e.display())),
         Some(e) => Ok(e),
     }
 }
@@ -422,7 +397,7 @@ impl<'a> Wiring<'a> {
     }
 
     fn producer_of_service(&self, service: &str) -> Option<String> {
-        if let Some(e) = crate::topology::edge(service) {
+        if let Some(e) = cabwipe_graph::topology::edge(service) {
             return Some(e.producer.name().to_string());
         }
         self.users.iter().find(|u| u.spec.outputs.iter().any(|o| o.service == service)).map(|u| u.name().to_string())
@@ -489,7 +464,7 @@ impl<'a> Wiring<'a> {
 pub type Services = Vec<(String, String)>;
 
 /// (service, type) of the inputs and of the outputs of a planned process, as wired.
-pub fn ports(m: &crate::manifest::Manifest, p: &crate::process::Planned) -> (Services, Services) {
+pub fn ports(m: &crate::manifest::Manifest, p: &crate::plan::Planned) -> (Services, Services) {
     let pair = |v: &[NodePort]| v.iter().map(|p| (p.service.clone(), p.ty.clone())).collect::<Vec<_>>();
     match (p.stage(), p.user()) {
         (Some(s), _) => (
@@ -504,7 +479,7 @@ pub fn ports(m: &crate::manifest::Manifest, p: &crate::process::Planned) -> (Ser
 /// The service a built-in stage reads for its input on `service` (the topology's), after the
 /// manifest's remap.
 pub fn input_service(raw: &RawManifest, users: &[UserNode], stage: Component, service: &str) -> String {
-    let remapped = crate::topology::edge(service)
+    let remapped = cabwipe_graph::topology::edge(service)
         .filter(|e| e.consumers.contains(&stage))
         .and_then(|e| raw.launch.components.get(stage.name()).and_then(|p| p.inputs.get(e.port)));
     match remapped.and_then(|r| Outputs { users }.find(r).ok()) {

@@ -256,14 +256,14 @@ mod tests {
 
     fn raw(text: &str) -> RawManifest {
         let base =
-            std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/launch/examples/ur5_tilted_plane.toml"))
+            std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../launch/examples/ur5_tilted_plane.toml"))
                 .unwrap();
         toml::from_str(&format!("{base}\n{text}")).unwrap()
     }
 
     fn with(from: &str, to: &str) -> RawManifest {
         let base =
-            std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/launch/examples/ur5_tilted_plane.toml"))
+            std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../launch/examples/ur5_tilted_plane.toml"))
                 .unwrap();
         assert!(base.contains(from), "{from}");
         toml::from_str(&base.replacen(from, to, 1)).unwrap()

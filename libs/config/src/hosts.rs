@@ -9,7 +9,7 @@
 //! assignment; the wiring itself is checked on the whole graph, as for a single host.
 
 use crate::manifest::Manifest;
-use crate::process::Planned;
+use crate::plan::Planned;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -109,7 +109,34 @@ pub fn check_endpoint(e: &str) -> Result<(), String> {
     if port.and_then(|p| p.parse::<u16>().ok()).is_none() {
         return Err(format!("`{e}`: no port (expected {proto}/ADDR:PORT)"));
     }
-    e.parse::<zenoh::config::EndPoint>().map(|_| ()).map_err(|why| format!("`{e}`: {why}"))
+    locator_well_formed(e).map_err(|why| format!("`{e}`: {why}"))
+}
+
+/// Zenoh's rule for an endpoint, `<protocol>/<address>[?<metadata>][#<config>]`, where metadata
+/// and config are each a non-empty `;`-separated list of `key[=value]` with non-empty keys
+/// (zenoh-protocol's `EndPoint::from_str`; the gateway checks its own parse agrees).
+pub fn locator_well_formed(e: &str) -> Result<(), String> {
+    const FORM: &str = "Endpoints must be of the form <protocol>/<address>[?<metadata>][#<config>]";
+    const PARAMS: &str = "Endpoint metadata and config must contain at least one valid parameter with a non-empty key";
+    let p = e.find('/').filter(|&i| i > 0 && i + 1 < e.len()).ok_or(FORM)?;
+    let well_formed = |s: &str| {
+        let mut items = s.split(';').filter(|x| !x.is_empty()).peekable();
+        items.peek().is_some() && items.all(|x| !x.split('=').next().unwrap_or("").is_empty())
+    };
+    // The metadata and the config as written, or None where the separators are out of place.
+    let n = e.len();
+    let lists: Option<Vec<&str>> = match (e.find('?'), e.find('#')) {
+        (None, None) => Some(vec![]),
+        (Some(m), None) if m > p && m + 1 < n => Some(vec![&e[m + 1..]]),
+        (None, Some(c)) if c > p && c + 1 < n => Some(vec![&e[c + 1..]]),
+        (Some(m), Some(c)) if m > p && c > m + 1 && c + 1 < n => Some(vec![&e[m + 1..c], &e[c + 1..]]),
+        _ => None,
+    };
+    match lists {
+        None => Err(FORM.into()),
+        Some(l) if l.iter().all(|x| well_formed(x)) => Ok(()),
+        Some(_) => Err(PARAMS.into()),
+    }
 }
 
 /// The manifest's `[hosts]` and `[gateway]`, checked against its components: every component on

@@ -2,7 +2,7 @@
 //! set one at a time to a huge value (and for the positive-only ones a vanishing one), must be
 //! refused by name — the loader's checks, found by mutating the files, not by listing fields.
 
-use super::Manifest;
+use crate::manifest::Manifest;
 use std::path::{Path, PathBuf};
 
 /// Every shipped manifest.
@@ -59,7 +59,7 @@ fn set(v: &mut toml::Value, path: &[&str], x: impl Into<toml::Value> + Clone) {
 }
 
 /// `table` written beside `original` (so relative paths hold) and loaded.
-fn load(original: &Path, table: &toml::Value, tag: &str) -> Result<Manifest, super::ManifestError> {
+fn load(original: &Path, table: &toml::Value, tag: &str) -> Result<Manifest, crate::manifest::ManifestError> {
     let file = original.with_file_name(format!(".mutated-{}-{tag}.toml", std::process::id()));
     std::fs::write(&file, toml::to_string(table).unwrap()).unwrap();
     let r = Manifest::load(&file);

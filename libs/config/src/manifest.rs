@@ -158,7 +158,7 @@ pub struct LaunchParams {
     #[serde(default)]
     pub spin_us: f64,
     /// Serve the run live to Foxglove on this `HOST:PORT` (`cabwipe launch --live`, which
-    /// overrides it; see `crate::live`). Another host than 127.0.0.1 opens the run, and its gains,
+    /// overrides it; see the live view). Another host than 127.0.0.1 opens the run, and its gains,
     /// to the network.
     #[serde(default)]
     pub live: Option<String>,
@@ -329,8 +329,8 @@ impl Manifest {
     /// The sim plant's clock input that a device paces instead of `c`, in this manifest (a Net F/T box
     /// a Dynamixel bus or a UR controller with `pace = "device"`): a graph without the plant lacks it.
     pub fn paced_by_device(&self, c: cabwipe_graph::Component) -> Option<&'static str> {
-        use cabwipe_interfaces::services::{SIM_JOINT_STATE, SIM_TRUE_WRENCH};
         use cabwipe_graph::Component::{ActuatorBridge, Sensor};
+        use cabwipe_interfaces::services::{SIM_JOINT_STATE, SIM_TRUE_WRENCH};
         let r = &self.raw;
         match c {
             Sensor if r.sensor.backend == "netft" && r.sensor.netft.as_ref().is_some_and(|n| n.pace == "device") => {
@@ -380,12 +380,12 @@ impl Manifest {
 
     /// Whether a built-in stage reads one of its inputs from another producer than its own
     /// (`[launch.components.<stage>] inputs`).
-    pub fn remapped(&self, stage: crate::topology::Component) -> bool {
+    pub fn remapped(&self, stage: cabwipe_graph::Component) -> bool {
         self.raw.launch.components.get(stage.name()).is_some_and(|p| !p.inputs.is_empty())
     }
 
     /// The service a built-in stage reads for its input on `service`, after the remap.
-    pub fn input_service(&self, stage: crate::topology::Component, service: &str) -> String {
+    pub fn input_service(&self, stage: cabwipe_graph::Component, service: &str) -> String {
         crate::nodes::input_service(&self.raw, &self.nodes, stage, service)
     }
 
@@ -443,7 +443,7 @@ impl Manifest {
         check("launch", within("missed_window_s", l.missed_window_s, 0.1, 3600.0, "s"))?;
         check("launch", within("spin_us", l.spin_us, 0.0, 10_000.0, "µs"))?;
         if let Some(a) = &l.live {
-            crate::live::parse_addr(a).map_err(|e| at("launch", "live", format!("{e:#}")))?;
+            crate::addr::parse_addr(a).map_err(|e| at("launch", "live", format!("{e:#}")))?;
         }
         if raw.sim.physics_rate_hz < run.rate_hz {
             return Err(at(
@@ -657,7 +657,3 @@ fn within_reach(raw: &RawManifest, reach: f64) -> Result<(), Refusal> {
     }
     Ok(())
 }
-
-#[cfg(test)]
-#[path = "manifest_tests.rs"]
-mod tests;
