@@ -53,7 +53,7 @@ pub(crate) struct Arm {
 /// Waits for the emulated bus the sim plant serves (it starts after the stages in real time).
 fn emulated_port(graph: &Graph) -> Result<PathBuf> {
     let link = crate::plant_dynamixel::rendezvous(graph);
-    crate::plant::wait_for_rendezvous(&link, "Dynamixel bus", |p| p.exists().then(|| p.to_path_buf()))
+    cabwipe_node::rendezvous::wait_for(&link, "Dynamixel bus", |p| p.exists().then(|| p.to_path_buf()))
 }
 
 /// A lockstep bus's status packet allowance (ms): see [`Arm::open`].

@@ -19,25 +19,6 @@ use std::cell::RefCell;
 use std::collections::BTreeSet;
 use std::time::Duration;
 
-/// Waits (up to 30 s) for an emulated device the plant serves (it starts after the stages in
-/// real time) to show at its rendezvous `path`: `found` says what is there, if it is ready.
-pub fn wait_for_rendezvous<T>(
-    path: &std::path::Path,
-    device: &str,
-    mut found: impl FnMut(&std::path::Path) -> Option<T>,
-) -> Result<T> {
-    let t0 = std::time::Instant::now();
-    loop {
-        if let Some(t) = found(path) {
-            return Ok(t);
-        }
-        if t0.elapsed() > Duration::from_secs(30) {
-            bail!("the emulated {device} (served by the sim plant) did not appear at {} in 30 s", path.display());
-        }
-        std::thread::sleep(Duration::from_millis(10));
-    }
-}
-
 /// The plant's outputs, and what one sample publishes.
 struct Outputs {
     /// The chain's joints.

@@ -23,7 +23,7 @@ use std::time::Instant;
 
 /// Where a graph's emulated bus is linked: the bridge opens this path.
 pub fn rendezvous(graph: &Graph) -> PathBuf {
-    std::env::temp_dir().join(format!("{}dynamixel-bus", graph.prefix()))
+    cabwipe_node::rendezvous::path(graph, "dynamixel-bus")
 }
 
 pub struct DxlHost {

@@ -25,43 +25,14 @@ use std::time::{Duration, Instant};
 
 /// Where a graph's emulated controller says its ports are.
 pub fn rendezvous(graph: &Graph) -> PathBuf {
-    std::env::temp_dir().join(format!("{}ur-controller", graph.prefix()))
-}
-
-/// The ports written to the rendezvous file, read back.
-pub fn read_rendezvous(text: &str) -> Option<Addresses> {
-    let get = |k: &str| text.lines().find_map(|l| l.strip_prefix(k)?.strip_prefix('=')).map(str::to_string);
-    Some(Addresses { rtde: get("rtde")?, script: get("script")?, dashboard: get("dashboard")? })
+    cabwipe_node::rendezvous::path(graph, "ur-controller")
 }
 
 /// Waits (up to 30 s) for the plant's emulated controller; its ports.
 pub fn wait_for_emulator(graph: &Graph) -> Result<Addresses> {
-    crate::plant::wait_for_rendezvous(&rendezvous(graph), "UR controller", |p| {
-        std::fs::read_to_string(p).ok().as_deref().and_then(read_rendezvous)
+    cabwipe_node::rendezvous::wait_for(&rendezvous(graph), "UR controller", |p| {
+        std::fs::read_to_string(p).ok().as_deref().and_then(Addresses::from_text)
     })
-}
-
-/// Which of the bridge and the sensor talk to the plant's emulated controller.
-fn uses(m: &Manifest) -> (bool, bool) {
-    let r = &m.raw;
-    let bridge = r.actuator_bridge.ur_rtde.as_ref();
-    let drives = r.actuator_bridge.backend == "ur_rtde" && bridge.is_some_and(|b| b.emulate);
-    let sensor = r.sensor.ur_rtde.as_ref().is_some_and(|s| s.emulate)
-        || (r.sensor.backend == "ur_rtde"
-            && r.sensor.ur_rtde.as_ref().is_none_or(|s| s.address.is_empty())
-            && bridge.is_some_and(|b| b.emulate));
-    (drives, sensor)
-}
-
-/// Whether the plant serves an emulated UR controller in this manifest.
-pub fn emulated(m: &Manifest) -> bool {
-    let (a, b) = uses(m);
-    a || b
-}
-
-/// The sensor reads the plant's emulated controller.
-pub fn sensor_emulated(m: &Manifest) -> bool {
-    uses(m).1
 }
 
 pub struct UrHost {
@@ -88,15 +59,21 @@ impl UrHost {
     /// `None` unless the manifest asks for an emulated controller; its ports are free ones on
     /// 127.0.0.1, written to the graph's rendezvous file.
     pub fn start(m: &Manifest, graph: &Graph, seed: u64, lockstep: bool) -> Result<Option<UrHost>> {
-        let (drives, sensor_emulated) = uses(m);
-        if !drives && !sensor_emulated {
+        let emulated = m.emulated();
+        if !emulated.ur() {
             return Ok(None);
         }
+        let drives = emulated.ur_arm;
         let any = "127.0.0.1:0".to_string();
         let at = Addresses { rtde: any.clone(), script: any.clone(), dashboard: any };
         let mut host = UrHost::new(m, &at, seed, lockstep, drives)?;
         let e = &host.emu;
-        let text = format!("rtde={}\nscript={}\ndashboard={}\n", e.rtde.address, e.script.address, e.dashboard.address);
+        let text = Addresses {
+            rtde: e.rtde.address.to_string(),
+            script: e.script.address.to_string(),
+            dashboard: e.dashboard.address.to_string(),
+        }
+        .to_text();
         let link = rendezvous(graph);
         let tmp = link.with_extension("tmp");
         std::fs::write(&tmp, text)

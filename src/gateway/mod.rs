@@ -474,10 +474,24 @@ mod tests {
     #[test]
     fn the_manifest_check_of_a_locator_is_zenohs() {
         let cases = [
-            "tcp/127.0.0.1:7447", "udp/[::1]:7447", "tcp/host:1", "tcp/127.0.0.1:7447#iface=lo",
-            "tcp/127.0.0.1:7447?prio=6-7;rel=0", "tcp/a:1?x=1#y=2", "tcp/a:1?;x", "tcp/a:1?=1",
-            "tcp/a:1#", "tcp/a:1?", "tcp/a:1#?x=1", "tcp/a:1?x#", "/a:1", "tcp/", "tcp", "tcp/a:1?;;",
-            "tcp/a:1#x;=2", "tcp/a:1?x=1?y=2",
+            "tcp/127.0.0.1:7447",
+            "udp/[::1]:7447",
+            "tcp/host:1",
+            "tcp/127.0.0.1:7447#iface=lo",
+            "tcp/127.0.0.1:7447?prio=6-7;rel=0",
+            "tcp/a:1?x=1#y=2",
+            "tcp/a:1?;x",
+            "tcp/a:1?=1",
+            "tcp/a:1#",
+            "tcp/a:1?",
+            "tcp/a:1#?x=1",
+            "tcp/a:1?x#",
+            "/a:1",
+            "tcp/",
+            "tcp",
+            "tcp/a:1?;;",
+            "tcp/a:1#x;=2",
+            "tcp/a:1?x=1?y=2",
         ];
         for e in cases {
             let ours = cabwipe_config::hosts::locator_well_formed(e).is_ok();

@@ -276,7 +276,7 @@ pub fn launch(a: &LaunchOptions) -> Result<ExitCode> {
     if let Some(n) =
         m.raw.sensor.netft.as_ref().filter(|n| m.raw.sensor.backend == "netft" && !n.emulate && here(Component::Sensor))
     {
-        crate::netft_sensor::preflight(n).map_err(|e| anyhow::anyhow!("sensor (netft): {e:#}"))?;
+        cabwipe_sensor_process::netft::preflight(n).map_err(|e| anyhow::anyhow!("sensor (netft): {e:#}"))?;
     }
     let bridge = &m.raw.actuator_bridge;
     let local_bridge = here(Component::ActuatorBridge);

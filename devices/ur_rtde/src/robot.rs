@@ -34,6 +34,18 @@ impl Addresses {
             dashboard: format!("{host}:{}", crate::ports::DASHBOARD_PORT),
         }
     }
+
+    /// As an emulator writes its ports for its clients to find: `rtde=…`, `script=…`,
+    /// `dashboard=…`, one a line.
+    pub fn to_text(&self) -> String {
+        format!("rtde={}\nscript={}\ndashboard={}\n", self.rtde, self.script, self.dashboard)
+    }
+
+    /// [`Addresses::to_text`] read back; `None` if a port is missing.
+    pub fn from_text(text: &str) -> Option<Addresses> {
+        let get = |k: &str| text.lines().find_map(|l| l.strip_prefix(k)?.strip_prefix('=')).map(str::to_string);
+        Some(Addresses { rtde: get("rtde")?, script: get("script")?, dashboard: get("dashboard")? })
+    }
 }
 
 /// The controller's safety limits.

@@ -92,6 +92,42 @@ impl Cell {
     }
 }
 
+/// The devices the sim plant serves in a manifest (their `emulate = true`), decided here once:
+/// the plant starts them, the wrappers connect to them, the summary names their counters.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Emulated {
+    /// A Net F/T box (`[sensor.netft] emulate`).
+    pub netft: bool,
+    /// A Dynamixel bus (`[actuator_bridge.dynamixel] emulate`).
+    pub dynamixel: bool,
+    /// A UR controller the bridge drives (backend `ur_rtde`, `[actuator_bridge.ur_rtde] emulate`).
+    pub ur_arm: bool,
+    /// A UR controller the sensor reads: its own `emulate`, or the bridge's emulated controller
+    /// when the `ur_rtde` sensor names no address of its own.
+    pub ur_sensor: bool,
+}
+
+impl Emulated {
+    pub fn of(raw: &RawManifest) -> Emulated {
+        let bridge = raw.actuator_bridge.ur_rtde.as_ref();
+        let wrist = raw.sensor.ur_rtde.as_ref();
+        Emulated {
+            netft: raw.sensor.netft.as_ref().is_some_and(|n| n.emulate),
+            dynamixel: raw.actuator_bridge.dynamixel.as_ref().is_some_and(|d| d.emulate),
+            ur_arm: raw.actuator_bridge.backend == "ur_rtde" && bridge.is_some_and(|b| b.emulate),
+            ur_sensor: wrist.is_some_and(|s| s.emulate)
+                || (raw.sensor.backend == "ur_rtde"
+                    && wrist.is_none_or(|s| s.address.is_empty())
+                    && bridge.is_some_and(|b| b.emulate)),
+        }
+    }
+
+    /// Whether the plant serves a UR controller (for the bridge, the sensor or both).
+    pub fn ur(&self) -> bool {
+        self.ur_arm || self.ur_sensor
+    }
+}
+
 /// Whether the manifest's graph has the sim plant.
 pub fn sim_enabled(raw: &RawManifest) -> bool {
     raw.launch.components.get("sim").is_none_or(|c| c.enabled)
@@ -255,16 +291,20 @@ mod tests {
     use super::*;
 
     fn raw(text: &str) -> RawManifest {
-        let base =
-            std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../launch/examples/ur5_tilted_plane.toml"))
-                .unwrap();
+        let base = std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../launch/examples/ur5_tilted_plane.toml"
+        ))
+        .unwrap();
         toml::from_str(&format!("{base}\n{text}")).unwrap()
     }
 
     fn with(from: &str, to: &str) -> RawManifest {
-        let base =
-            std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../launch/examples/ur5_tilted_plane.toml"))
-                .unwrap();
+        let base = std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../launch/examples/ur5_tilted_plane.toml"
+        ))
+        .unwrap();
         assert!(base.contains(from), "{from}");
         toml::from_str(&base.replacen(from, to, 1)).unwrap()
     }

@@ -326,6 +326,11 @@ pub fn find_line(text: &str, section: &str, key: &str) -> Option<usize> {
 }
 
 impl Manifest {
+    /// The devices the sim plant serves in this manifest.
+    pub fn emulated(&self) -> crate::hardware::Emulated {
+        crate::hardware::Emulated::of(&self.raw)
+    }
+
     /// The sim plant's clock input that a device paces instead of `c`, in this manifest (a Net F/T box
     /// a Dynamixel bus or a UR controller with `pace = "device"`): a graph without the plant lacks it.
     pub fn paced_by_device(&self, c: cabwipe_graph::Component) -> Option<&'static str> {

@@ -111,3 +111,25 @@ pub fn drain_fresh<T: std::fmt::Debug + cabwipe_runtime::ZeroCopySend + Message 
         }
     })
 }
+
+/// What a component process is handed by its dispatcher: its ports in the graph, its statistics,
+/// its lockstep skip reports, the state it resumes from, the control rate and its generation.
+/// A process crate takes this and its own typed section of the configuration — never the whole
+/// manifest.
+pub struct Ctx<'a> {
+    pub ports: crate::transport::Ports<'a>,
+    pub stats: StatsOut,
+    pub skips: Skips,
+    pub resume: Option<crate::resume::Resume>,
+    /// The control rate (Hz).
+    pub rate: f64,
+    /// Generation of this process (0 at launch, +1 at each restart).
+    pub generation: u32,
+    pub args: &'a ComponentArgs,
+}
+
+impl Ctx<'_> {
+    pub fn graph(&self) -> &Graph {
+        self.ports.graph
+    }
+}

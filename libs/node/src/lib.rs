@@ -6,6 +6,7 @@
 
 pub mod kit;
 pub mod payload;
+pub mod rendezvous;
 pub mod resume;
 pub mod skips;
 pub mod stats;

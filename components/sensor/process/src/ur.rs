@@ -7,15 +7,14 @@
 //! control rate. A controller without the field (a CB3, or software before 5.9) is refused at
 //! start with the field named.
 
-use crate::component::{one_input, ComponentArgs, Outcome, Wake};
-use crate::manifest::Manifest;
-use crate::skips::Skips;
-use crate::stats::StatsOut;
-use crate::transport::{In, Out, Ports};
+use crate::SensorConfig;
 use anyhow::{anyhow, bail, Result};
 use cabwipe_interfaces::services::{RAW_WRENCH, SIM_TRUE_WRENCH};
 use cabwipe_interfaces::{RawWrench, DEVICE_COUNTERS};
 use cabwipe_kinematics::tool::wrench_in;
+use cabwipe_node::kit::{one_input, serve, Ctx, Outcome};
+use cabwipe_node::transport::{In, Out};
+use cabwipe_runtime::Wake;
 use cabwipe_runtime::{monotonic_ns, periods, Graph};
 use cabwipe_sensor::{SampleFilter, UrSensorParams};
 use cabwipe_ur_rtde::client::{Client, ClientError};
@@ -35,22 +34,23 @@ struct Wrist {
 }
 
 impl Wrist {
-    fn open(m: &Manifest, graph: &Graph, p: &UrSensorParams) -> Result<Wrist> {
-        let r = &m.raw;
-        let at = if crate::plant_ur::sensor_emulated(m) {
-            crate::plant_ur::wait_for_emulator(graph)?
+    fn open(c: &SensorConfig, graph: &Graph, rate_hz: f64, p: &UrSensorParams) -> Result<Wrist> {
+        let at = if c.ur_emulated {
+            cabwipe_node::rendezvous::wait_for_text(
+                graph,
+                cabwipe_node::rendezvous::UR_CONTROLLER,
+                "UR controller",
+                Addresses::from_text,
+            )?
         } else {
-            let host = if p.address.is_empty() {
-                r.actuator_bridge.ur_rtde.as_ref().map(|b| b.address.clone()).unwrap_or_default()
-            } else {
-                p.address.clone()
-            };
+            let host =
+                if p.address.is_empty() { c.ur_bridge_address.clone().unwrap_or_default() } else { p.address.clone() };
             Addresses::standard(&host)
         };
         let timeout = Duration::from_secs_f64(p.timeout_s);
         let err = |e: ClientError| anyhow!("{}: {e}", at.rtde);
         let mut client = Client::connect(&at.rtde, timeout).map_err(err)?;
-        match client.setup_outputs(r.run.rate_hz, &["timestamp", "ft_raw_wrench"]) {
+        match client.setup_outputs(rate_hz, &["timestamp", "ft_raw_wrench"]) {
             Err(ClientError::Field { name, why }) if why == "NOT_FOUND" => bail!(
                 "the controller at {} (software {}.{}) has no `{name}`: the wrist sensor is an e-Series one, read \
                  through RTDE from software 5.9",
@@ -61,7 +61,7 @@ impl Wrist {
             r => r.map_err(err)?,
         };
         client.start().map_err(err)?;
-        Ok(Wrist { client, n_t_f: r.tool.n_t_f(), last: None, fresh: false, samples: 0, stale_ticks: 0 })
+        Ok(Wrist { client, n_t_f: c.n_t_f, last: None, fresh: false, samples: 0, stale_ticks: 0 })
     }
 
     fn take(&mut self, v: &[Value]) -> Result<()> {
@@ -106,24 +106,18 @@ impl Wrist {
     }
 }
 
-pub fn run(
-    m: &Manifest,
-    graph: &Graph,
-    ports: &Ports,
-    a: &ComponentArgs,
-    stats: &mut StatsOut,
-    skips: &Skips,
-) -> Result<()> {
-    let r = &m.raw;
-    let p = r.sensor.ur_rtde.clone().unwrap_or_default();
+pub fn run(k: &mut Ctx, c: &SensorConfig) -> Result<()> {
+    let rate = k.rate;
+    let Ctx { ports, stats, skips, .. } = k;
+    let graph = ports.graph;
+    let p = c.sensor.ur_rtde.clone().unwrap_or_default();
     let out = Out::<RawWrench>::open(ports, RAW_WRENCH)?;
-    let mut filter = SampleFilter::new(&r.sensor, a.generation, r.run.rate_hz);
-    let mut wrist = Wrist::open(m, graph, &p)?;
+    let mut filter = SampleFilter::new(c.sensor, k.generation, rate);
+    let mut wrist = Wrist::open(c, graph, rate, &p)?;
     let counters = stats.device_counters();
-    let rate = r.run.rate_hz;
     let result = if p.pace == "device" {
         skips.ready()?;
-        let result = crate::component::serve(graph, &[], Some(periods(rate, 1.0)), |w| {
+        let result = serve(graph, &[], Some(periods(rate, 1.0)), |w| {
             if w == Wake::Tick {
                 for (t, w) in wrist.drain()? {
                     if let Ok(s) = filter.accept(w, (t * 1e9) as u64, None, monotonic_ns()) {

@@ -6,17 +6,17 @@
 //! silence the start request is sent again, and the stream resumes when records come back. The
 //! stop request is sent on the way out.
 
-use crate::component::{one_input, ComponentArgs, Outcome, Wake};
-use crate::manifest::Manifest;
-use crate::skips::Skips;
-use crate::stats::StatsOut;
-use crate::transport::{In, Out, Ports};
 use anyhow::{Context, Result};
 use cabwipe_interfaces::services::{RAW_WRENCH, SIM_TRUE_WRENCH};
 use cabwipe_interfaces::{RawWrench, DEVICE_COUNTERS};
 use cabwipe_netft::{Client, Decimator, Sample};
+use cabwipe_node::kit::{one_input, serve, Ctx, Outcome};
+use cabwipe_node::skips::Skips;
+use cabwipe_node::stats::StatsOut;
+use cabwipe_node::transport::{In, Out, Ports};
+use cabwipe_runtime::Wake;
 use cabwipe_runtime::{monotonic_ns, Graph};
-use cabwipe_sensor::{NetFtParams, SampleFilter};
+use cabwipe_sensor::{NetFtParams, SampleFilter, SensorParams};
 use std::collections::BTreeSet;
 use std::time::{Duration, Instant};
 
@@ -150,25 +150,18 @@ impl Publish<'_> {
     }
 }
 
-pub fn run(
-    m: &Manifest,
-    graph: &Graph,
-    ports: &Ports,
-    a: &ComponentArgs,
-    stats: &mut StatsOut,
-    skips: &Skips,
-) -> Result<()> {
-    let r = &m.raw;
-    let p = r.sensor.netft.as_ref().context("the netft backend needs a [sensor.netft] table")?;
+pub fn run(k: &mut Ctx, sensor: &SensorParams) -> Result<()> {
+    let p = sensor.netft.as_ref().context("the netft backend needs a [sensor.netft] table")?;
+    let Ctx { ports, stats, skips, .. } = k;
     let publish = Publish {
         out: Out::<RawWrench>::open(ports, RAW_WRENCH)?,
-        filter: SampleFilter::new(&r.sensor, a.generation, r.run.rate_hz),
+        filter: SampleFilter::new(sensor, k.generation, k.rate),
         skips,
     };
     if p.pace == "device" {
-        device_paced(graph, p, r.run.rate_hz, stats, publish)
+        device_paced(ports.graph, p, k.rate, stats, publish)
     } else {
-        graph_paced(graph, ports, p, r.run.rate_hz, stats, publish)
+        graph_paced(ports.graph, ports, p, k.rate, stats, publish)
     }
 }
 
@@ -241,7 +234,7 @@ fn device_paced(
     // try again every timeout (a real box was checked before the launch).
     let mut opened = None;
     let mut told = false;
-    crate::component::serve(graph, &[], Some(timeout), |_| match Stream::open(p) {
+    serve(graph, &[], Some(timeout), |_| match Stream::open(p) {
         Ok(s) => {
             opened = Some(s);
             Ok(false)
@@ -259,7 +252,7 @@ fn device_paced(
     let wake = cabwipe_runtime::FdWake::of(s.client.socket())?;
     let mut decimator = Decimator::default();
     publish.skips.ready()?;
-    let result = crate::component::serve(graph, &[(cabwipe_runtime::Wakeup::Fd(&wake), Some(timeout))], None, |w| {
+    let result = serve(graph, &[(cabwipe_runtime::Wakeup::Fd(&wake), Some(timeout))], None, |w| {
         if w == Wake::Data(0) {
             let mut means = Vec::new();
             s.drain(|x| {

@@ -1,0 +1,40 @@
+//! Where a process finds an emulated device another process of its graph serves: the device's
+//! file in the temporary directory, named after the graph, and the wait for it to appear (the
+//! plant starts after the stages in real time).
+
+use anyhow::{bail, Result};
+use cabwipe_runtime::Graph;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+/// The rendezvous of an emulated Dynamixel bus: a link to the pty the bus is served on.
+pub const DYNAMIXEL_BUS: &str = "dynamixel-bus";
+
+/// The rendezvous of an emulated UR controller: its ports, as `cabwipe_ur_rtde`'s
+/// `Addresses::to_text` writes them.
+pub const UR_CONTROLLER: &str = "ur-controller";
+
+/// The rendezvous file of the graph's device `name` (`dynamixel-bus`, `ur-controller`).
+pub fn path(graph: &Graph, name: &str) -> PathBuf {
+    std::env::temp_dir().join(format!("{}{name}", graph.prefix()))
+}
+
+/// Waits (up to 30 s) for an emulated device the plant serves to show at its rendezvous
+/// `path`: `found` says what is there, if it is ready.
+pub fn wait_for<T>(path: &Path, device: &str, mut found: impl FnMut(&Path) -> Option<T>) -> Result<T> {
+    let t0 = std::time::Instant::now();
+    loop {
+        if let Some(t) = found(path) {
+            return Ok(t);
+        }
+        if t0.elapsed() > Duration::from_secs(30) {
+            bail!("the emulated {device} (served by the sim plant) did not appear at {} in 30 s", path.display());
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+/// Waits (up to 30 s) for the text at the graph's rendezvous `name` to read as `parse` wants.
+pub fn wait_for_text<T>(graph: &Graph, name: &str, device: &str, parse: impl Fn(&str) -> Option<T>) -> Result<T> {
+    wait_for(&path(graph, name), device, |p| std::fs::read_to_string(p).ok().as_deref().and_then(&parse))
+}
