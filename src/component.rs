@@ -11,10 +11,10 @@ pub use crate::topology::Component;
 use crate::transport::{Ports, Transport};
 use anyhow::{Context, Result};
 pub use cabwipe_node::kit::ComponentArgs;
-pub(crate) use cabwipe_node::kit::{drain_fresh, serve, Ctx};
+pub(crate) use cabwipe_node::kit::{serve, Ctx};
 use cabwipe_runtime::Graph;
-pub(crate) use cabwipe_runtime::Wake;
 use cabwipe_sensor_process::SensorConfig;
+use cabwipe_sim_process::PlantConfig;
 use std::process::ExitCode;
 
 pub fn run(a: &ComponentArgs) -> Result<ExitCode> {
@@ -64,8 +64,8 @@ fn run_stage(a: &ComponentArgs, m: &Manifest, graph: &Graph) -> Result<ExitCode>
         Component::IkSolver => {
             cabwipe_ik_solver_process::run(&mut k, m.chain.clone(), &r.tool, &m.posture, &r.ik_solver)?
         }
-        Component::ActuatorBridge => crate::bridge::run(m, graph, &k.ports, a, &mut k.stats, &k.skips)?,
-        Component::Sim => crate::plant::run(m, graph, &k.ports, a, &k.stats)?,
+        Component::ActuatorBridge => cabwipe_actuator_bridge_process::run(&mut k, &r.actuator_bridge, &m.chain)?,
+        Component::Sim => cabwipe_sim_process::run(&mut k, &plant_config(m, a.seed.unwrap_or(r.run.seed)))?,
         Component::Gateway => crate::gateway::run(m, graph, &k.ports, a, &mut k.stats)?,
         Component::Recorder => {
             let out = a.out.as_deref().context("the recorder needs --out FILE.mcap")?;
@@ -77,4 +77,20 @@ fn run_stage(a: &ComponentArgs, m: &Manifest, graph: &Graph) -> Result<ExitCode>
         k.stats.finish(&[], 0);
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The plant's share of the manifest.
+pub(crate) fn plant_config(m: &Manifest, seed: u64) -> PlantConfig<'_> {
+    let (r, e) = (&m.raw, m.emulated());
+    PlantConfig {
+        chain: &m.chain,
+        tool: &r.tool,
+        sim: &r.sim,
+        q0: &r.robot.q0,
+        sensor: &r.sensor,
+        bridge: &r.actuator_bridge,
+        rate_hz: r.run.rate_hz,
+        seed,
+        ur: e.ur().then_some(e.ur_arm),
+    }
 }

@@ -5,10 +5,8 @@
 //! Every user error (bad file, bad argument, bad manifest) is reported as one `error:` line on
 //! stderr naming what and where, with exit code 2; no panics.
 
-pub mod bridge;
 pub mod cmd;
 pub mod component;
-pub mod dynamixel_bridge;
 pub mod gateway;
 pub use cabwipe_config::hardware;
 pub use cabwipe_config::hosts;
@@ -21,10 +19,6 @@ pub mod metrics;
 pub use cabwipe_config::nodes;
 pub mod observe;
 pub use cabwipe_node::payload;
-pub mod plant;
-pub mod plant_dynamixel;
-pub mod plant_netft;
-pub mod plant_ur;
 pub mod process;
 pub mod record;
 pub use cabwipe_config::recorded;
@@ -40,4 +34,3 @@ pub mod tempdir;
 pub use cabwipe_graph::topology;
 pub use cabwipe_graph::with_message_type;
 pub use cabwipe_node::transport;
-pub mod ur_bridge;

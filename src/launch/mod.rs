@@ -281,10 +281,12 @@ pub fn launch(a: &LaunchOptions) -> Result<ExitCode> {
     let bridge = &m.raw.actuator_bridge;
     let local_bridge = here(Component::ActuatorBridge);
     if let Some(d) = bridge.dynamixel.as_ref().filter(|d| bridge.backend == "dynamixel" && !d.emulate && local_bridge) {
-        crate::dynamixel_bridge::preflight(d, &m).map_err(|e| anyhow::anyhow!("actuator_bridge (dynamixel): {e:#}"))?;
+        cabwipe_actuator_bridge_process::dynamixel::preflight(d, &m.chain)
+            .map_err(|e| anyhow::anyhow!("actuator_bridge (dynamixel): {e:#}"))?;
     }
     if let Some(u) = bridge.ur_rtde.as_ref().filter(|u| bridge.backend == "ur_rtde" && !u.emulate && local_bridge) {
-        crate::ur_bridge::preflight(u, &m).map_err(|e| anyhow::anyhow!("actuator_bridge (ur_rtde): {e:#}"))?;
+        cabwipe_actuator_bridge_process::ur::preflight(u, m.raw.run.rate_hz)
+            .map_err(|e| anyhow::anyhow!("actuator_bridge (ur_rtde): {e:#}"))?;
     }
     crate::hardware::confirm(&m, a.lockstep, a.yes, local_bridge)?;
     if let Some(d) = a.duration {

@@ -6,11 +6,11 @@
 //! faults); otherwise ids 1..n, AX-12 on Protocol 1.0, XM430-W350 on 2.0.
 
 use crate::manifest::Manifest;
-use crate::plant_dynamixel::DxlHost;
 use anyhow::{bail, Result};
 use cabwipe_actuator_bridge::dynamixel::Joint;
 use cabwipe_actuator_bridge::DynamixelParams;
 use cabwipe_sim::Plant;
+use cabwipe_sim_process::dynamixel::DxlHost;
 use std::io::Write;
 use std::os::fd::AsRawFd;
 use std::path::PathBuf;
@@ -108,7 +108,7 @@ pub fn run(a: &DynamixelArgs) -> Result<ExitCode> {
     let slowest = host.watchdog_stop_after_s();
     let c = host.finish();
     let names = cabwipe_interfaces::DYNAMIXEL_EMULATOR_COUNTERS;
-    let values = crate::plant_dynamixel::counters(&c, slowest);
+    let values = cabwipe_sim_process::dynamixel::counters(&c, slowest);
     if a.json {
         let o: serde_json::Map<String, serde_json::Value> =
             names.iter().zip(values).map(|(k, v)| (k.to_string(), v.into())).collect();

@@ -5,10 +5,10 @@
 //! interface runs cabwipe's own speedj program and `stopj` only (see `cabwipe_ur_rtde::ports`).
 
 use crate::manifest::Manifest;
-use crate::plant_ur::UrHost;
 use anyhow::{bail, Result};
 use cabwipe_interfaces::UR_EMULATOR_COUNTERS;
 use cabwipe_sim::Plant;
+use cabwipe_sim_process::ur::UrHost;
 use cabwipe_ur_rtde::robot::Addresses;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -39,7 +39,8 @@ pub fn run(a: &UrArgs) -> Result<ExitCode> {
     if let Some(d) = a.duration.filter(|d| !(d.is_finite() && *d > 0.0)) {
         bail!("--duration {d}: must be a positive number of seconds");
     }
-    let mut host = UrHost::new(&m, &Addresses::standard(&a.host), r.run.seed, false, true)?;
+    let mut host =
+        UrHost::new(&crate::component::plant_config(&m, r.run.seed), &Addresses::standard(&a.host), false, true)?;
     let mut plant = Plant::new(m.chain.clone(), &r.tool, &r.sim, &r.robot.q0).map_err(anyhow::Error::msg)?;
     eprintln!("emulate ur: Ctrl-C to stop");
     super::stop_on_signals();

@@ -23,7 +23,7 @@ use std::time::Instant;
 
 /// Where a graph's emulated bus is linked: the bridge opens this path.
 pub fn rendezvous(graph: &Graph) -> PathBuf {
-    cabwipe_node::rendezvous::path(graph, "dynamixel-bus")
+    cabwipe_node::rendezvous::path(graph, cabwipe_node::rendezvous::DYNAMIXEL_BUS)
 }
 
 pub struct DxlHost {

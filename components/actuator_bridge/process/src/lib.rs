@@ -4,20 +4,23 @@
 //! commanded to stop. What a tick is depends on the backend: the sim plant's sample
 //! (`sim/joint_state`), or — a real bus with no plant (`pace = "device"`) — the bridge's own timer.
 
-use crate::component::{serve, ComponentArgs, Wake};
-use crate::dynamixel_bridge::Arm;
-use crate::manifest::Manifest;
-use crate::skips::Skips;
-use crate::stats::{InputTally, StatsOut};
-use crate::transport::{In, Out, Ports};
+pub mod dynamixel;
+pub mod ur;
+
 use anyhow::Result;
-use cabwipe_actuator_bridge::ActuatorBridge;
+use cabwipe_actuator_bridge::{ActuatorBridge, ActuatorParams};
 use cabwipe_interfaces::services::*;
 use cabwipe_interfaces::*;
-use cabwipe_runtime::{monotonic_ns, periods, Graph};
+use cabwipe_kinematics::Chain;
+use cabwipe_node::kit::{drain_fresh, serve, Ctx};
+use cabwipe_node::stats::InputTally;
+use cabwipe_node::transport::{In, Out};
+use cabwipe_runtime::Wake;
+use cabwipe_runtime::{monotonic_ns, periods};
+use dynamixel::Arm;
 
 /// What the bridge drives.
-pub(crate) trait Robot {
+pub trait Robot {
     /// The joints now, for the tick `tick` (its lineage is kept).
     fn read(&mut self, tick: &JointState) -> Result<JointState>;
     /// A checked command (or the stage's watchdog stop), to the robot.
@@ -50,47 +53,31 @@ impl Robot for SimRobot {
     }
 }
 
-pub(crate) fn run(
-    m: &Manifest,
-    graph: &Graph,
-    ports: &Ports,
-    a: &ComponentArgs,
-    stats: &mut StatsOut,
-    skips: &Skips,
-) -> Result<()> {
-    let r = &m.raw;
-    let notice = Out::<JointVelocityCommand>::open(ports, SIM_JOINT_COMMAND)?;
-    let ab = &r.actuator_bridge;
+/// `[actuator_bridge]` and the arm's chain drive the bridge of any backend.
+pub fn run(k: &mut Ctx, ab: &ActuatorParams, chain: &Chain) -> Result<()> {
+    let notice = Out::<JointVelocityCommand>::open(&k.ports, SIM_JOINT_COMMAND)?;
+    let graph = k.ports.graph;
     if let Some(p) = ab.dynamixel.as_ref().filter(|_| ab.backend == "dynamixel") {
-        let mut arm = Arm::open(p, m, graph, notice, r.run.rate_hz)?;
-        return drive(m, graph, ports, a, stats, skips, &mut arm, p.pace == "device");
+        let mut arm = Arm::open(p, chain, graph, notice, k.rate)?;
+        return drive(k, ab, chain, &mut arm, p.pace == "device");
     }
     if let Some(p) = ab.ur_rtde.as_ref().filter(|_| ab.backend == "ur_rtde") {
-        let mut arm = crate::ur_bridge::UrArm::open(p, m, graph, notice)?;
-        return drive(m, graph, ports, a, stats, skips, &mut arm, p.pace == "device");
+        let mut arm = ur::UrArm::open(p, chain.dof(), k.rate, graph, notice)?;
+        return drive(k, ab, chain, &mut arm, p.pace == "device");
     }
-    drive(m, graph, ports, a, stats, skips, &mut SimRobot { out: notice }, false)
+    drive(k, ab, chain, &mut SimRobot { out: notice }, false)
 }
 
-#[allow(clippy::too_many_arguments)]
-fn drive(
-    m: &Manifest,
-    graph: &Graph,
-    ports: &Ports,
-    a: &ComponentArgs,
-    stats: &mut StatsOut,
-    skips: &Skips,
-    robot: &mut dyn Robot,
-    self_paced: bool,
-) -> Result<()> {
-    let r = &m.raw;
-    let rate = r.run.rate_hz;
+fn drive(k: &mut Ctx, ab: &ActuatorParams, chain: &Chain, robot: &mut dyn Robot, self_paced: bool) -> Result<()> {
+    let (rate, generation) = (k.rate, k.generation);
+    let Ctx { ports, stats, skips, .. } = k;
+    let graph = ports.graph;
     let robot_in = (!self_paced).then(|| In::<JointState>::open(ports, SIM_JOINT_STATE)).transpose()?;
     let cmd_in = In::<JointVelocityCommand>::open(ports, JOINT_COMMAND)?;
     let js_out = Out::<JointState>::open(ports, JOINT_STATE)?;
     let status_out = Out::<ActuatorStatus>::open(ports, ACTUATOR_STATUS)?;
-    let mut b = ActuatorBridge::new(m.chain.limits().copied().collect(), &r.actuator_bridge, a.generation);
-    let n = m.chain.dof();
+    let mut b = ActuatorBridge::new(chain.limits().copied().collect(), ab, generation);
+    let n = chain.dof();
     let mut robot_q = vec![0.0; n];
     let (mut seq, mut ticks) = (0u64, 0u64);
     // The stops this wrapper sends (deadline, exit) depend on the wall clock, not on the data.
@@ -102,7 +89,7 @@ fn drive(
     // The command input's deadline is the watchdog: silent for `watchdog_cycles` periods → stop.
     // Not in a lockstep graph: there the plant's time stands still while it waits for the
     // command, and the bridge's own per-cycle watchdog (`tick`) counts in plant samples.
-    let watchdog = (!graph.lossless()).then(|| periods(rate, r.actuator_bridge.watchdog_cycles as f64));
+    let watchdog = (!graph.lossless()).then(|| periods(rate, ab.watchdog_cycles as f64));
     let mut stopped_by_deadline = false;
     let mut fresh_cmd = InputTally::default();
     let counters = stats.device_counters();
@@ -118,7 +105,7 @@ fn drive(
         q.copy_from_slice(&s.position[..n]);
         let t = b.tick(&s);
         if let Some(mut stop) = t.stop {
-            stop.header = Header::descend(stop.header.seq, a.generation, &s.header);
+            stop.header = Header::descend(stop.header.seq, generation, &s.header);
             robot.send(&stop)?;
         }
         js_out.send(t.joint_state)
@@ -153,7 +140,7 @@ fn drive(
             Wake::Data(i) if i == cmd_input => {
                 stopped_by_deadline = false;
                 let mut cmds = Vec::new();
-                crate::component::drain_fresh(&cmd_in, &mut fresh_cmd, |c| cmds.push(c))?;
+                drain_fresh(&cmd_in, &mut fresh_cmd, |c| cmds.push(c))?;
                 for c in cmds {
                     let latency_ns = cabwipe_runtime::latency_ns(&c.header);
                     match b.on_command(&c, &robot_q) {
@@ -161,7 +148,7 @@ fn drive(
                         None => skips.skip(&c.header)?,
                     }
                     status_out.send(ActuatorStatus {
-                        header: Header::descend(seq, a.generation, &c.header),
+                        header: Header::descend(seq, generation, &c.header),
                         command_seq: c.header.seq,
                         latency_ns,
                         rejected: b.rejected,

@@ -1,23 +1,31 @@
 //! `cabwipe component sim`: the sim plant as a process — the robot and the sensor's physics of a
 //! graph with no hardware. In real time it samples on an absolute schedule of the wall clock, as
 //! a real sensor does; with `--lockstep` it advances one control period per answered sample, as
-//! fast as the graph computes, and reproduces `cabwipe sim` on any load (see [`crate::skips`]).
+//! fast as the graph computes, and reproduces `cabwipe sim` on any load (see `cabwipe_node::skips`).
 
-use crate::component::{serve, ComponentArgs, Wake};
-use crate::manifest::Manifest;
-use crate::plant_dynamixel::DxlHost;
-use crate::plant_netft::NetFtHost;
-use crate::plant_ur::UrHost;
-use crate::stats::StatsOut;
-use crate::transport::{In, Out, Ports};
+pub mod dynamixel;
+pub mod netft;
+pub mod ur;
+
 use anyhow::{bail, Result};
+use cabwipe_actuator_bridge::ActuatorParams;
 use cabwipe_interfaces::services::*;
 use cabwipe_interfaces::*;
+use cabwipe_kinematics::tool::ToolParams;
+use cabwipe_kinematics::Chain;
+use cabwipe_node::kit::{serve, ComponentArgs, Ctx};
+use cabwipe_node::transport::{In, Out, Ports};
+use cabwipe_runtime::Wake;
 use cabwipe_runtime::{monotonic_ns, Graph, RuntimeError};
+use cabwipe_sensor::SensorParams;
 use cabwipe_sim::Plant;
+use cabwipe_sim::SimParams;
+use dynamixel::DxlHost;
+use netft::NetFtHost;
 use std::cell::RefCell;
 use std::collections::BTreeSet;
 use std::time::Duration;
+use ur::UrHost;
 
 /// The plant's outputs, and what one sample publishes.
 struct Outputs {
@@ -85,24 +93,49 @@ fn answers(c: &JointVelocityCommand, sample: u64) -> bool {
     c.limited & COMMAND_WATCHDOG_STOP == 0 && c.header.source_seq >= sample
 }
 
-pub fn run(m: &Manifest, graph: &Graph, ports: &Ports, a: &ComponentArgs, stats: &StatsOut) -> Result<()> {
-    let r = &m.raw;
+/// What the plant needs of the configuration: the arm, its tool, the surface and the plant's
+/// settings, and the sections of the devices it emulates.
+pub struct PlantConfig<'a> {
+    pub chain: &'a Chain,
+    pub tool: &'a ToolParams,
+    /// `[sim]`.
+    pub sim: &'a SimParams,
+    /// The joints at the start.
+    pub q0: &'a [f64],
+    /// `[sensor]` (an emulated Net F/T box or UR wrist sensor measures with its bias and noise).
+    pub sensor: &'a SensorParams,
+    /// `[actuator_bridge]` (an emulated Dynamixel bus or UR controller).
+    pub bridge: &'a ActuatorParams,
+    pub rate_hz: f64,
+    /// The seed of the plant's randomness (the run's, or `--seed`).
+    pub seed: u64,
+    /// The plant serves a UR controller: `Some(true)` when the bridge drives it, `Some(false)`
+    /// when only the sensor reads it.
+    pub ur: Option<bool>,
+}
+
+pub fn run(k: &mut Ctx, c: &PlantConfig) -> Result<()> {
+    let (graph, ports, a) = (k.ports.graph, &k.ports, k.args);
     if a.generation > 0 {
         bail!("the sim plant is the robot: it cannot be restarted in the middle of a run");
     }
     let cmd_in = In::<JointVelocityCommand>::open(ports, SIM_JOINT_COMMAND)?;
-    let seed = a.seed.unwrap_or(r.run.seed);
+    let seed = c.seed;
+    let ur = match c.ur {
+        Some(drives) => Some(UrHost::start(c, graph, drives, a.lockstep)?),
+        None => None,
+    };
     let out = Outputs {
-        dof: m.chain.dof(),
-        netft: RefCell::new(NetFtHost::start(&r.sensor, r.run.rate_hz, seed, a.lockstep)?),
-        dxl: RefCell::new(DxlHost::start(&r.actuator_bridge, m.chain.dof(), graph, a.lockstep)?),
-        ur: RefCell::new(UrHost::start(m, graph, seed, a.lockstep)?),
+        dof: c.chain.dof(),
+        netft: RefCell::new(NetFtHost::start(c.sensor, c.rate_hz, seed, a.lockstep)?),
+        dxl: RefCell::new(DxlHost::start(c.bridge, c.chain.dof(), graph, a.lockstep)?),
+        ur: RefCell::new(ur),
         js: Out::open(ports, SIM_JOINT_STATE)?,
         wrench: Out::open(ports, SIM_TRUE_WRENCH)?,
         truth: Out::open(ports, SIM_TRUTH)?,
     };
-    let mut plant = Plant::new(m.chain.clone(), &r.tool, &r.sim, &r.robot.q0).map_err(anyhow::Error::msg)?.seeded(seed);
-    let period_ns = (1e9 / r.run.rate_hz).round() as u64;
+    let mut plant = Plant::new(c.chain.clone(), c.tool, c.sim, c.q0).map_err(anyhow::Error::msg)?.seeded(seed);
+    let period_ns = (1e9 / c.rate_hz).round() as u64;
     // Sample 0 at t = one period (then the lockstep loop and the real-time loop agree).
     plant.advance_to(period_ns);
     let result = if a.lockstep {
@@ -112,14 +145,14 @@ pub fn run(m: &Manifest, graph: &Graph, ports: &Ports, a: &ComponentArgs, stats:
     };
     if let Some(h) = out.dxl.take() {
         let slowest = h.watchdog_stop_after_s();
-        stats.device_counters().set(crate::plant_dynamixel::counters(&h.finish(), slowest));
+        k.stats.device_counters().set(dynamixel::counters(&h.finish(), slowest));
     }
     if let Some(h) = out.netft.take() {
-        stats.device_counters().set(crate::plant_netft::counters(&h.finish()));
+        k.stats.device_counters().set(netft::counters(&h.finish()));
     }
     if let Some(mut h) = out.ur.take() {
         h.wind_down(&mut plant, period_ns);
-        stats.device_counters().set(h.finish());
+        k.stats.device_counters().set(h.finish());
     }
     result
 }

@@ -11,9 +11,7 @@
 //! named, after the zero-velocity stop. See `cabwipe_actuator_bridge::dynamixel` for the units
 //! and the AX-12's joint mode.
 
-use crate::bridge::Robot;
-use crate::manifest::Manifest;
-use crate::transport::Out;
+use crate::Robot;
 use anyhow::{anyhow, bail, Context, Result};
 use cabwipe_actuator_bridge::dynamixel::Joint;
 use cabwipe_actuator_bridge::DynamixelParams;
@@ -21,11 +19,13 @@ use cabwipe_dynamixel::client::{BusError, Client};
 use cabwipe_dynamixel::model::{from_bytes, to_bytes};
 use cabwipe_dynamixel::serial::Serial;
 use cabwipe_interfaces::{JointState, JointVelocityCommand, DEVICE_COUNTERS, MAX_JOINTS};
+use cabwipe_kinematics::Chain;
+use cabwipe_node::transport::Out;
 use cabwipe_runtime::{monotonic_ns, Graph};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-pub(crate) struct Arm {
+pub struct Arm {
     client: Client,
     joints: Vec<Joint>,
     /// AX-12: the CW/CCW Angle Limits (counts); X-series: unused.
@@ -52,7 +52,7 @@ pub(crate) struct Arm {
 
 /// Waits for the emulated bus the sim plant serves (it starts after the stages in real time).
 fn emulated_port(graph: &Graph) -> Result<PathBuf> {
-    let link = crate::plant_dynamixel::rendezvous(graph);
+    let link = cabwipe_node::rendezvous::path(graph, cabwipe_node::rendezvous::DYNAMIXEL_BUS);
     cabwipe_node::rendezvous::wait_for(&link, "Dynamixel bus", |p| p.exists().then(|| p.to_path_buf()))
 }
 
@@ -136,8 +136,8 @@ fn check_servos(client: &mut Client, joints: &[Joint], port: &Path, p: &Dynamixe
 
 /// Before a launch on a real bus: the port opens and every servo answers with its model.
 /// Nothing is written. (An emulated bus is served by the plant once it runs.)
-pub fn preflight(p: &DynamixelParams, m: &Manifest) -> Result<()> {
-    let joints = p.joints(m.chain.dof()).map_err(|(f, why)| anyhow!("actuator_bridge.{f}: {why}"))?;
+pub fn preflight(p: &DynamixelParams, chain: &Chain) -> Result<()> {
+    let joints = p.joints(chain.dof()).map_err(|(f, why)| anyhow!("actuator_bridge.{f}: {why}"))?;
     let port = PathBuf::from(&p.port);
     let mut client = open_bus(p, &port, p.timeout_ms)?;
     check_servos(&mut client, &joints, &port, p)
@@ -146,7 +146,7 @@ pub fn preflight(p: &DynamixelParams, m: &Manifest) -> Result<()> {
 impl Arm {
     pub fn open(
         p: &DynamixelParams,
-        m: &Manifest,
+        chain: &Chain,
         graph: &Graph,
         notice: Out<JointVelocityCommand>,
         rate_hz: f64,
@@ -155,7 +155,7 @@ impl Arm {
         // In lockstep the bus is the plant's, which answers when it is scheduled: a loaded
         // machine must not turn into a silent servo (a fault injected still shows, later).
         let timeout = if graph.lossless() { p.timeout_ms.max(LOCKSTEP_TIMEOUT_MS) } else { p.timeout_ms };
-        let mut arm = Arm::connect(p, m, &port, notice, timeout)?;
+        let mut arm = Arm::connect(p, chain, &port, notice, timeout)?;
         arm.lockstep = graph.lossless();
         // The Bus Watchdogs are looked at about every 100 ms.
         arm.watchdog_every = (0.1 * rate_hz).ceil().max(1.0) as u64;
@@ -165,17 +165,17 @@ impl Arm {
     /// Opens the bus and sets every servo up (see the module's description).
     fn connect(
         p: &DynamixelParams,
-        m: &Manifest,
+        chain: &Chain,
         port: &Path,
         notice: Out<JointVelocityCommand>,
         timeout_ms: f64,
     ) -> Result<Arm> {
-        let joints = p.joints(m.chain.dof()).map_err(|(f, why)| anyhow!("actuator_bridge.{f}: {why}"))?;
+        let joints = p.joints(chain.dof()).map_err(|(f, why)| anyhow!("actuator_bridge.{f}: {why}"))?;
         let mut client = open_bus(p, port, timeout_ms)?;
         check_servos(&mut client, &joints, port, p)?;
         let mut velocity_limit = Vec::new();
         let mut angle_limits = Vec::new();
-        for (j, l) in joints.iter().zip(m.chain.limits()) {
+        for (j, l) in joints.iter().zip(chain.limits()) {
             let reg = |name: &str| j.model.reg(name);
             let torque = reg("Torque Enable");
             setup(&mut client, j, |c| c.write(j.id, torque.address, &[0]))?;

@@ -11,7 +11,7 @@
 //! which command counter to wait for), or at the sample if none came — so a command acts over the
 //! next period as on the sim backend, and the program's watchdog counts the periods without one.
 
-use crate::manifest::Manifest;
+use crate::PlantConfig;
 use anyhow::{Context, Result};
 use cabwipe_kinematics::tool::wrench_in;
 use cabwipe_kinematics::{Chain, ChainWorkspace};
@@ -25,14 +25,7 @@ use std::time::{Duration, Instant};
 
 /// Where a graph's emulated controller says its ports are.
 pub fn rendezvous(graph: &Graph) -> PathBuf {
-    cabwipe_node::rendezvous::path(graph, "ur-controller")
-}
-
-/// Waits (up to 30 s) for the plant's emulated controller; its ports.
-pub fn wait_for_emulator(graph: &Graph) -> Result<Addresses> {
-    cabwipe_node::rendezvous::wait_for(&rendezvous(graph), "UR controller", |p| {
-        std::fs::read_to_string(p).ok().as_deref().and_then(Addresses::from_text)
-    })
+    cabwipe_node::rendezvous::path(graph, cabwipe_node::rendezvous::UR_CONTROLLER)
 }
 
 pub struct UrHost {
@@ -58,15 +51,10 @@ pub struct UrHost {
 impl UrHost {
     /// `None` unless the manifest asks for an emulated controller; its ports are free ones on
     /// 127.0.0.1, written to the graph's rendezvous file.
-    pub fn start(m: &Manifest, graph: &Graph, seed: u64, lockstep: bool) -> Result<Option<UrHost>> {
-        let emulated = m.emulated();
-        if !emulated.ur() {
-            return Ok(None);
-        }
-        let drives = emulated.ur_arm;
+    pub fn start(c: &PlantConfig, graph: &Graph, drives: bool, lockstep: bool) -> Result<UrHost> {
         let any = "127.0.0.1:0".to_string();
         let at = Addresses { rtde: any.clone(), script: any.clone(), dashboard: any };
-        let mut host = UrHost::new(m, &at, seed, lockstep, drives)?;
+        let mut host = UrHost::new(c, &at, lockstep, drives)?;
         let e = &host.emu;
         let text = Addresses {
             rtde: e.rtde.address.to_string(),
@@ -80,17 +68,16 @@ impl UrHost {
             .and_then(|_| std::fs::rename(&tmp, &link))
             .with_context(|| format!("UR emulator: cannot write {}", link.display()))?;
         host.link = link;
-        Ok(Some(host))
+        Ok(host)
     }
 
     /// An emulated controller of the manifest's robot on `at` (the emulator's settings and
     /// faults from `[actuator_bridge.ur_rtde]`, or the defaults).
-    pub fn new(m: &Manifest, at: &Addresses, seed: u64, lockstep: bool, drives: bool) -> Result<UrHost> {
-        let r = &m.raw;
-        let p =
-            r.actuator_bridge.ur_rtde.clone().unwrap_or_else(|| toml::from_str("emulate = true").expect("defaults"));
+    pub fn new(c: &PlantConfig, at: &Addresses, lockstep: bool, drives: bool) -> Result<UrHost> {
+        let seed = c.seed;
+        let p = c.bridge.ur_rtde.clone().unwrap_or_else(|| toml::from_str("emulate = true").expect("defaults"));
         let limits =
-            Limits { q: m.chain.limits().map(|l| (l.lower, l.upper)).collect(), force_n: p.emulator.force_limit_n };
+            Limits { q: c.chain.limits().map(|l| (l.lower, l.upper)).collect(), force_n: p.emulator.force_limit_n };
         let f = &p.faults;
         let faults = Faults {
             protective_stop_at_s: f.protective_stop_at_s,
@@ -98,7 +85,7 @@ impl UrHost {
             stall_at_s: f.stall_at_s,
             stall_for_s: f.stall_for_s,
         };
-        let emu = Emulated::start(at, p.emulator.version, p.emulator.remote_control, r.run.rate_hz, limits, faults)
+        let emu = Emulated::start(at, p.emulator.version, p.emulator.remote_control, c.rate_hz, limits, faults)
             .with_context(|| {
                 format!("UR emulator: cannot open its ports ({}, {}, {})", at.rtde, at.script, at.dashboard)
             })?;
@@ -106,20 +93,20 @@ impl UrHost {
             "sim: emulated UR controller {:?} — RTDE {}, secondary {}, dashboard {}",
             p.emulator.version, emu.rtde.address, emu.script.address, emu.dashboard.address
         );
-        let tool = &r.tool;
+        let tool = c.tool;
         let n_t_f = tool.n_t_f();
         Ok(UrHost {
             emu,
             drives,
             lockstep,
             link: PathBuf::new(),
-            chain: m.chain.clone(),
-            ws: m.chain.workspace(),
+            chain: c.chain.clone(),
+            ws: c.chain.workspace(),
             n_t_f,
             f_t_s: n_t_f.inverse() * tool.n_t_s(),
             mass: tool.mass,
             com: Vector3::from(tool.com),
-            sensor: SimSensor::new(&r.sensor, seed ^ 0x5552_5254_4445, 0, r.run.rate_hz),
+            sensor: SimSensor::new(c.sensor, seed ^ 0x5552_5254_4445, 0, c.rate_hz),
             wrench_f: [0.0; 6],
             program_seen: false,
             lost_told: false,

@@ -17,14 +17,12 @@
 //! should the bridge die instead, the program's own watchdog stops the arm when the counter
 //! stops advancing.
 
-use crate::bridge::Robot;
-use crate::manifest::Manifest;
-use crate::plant_ur::wait_for_emulator;
-use crate::transport::Out;
+use crate::Robot;
 use anyhow::{anyhow, bail, Result};
 use cabwipe_actuator_bridge::ur::max_rate_hz;
 use cabwipe_actuator_bridge::UrParams;
 use cabwipe_interfaces::{JointState, JointVelocityCommand, DEVICE_COUNTERS, MAX_JOINTS};
+use cabwipe_node::transport::Out;
 use cabwipe_runtime::{monotonic_ns, Graph};
 use cabwipe_ur_rtde::client::{Client, ClientError};
 use cabwipe_ur_rtde::codec::Value;
@@ -61,7 +59,12 @@ impl Sample {
 /// The controller's ports: the emulator's (from the plant) or the manifest's host.
 fn addresses(p: &UrParams, graph: Option<&Graph>) -> Result<Addresses> {
     match graph.filter(|_| p.emulate) {
-        Some(g) => wait_for_emulator(g),
+        Some(g) => cabwipe_node::rendezvous::wait_for_text(
+            g,
+            cabwipe_node::rendezvous::UR_CONTROLLER,
+            "UR controller",
+            Addresses::from_text,
+        ),
         None => Ok(Addresses::standard(&p.address)),
     }
 }
@@ -153,14 +156,14 @@ fn open(
 
 /// Before a launch on a real robot: the controller answers, the version, the remote control,
 /// the recipes (no input is written, nothing moves) and the robot's state.
-pub fn preflight(p: &UrParams, m: &Manifest) -> Result<()> {
+pub fn preflight(p: &UrParams, rate_hz: f64) -> Result<()> {
     let at = addresses(p, None)?;
-    let (mut c, _) = open(p, &at, m.raw.run.rate_hz, false, true)?;
+    let (mut c, _) = open(p, &at, rate_hz, false, true)?;
     let _ = c.pause();
     Ok(())
 }
 
-pub(crate) struct UrArm {
+pub struct UrArm {
     client: Client,
     script: String,
     n: usize,
@@ -181,14 +184,19 @@ pub(crate) struct UrArm {
 }
 
 impl UrArm {
-    pub fn open(p: &UrParams, m: &Manifest, graph: &Graph, notice: Out<JointVelocityCommand>) -> Result<UrArm> {
+    pub fn open(
+        p: &UrParams,
+        dof: usize,
+        rate: f64,
+        graph: &Graph,
+        notice: Out<JointVelocityCommand>,
+    ) -> Result<UrArm> {
         let at = addresses(p, Some(graph))?;
-        let rate = m.raw.run.rate_hz;
         let (client, first) = open(p, &at, rate, true, !(p.emulate && graph.lossless()))?;
         let mut arm = UrArm {
             client,
             script: at.script.clone(),
-            n: m.chain.dof().min(6),
+            n: dof.min(6),
             accel: p.accel,
             timeout: Duration::from_secs_f64(p.timeout_s),
             stall: Duration::from_secs_f64(p.stall_ms * 1e-3),
