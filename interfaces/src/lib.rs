@@ -473,6 +473,30 @@ pub const UR_EMULATOR_COUNTERS: [&str; 8] = [
     "dropped_connections",
 ];
 
+/// The gateway's counters in its component account (`ComponentStats::device`): exported,
+/// imported, dropped stale, dropped unsynced, dropped overrun, the peers (see [`gateway_counter::peers_word`]),
+/// the clock offset to the first other host (signed ns, two's complement) and its round trip.
+pub mod gateway_counter {
+    pub const EXPORTED: usize = 0;
+    pub const IMPORTED: usize = 1;
+    pub const STALE: usize = 2;
+    pub const UNSYNCED: usize = 3;
+    pub const OVERRUN: usize = 4;
+    pub const PEERS: usize = 5;
+    pub const OFFSET: usize = 6;
+    pub const RTT: usize = 7;
+
+    /// Times another host left (low 32 bits) and hosts away now (high 32 bits), in one counter.
+    pub fn peers_word(lost: u64, away: u64) -> u64 {
+        (away << 32) | (lost & 0xffff_ffff)
+    }
+
+    /// (times lost, away now) from [`peers_word`].
+    pub fn peers_of(word: u64) -> (u64, u64) {
+        (word & 0xffff_ffff, word >> 32)
+    }
+}
+
 /// Capacity of the text fields of the launch's control messages (bytes, UTF-8, NUL-padded).
 pub const CONTROL_TEXT: usize = 1024;
 

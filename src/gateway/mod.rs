@@ -42,29 +42,8 @@ use zenoh::Wait;
 
 pub use cabwipe_graph::names::HOST_ENV;
 
-/// The gateway's counters in its component account (`ComponentStats::device`): exported,
-/// imported, dropped stale, dropped unsynced, dropped overrun, the peers (see [`peers_word`]),
-/// the clock offset to the first other host (signed ns, two's complement) and its round trip.
-pub mod counter {
-    pub const EXPORTED: usize = 0;
-    pub const IMPORTED: usize = 1;
-    pub const STALE: usize = 2;
-    pub const UNSYNCED: usize = 3;
-    pub const OVERRUN: usize = 4;
-    pub const PEERS: usize = 5;
-    pub const OFFSET: usize = 6;
-    pub const RTT: usize = 7;
-}
-
-/// Times another host left (low 32 bits) and hosts away now (high 32 bits), in one counter.
-pub fn peers_word(lost: u64, away: u64) -> u64 {
-    (away << 32) | (lost & 0xffff_ffff)
-}
-
-/// (times lost, away now) from [`peers_word`].
-pub fn peers_of(word: u64) -> (u64, u64) {
-    (word & 0xffff_ffff, word >> 32)
-}
+pub use cabwipe_interfaces::gateway_counter as counter;
+pub use cabwipe_interfaces::gateway_counter::{peers_of, peers_word};
 
 /// A Linux eventfd: zenoh's threads ring it, the gateway's wait set sleeps on it.
 struct Bell(OwnedFd);

@@ -239,21 +239,21 @@ impl Accounts {
         Some(out)
     }
 
-    /// The gateway's counters (see `crate::gateway::counter`): totals over its generations,
+    /// The gateway's counters (see `cabwipe_interfaces::gateway_counter`): totals over its generations,
     /// the peers and the clock of the last account.
     fn gateway(&self) -> Option<GatewaySummary> {
         let all: Vec<&ComponentStats> = self.of(Component::Gateway.name()).collect();
         let last = all.last()?;
-        use crate::gateway::counter::*;
+        use cabwipe_interfaces::gateway_counter::*;
         let sum = |i: usize| all.iter().map(|s| s.device[i]).sum::<u64>();
-        let (_, away) = crate::gateway::peers_of(last.device[PEERS]);
+        let (_, away) = cabwipe_interfaces::gateway_counter::peers_of(last.device[PEERS]);
         Some(GatewaySummary {
             exported: sum(EXPORTED),
             imported: sum(IMPORTED),
             dropped_stale: sum(STALE),
             dropped_unsynced: sum(UNSYNCED),
             dropped_overrun: sum(OVERRUN),
-            peers_lost: all.iter().map(|s| crate::gateway::peers_of(s.device[PEERS]).0).sum(),
+            peers_lost: all.iter().map(|s| cabwipe_interfaces::gateway_counter::peers_of(s.device[PEERS]).0).sum(),
             peers_away: away,
             clock_offset_us: last.device[OFFSET] as i64 as f64 * 1e-3,
             clock_rtt_us: last.device[RTT] as f64 * 1e-3,
@@ -262,9 +262,9 @@ impl Accounts {
 
     /// Other hosts away now, by the newest account of the gateway (0 without one).
     pub(super) fn hosts_away(&self) -> u64 {
-        self.of(Component::Gateway.name())
-            .last()
-            .map_or(0, |s| crate::gateway::peers_of(s.device[crate::gateway::counter::PEERS]).1)
+        self.of(Component::Gateway.name()).last().map_or(0, |s| {
+            cabwipe_interfaces::gateway_counter::peers_of(s.device[cabwipe_interfaces::gateway_counter::PEERS]).1
+        })
     }
 
     /// A component's line of the summary: its own counts over all generations, the latency of

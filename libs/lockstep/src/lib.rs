@@ -2,8 +2,8 @@
 //! step function in the order the process graph runs them. Deterministic: same manifest and seed,
 //! same result, bit for bit.
 
-use crate::manifest::Manifest;
-use crate::metrics::{alignment_deg, pattern_completed, Accumulator, Coverage, Metrics};
+use cabwipe_config::manifest::Manifest;
+use cabwipe_metrics::{alignment_deg, pattern_completed, Accumulator, Coverage, Metrics};
 use cabwipe_actuator_bridge::ActuatorBridge;
 use cabwipe_admittance::Admittance;
 use cabwipe_frame_transform::FrameTransform;

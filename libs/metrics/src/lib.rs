@@ -266,7 +266,7 @@ pub struct GraphMetrics {
 }
 
 impl GraphMetrics {
-    pub fn new(m: &crate::manifest::Manifest, with_truth: bool) -> anyhow::Result<Self> {
+    pub fn new(m: &cabwipe_config::manifest::Manifest, with_truth: bool) -> anyhow::Result<Self> {
         let tracker = cabwipe_path_tracker::PathTracker::new(&m.raw.path_tracker, 0).map_err(anyhow::Error::msg)?;
         let coverage = Coverage::new(
             tracker.pattern(),
