@@ -1,6 +1,7 @@
 //! `cabwipe launch MANIFEST`: the manifest's graph, every stage its own process (`crate::launch`).
 
-use crate::launch::{launch, LaunchOptions};
+use crate::launch::{launch, Here, LaunchOptions};
+use crate::manifest::Manifest;
 use anyhow::Result;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -85,5 +86,24 @@ impl LaunchArgs {
 }
 
 pub fn run(a: &LaunchArgs) -> Result<ExitCode> {
-    launch(&a.options())
+    launch(&a.options(), preflight)
+}
+
+/// A real Net F/T box, Dynamixel bus or UR controller that this host drives answers (and its
+/// servos and recipes are what the manifest says) before anything starts.
+pub fn preflight(m: &Manifest, here: Here) -> Result<()> {
+    let sensor = &m.raw.sensor;
+    if let Some(n) = sensor.netft.as_ref().filter(|n| sensor.backend == "netft" && !n.emulate && here.sensor) {
+        cabwipe_sensor_process::netft::preflight(n).map_err(|e| anyhow::anyhow!("sensor (netft): {e:#}"))?;
+    }
+    let bridge = &m.raw.actuator_bridge;
+    if let Some(d) = bridge.dynamixel.as_ref().filter(|d| bridge.backend == "dynamixel" && !d.emulate && here.bridge) {
+        cabwipe_actuator_bridge_process::dynamixel::preflight(d, &m.chain)
+            .map_err(|e| anyhow::anyhow!("actuator_bridge (dynamixel): {e:#}"))?;
+    }
+    if let Some(u) = bridge.ur_rtde.as_ref().filter(|u| bridge.backend == "ur_rtde" && !u.emulate && here.bridge) {
+        cabwipe_actuator_bridge_process::ur::preflight(u, m.raw.run.rate_hz)
+            .map_err(|e| anyhow::anyhow!("actuator_bridge (ur_rtde): {e:#}"))?;
+    }
+    Ok(())
 }

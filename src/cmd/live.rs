@@ -29,7 +29,7 @@ pub fn run(a: &LiveArgs) -> Result<ExitCode> {
         Some(m) => (m.clone(), Graph::from_env()?),
         None => {
             let launches = running()?;
-            let l = crate::cmd::swap::find_launch(&launches, a.graph.as_deref())?;
+            let l = crate::registry::find_launch(&launches, a.graph.as_deref())?;
             let g = Graph::new(&l.graph)?.with_lossless(l.lossless).with_extra_readers(l.extra_readers);
             (PathBuf::from(&l.manifest), g)
         }

@@ -4,10 +4,8 @@
 
 use crate::registry::*;
 use anyhow::{bail, Context, Result};
-use cabwipe_interfaces::{field_text, text_field, SwapRequest, SwapResponse, CONTROL_TEXT};
-use cabwipe_runtime::Graph;
+use cabwipe_interfaces::field_text;
 use std::process::ExitCode;
-use std::time::Duration;
 
 #[derive(clap::Args)]
 pub struct SwapArgs {
@@ -88,41 +86,4 @@ pub fn run(a: &SwapArgs) -> Result<ExitCode> {
         return Ok(ExitCode::from(if r.refused == 1 { 2 } else { 1 }));
     }
     Ok(ExitCode::SUCCESS)
-}
-
-/// The running launch named by `graph`, or the only one.
-pub fn find_launch<'a>(launches: &'a [Announced], graph: Option<&str>) -> Result<&'a Announced> {
-    Ok(match graph {
-        Some(g) => {
-            launches.iter().find(|l| l.graph == g).with_context(|| format!("--graph {g}: no such launch is running"))?
-        }
-        None => match launches {
-            [one] => one,
-            [] => bail!("no `cabwipe launch` is running (for this user)"),
-            many => bail!(
-                "{} launches are running; choose one with --graph ({})",
-                many.len(),
-                many.iter().map(|l| l.graph.as_str()).collect::<Vec<_>>().join(", ")
-            ),
-        },
-    })
-}
-
-/// Asks the launch of the graph `graph` to replace `component` with `sets` (`key=value`, the
-/// manifest's keys) and `backend` (empty: the same), and waits for its answer: the launcher's
-/// own checks refuse a bad request (`refused`), make-before-break does the rest.
-pub fn request(graph: &str, component: &str, backend: &str, sets: &[String], timeout: f64) -> Result<SwapResponse> {
-    let sets = sets.join("\n");
-    if sets.len() >= CONTROL_TEXT {
-        bail!("--set: {} bytes of overrides, at most {} fit", sets.len(), CONTROL_TEXT - 1);
-    }
-    let req = SwapRequest {
-        component: text_field(component),
-        backend: text_field(backend),
-        sets: text_field(&sets),
-        timeout_ms: (timeout * 1000.0) as u32,
-        _reserved: 0,
-    };
-    let graph = Graph::new(graph)?;
-    Ok(cabwipe_runtime::control_call(&graph, req, Duration::from_secs_f64(timeout + 10.0))?)
 }

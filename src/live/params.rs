@@ -145,7 +145,7 @@ impl Params {
                 return keep();
             }
         };
-        match crate::cmd::swap::request(&self.graph, &component, "", std::slice::from_ref(&set), 5.0) {
+        match crate::registry::request(&self.graph, &component, "", std::slice::from_ref(&set), 5.0) {
             Ok(r) if r.ok == 1 => {
                 if let Ok(mut v) = self.values.lock() {
                     v.insert(p.name.clone(), value.clone());

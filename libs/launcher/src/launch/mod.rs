@@ -61,7 +61,7 @@ pub struct LaunchOptions {
     pub observers: usize,
     /// Bytes per cycle of the large stream from the sensor to observer 0 (`crate::payload`).
     pub payload_bytes: usize,
-    /// Serve the run to Foxglove on this address (`crate::live`; overrides `[launch] live`).
+    /// Serve the run to Foxglove on this address (the live view; overrides `[launch] live`).
     pub live: Option<String>,
     /// Start only this host's share of a `[hosts]` graph, with its gateway (`crate::hosts`).
     pub host: Option<String>,
@@ -265,29 +265,27 @@ fn local_share(m: &Manifest, planned: Vec<Planned>, a: &LaunchOptions) -> Result
     Ok(local)
 }
 
-pub fn launch(a: &LaunchOptions) -> Result<ExitCode> {
+/// Which of the components that drive devices run on this host.
+#[derive(Debug, Clone, Copy)]
+pub struct Here {
+    pub sensor: bool,
+    pub bridge: bool,
+}
+
+/// The check of every real device this host's share drives, before anything starts: handed in
+/// by the CLI, which links the components (the launcher does not).
+pub type Preflight = fn(&Manifest, Here) -> Result<()>;
+
+pub fn launch(a: &LaunchOptions, preflight: Preflight) -> Result<ExitCode> {
     // The manifest as run (with --set and --first-contact: a derived file kept for the run).
     let (m, _derived) = manifest_as_run(a)?;
     let whole = plan(&m)?;
     let graph_has_sim = whole.iter().any(|p| p.is(Component::Sim));
     let planned = local_share(&m, whole, a)?;
     let here = |c: Component| planned.iter().any(|p| p.is(c));
-    // A real box that does not answer is known before anything starts.
-    if let Some(n) =
-        m.raw.sensor.netft.as_ref().filter(|n| m.raw.sensor.backend == "netft" && !n.emulate && here(Component::Sensor))
-    {
-        cabwipe_sensor_process::netft::preflight(n).map_err(|e| anyhow::anyhow!("sensor (netft): {e:#}"))?;
-    }
-    let bridge = &m.raw.actuator_bridge;
+    // A real device that does not answer is known before anything starts.
     let local_bridge = here(Component::ActuatorBridge);
-    if let Some(d) = bridge.dynamixel.as_ref().filter(|d| bridge.backend == "dynamixel" && !d.emulate && local_bridge) {
-        cabwipe_actuator_bridge_process::dynamixel::preflight(d, &m.chain)
-            .map_err(|e| anyhow::anyhow!("actuator_bridge (dynamixel): {e:#}"))?;
-    }
-    if let Some(u) = bridge.ur_rtde.as_ref().filter(|u| bridge.backend == "ur_rtde" && !u.emulate && local_bridge) {
-        cabwipe_actuator_bridge_process::ur::preflight(u, m.raw.run.rate_hz)
-            .map_err(|e| anyhow::anyhow!("actuator_bridge (ur_rtde): {e:#}"))?;
-    }
+    preflight(&m, Here { sensor: here(Component::Sensor), bridge: local_bridge })?;
     crate::hardware::confirm(&m, a.lockstep, a.yes, local_bridge)?;
     if let Some(d) = a.duration {
         if !(d > 0.0 && d.is_finite()) {
@@ -300,8 +298,8 @@ pub fn launch(a: &LaunchOptions) -> Result<ExitCode> {
     if a.unix_sockets && !m.nodes.is_empty() {
         bail!("--unix-sockets: user nodes ([[launch.node]]) speak iceoryx2 only");
     }
-    if a.observers > crate::observe::MAX_OBSERVERS {
-        bail!("--observers {}: a graph takes at most {}", a.observers, crate::observe::MAX_OBSERVERS);
+    if a.observers > cabwipe_graph::names::MAX_OBSERVERS {
+        bail!("--observers {}: a graph takes at most {}", a.observers, cabwipe_graph::names::MAX_OBSERVERS);
     }
     if a.payload_bytes > crate::payload::MAX_PAYLOAD_BYTES {
         bail!("--payload-bytes {}: at most {}", a.payload_bytes, crate::payload::MAX_PAYLOAD_BYTES);
@@ -523,7 +521,7 @@ mod tests {
 
     #[test]
     fn the_run_ends_for_the_first_reason_that_holds_fatal_first() {
-        let m = Manifest::load(&PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("launch/baxter_spiral.toml")).unwrap();
+        let m = Manifest::load(&PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../launch/baxter_spiral.toml")).unwrap();
         let mut gm = GraphMetrics::new(&m, true).unwrap();
         assert_eq!(end_of_run(&gm, None, 5.0, 200.0, false, None), None);
         assert_eq!(end_of_run(&gm, Some(5.0), 5.0, 200.0, false, None), Some("duration reached"));

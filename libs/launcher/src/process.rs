@@ -2,7 +2,7 @@
 //! priority, death with its parent (PR_SET_PDEATHSIG), its stderr's last line kept — shared by
 //! the launcher and replay, which both start stages.
 
-use crate::component::Component;
+use cabwipe_graph::Component;
 use anyhow::Result;
 use cabwipe_runtime::Graph;
 use std::io::BufRead;
@@ -97,11 +97,11 @@ pub fn spawn(
     cmd.env(cabwipe_runtime::GRAPH_ENV, graph.prefix())
         .env(cabwipe_runtime::LOSSLESS_ENV, if graph.lossless() { "1" } else { "0" })
         .env("CABWIPE_GENERATION", generation.to_string())
-        .env(crate::observe::OBSERVERS_ENV, o.observers.to_string())
+        .env(cabwipe_graph::names::OBSERVERS_ENV, o.observers.to_string())
         .env(cabwipe_runtime::EXTRA_READERS_ENV, graph.extra_readers().to_string())
         .env(crate::payload::PAYLOAD_ENV, o.payload_bytes.to_string());
     if let Some(h) = &o.host {
-        cmd.env(crate::gateway::HOST_ENV, h);
+        cmd.env(cabwipe_graph::names::HOST_ENV, h);
     }
     if let Some(u) = p.user() {
         cmd.env(crate::nodes::NODE_ENV, serde_json::to_string(&spec_in_graph(&u.spec, graph))?);

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 /// Every shipped manifest.
 fn shipped() -> Vec<PathBuf> {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("launch");
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../launch");
     let mut out = Vec::new();
     for dir in [root.clone(), root.join("examples"), root.join("hardware")] {
         let Ok(rd) = std::fs::read_dir(&dir) else { continue };
@@ -108,7 +108,7 @@ fn every_number_of_every_shipped_manifest_refuses_1e308() {
 /// The mutation helper itself: a harmless change loads, so a refusal above is the value's.
 #[test]
 fn a_harmless_mutation_loads() {
-    let m = Path::new(env!("CARGO_MANIFEST_DIR")).join("launch/baxter_spiral.toml");
+    let m = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../launch/baxter_spiral.toml");
     let table: toml::Value = toml::from_str(&std::fs::read_to_string(&m).unwrap()).unwrap();
     let mut t = table.clone();
     set(&mut t, &["admittance", "kz"], -0.02);
@@ -122,7 +122,7 @@ fn a_harmless_mutation_loads() {
 /// plane beyond the arm's reach.
 #[test]
 fn limits_across_sections_are_named() {
-    let m = Path::new(env!("CARGO_MANIFEST_DIR")).join("launch/baxter_spiral.toml");
+    let m = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../launch/baxter_spiral.toml");
     let table: toml::Value = toml::from_str(&std::fs::read_to_string(&m).unwrap()).unwrap();
     let refusal = |edits: &[(&str, toml::Value)]| {
         let mut t = table.clone();

@@ -54,7 +54,7 @@ impl Monitor {
         let [status, contact, truth, actuator, wrench, joint_state, command, force] = Self::SERVICES;
         let mut taps = Vec::new();
         for (service, ty) in user {
-            let tap = crate::with_message_type!(ty.as_str(), T => Box::new(In::<T>::open_polled(ports, service)?) as Box<dyn Tap>,
+            let tap = cabwipe_graph::with_message_type!(ty.as_str(), T => Box::new(In::<T>::open_polled(ports, service)?) as Box<dyn Tap>,
                 else anyhow::bail!("`{service}`: unknown message type {ty}"));
             taps.push((crate::nodes::intern(service), tap));
         }

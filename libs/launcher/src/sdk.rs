@@ -7,7 +7,7 @@ use anyhow::{Context, Result};
 use std::path::PathBuf;
 
 /// The Python SDK module's source.
-pub const PYTHON_SDK: &str = include_str!("../sdk/python/cabwipe_node.py");
+pub const PYTHON_SDK: &str = include_str!("../../../sdk/python/cabwipe_node.py");
 
 /// A folder holding `cabwipe_node.py` (this binary's), for a Python node's `PYTHONPATH`: under
 /// the temporary directory, named by the module's content, written once.

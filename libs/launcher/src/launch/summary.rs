@@ -40,7 +40,7 @@ pub(super) struct ComponentSummary {
     /// the emulator in the plant).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub(super) device: Option<BTreeMap<&'static str, u64>>,
-    /// The gateway of a `launch --host` share (`crate::gateway`).
+    /// The gateway of a `launch --host` share (the gateway component).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub(super) gateway: Option<GatewaySummary>,
 }
@@ -320,7 +320,7 @@ mod tests {
         a.insert(account("recorder", 0, 100, 0)); // not a stage: not counted
         assert_eq!(a.rejected(), 5 + 1 + 3);
         let m = crate::manifest::Manifest::load(
-            &std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("launch/baxter_netft.toml"),
+            &std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../launch/baxter_netft.toml"),
         )
         .unwrap();
         let d = a.device(Component::Sensor, &m).expect("a netft sensor");
