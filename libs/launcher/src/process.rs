@@ -2,8 +2,8 @@
 //! priority, death with its parent (PR_SET_PDEATHSIG), its stderr's last line kept — shared by
 //! the launcher and replay, which both start stages.
 
-use cabwipe_graph::Component;
 use anyhow::Result;
+use cabwipe_graph::Component;
 use cabwipe_runtime::Graph;
 use std::io::BufRead;
 use std::os::unix::process::CommandExt;

@@ -14,8 +14,8 @@
 
 use anyhow::{bail, Context, Result};
 use cabwipe_interfaces::{text_field, SwapRequest, SwapResponse, CONTROL_TEXT};
-use std::time::Duration;
 use std::path::{Path, PathBuf};
+use std::time::Duration;
 
 /// The per-user directory where running launches announce themselves: `$XDG_RUNTIME_DIR/cabwipe`
 /// where the session has one (private to the user by definition), else `$TMPDIR/cabwipe-<uid>`.

@@ -2,13 +2,13 @@
 //! step function in the order the process graph runs them. Deterministic: same manifest and seed,
 //! same result, bit for bit.
 
-use cabwipe_config::manifest::Manifest;
-use cabwipe_metrics::{alignment_deg, pattern_completed, Accumulator, Coverage, Metrics};
 use cabwipe_actuator_bridge::ActuatorBridge;
 use cabwipe_admittance::Admittance;
+use cabwipe_config::manifest::Manifest;
 use cabwipe_frame_transform::FrameTransform;
 use cabwipe_ik_solver::IkSolver;
 use cabwipe_interfaces::{ContactState, TrackingStatus, PHASE_ABORTED, PHASE_DONE};
+use cabwipe_metrics::{alignment_deg, pattern_completed, Accumulator, Coverage, Metrics};
 use cabwipe_path_tracker::PathTracker;
 use cabwipe_sensor::SimSensor;
 use cabwipe_sim::Plant;

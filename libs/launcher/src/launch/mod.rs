@@ -521,7 +521,8 @@ mod tests {
 
     #[test]
     fn the_run_ends_for_the_first_reason_that_holds_fatal_first() {
-        let m = Manifest::load(&PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../launch/baxter_spiral.toml")).unwrap();
+        let m =
+            Manifest::load(&PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../launch/baxter_spiral.toml")).unwrap();
         let mut gm = GraphMetrics::new(&m, true).unwrap();
         assert_eq!(end_of_run(&gm, None, 5.0, 200.0, false, None), None);
         assert_eq!(end_of_run(&gm, Some(5.0), 5.0, 200.0, false, None), Some("duration reached"));

@@ -18,13 +18,17 @@
 //! `header.origin_wall_ns`, the bridge's `latency_ns`), nor the actuator bridge's deadline stops
 //! (`COMMAND_DEADLINE_STOP`: sent because the wall clock ran, not because of the data).
 
+// The libraries below, by the names this crate's modules use.
+use cabwipe_config::{manifest, nodes, recorded};
+use cabwipe_graph::topology;
+
 mod feeding;
 mod ports;
 
 use crate::manifest::Restart;
-use crate::process::{signal, spawn, Planned, SpawnOptions};
 use crate::topology::Component;
 use anyhow::{bail, Context, Result};
+use cabwipe_launcher::process::{signal, spawn, Planned, SpawnOptions};
 use cabwipe_recording::{topic_of, RecordingInfo, Writer};
 use cabwipe_runtime::Graph;
 use feeding::Counts;
@@ -58,7 +62,7 @@ pub struct ReplayOptions {
 
 pub fn run(a: &ReplayOptions) -> Result<ExitCode> {
     let (stage, rec) = open(a)?;
-    let dir = crate::tempdir::TempDir::new("replay")?;
+    let dir = cabwipe_launcher::tempdir::TempDir::new("replay")?;
     let m = crate::recorded::manifest(&rec, &a.sets, &dir.0)?;
     if let Some(stage) = stage {
         refuse_devices(stage, &m, &a.file)?;
@@ -88,8 +92,8 @@ pub fn run(a: &ReplayOptions) -> Result<ExitCode> {
 
     let planned = Planned {
         node: match (stage, &user) {
-            (Some(stage), _) => crate::process::Node::Stage(stage),
-            (None, u) => crate::process::Node::User(std::sync::Arc::new(u.clone().expect("a user node"))),
+            (Some(stage), _) => cabwipe_launcher::process::Node::Stage(stage),
+            (None, u) => cabwipe_launcher::process::Node::User(std::sync::Arc::new(u.clone().expect("a user node"))),
         },
         command: user.as_ref().map(|u| u.command.clone()),
         restart: Restart::Never,

@@ -294,7 +294,7 @@ pub(super) fn ports(
     // the type picks the typed feed.
     for (service, ty) in stage.inputs() {
         let source = m.input_service(stage, service);
-        feeds.push(crate::with_message_type!(ty, T => feed::<T>(node, graph, rec, service, &source)?,
+        feeds.push(cabwipe_graph::with_message_type!(ty, T => feed::<T>(node, graph, rec, service, &source)?,
             else bail!("replay cannot feed `{service}` ({ty})")));
     }
     let contact = |m: &ContactState| vec![(RAW_WRENCH, m.wrench_seq), (JOINT_STATE, m.joint_state_seq)];
@@ -429,7 +429,7 @@ pub(super) fn user_ports(
     let mut lineage: Vec<(&'static str, Vec<(u64, u64)>)> = Vec::new();
     for i in &u.spec.inputs {
         let service = crate::nodes::intern(&i.service);
-        let (f, samples): (Box<dyn Feed>, Vec<(u64, u64)>) = crate::with_message_type!(i.ty.as_str(), T => {
+        let (f, samples): (Box<dyn Feed>, Vec<(u64, u64)>) = cabwipe_graph::with_message_type!(i.ty.as_str(), T => {
             let msgs = rec.topic::<T>(&topic_of(service))?;
             let l = msgs.iter().map(|m| Message::header(&m.msg)).map(|h| (h.source_seq, h.seq)).collect();
             (feed::<T>(node, graph, rec, service, service)?, l)
@@ -450,7 +450,7 @@ pub(super) fn user_ports(
                 })
                 .collect()
         };
-        sinks.push(crate::with_message_type!(o.ty.as_str(),
+        sinks.push(cabwipe_graph::with_message_type!(o.ty.as_str(),
             T => sink::<T>(node, graph, rec, service, 2 * k as u32, move |m: &T| deps(Message::header(m)), never, keep)?,
             else bail!("replay cannot compare `{service}` ({})", o.ty)));
     }
