@@ -94,3 +94,23 @@ pub(crate) fn plant_config(m: &Manifest, seed: u64) -> PlantConfig<'_> {
         ur: e.ur().then_some(e.ur_arm),
     }
 }
+
+/// The taps' share of the manifest (the recorder, the live view and the gateway's ROS 2 views
+/// tap the graph), with the robot's URDF as read by the caller.
+pub(crate) fn taps_config(m: &Manifest, urdf_text: String) -> cabwipe_node::taps::TapsConfig {
+    cabwipe_node::taps::TapsConfig {
+        urdf_text,
+        urdf_path: m.urdf_path(),
+        joint_names: m.chain.joint_names().map(String::from).collect(),
+        tip: m.raw.robot.tip.clone(),
+        n_t_f: m.raw.tool.n_t_f(),
+        n_t_s: m.raw.tool.n_t_s(),
+        rate_hz: m.raw.run.rate_hz,
+        user_outputs: m
+            .nodes
+            .iter()
+            .flat_map(|u| &u.spec.outputs)
+            .map(|o| (o.service.clone(), o.ty.clone()))
+            .collect(),
+    }
+}

@@ -29,7 +29,7 @@ pub use cabwipe_node::resume;
 pub use cabwipe_node::skips;
 pub use cabwipe_node::stats;
 pub use cabwipe_replay as replay;
-pub mod taps;
+pub use cabwipe_node::taps;
 pub use cabwipe_graph::topology;
 pub use cabwipe_graph::with_message_type;
 pub use cabwipe_launcher::tempdir;

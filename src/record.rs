@@ -60,7 +60,7 @@ pub fn run(
     };
     let mut w = Writer::create(out, &info)?;
 
-    let mut taps = Taps::open(m, graph, node, &mut w, urdf_text)?;
+    let mut taps = Taps::open(crate::component::taps_config(m, urdf_text), graph, node, &mut w)?;
     // A lockstep plant publishes nothing until the recorder is subscribed (see `crate::skips`).
     let ports = crate::transport::Ports {
         node,

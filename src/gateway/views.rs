@@ -85,7 +85,7 @@ pub fn serve(m: &Manifest, graph: &Graph, session: zenoh::Session, domain: u32) 
     let node = graph.node("gateway_ros2")?;
     let name = format!("cabwipe_{}", crate::hosts::graph_name(m));
     let mut sink = Ros2Sink::new(session, domain, &name)?;
-    let mut taps = crate::taps::Taps::open(m, graph, &node, &mut sink, urdf_text)?;
+    let mut taps = crate::taps::Taps::open(crate::component::taps_config(m, urdf_text), graph, &node, &mut sink)?;
     let r = crate::taps::serve_live(graph, &mut taps, &mut sink, std::time::Duration::from_millis(5))?;
     match r {
         Some(e) => Err(e),

@@ -89,7 +89,7 @@ pub fn run(m: &Manifest, graph: &Graph, node: &GraphNode, addr: &str) -> Result<
         *h = Some(server);
     }
     let mut sink = LiveSink { ctx: ctx.clone(), channels: Vec::new(), cdr: CdrWriter::new() };
-    let mut taps = crate::taps::Taps::open(m, graph, node, &mut sink, urdf_text)?;
+    let mut taps = crate::taps::Taps::open(crate::component::taps_config(m, urdf_text), graph, node, &mut sink)?;
     let result = crate::taps::serve_live(graph, &mut taps, &mut sink, POLL);
     if let Some(h) = params.server.lock().ok().and_then(|mut h| h.take()) {
         h.stop().wait_blocking();

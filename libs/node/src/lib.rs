@@ -10,4 +10,5 @@ pub mod rendezvous;
 pub mod resume;
 pub mod skips;
 pub mod stats;
+pub mod taps;
 pub mod transport;

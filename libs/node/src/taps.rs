@@ -5,7 +5,6 @@
 //! both, so a live view shows the channels a recording holds, with the same schemas and bytes.
 //! Polled: an observer costs the control graph no wake-ups.
 
-use crate::manifest::Manifest;
 use anyhow::Result;
 use cabwipe_interfaces::services::*;
 use cabwipe_interfaces::*;
@@ -16,6 +15,7 @@ use cabwipe_runtime::{monotonic_ns, CallbackProgression, Graph, GraphNode, Input
 use nalgebra::Isometry3;
 use std::collections::BTreeMap;
 use std::fmt::Debug;
+use std::path::PathBuf;
 
 /// What is tapped, with the types its taps are opened with (in this order): every service of
 /// the topology (checked by a test).
@@ -129,6 +129,23 @@ struct Arm {
     urdf_text: String,
 }
 
+/// What the taps need of the configuration: the arm for the standard views, the control rate,
+/// and the user nodes' outputs (tapped too).
+pub struct TapsConfig {
+    /// The robot's URDF (read by the caller, which may also store it) and where it was read.
+    pub urdf_text: String,
+    pub urdf_path: PathBuf,
+    /// The chain's joints, base to tip, and its tip link.
+    pub joint_names: Vec<String>,
+    pub tip: String,
+    /// F's and S's poses in N.
+    pub n_t_f: Isometry3<f64>,
+    pub n_t_s: Isometry3<f64>,
+    pub rate_hz: f64,
+    /// (service, message type) of every user node's output.
+    pub user_outputs: Vec<(String, String)>,
+}
+
 /// Every tap of a graph, on one sink.
 pub struct Taps<S: Sink> {
     raw: Tap<RawWrench>,
@@ -153,10 +170,9 @@ pub struct Taps<S: Sink> {
 }
 
 impl<S: Sink + 'static> Taps<S> {
-    /// Opens every tap and channel on `w`; `urdf_text` is the manifest's robot (read by the
-    /// caller, which also stores it). Writes `/robot_description` once.
-    pub fn open(m: &Manifest, graph: &Graph, node: &GraphNode, w: &mut S, urdf_text: String) -> Result<Self> {
-        let tree = LinkTree::from_urdf_str(&urdf_text, &m.urdf_path())?;
+    /// Opens every tap and channel on `w`. Writes `/robot_description` once.
+    pub fn open(c: TapsConfig, graph: &Graph, node: &GraphNode, w: &mut S) -> Result<Self> {
+        let tree = LinkTree::from_urdf_str(&c.urdf_text, &c.urdf_path)?;
         let [raw, js, cmd, contact, force, motion, status, act, truth, sim_w, sim_js, sim_cmd] = TAPPED.map(|(s, _)| s);
         let mut user: Vec<Box<dyn UserTap<S>>> = Vec::new();
         let mut taps = Taps {
@@ -184,25 +200,25 @@ impl<S: Sink + 'static> Taps<S> {
             },
             arm: Arm {
                 tree,
-                names: m.chain.joint_names().map(String::from).collect(),
-                tip: m.raw.robot.tip.clone(),
-                n_t_f: m.raw.tool.n_t_f(),
-                n_t_s: m.raw.tool.n_t_s(),
-                urdf_text,
+                names: c.joint_names,
+                tip: c.tip,
+                n_t_f: c.n_t_f,
+                n_t_s: c.n_t_s,
+                urdf_text: c.urdf_text,
             },
             tf_every: 1,
             js_every: 1,
             js_count: 0,
         };
-        for o in m.nodes.iter().flat_map(|u| &u.spec.outputs) {
-            let service = o.service.as_str();
+        for (service, ty) in &c.user_outputs {
+            let service = service.as_str();
             user.push(
-                crate::with_message_type!(o.ty.as_str(), T => Box::new(Tap::<T>::open(node, graph, w, service)?),
-                else anyhow::bail!("`{service}`: unknown message type {}", o.ty)),
+                cabwipe_graph::with_message_type!(ty.as_str(), T => Box::new(Tap::<T>::open(node, graph, w, service)?),
+                else anyhow::bail!("`{service}`: unknown message type {ty}")),
             );
         }
         taps.user = user;
-        let every = |hz: f64| (m.raw.run.rate_hz / hz).ceil().max(1.0) as u64;
+        let every = |hz: f64| (c.rate_hz / hz).ceil().max(1.0) as u64;
         (taps.tf_every, taps.js_every) = (every(50.0), every(100.0));
         taps.describe(w)?;
         Ok(taps)
@@ -342,7 +358,7 @@ mod tests {
     #[test]
     fn the_taps_cover_every_service_of_the_topology_with_its_type() {
         let mut mine: Vec<(&str, &str)> = super::TAPPED.to_vec();
-        let mut table: Vec<(&str, &str)> = crate::topology::EDGES.iter().map(|e| (e.service, e.ty)).collect();
+        let mut table: Vec<(&str, &str)> = cabwipe_graph::EDGES.iter().map(|e| (e.service, e.ty)).collect();
         mine.sort_unstable();
         table.sort_unstable();
         assert_eq!(mine, table);
