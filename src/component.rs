@@ -11,10 +11,12 @@ pub use crate::topology::Component;
 use crate::transport::{Ports, Transport};
 use anyhow::{Context, Result};
 pub use cabwipe_node::kit::ComponentArgs;
-pub(crate) use cabwipe_node::kit::{serve, Ctx};
+use cabwipe_node::kit::Ctx;
+use cabwipe_recording::{realtime_ns, RecordingInfo};
 use cabwipe_runtime::Graph;
 use cabwipe_sensor_process::SensorConfig;
 use cabwipe_sim_process::PlantConfig;
+use std::collections::BTreeMap;
 use std::process::ExitCode;
 
 pub fn run(a: &ComponentArgs) -> Result<ExitCode> {
@@ -69,7 +71,13 @@ fn run_stage(a: &ComponentArgs, m: &Manifest, graph: &Graph) -> Result<ExitCode>
         Component::Gateway => crate::gateway::run(m, graph, &k.ports, a, &mut k.stats)?,
         Component::Recorder => {
             let out = a.out.as_deref().context("the recorder needs --out FILE.mcap")?;
-            crate::record::run(m, graph, &node, out, a.seed.unwrap_or(r.run.seed), a.lockstep)?
+            let urdf_text = m.urdf_text()?;
+            let info = RecordingInfo {
+                manifest_text: m.text.clone(),
+                urdf_text: urdf_text.clone(),
+                run: run_info(m, a.seed.unwrap_or(r.run.seed), a.lockstep, graph),
+            };
+            cabwipe_recorder::run(graph, k.ports.node, out, info, taps_config(m, urdf_text))?
         }
     }
     if matches!(a.stage, Component::Sim | Component::Recorder) {
@@ -106,11 +114,30 @@ pub(crate) fn taps_config(m: &Manifest, urdf_text: String) -> cabwipe_node::taps
         n_t_f: m.raw.tool.n_t_f(),
         n_t_s: m.raw.tool.n_t_s(),
         rate_hz: m.raw.run.rate_hz,
-        user_outputs: m
-            .nodes
-            .iter()
-            .flat_map(|u| &u.spec.outputs)
-            .map(|o| (o.service.clone(), o.ty.clone()))
-            .collect(),
+        user_outputs: m.nodes.iter().flat_map(|u| &u.spec.outputs).map(|o| (o.service.clone(), o.ty.clone())).collect(),
     }
+}
+
+/// The run's description, stored in the `cabwipe` metadata record.
+fn run_info(m: &Manifest, seed: u64, lockstep: bool, graph: &Graph) -> BTreeMap<String, String> {
+    let mut run = BTreeMap::new();
+    run.insert("format".into(), "cabwipe recording 1".into());
+    run.insert("cabwipe_version".into(), env!("CARGO_PKG_VERSION").into());
+    run.insert("name".into(), m.raw.run.name.clone());
+    run.insert("rate_hz".into(), m.raw.run.rate_hz.to_string());
+    run.insert("seed".into(), seed.to_string());
+    run.insert("mode".into(), if lockstep { "lockstep" } else { "realtime" }.into());
+    run.insert(
+        "manifest_file".into(),
+        m.path.file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default(),
+    );
+    run.insert("urdf_file".into(), m.raw.robot.urdf.display().to_string());
+    // Where the user nodes' programs were found from (their paths are relative to the manifest).
+    run.insert("manifest_dir".into(), m.path.parent().map(|d| d.display().to_string()).unwrap_or_default());
+    run.insert("base".into(), m.raw.robot.base.clone());
+    run.insert("tip".into(), m.raw.robot.tip.clone());
+    run.insert("joints".into(), m.chain.joint_names().collect::<Vec<_>>().join(","));
+    run.insert("graph".into(), graph.prefix().into());
+    run.insert("started_realtime_ns".into(), realtime_ns().to_string());
+    run
 }

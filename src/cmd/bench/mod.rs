@@ -200,8 +200,8 @@ pub fn run(a: &BenchArgs) -> Result<ExitCode> {
     if !(a.seconds > 0.0 && a.seconds.is_finite()) {
         bail!("--seconds {}: must be positive", a.seconds);
     }
-    if let Some(n) = a.observers.iter().find(|n| **n > crate::observe::MAX_OBSERVERS) {
-        bail!("--observers {n}: at most {}", crate::observe::MAX_OBSERVERS);
+    if let Some(n) = a.observers.iter().find(|n| **n > cabwipe_graph::names::MAX_OBSERVERS) {
+        bail!("--observers {n}: at most {}", cabwipe_graph::names::MAX_OBSERVERS);
     }
     if let Some(b) = a.payload_bytes.iter().find(|b| **b > crate::payload::MAX_PAYLOAD_BYTES) {
         bail!("--payload-bytes {b}: at most {}", crate::payload::MAX_PAYLOAD_BYTES);

@@ -3,12 +3,11 @@
 //! would be — to show what each extra reader costs the control loop. Over iceoryx2 it holds one
 //! subscriber per service and polls them every 10 ms (no listener: the loop's publishers do not
 //! wake it; each delivers one more pointer into its queue). Over Unix sockets every publisher
-//! sends it one more datagram per message (`crate::transport`), which it reads on the same
+//! sends it one more datagram per message (`cabwipe_node::transport`), which it reads on the same
 //! schedule. It counts what it took and says so on exit.
 
-use crate::transport::{In, Ports, Transport};
 use anyhow::{bail, Result};
-use cabwipe_interfaces::*;
+use cabwipe_node::transport::{In, Ports, Transport};
 use cabwipe_recording::Message;
 use cabwipe_runtime::{Graph, ZeroCopySend};
 use std::fmt::Debug;
@@ -16,7 +15,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
 
-pub use cabwipe_graph::names::{observer_name as name, observers, MAX_OBSERVERS, OBSERVERS_ENV};
+use cabwipe_graph::names::{observer_name as name, MAX_OBSERVERS};
 
 #[derive(clap::Args)]
 pub struct ObserveArgs {
@@ -42,18 +41,8 @@ fn input(ports: &Ports, service: &'static str, ty: &str) -> Result<Box<dyn Drain
     fn open<T: Message + Debug + ZeroCopySend + 'static>(p: &Ports, s: &str) -> Result<Box<dyn Drain>> {
         Ok(Box::new(In::<T>::open_polled(p, s)?))
     }
-    match ty {
-        "RawWrench" => open::<RawWrench>(ports, service),
-        "JointState" => open::<JointState>(ports, service),
-        "SimTruth" => open::<SimTruth>(ports, service),
-        "JointVelocityCommand" => open::<JointVelocityCommand>(ports, service),
-        "ActuatorStatus" => open::<ActuatorStatus>(ports, service),
-        "ContactState" => open::<ContactState>(ports, service),
-        "ForceTwist" => open::<ForceTwist>(ports, service),
-        "MotionTwist" => open::<MotionTwist>(ports, service),
-        "TrackingStatus" => open::<TrackingStatus>(ports, service),
-        other => bail!("an observer cannot read `{service}` ({other})"),
-    }
+    cabwipe_graph::with_message_type!(ty, T => open::<T>(ports, service),
+        else bail!("an observer cannot read `{service}` ({ty})"))
 }
 
 pub fn run(a: &ObserveArgs) -> Result<ExitCode> {
@@ -70,12 +59,12 @@ pub fn run(a: &ObserveArgs) -> Result<ExitCode> {
     };
     let ports = Ports { node: &node, graph: &graph, transport: &transport, me: &me, inbox: None, remap: Vec::new() };
     let inputs: Vec<Box<dyn Drain>> =
-        crate::topology::EDGES.iter().map(|e| input(&ports, e.service, e.ty)).collect::<Result<_>>()?;
+        cabwipe_graph::EDGES.iter().map(|e| input(&ports, e.service, e.ty)).collect::<Result<_>>()?;
     // Observer 0 also reads the large stream of `--payload-bytes`, if there is one.
     let payload =
-        if a.index == 0 { crate::payload::PayloadIn::open(&node, &graph, a.uds_dir.as_deref())? } else { None };
+        if a.index == 0 { cabwipe_node::payload::PayloadIn::open(&node, &graph, a.uds_dir.as_deref())? } else { None };
     let (mut taken, mut frames) = (0usize, 0u64);
-    crate::component::serve(&graph, &[], Some(Duration::from_millis(10)), |_| {
+    cabwipe_node::kit::serve(&graph, &[], Some(Duration::from_millis(10)), |_| {
         for i in &inputs {
             taken += i.drain_all()?;
         }
