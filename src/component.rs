@@ -68,7 +68,7 @@ fn run_stage(a: &ComponentArgs, m: &Manifest, graph: &Graph) -> Result<ExitCode>
         }
         Component::ActuatorBridge => cabwipe_actuator_bridge_process::run(&mut k, &r.actuator_bridge, &m.chain)?,
         Component::Sim => cabwipe_sim_process::run(&mut k, &plant_config(m, a.seed.unwrap_or(r.run.seed)))?,
-        Component::Gateway => crate::gateway::run(m, graph, &k.ports, a, &mut k.stats)?,
+        Component::Gateway => cabwipe_gateway::run(&mut k, gateway_config(m)?)?,
         Component::Recorder => {
             let out = a.out.as_deref().context("the recorder needs --out FILE.mcap")?;
             let urdf_text = m.urdf_text()?;
@@ -140,4 +140,24 @@ fn run_info(m: &Manifest, seed: u64, lockstep: bool, graph: &Graph) -> BTreeMap<
     run.insert("graph".into(), graph.prefix().into());
     run.insert("started_realtime_ns".into(), realtime_ns().to_string());
     run
+}
+
+/// The gateway's share of the manifest: this host's share of the `[hosts]` graph (`launch
+/// --host` names the host), and the ROS 2 views if this host serves them.
+fn gateway_config(m: &Manifest) -> Result<cabwipe_gateway::GatewayConfig> {
+    use cabwipe_graph::names::HOST_ENV;
+    let host = std::env::var(HOST_ENV).map_err(|_| anyhow::anyhow!("gateway: {HOST_ENV} names no host"))?;
+    let planned = crate::launch::plan(m)?;
+    let share = crate::hosts::share(m, &planned, &host)?;
+    let g = &m.raw.gateway;
+    let views = (g.keys == "rmw_zenoh" && crate::hosts::ros2_host(m).as_deref() == Some(host.as_str()))
+        .then(|| -> Result<_> {
+            Ok(cabwipe_gateway::ViewsConfig {
+                taps: taps_config(m, m.urdf_text()?),
+                graph_name: crate::hosts::graph_name(m),
+                domain: g.ros2_domain,
+            })
+        })
+        .transpose()?;
+    Ok(cabwipe_gateway::GatewayConfig { share, gateway: g.clone(), views })
 }

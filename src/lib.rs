@@ -7,7 +7,7 @@
 
 pub mod cmd;
 pub mod component;
-pub mod gateway;
+
 pub use cabwipe_config::hardware;
 pub use cabwipe_config::hosts;
 pub use cabwipe_launcher::launch;

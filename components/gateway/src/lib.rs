@@ -1,5 +1,5 @@
 //! The gateway: one host's iceoryx2 graph joined to the other hosts' over zenoh (`[hosts]`,
-//! `crate::hosts`). It runs as a component of the host's launch (`cabwipe component gateway`):
+//! `cabwipe_config::hosts`). It runs as a component of the host's launch (`cabwipe component gateway`):
 //!
 //! - **exports** every service this host's components publish: woken by the service's listener
 //!   like a stage, it puts the message's CDR (the recording's bytes, lineage header included) on
@@ -22,15 +22,14 @@ pub mod clock;
 pub mod ros2;
 pub mod views;
 
-use crate::component::ComponentArgs;
-use crate::hosts::Share;
-use crate::manifest::Manifest;
-use crate::stats::StatsOut;
-use crate::transport::{In, Out, Ports};
 use anyhow::{Context, Result};
+use cabwipe_config::hosts::{GatewayParams, Share};
 use cabwipe_interfaces::HasHeader;
+use cabwipe_node::kit::Ctx;
+use cabwipe_node::taps::TapsConfig;
+use cabwipe_node::transport::{In, Out, Ports};
 use cabwipe_recording::Message;
-use cabwipe_runtime::{monotonic_ns, serve, FdWake, Graph, Wake, Wakeup, ZeroCopySend};
+use cabwipe_runtime::{monotonic_ns, serve, FdWake, Wake, Wakeup, ZeroCopySend};
 use clock::{ClockSync, Exchange};
 use std::collections::{BTreeMap, VecDeque};
 use std::fmt::Debug;
@@ -273,22 +272,40 @@ impl Presence {
     }
 }
 
+/// The gateway's share of the configuration.
+pub struct GatewayConfig {
+    /// This host's share of the `[hosts]` graph (what it exports, imports, where it listens).
+    pub share: Share,
+    /// `[gateway]`.
+    pub gateway: GatewayParams,
+    /// The ROS 2 views this host serves (`keys = "rmw_zenoh"` on the ROS 2 host), if any.
+    pub views: Option<ViewsConfig>,
+}
+
+/// What the ROS 2 views need: the taps, the graph's name (the node is `cabwipe_<name>`), and the
+/// ROS domain.
+pub struct ViewsConfig {
+    pub taps: TapsConfig,
+    pub graph_name: String,
+    pub domain: u32,
+}
+
 /// `cabwipe component gateway`: this host's share of the manifest's `[hosts]` graph.
-pub fn run(m: &Manifest, graph: &Graph, ports: &Ports, _a: &ComponentArgs, stats: &mut StatsOut) -> Result<()> {
-    let host = std::env::var(HOST_ENV).map_err(|_| anyhow::anyhow!("gateway: {HOST_ENV} names no host"))?;
-    let planned = crate::launch::plan(m)?;
-    let share = crate::hosts::share(m, &planned, &host)?;
-    let g = &m.raw.gateway;
+pub fn run(k: &mut Ctx, c: GatewayConfig) -> Result<()> {
+    let (graph, ports, stats) = (k.ports.graph, &k.ports, &mut k.stats);
+    let GatewayConfig { share, gateway, views } = c;
+    let g = &gateway;
+    let host = share.host.clone();
     let session = zenoh::open(config(&share)?)
         .wait()
         .map_err(|e| anyhow::anyhow!("gateway: cannot open zenoh on {}: {e}", share.listen.join(", ")))?;
     let peers = Arc::new(Mutex::new(Peers::default()));
     let _presence = Presence::declare(&session, &share, &host, &peers)?;
 
-    if g.keys == "rmw_zenoh" && crate::hosts::ros2_host(m).as_deref() == Some(host.as_str()) {
-        let (m, graph, session, domain) = (m.clone(), graph.clone(), session.clone(), g.ros2_domain);
+    if let Some(v) = views {
+        let (graph, session) = (graph.clone(), session.clone());
         std::thread::spawn(move || {
-            if let Err(e) = views::serve(&m, &graph, session, domain) {
+            if let Err(e) = views::serve(v, &graph, session) {
                 // An observer: the gateway goes on without it.
                 eprintln!("gateway: the ROS 2 views stopped: {e:#}");
             }
@@ -403,13 +420,13 @@ fn open_exports(ports: &Ports, session: &zenoh::Session, share: &Share) -> Resul
         .iter()
         .map(|(service, ty)| {
             let publisher = session
-                .declare_publisher(crate::hosts::key_of(&share.prefix, service))
+                .declare_publisher(cabwipe_config::hosts::key_of(&share.prefix, service))
                 .congestion_control(zenoh::qos::CongestionControl::Drop)
                 .priority(zenoh::qos::Priority::RealTime)
                 .express(true)
                 .wait()
                 .map_err(|e| anyhow::anyhow!("gateway: publisher of {service}: {e}"))?;
-            crate::with_message_type!(ty.as_str(), T => {
+            cabwipe_graph::with_message_type!(ty.as_str(), T => {
                 let input = In::<T>::open(ports, service)?;
                 Ok(Box::new(Exported::<T> { input, publisher }) as Box<dyn Export>)
             }, else Err(anyhow::anyhow!("gateway: {service}: no message type `{ty}`")))
@@ -428,13 +445,13 @@ fn open_imports(
     let mut imports = Vec::new();
     let mut subscribers = Vec::new();
     for (i, (service, ty, _)) in share.imports.iter().enumerate() {
-        let import = crate::with_message_type!(ty.as_str(), T => {
+        let import = cabwipe_graph::with_message_type!(ty.as_str(), T => {
             Box::new(Imported::<T> { service: service.clone(), out: Out::<T>::open(ports, service)? }) as Box<dyn Import>
         }, else anyhow::bail!("gateway: {service}: no message type `{ty}`"));
         imports.push(import);
         let inb = inbound.clone();
         let sub = session
-            .declare_subscriber(crate::hosts::key_of(&share.prefix, service))
+            .declare_subscriber(cabwipe_config::hosts::key_of(&share.prefix, service))
             .callback(move |s| inb.push(i, s.payload().to_bytes().into_owned()))
             .wait()
             .map_err(|e| anyhow::anyhow!("gateway: subscriber of {service}: {e}"))?;

@@ -1,11 +1,10 @@
 //! `[gateway] keys = "rmw_zenoh"`: the cell's standard ROS 2 views — the recorder's `/joint_states`,
 //! `/tf`, `/viz/wrench_f`, `/viz/wrench_s`, `/viz/twist_*`, `/robot_description` — served on
 //! rmw_zenoh's keys with its liveliness tokens and attachments ([`super::ros2`]), from the same
-//! taps as the recorder and the live view (`crate::taps`, polled: no wake-ups on the control path).
+//! taps as the recorder and the live view (`cabwipe_node::taps`, polled: no wake-ups on the control path).
 //! The `cabwipe_msgs` channels are not served this way: a ROS 2 machine has no type support for them.
 
 use super::ros2::{attachment, dds_type, gid_of, topic_key, type_hash, NodeId};
-use crate::manifest::Manifest;
 use anyhow::Result;
 use cabwipe_recording::cdr::CdrWriter;
 use cabwipe_recording::{realtime_ns, ChannelId, RecordingError, Sink};
@@ -80,13 +79,12 @@ impl Sink for Ros2Sink {
 }
 
 /// Serves the views until the process is told to stop (its own iceoryx2 node, on this thread).
-pub fn serve(m: &Manifest, graph: &Graph, session: zenoh::Session, domain: u32) -> Result<()> {
-    let urdf_text = m.urdf_text()?;
+pub fn serve(v: crate::ViewsConfig, graph: &Graph, session: zenoh::Session) -> Result<()> {
     let node = graph.node("gateway_ros2")?;
-    let name = format!("cabwipe_{}", crate::hosts::graph_name(m));
-    let mut sink = Ros2Sink::new(session, domain, &name)?;
-    let mut taps = crate::taps::Taps::open(crate::component::taps_config(m, urdf_text), graph, &node, &mut sink)?;
-    let r = crate::taps::serve_live(graph, &mut taps, &mut sink, std::time::Duration::from_millis(5))?;
+    let name = format!("cabwipe_{}", v.graph_name);
+    let mut sink = Ros2Sink::new(session, v.domain, &name)?;
+    let mut taps = cabwipe_node::taps::Taps::open(v.taps, graph, &node, &mut sink)?;
+    let r = cabwipe_node::taps::serve_live(graph, &mut taps, &mut sink, std::time::Duration::from_millis(5))?;
     match r {
         Some(e) => Err(e),
         None => Ok(()),
