@@ -1,5 +1,5 @@
 //! `cabwipe live [--graph G] [--addr HOST:PORT]`: serves a running launch to Foxglove
-//! (`crate::live`). `cabwipe launch --live` starts the same server with the graph.
+//! (`cabwipe_live`). `cabwipe launch --live` starts the same server with the graph.
 
 use crate::manifest::Manifest;
 use crate::registry::running;
@@ -15,7 +15,7 @@ pub struct LiveArgs {
     graph: Option<String>,
     /// Where to listen. The default reaches this machine only; another address lets anyone on
     /// that network watch the run and change its gains (there is no authentication).
-    #[arg(long, default_value = crate::live::DEFAULT_ADDR, value_name = "HOST:PORT")]
+    #[arg(long, default_value = cabwipe_live::DEFAULT_ADDR, value_name = "HOST:PORT")]
     addr: String,
     /// Started by `cabwipe launch --live`: the launch's manifest (the graph comes from the
     /// environment, as for the components).
@@ -24,7 +24,7 @@ pub struct LiveArgs {
 }
 
 pub fn run(a: &LiveArgs) -> Result<ExitCode> {
-    crate::live::parse_addr(&a.addr)?;
+    cabwipe_live::parse_addr(&a.addr)?;
     let (manifest, graph) = match &a.manifest {
         Some(m) => (m.clone(), Graph::from_env()?),
         None => {
@@ -36,6 +36,14 @@ pub fn run(a: &LiveArgs) -> Result<ExitCode> {
     };
     let m = Manifest::load(&manifest).with_context(|| format!("the launch's manifest {}", manifest.display()))?;
     let node = graph.node("live")?;
-    crate::live::run(&m, &graph, &node, &a.addr)?;
+    let c = cabwipe_live::LiveConfig {
+        run_name: m.raw.run.name.clone(),
+        params: cabwipe_live::params::Source {
+            manifest_text: m.text.clone(),
+            user_nodes: m.nodes.iter().map(|u| (u.name().to_string(), u.spec.params.clone())).collect(),
+        },
+        taps: crate::component::taps_config(&m, m.urdf_text()?),
+    };
+    cabwipe_live::run(c, &graph, &node, &a.addr)?;
     Ok(ExitCode::SUCCESS)
 }

@@ -10,8 +10,8 @@
 
 pub mod params;
 
-use crate::manifest::Manifest;
 use anyhow::Result;
+use cabwipe_node::taps::TapsConfig;
 use cabwipe_recording::cdr::CdrWriter;
 use cabwipe_recording::{ChannelId, RecordingError, Sink};
 use cabwipe_runtime::{Graph, GraphNode};
@@ -62,9 +62,17 @@ impl Sink for LiveSink {
     }
 }
 
+/// What the live view needs of the configuration: the run's name, the manifest as written (its
+/// values are the parameters), the user nodes' names and parameters, and the taps.
+pub struct LiveConfig {
+    pub run_name: String,
+    pub params: params::Source,
+    pub taps: TapsConfig,
+}
+
 /// Serves the graph live on `addr` until SIGTERM / SIGINT. `node` is this process's node in
 /// the graph.
-pub fn run(m: &Manifest, graph: &Graph, node: &GraphNode, addr: &str) -> Result<()> {
+pub fn run(m: LiveConfig, graph: &Graph, node: &GraphNode, addr: &str) -> Result<()> {
     let (host, port) = parse_addr(addr)?;
     if !is_loopback(&host) {
         eprintln!(
@@ -72,11 +80,12 @@ pub fn run(m: &Manifest, graph: &Graph, node: &GraphNode, addr: &str) -> Result<
              its gains (there is no authentication)"
         );
     }
-    let urdf_text = m.urdf_text()?;
     let ctx = FoxgloveContext::new();
-    let params = params::Params::new(m.clone(), graph.prefix());
+    let LiveConfig { run_name, params, taps } = m;
+    let name = format!("cabwipe {run_name}");
+    let params = params::Params::new(params, graph.prefix());
     let server = WebSocketServer::new()
-        .name(format!("cabwipe {}", m.raw.run.name))
+        .name(name)
         .bind(host.clone(), port)
         .context(&ctx)
         .capabilities([Capability::Parameters])
@@ -89,8 +98,8 @@ pub fn run(m: &Manifest, graph: &Graph, node: &GraphNode, addr: &str) -> Result<
         *h = Some(server);
     }
     let mut sink = LiveSink { ctx: ctx.clone(), channels: Vec::new(), cdr: CdrWriter::new() };
-    let mut taps = crate::taps::Taps::open(crate::component::taps_config(m, urdf_text), graph, node, &mut sink)?;
-    let result = crate::taps::serve_live(graph, &mut taps, &mut sink, POLL);
+    let mut taps = cabwipe_node::taps::Taps::open(taps, graph, node, &mut sink)?;
+    let result = cabwipe_node::taps::serve_live(graph, &mut taps, &mut sink, POLL);
     if let Some(h) = params.server.lock().ok().and_then(|mut h| h.take()) {
         h.stop().wait_blocking();
     }
@@ -121,12 +130,13 @@ mod tests {
     #[test]
     fn the_shipped_foxglove_layout_names_existing_channels_and_fields() {
         use cabwipe_recording::{schema_of, topic_of, views};
-        let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/docs/foxglove/cabwipe.json")).unwrap();
+        let text =
+            std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../docs/foxglove/cabwipe.json")).unwrap();
         let layout: serde_json::Value = serde_json::from_str(&text).unwrap();
-        let mut schemas: std::collections::BTreeMap<String, String> = crate::taps::TAPPED
+        let mut schemas: std::collections::BTreeMap<String, String> = cabwipe_node::taps::TAPPED
             .iter()
             .map(|(service, ty)| {
-                let schema = crate::with_message_type!(*ty, T => schema_of::<T>(), else panic!("{ty}"));
+                let schema = cabwipe_graph::with_message_type!(*ty, T => schema_of::<T>(), else panic!("{ty}"));
                 (topic_of(service), schema)
             })
             .collect();

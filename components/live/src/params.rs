@@ -5,14 +5,20 @@
 //! only when the swap succeeded, and the answer (generation and gap, or why not) comes back as a
 //! status message.
 
-use crate::manifest::Manifest;
-use crate::topology::Component;
+use cabwipe_graph::Component;
 use foxglove::websocket::{
     AnyClient, GetParametersResponder, Parameter, ParameterHandler, ParameterValue, SetParametersResponder, Status,
 };
 use foxglove::WebSocketServerHandle;
 use std::collections::BTreeMap;
 use std::sync::{Arc, Mutex};
+
+/// Where the parameters come from: the manifest as written, and each user node's name and
+/// `params`.
+pub struct Source {
+    pub manifest_text: String,
+    pub user_nodes: Vec<(String, serde_json::Value)>,
+}
 
 /// The stages whose sections are parameters (the plant is not swapped).
 const SECTIONS: [Component; 6] = [
@@ -78,17 +84,17 @@ fn flatten(prefix: &str, t: &toml::Table, out: &mut BTreeMap<String, ParameterVa
 }
 
 /// The manifest's parameters: each swappable stage's section and each user node's `params`.
-pub fn from_manifest(m: &Manifest) -> BTreeMap<String, ParameterValue> {
+pub fn from_manifest(m: &Source) -> BTreeMap<String, ParameterValue> {
     let mut out = BTreeMap::new();
-    let Ok(doc) = m.text.parse::<toml::Table>() else { return out };
+    let Ok(doc) = m.manifest_text.parse::<toml::Table>() else { return out };
     for s in SECTIONS {
         if let Some(toml::Value::Table(t)) = doc.get(s.name()) {
             flatten(s.name(), t, &mut out);
         }
     }
-    for u in &m.nodes {
-        if let Ok(toml::Value::Table(t)) = serde_json::from_value::<toml::Value>(u.spec.params.clone()) {
-            flatten(&format!("{}.params", u.name()), &t, &mut out);
+    for (name, params) in &m.user_nodes {
+        if let Ok(toml::Value::Table(t)) = serde_json::from_value::<toml::Value>(params.clone()) {
+            flatten(&format!("{name}.params"), &t, &mut out);
         }
     }
     out
@@ -96,12 +102,12 @@ pub fn from_manifest(m: &Manifest) -> BTreeMap<String, ParameterValue> {
 
 /// Which component owns `name`, and the override its swap takes: `admittance.kz` →
 /// (`admittance`, `admittance.kz`); `lowpass.params.cutoff_hz` → (`lowpass`, `params.cutoff_hz`).
-pub fn owner(m: &Manifest, name: &str) -> Result<(String, String), String> {
+pub fn owner(m: &Source, name: &str) -> Result<(String, String), String> {
     let (head, rest) = name.split_once('.').ok_or_else(|| format!("`{name}`: not `<component>.<key>`"))?;
     if SECTIONS.iter().any(|s| s.name() == head) {
         return Ok((head.to_string(), name.to_string()));
     }
-    if m.nodes.iter().any(|u| u.name() == head) {
+    if m.user_nodes.iter().any(|(n, _)| n == head) {
         return Ok((head.to_string(), rest.to_string()));
     }
     Err(format!("`{name}`: no swappable component `{head}` in this graph"))
@@ -109,7 +115,7 @@ pub fn owner(m: &Manifest, name: &str) -> Result<(String, String), String> {
 
 /// The parameter handler: the current values, and swaps on set.
 pub struct Params {
-    manifest: Manifest,
+    manifest: Source,
     graph: String,
     values: Mutex<BTreeMap<String, ParameterValue>>,
     /// The server, to broadcast new values and the swaps' answers (set once it started).
@@ -117,7 +123,7 @@ pub struct Params {
 }
 
 impl Params {
-    pub fn new(manifest: Manifest, graph: &str) -> Arc<Params> {
+    pub fn new(manifest: Source, graph: &str) -> Arc<Params> {
         let values = Mutex::new(from_manifest(&manifest));
         Arc::new(Params { manifest, graph: graph.to_string(), values, server: Mutex::new(None) })
     }
@@ -145,7 +151,7 @@ impl Params {
                 return keep();
             }
         };
-        match crate::registry::request(&self.graph, &component, "", std::slice::from_ref(&set), 5.0) {
+        match cabwipe_launcher::registry::request(&self.graph, &component, "", std::slice::from_ref(&set), 5.0) {
             Ok(r) if r.ok == 1 => {
                 if let Ok(mut v) = self.values.lock() {
                     v.insert(p.name.clone(), value.clone());
