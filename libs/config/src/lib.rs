@@ -12,3 +12,5 @@ pub mod nodes;
 pub mod plan;
 pub mod recorded;
 pub mod sets;
+pub mod tempdir;
+mod validate;

@@ -110,6 +110,117 @@ impl ChainWorkspace {
     }
 }
 
+/// Each link's parent joint, checked: unique link and joint names, one parent per link, no cycle.
+fn parent_joints<'r>(
+    robot: &'r urdf_rs::Robot,
+    path: &Path,
+) -> Result<HashMap<&'r str, &'r urdf_rs::Joint>, KinematicsError> {
+    let p = || path.to_path_buf();
+    // Link names and joint names live in separate maps: URDFs such as Baxter's reuse names.
+    // Within each, a name is unique.
+    let mut names = std::collections::HashSet::new();
+    for l in &robot.links {
+        if !names.insert(l.name.as_str()) {
+            return Err(KinematicsError::DuplicateName { path: p(), kind: "link", name: l.name.clone() });
+        }
+    }
+    names.clear();
+    for j in &robot.joints {
+        if !names.insert(j.name.as_str()) {
+            return Err(KinematicsError::DuplicateName { path: p(), kind: "joint", name: j.name.clone() });
+        }
+    }
+    let mut parent_joint: HashMap<&str, &urdf_rs::Joint> = HashMap::new();
+    for j in &robot.joints {
+        if let Some(prev) = parent_joint.insert(j.child.link.as_str(), j) {
+            return Err(KinematicsError::TwoParents {
+                path: p(),
+                link: j.child.link.clone(),
+                first: prev.name.clone(),
+                second: j.name.clone(),
+            });
+        }
+    }
+    // A tree: walking up from any link ends at a root within as many steps as there are joints.
+    for start in robot.links.iter().map(|l| l.name.as_str()) {
+        let mut link = start;
+        for _ in 0..=robot.joints.len() {
+            match parent_joint.get(link) {
+                Some(j) => link = j.parent.link.as_str(),
+                None => break,
+            }
+        }
+        if parent_joint.contains_key(link) {
+            return Err(KinematicsError::Cycle { path: p(), link: link.to_string() });
+        }
+    }
+    Ok(parent_joint)
+}
+
+/// The moving joints of the base → tip path, each with the fixed transforms before it folded in;
+/// the fixed transform after the last one.
+fn chain_joints(
+    path_joints: Vec<&urdf_rs::Joint>,
+    path: &Path,
+) -> Result<(Vec<ChainJoint>, Isometry3<f64>), KinematicsError> {
+    let p = || path.to_path_buf();
+    let mut joints = Vec::new();
+    let mut acc = Isometry3::identity();
+    for j in path_joints {
+        if j.origin.xyz.0.iter().chain(j.origin.rpy.0.iter()).any(|v| !v.is_finite()) {
+            return Err(KinematicsError::BadOrigin { path: p(), joint: j.name.clone() });
+        }
+        let origin = pose_to_isometry(&j.origin);
+        let kind = match j.joint_type {
+            urdf_rs::JointType::Fixed => {
+                acc *= origin;
+                continue;
+            }
+            urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => JointKind::Revolute,
+            urdf_rs::JointType::Prismatic => JointKind::Prismatic,
+            ref other => {
+                return Err(KinematicsError::UnsupportedJoint {
+                    path: p(),
+                    joint: j.name.clone(),
+                    kind: format!("{other:?}").to_lowercase(),
+                })
+            }
+        };
+        let a = Vector3::from(j.axis.xyz.0);
+        let norm = a.norm();
+        if !(norm.is_finite() && norm > 1e-12) {
+            return Err(KinematicsError::BadAxis { path: p(), joint: j.name.clone() });
+        }
+        // URDF requires <limit> with a positive velocity on revolute and prismatic joints; the
+        // IK and the bridge clamp to it, so a missing or non-positive one is an error here.
+        let bad = |reason: String| KinematicsError::BadLimit { path: p(), joint: j.name.clone(), reason };
+        let v = j.limit.velocity;
+        if j.joint_type != urdf_rs::JointType::Continuous && !(v > 0.0 && v.is_finite()) {
+            return Err(bad(format!(
+                "velocity limit {v} is not positive (a {} joint needs <limit velocity=\"...\"> in rad/s or m/s)",
+                format!("{:?}", j.joint_type).to_lowercase()
+            )));
+        }
+        if !(j.limit.lower.is_finite() && j.limit.upper.is_finite()) || j.limit.lower > j.limit.upper {
+            return Err(bad(format!(
+                "position limits [{}, {}] are not a finite interval",
+                j.limit.lower, j.limit.upper
+            )));
+        }
+        let limits = if j.joint_type == urdf_rs::JointType::Continuous {
+            JointLimits { lower: f64::NEG_INFINITY, upper: f64::INFINITY, velocity: vel_limit(j.limit.velocity) }
+        } else {
+            let (lo, hi) = (j.limit.lower, j.limit.upper);
+            // URDF < 1.2 writes no limits as 0/0 on a revolute joint; treat that as unlimited.
+            let (lo, hi) = if lo == 0.0 && hi == 0.0 { (f64::NEG_INFINITY, f64::INFINITY) } else { (lo, hi) };
+            JointLimits { lower: lo, upper: hi, velocity: vel_limit(j.limit.velocity) }
+        };
+        joints.push(ChainJoint { name: j.name.clone(), kind, axis: Unit::new_normalize(a), limits, pre: acc * origin });
+        acc = Isometry3::identity();
+    }
+    Ok((joints, acc))
+}
+
 fn pose_to_isometry(pose: &urdf_rs::Pose) -> Isometry3<f64> {
     let [x, y, z] = pose.xyz.0;
     let [r, p, yaw] = pose.rpy.0;
@@ -146,44 +257,7 @@ impl Chain {
                 return Err(KinematicsError::UnknownLink { path: p(), link: link.to_string(), known: known() });
             }
         }
-        // Link names and joint names live in separate maps: URDFs such as Baxter's reuse names.
-        // Within each, a name is unique.
-        let mut names = std::collections::HashSet::new();
-        for l in &robot.links {
-            if !names.insert(l.name.as_str()) {
-                return Err(KinematicsError::DuplicateName { path: p(), kind: "link", name: l.name.clone() });
-            }
-        }
-        names.clear();
-        for j in &robot.joints {
-            if !names.insert(j.name.as_str()) {
-                return Err(KinematicsError::DuplicateName { path: p(), kind: "joint", name: j.name.clone() });
-            }
-        }
-        let mut parent_joint: HashMap<&str, &urdf_rs::Joint> = HashMap::new();
-        for j in &robot.joints {
-            if let Some(prev) = parent_joint.insert(j.child.link.as_str(), j) {
-                return Err(KinematicsError::TwoParents {
-                    path: p(),
-                    link: j.child.link.clone(),
-                    first: prev.name.clone(),
-                    second: j.name.clone(),
-                });
-            }
-        }
-        // A tree: walking up from any link ends at a root within as many steps as there are joints.
-        for start in robot.links.iter().map(|l| l.name.as_str()) {
-            let mut link = start;
-            for _ in 0..=robot.joints.len() {
-                match parent_joint.get(link) {
-                    Some(j) => link = j.parent.link.as_str(),
-                    None => break,
-                }
-            }
-            if parent_joint.contains_key(link) {
-                return Err(KinematicsError::Cycle { path: p(), link: link.to_string() });
-            }
-        }
+        let parent_joint = parent_joints(robot, path)?;
         // Walk from the tip up to the base.
         let mut path_joints: Vec<&urdf_rs::Joint> = Vec::new();
         let mut link = tip;
@@ -204,66 +278,7 @@ impl Chain {
         }
         path_joints.reverse();
 
-        let mut joints = Vec::new();
-        let mut acc = Isometry3::identity();
-        for j in path_joints {
-            if j.origin.xyz.0.iter().chain(j.origin.rpy.0.iter()).any(|v| !v.is_finite()) {
-                return Err(KinematicsError::BadOrigin { path: p(), joint: j.name.clone() });
-            }
-            let origin = pose_to_isometry(&j.origin);
-            let kind = match j.joint_type {
-                urdf_rs::JointType::Fixed => {
-                    acc *= origin;
-                    continue;
-                }
-                urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => JointKind::Revolute,
-                urdf_rs::JointType::Prismatic => JointKind::Prismatic,
-                ref other => {
-                    return Err(KinematicsError::UnsupportedJoint {
-                        path: p(),
-                        joint: j.name.clone(),
-                        kind: format!("{other:?}").to_lowercase(),
-                    })
-                }
-            };
-            let a = Vector3::from(j.axis.xyz.0);
-            let norm = a.norm();
-            if !(norm.is_finite() && norm > 1e-12) {
-                return Err(KinematicsError::BadAxis { path: p(), joint: j.name.clone() });
-            }
-            // URDF requires <limit> with a positive velocity on revolute and prismatic joints; the
-            // IK and the bridge clamp to it, so a missing or non-positive one is an error here.
-            let bad = |reason: String| KinematicsError::BadLimit { path: p(), joint: j.name.clone(), reason };
-            let v = j.limit.velocity;
-            if j.joint_type != urdf_rs::JointType::Continuous && !(v > 0.0 && v.is_finite()) {
-                return Err(bad(format!(
-                    "velocity limit {v} is not positive (a {} joint needs <limit velocity=\"...\"> in rad/s or m/s)",
-                    format!("{:?}", j.joint_type).to_lowercase()
-                )));
-            }
-            if !(j.limit.lower.is_finite() && j.limit.upper.is_finite()) || j.limit.lower > j.limit.upper {
-                return Err(bad(format!(
-                    "position limits [{}, {}] are not a finite interval",
-                    j.limit.lower, j.limit.upper
-                )));
-            }
-            let limits = if j.joint_type == urdf_rs::JointType::Continuous {
-                JointLimits { lower: f64::NEG_INFINITY, upper: f64::INFINITY, velocity: vel_limit(j.limit.velocity) }
-            } else {
-                let (lo, hi) = (j.limit.lower, j.limit.upper);
-                // URDF < 1.2 writes no limits as 0/0 on a revolute joint; treat that as unlimited.
-                let (lo, hi) = if lo == 0.0 && hi == 0.0 { (f64::NEG_INFINITY, f64::INFINITY) } else { (lo, hi) };
-                JointLimits { lower: lo, upper: hi, velocity: vel_limit(j.limit.velocity) }
-            };
-            joints.push(ChainJoint {
-                name: j.name.clone(),
-                kind,
-                axis: Unit::new_normalize(a),
-                limits,
-                pre: acc * origin,
-            });
-            acc = Isometry3::identity();
-        }
+        let (joints, acc) = chain_joints(path_joints, path)?;
         Ok(Chain { base: base.to_string(), tip: tip.to_string(), joints, tip_offset: acc })
     }
 

@@ -16,4 +16,4 @@ pub mod liveness;
 pub mod process;
 pub mod registry;
 pub mod sdk;
-pub mod tempdir;
+pub use cabwipe_config::tempdir;

@@ -61,8 +61,36 @@ pub fn spawn(
     generation: u32,
     resume: Option<String>,
 ) -> Result<(Child, Arc<Mutex<String>>)> {
-    let (manifest, graph, seed, lockstep, rt_priority) = (o.manifest, o.graph, o.seed, o.lockstep, o.rt_priority);
-    let mut cmd = match &p.command {
+    let mut cmd = command(p, o, generation, resume)?;
+    environment(&mut cmd, p, o, generation)?;
+    cmd.stdin(Stdio::null()).stdout(Stdio::null()).stderr(Stdio::piped());
+    schedule(&mut cmd, p, o);
+    let mut child = cmd.spawn()?;
+    let last = Arc::new(Mutex::new(String::new()));
+    if let Some(err) = child.stderr.take() {
+        let last2 = last.clone();
+        let name = p.name().to_string();
+        std::thread::spawn(move || {
+            for line in std::io::BufReader::new(err).lines().map_while(|l| l.ok()) {
+                if !line.trim().is_empty() {
+                    if let Ok(mut l) = last2.lock() {
+                        *l = line.trim().to_string();
+                    }
+                    if std::env::var_os("CABWIPE_VERBOSE").is_some() {
+                        eprintln!("[{name}] {line}");
+                    }
+                }
+            }
+        });
+    }
+    Ok((child, last))
+}
+
+/// The program and its arguments: the user's, or `cabwipe component <stage>` with the
+/// launch's options.
+fn command(p: &Planned, o: &SpawnOptions, generation: u32, resume: Option<String>) -> Result<Command> {
+    let (manifest, seed, lockstep) = (o.manifest, o.seed, o.lockstep);
+    Ok(match &p.command {
         Some(v) => {
             let mut c = Command::new(&v[0]);
             c.args(&v[1..]);
@@ -93,7 +121,13 @@ pub fn spawn(
             }
             c
         }
-    };
+    })
+}
+
+/// The graph's environment: its prefix and QoS, the generation, the observers, the payload, the
+/// host, a user node's spec and (Python) where the SDK is.
+fn environment(cmd: &mut Command, p: &Planned, o: &SpawnOptions, generation: u32) -> Result<()> {
+    let graph = o.graph;
     cmd.env(cabwipe_runtime::GRAPH_ENV, graph.prefix())
         .env(cabwipe_runtime::LOSSLESS_ENV, if graph.lossless() { "1" } else { "0" })
         .env("CABWIPE_GENERATION", generation.to_string())
@@ -119,7 +153,13 @@ pub fn spawn(
             cmd.env("PYTHONPATH", path).env("PYTHONUNBUFFERED", "1");
         }
     }
-    cmd.stdin(Stdio::null()).stdout(Stdio::null()).stderr(Stdio::piped());
+    Ok(())
+}
+
+/// Its own process group, death with the launcher, and the CPUs and real-time priority the
+/// manifest gives it (the recorder: the other CPUs, normal priority).
+fn schedule(cmd: &mut Command, p: &Planned, o: &SpawnOptions) {
+    let rt_priority = o.rt_priority;
     let parent = std::process::id() as libc::pid_t;
     // Built before fork: only the syscall runs in the child.
     // SAFETY: cpu_set_t is plain data; CPU_ZERO/CPU_SET only write into it.
@@ -157,25 +197,6 @@ pub fn spawn(
             Ok(())
         });
     }
-    let mut child = cmd.spawn()?;
-    let last = Arc::new(Mutex::new(String::new()));
-    if let Some(err) = child.stderr.take() {
-        let last2 = last.clone();
-        let name = p.name().to_string();
-        std::thread::spawn(move || {
-            for line in std::io::BufReader::new(err).lines().map_while(|l| l.ok()) {
-                if !line.trim().is_empty() {
-                    if let Ok(mut l) = last2.lock() {
-                        *l = line.trim().to_string();
-                    }
-                    if std::env::var_os("CABWIPE_VERBOSE").is_some() {
-                        eprintln!("[{name}] {line}");
-                    }
-                }
-            }
-        });
-    }
-    Ok((child, last))
 }
 
 pub fn signal(pid: u32, sig: i32) {

@@ -90,60 +90,9 @@ pub fn run(a: &ReplayOptions) -> Result<ExitCode> {
     expected.sort_by_key(|e| (e.sample, e.rank, e.index));
     let total_inputs: usize = feeds.iter().map(|f| f.len()).sum();
 
-    let planned = Planned {
-        node: match (stage, &user) {
-            (Some(stage), _) => cabwipe_launcher::process::Node::Stage(stage),
-            (None, u) => cabwipe_launcher::process::Node::User(std::sync::Arc::new(u.clone().expect("a user node"))),
-        },
-        command: user.as_ref().map(|u| u.command.clone()),
-        restart: Restart::Never,
-        max_restarts: 0,
-        backoff_ms: 0,
-    };
-    let opts = SpawnOptions {
-        manifest: &m.path,
-        graph: &graph,
-        seed: Some(seed),
-        lockstep: false,
-        lockstep_peers: Vec::new(),
-        rt_priority: 0,
-        cpus: Vec::new(),
-        record: None,
-        uds_dir: None,
-        observers: 0,
-        payload_bytes: 0,
-        host: None,
-    };
-    let (child, last_error) = spawn(&planned, &opts, 0, None)?;
-    let pid = child.id();
-    let name = planned.name().to_string();
-    let mut proc_ = feeding::Replayed { name: name.clone(), child, last_error };
-    // Ready when its subscribers are connected to every feed.
-    let t0 = Instant::now();
-    while feeds.iter().any(|f| f.subscribers() == 0) {
-        if let Some(e) = proc_.died() {
-            bail!(e);
-        }
-        if t0.elapsed() > Duration::from_secs(10) {
-            signal(pid, libc::SIGKILL);
-            bail!("component `{name}` did not subscribe to its inputs within 10 s");
-        }
-        std::thread::sleep(Duration::from_millis(5));
-    }
-    std::thread::sleep(Duration::from_millis(20));
-
-    let bar = if a.quiet || a.json {
-        indicatif::ProgressBar::hidden()
-    } else {
-        let b = indicatif::ProgressBar::new(expected.len() as u64);
-        b.set_style(
-            indicatif::ProgressStyle::with_template("replay {prefix} [{bar:40}] {pos}/{len} outputs {msg}")
-                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
-                .progress_chars("=> "),
-        );
-        b.set_prefix(name.clone());
-        b
-    };
+    let mut proc_ = start_component(stage, user.as_ref(), &m, &graph, seed, &feeds)?;
+    let (pid, name) = (proc_.child.id(), proc_.name.clone());
+    let bar = progress_bar(a, expected.len(), &name);
     let mut counts = Counts::default();
     let start = Instant::now();
     let result = if a.fast {
@@ -202,6 +151,77 @@ pub fn run(a: &ReplayOptions) -> Result<ExitCode> {
     // Bit identity is what lockstep replay guarantees; at recorded timing the stage may, as in any
     // run, skip stale inputs, and the report says what that changed.
     Ok(if a.sets.is_empty() && a.fast && !all_identical { ExitCode::from(1) } else { ExitCode::SUCCESS })
+}
+
+/// The replayed stage's (or user node's) own process, alone in `graph`, once its subscribers
+/// are connected to every feed.
+fn start_component(
+    stage: Option<Component>,
+    user: Option<&crate::nodes::UserNode>,
+    m: &crate::manifest::Manifest,
+    graph: &Graph,
+    seed: u64,
+    feeds: &[Box<dyn ports::Feed>],
+) -> Result<feeding::Replayed> {
+    let planned = Planned {
+        node: match (stage, user) {
+            (Some(stage), _) => cabwipe_launcher::process::Node::Stage(stage),
+            (None, u) => cabwipe_launcher::process::Node::User(std::sync::Arc::new(u.cloned().expect("a user node"))),
+        },
+        command: user.map(|u| u.command.clone()),
+        restart: Restart::Never,
+        max_restarts: 0,
+        backoff_ms: 0,
+    };
+    let opts = SpawnOptions {
+        manifest: &m.path,
+        graph,
+        seed: Some(seed),
+        lockstep: false,
+        lockstep_peers: Vec::new(),
+        rt_priority: 0,
+        cpus: Vec::new(),
+        record: None,
+        uds_dir: None,
+        observers: 0,
+        payload_bytes: 0,
+        host: None,
+    };
+    let (child, last_error) = spawn(&planned, &opts, 0, None)?;
+    let pid = child.id();
+    let name = planned.name().to_string();
+    let mut proc_ = feeding::Replayed { name: name.clone(), child, last_error };
+    // Ready when its subscribers are connected to every feed.
+    let t0 = Instant::now();
+    while feeds.iter().any(|f| f.subscribers() == 0) {
+        if let Some(e) = proc_.died() {
+            bail!(e);
+        }
+        if t0.elapsed() > Duration::from_secs(10) {
+            signal(pid, libc::SIGKILL);
+            bail!("component `{name}` did not subscribe to its inputs within 10 s");
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    std::thread::sleep(Duration::from_millis(20));
+
+    Ok(proc_)
+}
+
+/// The replay's progress, by outputs compared (hidden with --quiet or --json).
+fn progress_bar(a: &ReplayOptions, outputs: usize, name: &str) -> indicatif::ProgressBar {
+    if a.quiet || a.json {
+        indicatif::ProgressBar::hidden()
+    } else {
+        let b = indicatif::ProgressBar::new(outputs as u64);
+        b.set_style(
+            indicatif::ProgressStyle::with_template("replay {prefix} [{bar:40}] {pos}/{len} outputs {msg}")
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+                .progress_chars("=> "),
+        );
+        b.set_prefix(name.to_string());
+        b
+    }
 }
 
 /// The recorded manifest's user node named by `--component`, with its services in the recording.

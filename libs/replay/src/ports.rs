@@ -297,8 +297,19 @@ pub(super) fn ports(
         feeds.push(cabwipe_graph::with_message_type!(ty, T => feed::<T>(node, graph, rec, service, &source)?,
             else bail!("replay cannot feed `{service}` ({ty})")));
     }
+    Ok((feeds, sinks(stage, node, graph, rec)?))
+}
+
+/// The stage's outputs, each with the inputs it names (its lineage), its rank among the outputs
+/// of one sample, and what differs between runs by design (zeroed before the comparison).
+fn sinks(
+    stage: Component,
+    node: &cabwipe_runtime::GraphNode,
+    graph: &cabwipe_runtime::Graph,
+    rec: &Recording,
+) -> Result<Vec<Box<dyn Sink>>> {
     let contact = |m: &ContactState| vec![(RAW_WRENCH, m.wrench_seq), (JOINT_STATE, m.joint_state_seq)];
-    let sinks: Vec<Box<dyn Sink>> = match stage {
+    Ok(match stage {
         Component::Sensor => vec![sink::<RawWrench>(
             node,
             graph,
@@ -403,8 +414,7 @@ pub(super) fn ports(
             )?,
         ],
         Component::Sim | Component::Recorder | Component::Gateway => bail!("`{}` cannot be replayed", stage.name()),
-    };
-    Ok((feeds, sinks))
+    })
 }
 
 pub const REPLAYABLE: [Component; 6] = [

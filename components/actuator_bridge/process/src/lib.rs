@@ -124,17 +124,8 @@ fn drive(k: &mut Ctx, ab: &ActuatorParams, chain: &Chain, robot: &mut dyn Robot,
                 }
             }
             Wake::Tick if self_paced => {
-                // The bridge's own clock: each read is a sample of its own.
-                let now = monotonic_ns();
-                let h = Header {
-                    seq: ticks,
-                    source_seq: ticks,
-                    source_stamp_ns: now,
-                    origin_wall_ns: now,
-                    ..Default::default()
-                };
+                let tick = own_tick(ticks, n);
                 ticks += 1;
-                let tick = JointState { header: h, count: n as u32, ..Default::default() };
                 on_tick(robot, &mut b, &mut robot_q, tick)?;
             }
             Wake::Data(i) if i == cmd_input => {
@@ -147,14 +138,7 @@ fn drive(k: &mut Ctx, ab: &ActuatorParams, chain: &Chain, robot: &mut dyn Robot,
                         Some(sent) => robot.send(&sent)?,
                         None => skips.skip(&c.header)?,
                     }
-                    status_out.send(ActuatorStatus {
-                        header: Header::descend(seq, generation, &c.header),
-                        command_seq: c.header.seq,
-                        latency_ns,
-                        rejected: b.rejected,
-                        clamped: b.clamped,
-                        watchdog_cycles: b.watchdog_cycles_stopped,
-                    })?;
+                    status_out.send(status_of(&b, &c, Header::descend(seq, generation, &c.header), latency_ns))?;
                     seq += 1;
                 }
             }
@@ -174,4 +158,24 @@ fn drive(k: &mut Ctx, ab: &ActuatorParams, chain: &Chain, robot: &mut dyn Robot,
     }
     stats.finish(&[&fresh_cmd], b.rejected);
     result
+}
+
+/// A tick of the bridge's own clock (`pace = "device"`): each read is a sample of its own.
+fn own_tick(tick: u64, n: usize) -> JointState {
+    let now = monotonic_ns();
+    let header =
+        Header { seq: tick, source_seq: tick, source_stamp_ns: now, origin_wall_ns: now, ..Default::default() };
+    JointState { header, count: n as u32, ..Default::default() }
+}
+
+/// The bridge's account of one command: its latency and the stage's counts so far.
+fn status_of(b: &ActuatorBridge, c: &JointVelocityCommand, header: Header, latency_ns: u64) -> ActuatorStatus {
+    ActuatorStatus {
+        header,
+        command_seq: c.header.seq,
+        latency_ns,
+        rejected: b.rejected,
+        clamped: b.clamped,
+        watchdog_cycles: b.watchdog_cycles_stopped,
+    }
 }

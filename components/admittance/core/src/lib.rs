@@ -102,8 +102,6 @@ impl AdmittanceParams {
     /// loop can mean — a gain whose answer to a 1 N (or 1 N·m) error alone is beyond 1 m/s
     /// (10 rad/s) saturates in one sample whatever the surface.
     pub fn validate(&self) -> Result<(), (&'static str, String)> {
-        const SIGNS: &str = "wrenches are what the surface exerts on the tool: a pressing force reads f_z < 0, \
-                             so the set-point and the gains are negative";
         let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
         for (name, v) in [("kz", self.kz), ("kxy", self.kxy), ("fz", self.fz)] {
             if !v.is_finite() {
@@ -159,6 +157,11 @@ impl AdmittanceParams {
                 ));
             }
         }
+        self.validate_damped()
+    }
+
+    /// The output limits and the `damped` law's terms (refused under `law = "paper"`).
+    fn validate_damped(&self) -> Result<(), (&'static str, String)> {
         within("max_linear", self.max_linear, 1e-6, 1.0, "m/s")?;
         within("max_angular", self.max_angular, 1e-6, 10.0, "rad/s")?;
         for (name, v) in [
@@ -205,6 +208,10 @@ impl AdmittanceParams {
         Ok(())
     }
 }
+
+/// Why the gains and the set-point are negative, for the refusals that say so.
+const SIGNS: &str = "wrenches are what the surface exerts on the tool: a pressing force reads f_z < 0, \
+                     so the set-point and the gains are negative";
 
 /// The admittance stage.
 #[derive(Debug, Clone)]

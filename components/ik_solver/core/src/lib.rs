@@ -276,66 +276,8 @@ impl IkSolver {
                     self.qdot[i] = self.jac_free.column(i).dot(&y);
                 }
             }
-            self.null.fill(0.0);
-            if n > 6 && self.p.posture_gain > 0.0 {
-                for i in 0..n {
-                    // Posture pull plus a push away from a position limit closer than
-                    // `limit_zone`, capped at a fifth of the joint's velocity limit.
-                    let cap = 0.2 * self.vmax[i];
-                    let zone = self.p.limit_zone;
-                    let mut push = 0.0;
-                    if zone > 0.0 {
-                        let (du, dl) = (self.upper[i] - q[i], q[i] - self.lower[i]);
-                        if du < zone {
-                            push -= cap * (1.0 - du.max(0.0) / zone);
-                        }
-                        if dl < zone {
-                            push += cap * (1.0 - dl.max(0.0) / zone);
-                        }
-                    }
-                    let pull = self.p.posture_gain * (self.posture[i] - q[i]);
-                    self.z[i] = if self.held[i] { 0.0 } else { (pull + push).clamp(-cap, cap) };
-                }
-                // (I − J⁺J) z = z − Jᵀ (JJᵀ + λ²I)⁻¹ J z
-                let jz: Vector6<f64> = &self.jac_free * &self.z;
-                let yz = chol.solve(&jz);
-                for i in 0..n {
-                    if !self.held[i] {
-                        self.null[i] = self.z[i] - self.jac_free.column(i).dot(&yz);
-                    }
-                }
-                // The posture is secondary: shrink it first so that task + posture fits the
-                // velocity limits, before the task itself is ever scaled.
-                let mut s_null: f64 = 1.0;
-                for i in 0..n {
-                    let (t, v, m) = (self.qdot[i], self.null[i], self.vmax[i]);
-                    if (t + v).abs() > m && v != 0.0 {
-                        // largest s in [0, 1] with |t + s v| <= m (0 when the task alone exceeds m)
-                        let s_i = if t.abs() >= m { 0.0 } else { ((m * v.signum() - t) / v).clamp(0.0, 1.0) };
-                        s_null = s_null.min(s_i);
-                    }
-                }
-                for i in 0..n {
-                    self.qdot[i] += s_null * self.null[i];
-                }
-            }
-            // Position limits: hold any joint that would pass its margin within the horizon.
-            let mut changed = false;
-            for i in 0..n {
-                if self.held[i] {
-                    continue;
-                }
-                let next = q[i] + self.qdot[i] * h;
-                if next > self.upper[i] && self.qdot[i] > 0.0 {
-                    self.held[i] = true;
-                    self.qdot[i] = ((self.upper[i] - q[i]) / h).max(0.0);
-                    changed = true;
-                } else if next < self.lower[i] && self.qdot[i] < 0.0 {
-                    self.held[i] = true;
-                    self.qdot[i] = ((self.lower[i] - q[i]) / h).min(0.0);
-                    changed = true;
-                }
-            }
+            self.add_posture(q, &chol);
+            let changed = self.hold_at_limits(q, h);
             if changed {
                 flags |= LIMITED_POSITION;
             } else {
@@ -355,6 +297,78 @@ impl IkSolver {
             flags |= LIMITED_VELOCITY;
         }
         flags
+    }
+    /// The null-space posture pull (n > 6), with a push away from near position limits, added
+    /// to `self.qdot` shrunk first so that task + posture fit the velocity limits.
+    fn add_posture(&mut self, q: &[f64], chol: &nalgebra::Cholesky<f64, nalgebra::U6>) {
+        let n = self.dof();
+        self.null.fill(0.0);
+        if n > 6 && self.p.posture_gain > 0.0 {
+            for i in 0..n {
+                // Posture pull plus a push away from a position limit closer than
+                // `limit_zone`, capped at a fifth of the joint's velocity limit.
+                let cap = 0.2 * self.vmax[i];
+                let zone = self.p.limit_zone;
+                let mut push = 0.0;
+                if zone > 0.0 {
+                    let (du, dl) = (self.upper[i] - q[i], q[i] - self.lower[i]);
+                    if du < zone {
+                        push -= cap * (1.0 - du.max(0.0) / zone);
+                    }
+                    if dl < zone {
+                        push += cap * (1.0 - dl.max(0.0) / zone);
+                    }
+                }
+                let pull = self.p.posture_gain * (self.posture[i] - q[i]);
+                self.z[i] = if self.held[i] { 0.0 } else { (pull + push).clamp(-cap, cap) };
+            }
+            // (I − J⁺J) z = z − Jᵀ (JJᵀ + λ²I)⁻¹ J z
+            let jz: Vector6<f64> = &self.jac_free * &self.z;
+            let yz = chol.solve(&jz);
+            for i in 0..n {
+                if !self.held[i] {
+                    self.null[i] = self.z[i] - self.jac_free.column(i).dot(&yz);
+                }
+            }
+            // The posture is secondary: shrink it first so that task + posture fits the
+            // velocity limits, before the task itself is ever scaled.
+            let mut s_null: f64 = 1.0;
+            for i in 0..n {
+                let (t, v, m) = (self.qdot[i], self.null[i], self.vmax[i]);
+                if (t + v).abs() > m && v != 0.0 {
+                    // largest s in [0, 1] with |t + s v| <= m (0 when the task alone exceeds m)
+                    let s_i = if t.abs() >= m { 0.0 } else { ((m * v.signum() - t) / v).clamp(0.0, 1.0) };
+                    s_null = s_null.min(s_i);
+                }
+            }
+            for i in 0..n {
+                self.qdot[i] += s_null * self.null[i];
+            }
+        }
+    }
+
+    /// Position limits: holds any joint that would pass its margin within the horizon `h`;
+    /// whether one was newly held.
+    fn hold_at_limits(&mut self, q: &[f64], h: f64) -> bool {
+        let n = self.dof();
+        // Position limits: hold any joint that would pass its margin within the horizon.
+        let mut changed = false;
+        for i in 0..n {
+            if self.held[i] {
+                continue;
+            }
+            let next = q[i] + self.qdot[i] * h;
+            if next > self.upper[i] && self.qdot[i] > 0.0 {
+                self.held[i] = true;
+                self.qdot[i] = ((self.upper[i] - q[i]) / h).max(0.0);
+                changed = true;
+            } else if next < self.lower[i] && self.qdot[i] < 0.0 {
+                self.held[i] = true;
+                self.qdot[i] = ((self.lower[i] - q[i]) / h).min(0.0);
+                changed = true;
+            }
+        }
+        changed
     }
 }
 

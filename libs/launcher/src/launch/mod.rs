@@ -287,29 +287,7 @@ pub fn launch(a: &LaunchOptions, preflight: Preflight) -> Result<ExitCode> {
     let local_bridge = here(Component::ActuatorBridge);
     preflight(&m, Here { sensor: here(Component::Sensor), bridge: local_bridge })?;
     crate::hardware::confirm(&m, a.lockstep, a.yes, local_bridge)?;
-    if let Some(d) = a.duration {
-        if !(d > 0.0 && d.is_finite()) {
-            bail!("--duration {d}: must be a positive number of seconds");
-        }
-    }
-    if let Some(path) = &a.record {
-        check_record_path(path)?;
-    }
-    if a.unix_sockets && !m.nodes.is_empty() {
-        bail!("--unix-sockets: user nodes ([[launch.node]]) speak iceoryx2 only");
-    }
-    if a.observers > cabwipe_graph::names::MAX_OBSERVERS {
-        bail!("--observers {}: a graph takes at most {}", a.observers, cabwipe_graph::names::MAX_OBSERVERS);
-    }
-    if a.payload_bytes > crate::payload::MAX_PAYLOAD_BYTES {
-        bail!("--payload-bytes {}: at most {}", a.payload_bytes, crate::payload::MAX_PAYLOAD_BYTES);
-    }
-    if a.payload_bytes > 0 && a.observers == 0 {
-        bail!("--payload-bytes needs --observers 1 or more: observer 0 is the stream's reader");
-    }
-    if a.observers > 0 && a.lockstep {
-        bail!("--observers is for real-time runs (cabwipe bench): a lockstep graph waits for every reader");
-    }
+    check_options(a, &m)?;
     let graph = Graph::unique().with_lossless(a.lockstep).with_extra_readers(a.observers);
     // Declared before the node and the ports: on any way out — a component that cannot be
     // started, an error, a panic — they are dropped first and then the graph's files removed.
@@ -398,18 +376,7 @@ pub fn launch(a: &LaunchOptions, preflight: Preflight) -> Result<ExitCode> {
     }
     r.swaps.finish();
     let stopped_cleanly = stop_all(&mut procs);
-    if let Some(c) = live.as_mut() {
-        if let Ok(Some(status)) = c.try_wait() {
-            eprintln!("warning: the live view stopped during the run ({status}); the run went on without it");
-        } else {
-            crate::process::signal(c.id(), libc::SIGTERM);
-            let _ = c.wait();
-        }
-    }
-    for o in &mut observers {
-        crate::process::signal(o.id(), libc::SIGTERM);
-        let _ = o.wait();
-    }
+    stop_extras(live.as_mut(), &mut observers);
     // The components' last accounts, sent as they stopped.
     let _ = stats_in.drain(|s| {
         r.accounts.insert(s);
@@ -418,15 +385,78 @@ pub fn launch(a: &LaunchOptions, preflight: Preflight) -> Result<ExitCode> {
     drop((ws, monitor, control, stats_in));
     drop(node);
     graph.release();
-    let run::Run { gm, mut lat, actuator, accounts, swaps, fatal, recorder_error, end_reason, .. } = r;
+    let run::Run { gm, lat, actuator, accounts, swaps, fatal, recorder_error, end_reason, .. } = r;
 
-    // Summary.
+    report(
+        &m,
+        a,
+        &procs,
+        run::Ended { gm, lat, actuator, accounts, swaps, fatal, recorder_error, end_reason },
+        stopped_cleanly,
+        start,
+    )
+}
+
+/// The options that cannot go together, or with this manifest, refused by name.
+fn check_options(a: &LaunchOptions, m: &Manifest) -> Result<()> {
+    if let Some(d) = a.duration {
+        if !(d > 0.0 && d.is_finite()) {
+            bail!("--duration {d}: must be a positive number of seconds");
+        }
+    }
+    if let Some(path) = &a.record {
+        check_record_path(path)?;
+    }
+    if a.unix_sockets && !m.nodes.is_empty() {
+        bail!("--unix-sockets: user nodes ([[launch.node]]) speak iceoryx2 only");
+    }
+    if a.observers > cabwipe_graph::names::MAX_OBSERVERS {
+        bail!("--observers {}: a graph takes at most {}", a.observers, cabwipe_graph::names::MAX_OBSERVERS);
+    }
+    if a.payload_bytes > crate::payload::MAX_PAYLOAD_BYTES {
+        bail!("--payload-bytes {}: at most {}", a.payload_bytes, crate::payload::MAX_PAYLOAD_BYTES);
+    }
+    if a.payload_bytes > 0 && a.observers == 0 {
+        bail!("--payload-bytes needs --observers 1 or more: observer 0 is the stream's reader");
+    }
+    if a.observers > 0 && a.lockstep {
+        bail!("--observers is for real-time runs (cabwipe bench): a lockstep graph waits for every reader");
+    }
+    Ok(())
+}
+
+/// The live view and the observers, after the graph: they are not in the data path.
+fn stop_extras(live: Option<&mut Child>, observers: &mut [Child]) {
+    if let Some(c) = live {
+        if let Ok(Some(status)) = c.try_wait() {
+            eprintln!("warning: the live view stopped during the run ({status}); the run went on without it");
+        } else {
+            crate::process::signal(c.id(), libc::SIGTERM);
+            let _ = c.wait();
+        }
+    }
+    for o in observers {
+        crate::process::signal(o.id(), libc::SIGTERM);
+        let _ = o.wait();
+    }
+}
+
+/// The run's summary (text, or JSON with `--json`) and the launch's exit status.
+fn report(
+    m: &Manifest,
+    a: &LaunchOptions,
+    procs: &[Proc],
+    ended: run::Ended,
+    stopped_cleanly: bool,
+    start: Instant,
+) -> Result<ExitCode> {
+    let run::Ended { gm, mut lat, actuator, accounts, swaps, fatal, recorder_error, end_reason } = ended;
     let period = 1.0 / m.raw.run.rate_hz;
     let rejected_all = accounts.rejected();
     let metrics = gm.metrics(period, rejected_all.max(actuator.rejected), fatal.is_some());
     let completed = metrics.completed;
     let truth = gm.last_truth.unwrap_or_default();
-    let comps: Vec<ComponentSummary> = procs.iter().map(|p| accounts.summary(p, &m)).collect();
+    let comps: Vec<ComponentSummary> = procs.iter().map(|p| accounts.summary(p, m)).collect();
     let steps = metrics.steps.max(1);
     let cpu_total: f64 = comps.iter().map(|c| c.cpu_s).sum();
     let v = serde_json::to_value(LaunchSummary {

@@ -16,6 +16,18 @@ pub(super) struct Ends<'a> {
 }
 
 /// The run's state: what has been seen, and how it stands.
+/// What a finished run leaves for its summary.
+pub(super) struct Ended {
+    pub(super) gm: GraphMetrics,
+    pub(super) lat: Latencies,
+    pub(super) actuator: ActuatorCounts,
+    pub(super) accounts: Accounts,
+    pub(super) swaps: Coordinator,
+    pub(super) fatal: Option<String>,
+    pub(super) recorder_error: Option<String>,
+    pub(super) end_reason: &'static str,
+}
+
 pub(super) struct Run {
     pub(super) gm: GraphMetrics,
     pub(super) lat: Latencies,
