@@ -5,7 +5,7 @@
 //! each at once. Each run is set against the run without either (N = 0, B = 0) of the same
 //! invocation; `--plot DIR` draws p99 and CPU per cycle against N and against B.
 
-use super::{per, process_graph, ratio};
+use crate::{per, process_graph, ratio};
 use anyhow::{Context, Result};
 use cabwipe_plots::{lines, Series, BLUE_LINE, ORANGE_LINE};
 use serde_json::{json, Value};
@@ -57,32 +57,6 @@ pub fn sweep(path: &Path, seconds: f64, loads: &[Load], base: (&Value, &Value), 
         }));
     }
     Ok(out)
-}
-
-pub fn print(sweep: &[Value]) {
-    if sweep.is_empty() {
-        return;
-    }
-    println!("{:<30} {:>30} {:>30}", "load", "iceoryx2 p99 µs, CPU µs/cycle", "Unix sockets p99 µs, CPU µs/cycle");
-    let cell = |w: &Value, g: &Value| {
-        let n = |v: &Value| v.as_f64().unwrap_or(f64::NAN);
-        format!(
-            "{:.0} (×{:.2}), {:.0} (×{:.2})",
-            n(&w["latency_sample_to_bridge"]["p99_us"]),
-            n(&g["p99"]),
-            n(&w["cpu_us_per_cycle"]),
-            n(&g["cpu"])
-        )
-    };
-    for r in sweep {
-        let load = format!("{} observers, {} B/cycle", r["observers"], r["payload_bytes"]);
-        let g = &r["growth_over_base"];
-        println!(
-            "{load:<30} {:>30} {:>30}",
-            cell(&r["iceoryx2_graph"], &g["iceoryx2"]),
-            cell(&r["unix_socket_graph"], &g["unix_sockets"])
-        );
-    }
 }
 
 /// One x axis of the plots: which runs of the sweep it shows, and where each sits on it.

@@ -1,4 +1,4 @@
-//! `cabwipe bench`: what splitting the controller into processes costs. The same six stages and
+//! `cabwipe bench`'s work: what splitting the controller into processes costs. The same six stages and
 //! the sim plant, on the same manifest and seed, at the same rate, for the same time:
 //!
 //! 1. **in one process** (the floor): the step functions called in order on a timerfd schedule;
@@ -16,46 +16,17 @@
 //! machine's own timer floor at the rate: one process doing nothing but wake on the timerfd
 //! schedule, the slots it overran — what no graph can beat on this machine.
 
-use crate::lockstep::Lockstep;
-use crate::manifest::Manifest;
-use crate::stats::{cpu_ns, Latency};
 use anyhow::{bail, Context, Result};
+use cabwipe_config::manifest::Manifest;
+use cabwipe_lockstep::Lockstep;
+use cabwipe_node::stats::{cpu_ns, Latency};
 use cabwipe_runtime::{monotonic_ns, PeriodicTimer};
 use serde_json::{json, Value};
 use std::path::PathBuf;
-use std::process::{Command, ExitCode};
+use std::process::Command;
 use std::time::Duration;
 
-mod growth;
-
-#[derive(clap::Args)]
-pub struct BenchArgs {
-    /// The manifest to run (its rate is replaced by --rate).
-    #[arg(default_value = "launch/baxter_spiral.toml")]
-    manifest: PathBuf,
-    /// Control rate (Hz).
-    #[arg(long, default_value_t = 1000.0)]
-    rate: f64,
-    /// Seconds of each variant.
-    #[arg(long, default_value_t = 10.0)]
-    seconds: f64,
-    /// Also run both process graphs with N passive observers of every service, for each N of
-    /// the list (at most 16): what extra readers (a viewer, a monitor, a logging node) cost the
-    /// loop, e.g. `--observers 4,16`.
-    #[arg(long, value_delimiter = ',', value_name = "N,…")]
-    observers: Vec<usize>,
-    /// Also run both process graphs with a stream of B bytes per cycle from the sensor process
-    /// to one observer, for each B of the list (a camera or depth image beside the loop), e.g.
-    /// `--payload-bytes 65536,1048576,4194304`. With `--observers` too, the largest of both
-    /// are also run together.
-    #[arg(long, value_delimiter = ',', value_name = "B,…")]
-    payload_bytes: Vec<usize>,
-    /// Draw p99 and CPU per cycle against N and against B (PNG and SVG) into this directory.
-    #[arg(long, value_name = "DIR")]
-    plot: Option<PathBuf>,
-    #[arg(long)]
-    json: bool,
-}
+pub mod growth;
 
 /// No observers, no stream: the base runs.
 const NONE: growth::Load = growth::Load { observers: 0, payload_bytes: 0 };
@@ -71,7 +42,7 @@ const HOPS: [&str; 6] = [
 ];
 
 fn us(l: &Latency) -> Value {
-    json!(crate::stats::LatencySummary::of(l))
+    json!(cabwipe_node::stats::LatencySummary::of(l))
 }
 
 /// The machine's floor: a timerfd at `rate` for `seconds`, nothing else; the share of slots
@@ -193,7 +164,27 @@ fn per(a: &Value, b: &Value) -> Value {
     }
 }
 
-pub fn run(a: &BenchArgs) -> Result<ExitCode> {
+/// What a bench runs.
+#[derive(Debug, Clone)]
+pub struct BenchOptions {
+    /// The manifest to run (its rate is replaced by `rate`).
+    pub manifest: PathBuf,
+    /// Control rate (Hz).
+    pub rate: f64,
+    /// Seconds of each variant.
+    pub seconds: f64,
+    /// Passive observers of every service, one sweep run per entry (at most 16).
+    pub observers: Vec<usize>,
+    /// Bytes per cycle from the sensor to one observer, one sweep run per entry.
+    pub payload_bytes: Vec<usize>,
+    /// Draw the sweep into this directory.
+    pub plot: Option<PathBuf>,
+    /// No progress lines on stderr.
+    pub quiet: bool,
+}
+
+/// Every variant, one after the other, and their ratios, as one JSON object.
+pub fn bench(a: &BenchOptions) -> Result<Value> {
     if !(a.rate > 0.0 && a.rate <= 10_000.0) {
         bail!("--rate {}: must be in (0, 10000] Hz", a.rate);
     }
@@ -203,11 +194,11 @@ pub fn run(a: &BenchArgs) -> Result<ExitCode> {
     if let Some(n) = a.observers.iter().find(|n| **n > cabwipe_graph::names::MAX_OBSERVERS) {
         bail!("--observers {n}: at most {}", cabwipe_graph::names::MAX_OBSERVERS);
     }
-    if let Some(b) = a.payload_bytes.iter().find(|b| **b > crate::payload::MAX_PAYLOAD_BYTES) {
-        bail!("--payload-bytes {b}: at most {}", crate::payload::MAX_PAYLOAD_BYTES);
+    if let Some(b) = a.payload_bytes.iter().find(|b| **b > cabwipe_graph::names::MAX_PAYLOAD_BYTES) {
+        bail!("--payload-bytes {b}: at most {}", cabwipe_graph::names::MAX_PAYLOAD_BYTES);
     }
     let original = Manifest::load(&a.manifest)?;
-    let dir = crate::tempdir::TempDir::new("bench")?;
+    let dir = cabwipe_config::tempdir::TempDir::new("bench")?;
     let physics = original.raw.sim.physics_rate_hz.max(a.rate);
     let sets = [
         format!("run.rate_hz={}", a.rate),
@@ -216,31 +207,36 @@ pub fn run(a: &BenchArgs) -> Result<ExitCode> {
         // The iceoryx2 variant on wait sets whatever the manifest says; the inbox variant below.
         "launch.wakeup=\"wait-set\"".to_string(),
     ];
-    let path = crate::registry::override_manifest(&original.path, &sets, None, "", &dir.0)?;
+    let path = cabwipe_launcher::registry::override_manifest(&original.path, &sets, None, "", &dir.0)?;
     let m = Manifest::load(&path)?;
-    if !a.json {
+    if !a.quiet {
         eprintln!("bench: {} at {} Hz, {} s per variant: in one process …", m.raw.run.name, a.rate, a.seconds);
     }
     let floor = timer_floor(a.rate, a.seconds)?;
     let one = in_process(&m, a.rate, a.seconds)?;
-    if !a.json {
+    if !a.quiet {
         eprintln!("bench: … the iceoryx2 process graph …");
     }
     let graph = process_graph(&path, a.seconds, false, NONE)?;
-    if !a.json {
+    if !a.quiet {
         eprintln!("bench: … the iceoryx2 graph with futex inboxes …");
     }
     let inbox_dir = dir.0.join("inbox");
     std::fs::create_dir_all(&inbox_dir)?;
-    let inbox_path =
-        crate::registry::override_manifest(&path, &["launch.wakeup=\"inbox\"".to_string()], None, "", &inbox_dir)?;
+    let inbox_path = cabwipe_launcher::registry::override_manifest(
+        &path,
+        &["launch.wakeup=\"inbox\"".to_string()],
+        None,
+        "",
+        &inbox_dir,
+    )?;
     let inbox = process_graph(&inbox_path, a.seconds, false, NONE)?;
-    if !a.json {
+    if !a.quiet {
         eprintln!("bench: … the same graph over Unix sockets …");
     }
     let sockets = process_graph(&path, a.seconds, true, NONE)?;
     let loads = growth::loads(&a.observers, &a.payload_bytes);
-    let sweep = growth::sweep(&path, a.seconds, &loads, (&graph, &sockets), a.json)?;
+    let sweep = growth::sweep(&path, a.seconds, &loads, (&graph, &sockets), a.quiet)?;
     let plots = match &a.plot {
         Some(dir) => growth::plot(dir, (&graph, &sockets), &sweep)?,
         None => Vec::new(),
@@ -271,84 +267,5 @@ pub fn run(a: &BenchArgs) -> Result<ExitCode> {
         "sweep": sweep,
         "plots": plots.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
     });
-    if a.json {
-        println!("{}", serde_json::to_string_pretty(&v)?);
-    } else {
-        print_table(&v);
-    }
-    Ok(ExitCode::SUCCESS)
-}
-
-fn print_table(v: &Value) {
-    let f = |x: &Value| x.as_f64().map_or("–".to_string(), |x| format!("{x:.0}"));
-    println!("{} Hz for {} s", v["rate_hz"], v["seconds"]);
-    let t = &v["timer_floor"];
-    println!(
-        "the machine's timer floor: {:.3} % of {} slots overrun, worst wake-up {} µs late",
-        t["overrun_pct"].as_f64().unwrap_or(0.0),
-        t["slots"],
-        f(&t["worst_late_us"])
-    );
-    println!(
-        "{:<28} {:>10} {:>10} {:>10} {:>10} {:>10} {:>12}",
-        "", "p50 µs", "p99 µs", "p99.9 µs", "max µs", "missed %", "CPU µs/cycle"
-    );
-    for (name, k) in [
-        ("in one process", "in_process"),
-        ("iceoryx2 process graph", "iceoryx2_graph"),
-        ("iceoryx2, futex inboxes", "iceoryx2_inbox_graph"),
-        ("Unix-socket process graph", "unix_socket_graph"),
-    ] {
-        let w = &v[k];
-        let l = &w["latency_sample_to_bridge"];
-        println!(
-            "{:<28} {:>10} {:>10} {:>10} {:>10} {:>10.3} {:>12}",
-            name,
-            f(&l["p50_us"]),
-            f(&l["p99_us"]),
-            f(&l["p999_us"]),
-            f(&l["max_us"]),
-            w["missed_cycles_pct"].as_f64().unwrap_or(0.0),
-            f(&w["cpu_us_per_cycle"])
-        );
-        if let Some(hops) = w["hops"].as_array() {
-            for h in hops {
-                let l = &h["latency"];
-                println!(
-                    "    {:<24} {:>10} {:>10} {:>10} {:>10}",
-                    h["hop"].as_str().unwrap_or(""),
-                    f(&l["p50_us"]),
-                    f(&l["p99_us"]),
-                    f(&l["p999_us"]),
-                    f(&l["max_us"])
-                );
-            }
-        }
-    }
-    for (what, k) in [
-        ("iceoryx2 / in one process", "ratio_iceoryx2_to_in_process"),
-        ("Unix sockets / iceoryx2", "ratio_unix_sockets_to_iceoryx2"),
-        ("inboxes / in one process", "inbox.ratio_to_in_process"),
-        ("Unix sockets / inboxes", "inbox.ratio_unix_sockets_to_inbox"),
-    ] {
-        let r = k.split('.').fold(v, |v, k| &v[k]);
-        println!("{what}: p50 ×{:.2}, p99 ×{:.2}", r["p50"].as_f64().unwrap_or(0.0), r["p99"].as_f64().unwrap_or(0.0));
-    }
-    growth::print(v["sweep"].as_array().map_or(&[], |a| a.as_slice()));
-    for p in v["plots"].as_array().into_iter().flatten() {
-        println!("plot: {}", p.as_str().unwrap_or(""));
-    }
-    let x = |k: &str| v[k].as_f64().map_or("–".to_string(), |x| format!("×{x:.2}"));
-    println!(
-        "iceoryx2 CPU / in one process: {}; iceoryx2 missed / timer floor: {}",
-        x("ratio_cpu_iceoryx2_to_in_process"),
-        x("ratio_missed_iceoryx2_to_timer_floor")
-    );
-    let i = &v["inbox"];
-    let y = |k: &str| i[k].as_f64().map_or("–".to_string(), |x| format!("×{x:.2}"));
-    println!(
-        "inboxes CPU / in one process: {}; inboxes missed / timer floor: {}",
-        y("ratio_cpu_to_in_process"),
-        y("ratio_missed_to_timer_floor")
-    );
+    Ok(v)
 }
