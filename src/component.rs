@@ -68,7 +68,12 @@ fn run_stage(a: &ComponentArgs, m: &Manifest, graph: &Graph) -> Result<ExitCode>
         }
         Component::ActuatorBridge => cabwipe_actuator_bridge_process::run(&mut k, &r.actuator_bridge, &m.chain)?,
         Component::Sim => cabwipe_sim_process::run(&mut k, &plant_config(m, a.seed.unwrap_or(r.run.seed)))?,
+        #[cfg(feature = "gateway")]
         Component::Gateway => cabwipe_gateway::run(&mut k, gateway_config(m)?)?,
+        #[cfg(not(feature = "gateway"))]
+        Component::Gateway => {
+            anyhow::bail!("this cabwipe was built without the gateway between hosts (cargo feature `gateway`)")
+        }
         Component::Recorder => {
             let out = a.out.as_deref().context("the recorder needs --out FILE.mcap")?;
             let urdf_text = m.urdf_text()?;
@@ -144,6 +149,7 @@ fn run_info(m: &Manifest, seed: u64, lockstep: bool, graph: &Graph) -> BTreeMap<
 
 /// The gateway's share of the manifest: this host's share of the `[hosts]` graph (`launch
 /// --host` names the host), and the ROS 2 views if this host serves them.
+#[cfg(feature = "gateway")]
 fn gateway_config(m: &Manifest) -> Result<cabwipe_gateway::GatewayConfig> {
     use cabwipe_graph::names::HOST_ENV;
     let host = std::env::var(HOST_ENV).map_err(|_| anyhow::anyhow!("gateway: {HOST_ENV} names no host"))?;

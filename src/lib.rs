@@ -8,11 +8,11 @@
 pub mod cmd;
 pub mod component;
 
+pub use cabwipe_config::derived;
 pub use cabwipe_config::hardware;
 pub use cabwipe_config::hosts;
 pub use cabwipe_config::manifest;
 pub use cabwipe_config::nodes;
-pub use cabwipe_config::recorded;
 pub use cabwipe_config::sets;
 pub use cabwipe_graph::topology;
 pub use cabwipe_graph::with_message_type;
@@ -22,6 +22,7 @@ pub use cabwipe_launcher::process;
 pub use cabwipe_launcher::registry;
 pub use cabwipe_launcher::sdk;
 pub use cabwipe_launcher::tempdir;
+#[cfg(feature = "live")]
 pub use cabwipe_live as live;
 pub use cabwipe_lockstep as lockstep;
 pub use cabwipe_metrics as metrics;

@@ -111,7 +111,7 @@ fn a_killed_bridge_leaves_x_series_servos_stopped_by_their_watchdog() {
         let v = json(&child.wait_with_output().unwrap());
         let what = format!("Protocol {p}.0, bridge killed");
         assert_eq!(v["end"], "duration reached", "{what}: {v}");
-        assert_eq!(component(&v, "actuator_bridge")["restarts"], 1, "{what}");
+        assert_eq!(component(&v, "actuator_bridge")["restarts"], 1, "{what}: {}", component(&v, "actuator_bridge"));
         let e = device(&v, "sim");
         if p == 2 {
             assert_eq!(n(e, "watchdog_trips"), 6, "{what}: every servo stopped by its watchdog: {e}");

@@ -476,6 +476,8 @@ pub const UR_EMULATOR_COUNTERS: [&str; 8] = [
 /// The gateway's counters in its component account (`ComponentStats::device`): exported,
 /// imported, dropped stale, dropped unsynced, dropped overrun, the peers (see [`gateway_counter::peers_word`]),
 /// the clock offset to the first other host (signed ns, two's complement) and its round trip.
+pub mod node;
+
 pub mod gateway_counter {
     pub const EXPORTED: usize = 0;
     pub const IMPORTED: usize = 1;

@@ -43,7 +43,7 @@ pub struct LaunchArgs {
     /// Serve the run live to Foxglove (WebSocket) on HOST:PORT (default 127.0.0.1:8765: this
     /// machine only); the manifest's gains are its parameters, and setting one swaps the stage.
     /// Another address opens the run and its gains to that network (no authentication).
-    #[arg(long, value_name = "HOST:PORT", num_args = 0..=1, default_missing_value = crate::live::DEFAULT_ADDR, conflicts_with = "unix_sockets")]
+    #[arg(long, value_name = "HOST:PORT", num_args = 0..=1, default_missing_value = cabwipe_config::addr::DEFAULT_ADDR, conflicts_with = "unix_sockets")]
     live: Option<String>,
     /// Start only this host's share of the manifest's `[hosts]` graph, and its gateway to the
     /// other hosts over zenoh (run the same manifest with `--host` on each machine).

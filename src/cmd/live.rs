@@ -15,7 +15,7 @@ pub struct LiveArgs {
     graph: Option<String>,
     /// Where to listen. The default reaches this machine only; another address lets anyone on
     /// that network watch the run and change its gains (there is no authentication).
-    #[arg(long, default_value = cabwipe_live::DEFAULT_ADDR, value_name = "HOST:PORT")]
+    #[arg(long, default_value = cabwipe_config::addr::DEFAULT_ADDR, value_name = "HOST:PORT")]
     addr: String,
     /// Started by `cabwipe launch --live`: the launch's manifest (the graph comes from the
     /// environment, as for the components).
@@ -24,7 +24,7 @@ pub struct LiveArgs {
 }
 
 pub fn run(a: &LiveArgs) -> Result<ExitCode> {
-    cabwipe_live::parse_addr(&a.addr)?;
+    cabwipe_config::addr::parse_addr(&a.addr)?;
     let (manifest, graph) = match &a.manifest {
         Some(m) => (m.clone(), Graph::from_env()?),
         None => {
@@ -35,6 +35,13 @@ pub fn run(a: &LiveArgs) -> Result<ExitCode> {
         }
     };
     let m = Manifest::load(&manifest).with_context(|| format!("the launch's manifest {}", manifest.display()))?;
+    serve(&m, &graph, &a.addr)?;
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The live view of the graph, until it is told to stop.
+#[cfg(feature = "live")]
+fn serve(m: &Manifest, graph: &Graph, addr: &str) -> Result<()> {
     let node = graph.node("live")?;
     let c = cabwipe_live::LiveConfig {
         run_name: m.raw.run.name.clone(),
@@ -42,8 +49,12 @@ pub fn run(a: &LiveArgs) -> Result<ExitCode> {
             manifest_text: m.text.clone(),
             user_nodes: m.nodes.iter().map(|u| (u.name().to_string(), u.spec.params.clone())).collect(),
         },
-        taps: crate::component::taps_config(&m, m.urdf_text()?),
+        taps: crate::component::taps_config(m, m.urdf_text()?),
     };
-    cabwipe_live::run(c, &graph, &node, &a.addr)?;
-    Ok(ExitCode::SUCCESS)
+    cabwipe_live::run(c, graph, &node, addr)
+}
+
+#[cfg(not(feature = "live"))]
+fn serve(_: &Manifest, _: &Graph, _: &str) -> Result<()> {
+    anyhow::bail!("this cabwipe was built without the live view (cargo feature `live`)")
 }

@@ -31,7 +31,7 @@ pub struct SimArgs {
 }
 
 pub fn run(a: &SimArgs) -> Result<ExitCode> {
-    let (m, _derived) = crate::registry::load_with_sets(&a.manifest, &a.sets)?;
+    let (m, _derived) = cabwipe_config::derived::load_with_sets(&a.manifest, &a.sets)?;
     let seed = a.seed.unwrap_or(m.raw.run.seed);
     let mut ls = Lockstep::new(&m, seed).map_err(|e| anyhow::anyhow!("{}: {e}", a.manifest.display()))?;
     let mut csv = match &a.csv {

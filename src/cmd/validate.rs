@@ -15,7 +15,7 @@ pub struct ValidateArgs {
 }
 
 pub fn run(a: &ValidateArgs) -> Result<ExitCode> {
-    let (m, _derived) = crate::registry::load_with_sets(&a.manifest, &a.sets)?;
+    let (m, _derived) = cabwipe_config::derived::load_with_sets(&a.manifest, &a.sets)?;
     let p = plan(&m)?;
     println!(
         "{}: ok — {} components, {} joints ({} → {}), {} Hz",

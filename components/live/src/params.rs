@@ -21,14 +21,7 @@ pub struct Source {
 }
 
 /// The stages whose sections are parameters (the plant is not swapped).
-const SECTIONS: [Component; 6] = [
-    Component::Sensor,
-    Component::FrameTransform,
-    Component::Admittance,
-    Component::PathTracker,
-    Component::IkSolver,
-    Component::ActuatorBridge,
-];
+const SECTIONS: [Component; 6] = Component::STAGES;
 
 /// A parameter's value as Foxglove shows it, from a TOML value (`None`: not shown, e.g. a table
 /// of tables or a mixed array).

@@ -207,7 +207,7 @@ pub fn bench(a: &BenchOptions) -> Result<Value> {
         // The iceoryx2 variant on wait sets whatever the manifest says; the inbox variant below.
         "launch.wakeup=\"wait-set\"".to_string(),
     ];
-    let path = cabwipe_launcher::registry::override_manifest(&original.path, &sets, None, "", &dir.0)?;
+    let path = cabwipe_config::derived::override_manifest(&original.path, &sets, None, "", &dir.0)?;
     let m = Manifest::load(&path)?;
     if !a.quiet {
         eprintln!("bench: {} at {} Hz, {} s per variant: in one process …", m.raw.run.name, a.rate, a.seconds);
@@ -223,7 +223,7 @@ pub fn bench(a: &BenchOptions) -> Result<Value> {
     }
     let inbox_dir = dir.0.join("inbox");
     std::fs::create_dir_all(&inbox_dir)?;
-    let inbox_path = cabwipe_launcher::registry::override_manifest(
+    let inbox_path = cabwipe_config::derived::override_manifest(
         &path,
         &["launch.wakeup=\"inbox\"".to_string()],
         None,

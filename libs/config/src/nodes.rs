@@ -12,7 +12,7 @@
 
 use crate::manifest::{find_line, ManifestError, RawManifest, Restart};
 use cabwipe_graph::topology::{Component, EDGES};
-use serde::{Deserialize, Serialize};
+use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -51,28 +51,7 @@ pub struct NodeParams {
     pub backoff_ms: Option<u64>,
 }
 
-/// One port of a user node: its name, the graph's service and the message type.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
-pub struct NodePort {
-    pub name: String,
-    pub service: String,
-    #[serde(rename = "type")]
-    pub ty: String,
-}
-
-/// What a user node is told (`CABWIPE_NODE`, JSON): its name, the control rate, its ports, its
-/// parameters, and how each service it opens is opened in this graph (filled in at start).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct NodeSpec {
-    pub name: String,
-    pub rate_hz: f64,
-    pub inputs: Vec<NodePort>,
-    pub outputs: Vec<NodePort>,
-    pub params: serde_json::Value,
-    /// Service → its `cabwipe_runtime::ServiceQos` (ports, `component/stats`, `lockstep/skip`).
-    #[serde(default)]
-    pub qos: BTreeMap<String, serde_json::Value>,
-}
+pub use cabwipe_interfaces::node::{NodePort, NodeSpec};
 
 /// A checked user node.
 #[derive(Debug, Clone, PartialEq)]
@@ -495,10 +474,8 @@ pub fn set_params(u: &mut UserNode, sets: &[String]) -> Result<(), String> {
         let Some(key) = k.trim().strip_prefix("params.") else {
             return Err(format!("--set `{kv}`: a user node takes `params.<key>=<value>` only"));
         };
-        let value: toml::Value = toml::from_str::<toml::Table>(&format!("v = {}", v.trim()))
-            .ok()
-            .and_then(|mut t| t.remove("v"))
-            .ok_or_else(|| format!("--set `{kv}`: `{}` is not a TOML value", v.trim()))?;
+        let value =
+            crate::sets::toml_value(v).ok_or_else(|| format!("--set `{kv}`: `{}` is not a TOML value", v.trim()))?;
         let json = serde_json::to_value(value).map_err(|e| format!("--set `{kv}`: {e}"))?;
         match &mut u.spec.params {
             serde_json::Value::Object(m) => {

@@ -11,11 +11,14 @@ fn parse_set(kv: &str) -> Result<(Vec<String>, toml::Value)> {
     if path.len() < 2 || path.iter().any(|p| p.is_empty()) {
         bail!("--set `{kv}`: the key must be section.field (e.g. admittance.kz)");
     }
-    let value = match toml::from_str::<toml::Table>(&format!("v = {}", v.trim())) {
-        Ok(mut t) => t.remove("v").unwrap_or(toml::Value::String(v.to_string())),
-        Err(_) => toml::Value::String(v.trim().to_string()),
-    };
+    let value = toml_value(v).unwrap_or_else(|| toml::Value::String(v.trim().to_string()));
     Ok((path, value))
+}
+
+/// A value as written on the command line, read as TOML (`-0.05`, `true`, `[1, 2]`, `"x"`):
+/// `None` if it is not one. The one reading of `--set`'s values, for manifests and nodes alike.
+pub fn toml_value(v: &str) -> Option<toml::Value> {
+    toml::from_str::<toml::Table>(&format!("v = {}", v.trim())).ok().and_then(|mut t| t.remove("v"))
 }
 
 /// Applies `key=value` overrides to a manifest table (sections created as needed; whether the

@@ -165,6 +165,10 @@ impl Component {
     /// The components of a launch's control graph, in data-flow order from the plant.
     pub const ALL: [Component; 7] = [Sim, ActuatorBridge, Sensor, FrameTransform, Admittance, PathTracker, IkSolver];
 
+    /// The six stages of the paper, in data-flow order from the sensor: the components a
+    /// recording replays one at a time, the live view's parameter sections, what `swap` replaces.
+    pub const STAGES: [Component; 6] = [Sensor, FrameTransform, Admittance, PathTracker, IkSolver, ActuatorBridge];
+
     pub fn name(self) -> &'static str {
         match self {
             Sensor => "sensor",

@@ -6,7 +6,7 @@
 //! user's programs, and the CLI hands it the checks of real devices ([`launch::Preflight`]).
 
 // The libraries below, by the names this crate's modules use.
-use cabwipe_config::{hardware, hosts, manifest, nodes, sets};
+use cabwipe_config::{hardware, hosts, manifest, nodes};
 use cabwipe_graph::topology;
 use cabwipe_metrics as metrics;
 use cabwipe_node::{payload, resume, stats, transport};

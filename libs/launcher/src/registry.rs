@@ -14,7 +14,7 @@
 
 use anyhow::{bail, Context, Result};
 use cabwipe_interfaces::{text_field, SwapRequest, SwapResponse, CONTROL_TEXT};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Duration;
 
 /// The per-user directory where running launches announce themselves: `$XDG_RUNTIME_DIR/cabwipe`
@@ -120,90 +120,6 @@ pub fn running() -> Result<Vec<Announced>> {
             let _ = std::fs::remove_file(&p);
         }
     }
-    Ok(out)
-}
-
-/// Every path of a manifest that is relative to its folder, made absolute against `base`: the
-/// URDF, a replayed recording, replaced components' and user nodes' programs (those named by a
-/// path, not looked up on PATH) and Python scripts.
-fn absolute_paths(table: &mut toml::Table, base: &Path) {
-    let join = |v: &mut toml::Value| {
-        if let toml::Value::String(p) = v {
-            *p = base.join(&*p).display().to_string();
-        }
-    };
-    let program = |cmd: Option<&mut toml::Value>| {
-        if let Some(toml::Value::String(p)) = cmd.and_then(|c| c.as_array_mut()).and_then(|a| a.first_mut()) {
-            if p.contains('/') {
-                *p = base.join(&*p).display().to_string();
-            }
-        }
-    };
-    if let Some(r) = table.get_mut("robot").and_then(|v| v.get_mut("urdf")) {
-        join(r);
-    }
-    if let Some(f) = table.get_mut("sensor").and_then(|v| v.get_mut("replay_file")) {
-        join(f);
-    }
-    let Some(launch) = table.get_mut("launch").and_then(|v| v.as_table_mut()) else { return };
-    if let Some(components) = launch.get_mut("components").and_then(|v| v.as_table_mut()) {
-        for (_, c) in components.iter_mut() {
-            program(c.get_mut("command"));
-        }
-    }
-    if let Some(nodes) = launch.get_mut("node").and_then(|v| v.as_array_mut()) {
-        for n in nodes {
-            program(n.get_mut("command"));
-            if let Some(py) = n.get_mut("python") {
-                join(py);
-            }
-        }
-    }
-}
-
-/// A manifest as a command runs it: the file itself, or with `sets` a derived copy (written by
-/// [`override_manifest`] into a scratch folder that lives as long as the returned guard: the
-/// components of a launch read it from there).
-pub fn load_with_sets(
-    path: &Path,
-    sets: &[String],
-) -> Result<(crate::manifest::Manifest, Option<crate::tempdir::TempDir>)> {
-    if sets.is_empty() {
-        return Ok((crate::manifest::Manifest::load(path)?, None));
-    }
-    let dir = crate::tempdir::TempDir::new("manifest")?;
-    let m = crate::manifest::Manifest::load(&override_manifest(path, sets, None, "", &dir.0)?)?;
-    Ok((m, Some(dir)))
-}
-
-/// The manifest a replacement (or a `sim --set` run) runs with: the original, with `sets` and
-/// `backend` applied, written to `dir` with its relative paths made absolute. Checked like any
-/// manifest.
-pub fn override_manifest(
-    original: &Path,
-    sets: &[String],
-    backend: Option<&str>,
-    stage: &str,
-    dir: &Path,
-) -> Result<PathBuf> {
-    let text = std::fs::read_to_string(original).with_context(|| format!("cannot read {}", original.display()))?;
-    let mut table: toml::Table =
-        toml::from_str(&text).with_context(|| format!("{} does not parse", original.display()))?;
-    // Relative paths in it are relative to the original's directory, wherever the copy goes.
-    let base = std::fs::canonicalize(original)
-        .ok()
-        .and_then(|p| p.parent().map(Path::to_path_buf))
-        .unwrap_or_else(|| original.parent().unwrap_or(Path::new(".")).to_path_buf());
-    let mut all: Vec<String> = sets.to_vec();
-    if let Some(b) = backend {
-        all.push(format!("{stage}.backend=\"{b}\""));
-    }
-    crate::sets::apply_sets(&mut table, &all)?;
-    absolute_paths(&mut table, &base);
-    let out = dir.join("manifest.toml");
-    std::fs::write(&out, toml::to_string(&table)?).with_context(|| format!("cannot write {}", out.display()))?;
-    crate::manifest::Manifest::load(&out)
-        .map_err(|e| anyhow::anyhow!("the manifest with {} is invalid: {}", all.join(", "), e.what()))?;
     Ok(out)
 }
 

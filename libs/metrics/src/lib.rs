@@ -268,11 +268,7 @@ pub struct GraphMetrics {
 impl GraphMetrics {
     pub fn new(m: &cabwipe_config::manifest::Manifest, with_truth: bool) -> anyhow::Result<Self> {
         let tracker = cabwipe_path_tracker::PathTracker::new(&m.raw.path_tracker, 0).map_err(anyhow::Error::msg)?;
-        let coverage = Coverage::new(
-            tracker.pattern(),
-            m.raw.sim.pad.radius * (std::f64::consts::PI / m.raw.sim.pad.points as f64).sqrt(),
-            m.raw.sim.pad.radius,
-        );
+        let coverage = Coverage::new(tracker.pattern(), m.raw.sim.pad.sample_spacing(), m.raw.sim.pad.radius);
         Ok(GraphMetrics {
             plane: *tracker.plane(),
             acc: Accumulator::new(coverage),

@@ -19,7 +19,7 @@
 //! (`COMMAND_DEADLINE_STOP`: sent because the wall clock ran, not because of the data).
 
 // The libraries below, by the names this crate's modules use.
-use cabwipe_config::{manifest, nodes, recorded};
+use cabwipe_config::{derived, manifest, nodes};
 use cabwipe_graph::topology;
 
 mod feeding;
@@ -63,7 +63,7 @@ pub struct ReplayOptions {
 pub fn run(a: &ReplayOptions) -> Result<ExitCode> {
     let (stage, rec) = open(a)?;
     let dir = cabwipe_launcher::tempdir::TempDir::new("replay")?;
-    let m = crate::recorded::manifest(&rec, &a.sets, &dir.0)?;
+    let m = crate::derived::manifest(&rec, &a.sets, &dir.0)?;
     if let Some(stage) = stage {
         refuse_devices(stage, &m, &a.file)?;
     }
@@ -274,7 +274,7 @@ fn open(a: &ReplayOptions) -> Result<(Option<Component>, cabwipe_recording::Reco
             bail!("--out {}: that is the recording being replayed; write the replay elsewhere", out.display());
         }
     }
-    let rec = crate::recorded::open(&a.file)?;
+    let rec = crate::derived::open(&a.file)?;
     let counts = rec.counts();
     for (service, _) in stage.iter().flat_map(|s| s.inputs().into_iter().chain(s.outputs())) {
         if counts.get(&topic_of(service)).copied().unwrap_or(0) == 0 {

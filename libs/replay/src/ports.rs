@@ -373,58 +373,62 @@ fn sinks(
             never,
             keep,
         )?],
-        Component::ActuatorBridge => vec![
-            // Per robot sample: the watchdog's stop (if any), then the joint state; the command
-            // of that sample comes later (it needs the joint state), then its status.
-            sink::<JointState>(
-                node,
-                graph,
-                rec,
-                JOINT_STATE,
-                1,
-                |m| vec![(SIM_JOINT_STATE, m.header.source_seq)],
-                never,
-                keep,
-            )?,
-            sink::<JointVelocityCommand>(
-                node,
-                graph,
-                rec,
-                SIM_JOINT_COMMAND,
-                2,
-                |m| {
-                    if m.limited & COMMAND_WATCHDOG_STOP != 0 {
-                        vec![(SIM_JOINT_STATE, m.header.source_seq)]
-                    } else {
-                        vec![(JOINT_COMMAND, m.header.seq)]
-                    }
-                },
-                deadline_stop,
-                keep,
-            )?,
-            sink::<ActuatorStatus>(
-                node,
-                graph,
-                rec,
-                ACTUATOR_STATUS,
-                4,
-                |m| vec![(JOINT_COMMAND, m.command_seq)],
-                never,
-                |m| m.latency_ns = 0,
-            )?,
-        ],
+        Component::ActuatorBridge => bridge_sinks(node, graph, rec)?,
         Component::Sim | Component::Recorder | Component::Gateway => bail!("`{}` cannot be replayed", stage.name()),
     })
 }
 
-pub const REPLAYABLE: [Component; 6] = [
-    Component::Sensor,
-    Component::FrameTransform,
-    Component::Admittance,
-    Component::PathTracker,
-    Component::IkSolver,
-    Component::ActuatorBridge,
-];
+/// The bridge's outputs. Per robot sample: the watchdog's stop (if any), then the joint state;
+/// the command of that sample comes later (it needs the joint state), then its status.
+fn bridge_sinks(
+    node: &cabwipe_runtime::GraphNode,
+    graph: &cabwipe_runtime::Graph,
+    rec: &Recording,
+) -> Result<Vec<Box<dyn Sink>>> {
+    Ok(vec![
+        // Per robot sample: the watchdog's stop (if any), then the joint state; the command
+        // of that sample comes later (it needs the joint state), then its status.
+        sink::<JointState>(
+            node,
+            graph,
+            rec,
+            JOINT_STATE,
+            1,
+            |m| vec![(SIM_JOINT_STATE, m.header.source_seq)],
+            never,
+            keep,
+        )?,
+        sink::<JointVelocityCommand>(
+            node,
+            graph,
+            rec,
+            SIM_JOINT_COMMAND,
+            2,
+            |m| {
+                if m.limited & COMMAND_WATCHDOG_STOP != 0 {
+                    vec![(SIM_JOINT_STATE, m.header.source_seq)]
+                } else {
+                    vec![(JOINT_COMMAND, m.header.seq)]
+                }
+            },
+            deadline_stop,
+            keep,
+        )?,
+        sink::<ActuatorStatus>(
+            node,
+            graph,
+            rec,
+            ACTUATOR_STATUS,
+            4,
+            |m| vec![(JOINT_COMMAND, m.command_seq)],
+            never,
+            |m| m.latency_ns = 0,
+        )?,
+    ])
+}
+
+/// The components a recording replays one at a time: the six stages.
+pub const REPLAYABLE: [Component; 6] = Component::STAGES;
 
 /// A user node's recorded inputs and outputs. Its outputs name no inputs (the SDK writes only the
 /// lineage): each is taken to need, on every input, the last recorded message of its sensor

@@ -62,9 +62,9 @@ type Figure = (&'static str, &'static str, Vec<PathBuf>);
 
 /// The report of the recording `file` into `out` (default: FILE without `.mcap`, plus `_report`).
 pub fn report(file: &Path, out: Option<&Path>) -> Result<Report> {
-    let rec = cabwipe_config::recorded::open(file)?;
+    let rec = cabwipe_config::derived::open(file)?;
     let dir = cabwipe_config::tempdir::TempDir::new("report")?;
-    let m = cabwipe_config::recorded::manifest(&rec, &[], &dir.0)?;
+    let m = cabwipe_config::derived::manifest(&rec, &[], &dir.0)?;
     let r = Recorded {
         statuses: topic(&rec, services::TRACKING_STATUS)?,
         contacts: topic(&rec, services::CONTACT_STATE)?,

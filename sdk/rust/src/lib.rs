@@ -17,7 +17,6 @@
 pub use cabwipe_interfaces::*;
 use cabwipe_runtime::account::{InputTally, StatsOut};
 use cabwipe_runtime::{Graph, GraphNode, Wake, Wakeup, ZeroCopySend};
-use serde::Deserialize;
 use std::cell::Cell;
 use std::fmt::Debug;
 
@@ -38,22 +37,7 @@ pub enum SdkError {
 
 pub type Result<T> = std::result::Result<T, SdkError>;
 
-#[derive(Debug, Clone, Deserialize)]
-struct Port {
-    name: String,
-    service: String,
-    #[serde(rename = "type")]
-    ty: String,
-}
-
-#[derive(Debug, Clone, Deserialize)]
-struct Spec {
-    name: String,
-    rate_hz: f64,
-    inputs: Vec<Port>,
-    outputs: Vec<Port>,
-    params: serde_json::Value,
-}
+use cabwipe_interfaces::node::{NodePort as Port, NodeSpec as Spec};
 
 /// A message type's short name (`RawWrench` of `cabwipe/v1/RawWrench`).
 fn short_name<T: ZeroCopySend>() -> &'static str {

@@ -1,4 +1,5 @@
 use super::*;
+use crate::surface::SurfaceParams;
 use cabwipe_kinematics::tool::PoseParams;
 use cabwipe_kinematics::{ChainJoint, JointKind};
 use nalgebra::{Translation3, Unit, UnitQuaternion};

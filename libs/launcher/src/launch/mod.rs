@@ -19,6 +19,7 @@ use crate::manifest::{Manifest, Restart};
 use crate::metrics::{GraphMetrics, Metrics, Stats};
 pub use crate::process::{signal, spawn, Node, Planned, SpawnOptions};
 use crate::topology::Component;
+pub use cabwipe_config::plan::plan;
 use spawn::{start_all, stop_all};
 use summary::*;
 use supervisor::{kill_hung, supervise, Proc, State};
@@ -101,7 +102,7 @@ fn spawn_observers(
 /// The manifest a launch runs: the file, or with `--set` / `--first-contact` a copy with those
 /// applied (in a scratch folder that lives as long as the returned guard).
 fn manifest_as_run(a: &LaunchOptions) -> Result<(Manifest, Option<crate::tempdir::TempDir>)> {
-    let (m, derived) = crate::registry::load_with_sets(&a.manifest, &a.sets)?;
+    let (m, derived) = cabwipe_config::derived::load_with_sets(&a.manifest, &a.sets)?;
     if !a.first_contact {
         return Ok((m, derived));
     }
@@ -115,129 +116,7 @@ fn manifest_as_run(a: &LaunchOptions) -> Result<(Manifest, Option<crate::tempdir
     let mut sets = a.sets.clone();
     sets.push(format!("path_tracker.cv={cv:?}"));
     sets.push(format!("path_tracker.approach_speed={approach:?}"));
-    crate::registry::load_with_sets(&a.manifest, &sets)
-}
-
-/// The checked graph: the enabled components, their wiring verified.
-pub fn plan(m: &Manifest) -> Result<Vec<Planned>> {
-    let l = &m.raw.launch;
-    // SAFETY: sysconf has no preconditions.
-    let ncpu = unsafe { libc::sysconf(libc::_SC_NPROCESSORS_CONF) }.max(1) as usize;
-    if let Some(c) = l.cpus.iter().find(|c| **c >= ncpu) {
-        return Err(m.error("launch", "cpus", format!("CPU {c} does not exist")).into());
-    }
-    if l.realtime_priority > 99 {
-        return Err(m
-            .error("launch", "realtime_priority", format!("must be 0–99, got {}", l.realtime_priority))
-            .into());
-    }
-    for name in l.components.keys() {
-        if Component::from_name(name).is_none() {
-            let known: Vec<&str> = Component::ALL.iter().map(|s| s.name()).collect();
-            return Err(m
-                .error(
-                    "launch.components",
-                    name,
-                    format!("unknown component `{name}` (components: {})", known.join(", ")),
-                )
-                .into());
-        }
-    }
-    let mut out = Vec::new();
-    for stage in Component::ALL {
-        let p = l.components.get(stage.name()).cloned().unwrap_or_default();
-        if !p.enabled {
-            continue;
-        }
-        let section = format!("launch.components.{}", stage.name());
-        let command = match p.command {
-            Some(cmd) if cmd.is_empty() => return Err(m.error(&section, "command", "is empty".into()).into()),
-            Some(mut cmd) => {
-                let dir = m.path.parent().unwrap_or(Path::new("."));
-                let exe =
-                    crate::nodes::resolve_program(dir, &cmd[0]).map_err(|why| m.error(&section, "command", why))?;
-                cmd[0] = exe.display().to_string();
-                Some(cmd)
-            }
-            None => None,
-        };
-        // The sim plant is the robot; a UR arm's bridge that failed (a protective stop, a lost
-        // connection) is not restarted unless the manifest asks: a restart would start motion
-        // again by itself.
-        let ur_arm = stage == Component::ActuatorBridge && m.raw.actuator_bridge.backend == "ur_rtde";
-        let restart = if stage == Component::Sim {
-            Restart::Never
-        } else if ur_arm {
-            p.restart.unwrap_or(Restart::Never)
-        } else {
-            p.restart.unwrap_or(l.restart)
-        };
-        out.push(Planned {
-            node: Node::Stage(stage),
-            command,
-            restart,
-            max_restarts: p.max_restarts.unwrap_or(l.max_restarts),
-            backoff_ms: p.backoff_ms.unwrap_or(l.backoff_ms),
-        });
-    }
-    for u in &m.nodes {
-        out.push(Planned {
-            node: Node::User(std::sync::Arc::new(u.clone())),
-            command: Some(u.command.clone()),
-            restart: u.restart.unwrap_or(l.restart),
-            max_restarts: u.max_restarts.unwrap_or(l.max_restarts),
-            backoff_ms: u.backoff_ms.unwrap_or(l.backoff_ms),
-        });
-    }
-    check_wiring(m, &out)?;
-    crate::hosts::check(m, &out)?;
-    Ok(out)
-}
-
-/// Every input has exactly one producer among the planned processes, of the input's type.
-fn check_wiring(m: &Manifest, planned: &[Planned]) -> Result<()> {
-    let wired: Vec<_> = planned.iter().map(|p| crate::nodes::ports(m, p)).collect();
-    for (c, (inputs, _)) in planned.iter().zip(&wired) {
-        let section = match c.stage() {
-            Some(s) => format!("launch.components.{}", s.name()),
-            None => "launch.node".to_string(),
-        };
-        for (service, ty) in inputs {
-            if c.stage().and_then(|s| m.paced_by_device(s)) == Some(service.as_str()) {
-                continue;
-            }
-            let producers: Vec<(&Planned, &String)> = planned
-                .iter()
-                .zip(&wired)
-                .filter_map(|(p, (_, outs))| outs.iter().find(|(s, _)| s == service).map(|(_, t)| (p, t)))
-                .collect();
-            match producers.as_slice() {
-                [] => {
-                    return Err(m
-                        .error(&section, "", format!("input `{service}` ({ty}) of `{}` has no producer", c.name()))
-                        .into())
-                }
-                [(p, pty)] if *pty != ty => bail!(
-                    "{}: input `{service}` of `{}` expects {ty} but `{}` publishes {pty}",
-                    m.path.display(),
-                    c.name(),
-                    p.name()
-                ),
-                [_] => {}
-                many => {
-                    let names: Vec<&str> = many.iter().map(|(p, _)| p.name()).collect();
-                    return Err(m
-                        .error(
-                            &section,
-                            "",
-                            format!("input `{service}` has {} producers ({})", many.len(), names.join(", ")),
-                        )
-                        .into());
-                }
-            }
-        }
-    }
-    Ok(())
+    cabwipe_config::derived::load_with_sets(&a.manifest, &sets)
 }
 
 /// The components this launch starts: the whole graph, or with `--host` that host's share and
@@ -312,49 +191,12 @@ pub fn launch(a: &LaunchOptions, preflight: Preflight) -> Result<ExitCode> {
     let monitor = monitor::Monitor::open(&ports, &user_outputs)?;
     let stats_in = Input::<ComponentStats>::open_polled(&node, &graph, COMPONENT_STATS)?;
     let control = cabwipe_runtime::ControlServer::open(&node)?;
-    let _announced = crate::registry::Announcement::new(&crate::registry::Announced {
-        graph: graph.prefix().to_string(),
-        pid: std::process::id(),
-        manifest: m.path.display().to_string(),
-        name: m.raw.run.name.clone(),
-        lossless: graph.lossless(),
-        extra_readers: graph.extra_readers(),
-    })?;
+    let _announced = announce(&m, &graph)?;
     let mut procs: Vec<Proc> = Vec::new();
     let start = Instant::now();
-    let opts = SpawnOptions {
-        manifest: &m.path,
-        graph: &graph,
-        seed: a.seed,
-        lockstep: a.lockstep,
-        rt_priority: m.raw.launch.realtime_priority as i32,
-        cpus: m.raw.launch.cpus.clone(),
-        record: a.record.clone(),
-        uds_dir: uds.as_ref().map(|d| d.0.clone()),
-        lockstep_peers: planned
-            .iter()
-            // User nodes say ready through their SDK; a replaced stage's program need not.
-            .filter(|p| !p.is(Component::Sim) && (p.command.is_none() || p.user().is_some()))
-            .map(|p| p.name().to_string())
-            .chain(a.record.as_ref().map(|_| "recorder".to_string()))
-            .collect(),
-        observers: a.observers,
-        payload_bytes: a.payload_bytes,
-        host: a.host.clone(),
-    };
+    let opts = spawn_options(a, &m, &planned, &graph, uds.as_ref());
     let gm = GraphMetrics::new(&m, graph_has_sim)?;
-    let live_addr = a.live.clone().or_else(|| m.raw.launch.live.clone());
-    let mut live = match &live_addr {
-        Some(_) if uds.is_some() => bail!("--live watches the graph over iceoryx2: not with --unix-sockets"),
-        Some(addr) => {
-            let (child, url) = spawn::start_live(addr, &m.path, &graph)?;
-            eprintln!(
-                "live view: {url} (Foxglove: Open connection → Foxglove WebSocket; layout docs/foxglove/cabwipe.json)"
-            );
-            Some(child)
-        }
-        None => None,
-    };
+    let mut live = start_live(a, &m, &graph, uds.is_some())?;
     start_all(&planned, &opts, &graph, a.lockstep, a.record.is_some(), &mut procs)?;
     let mut observers = spawn_observers(a.observers, a.payload_bytes, &graph, opts.uds_dir.as_deref())?;
 
@@ -395,6 +237,64 @@ pub fn launch(a: &LaunchOptions, preflight: Preflight) -> Result<ExitCode> {
         stopped_cleanly,
         start,
     )
+}
+
+/// How every component of this launch is started.
+fn spawn_options<'a>(
+    a: &LaunchOptions,
+    m: &'a Manifest,
+    planned: &[Planned],
+    graph: &'a Graph,
+    uds: Option<&crate::tempdir::TempDir>,
+) -> SpawnOptions<'a> {
+    SpawnOptions {
+        manifest: &m.path,
+        graph,
+        seed: a.seed,
+        lockstep: a.lockstep,
+        rt_priority: m.raw.launch.realtime_priority as i32,
+        cpus: m.raw.launch.cpus.clone(),
+        record: a.record.clone(),
+        uds_dir: uds.map(|d| d.0.clone()),
+        lockstep_peers: planned
+            .iter()
+            // User nodes say ready through their SDK; a replaced stage's program need not.
+            .filter(|p| !p.is(Component::Sim) && (p.command.is_none() || p.user().is_some()))
+            .map(|p| p.name().to_string())
+            .chain(a.record.as_ref().map(|_| "recorder".to_string()))
+            .collect(),
+        observers: a.observers,
+        payload_bytes: a.payload_bytes,
+        host: a.host.clone(),
+    }
+}
+
+/// The live view (`--live`, or `[launch] live`), a child of its own beside the graph.
+fn start_live(a: &LaunchOptions, m: &Manifest, graph: &Graph, unix_sockets: bool) -> Result<Option<Child>> {
+    let live_addr = a.live.clone().or_else(|| m.raw.launch.live.clone());
+    Ok(match &live_addr {
+        Some(_) if unix_sockets => bail!("--live watches the graph over iceoryx2: not with --unix-sockets"),
+        Some(addr) => {
+            let (child, url) = spawn::start_live(addr, &m.path, graph)?;
+            eprintln!(
+                "live view: {url} (Foxglove: Open connection → Foxglove WebSocket; layout docs/foxglove/cabwipe.json)"
+            );
+            Some(child)
+        }
+        None => None,
+    })
+}
+
+/// This launch in the registry, for `cabwipe swap` and `cabwipe live` to find, while it runs.
+fn announce(m: &Manifest, graph: &Graph) -> Result<crate::registry::Announcement> {
+    crate::registry::Announcement::new(&crate::registry::Announced {
+        graph: graph.prefix().to_string(),
+        pid: std::process::id(),
+        manifest: m.path.display().to_string(),
+        name: m.raw.run.name.clone(),
+        lossless: graph.lossless(),
+        extra_readers: graph.extra_readers(),
+    })
 }
 
 /// The options that cannot go together, or with this manifest, refused by name.

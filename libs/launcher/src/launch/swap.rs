@@ -226,7 +226,7 @@ pub(super) fn start_swap(
         };
         let original = procs[index].swapped.as_ref().map_or(m.path.clone(), |(p, _)| p.clone());
         let backend = (!backend.is_empty()).then_some(backend.as_str());
-        match crate::registry::override_manifest(&original, &sets, backend, stage.name(), &dir.0) {
+        match cabwipe_config::derived::override_manifest(&original, &sets, backend, stage.name(), &dir.0) {
             Ok(p) => Some((p, Some(dir))),
             Err(e) => return Err(Box::new((req, format!("{e:#}")))),
         }
