@@ -299,11 +299,13 @@ pub fn assert_wiping(v: &Value, what: &str, fz_setpoint: f64) {
 }
 
 /// While controller commands were missing (more than watchdog_cycles = 3 robot samples), the
-/// bridge stopped the robot: a zero-velocity stop within 3 + 1 samples of the last command — or,
-/// where the machine did not run the bridge then (it published no joint state for those
-/// samples: CI's virtual cores lose up to 40 % of their time to the hypervisor), at the first
-/// sample it ran for after them. Returns how many such gaps there were (in real time, a busy
-/// machine's late commands make gaps of their own).
+/// bridge stopped the robot: a zero-velocity stop within 3 + 1 samples of the last command it
+/// received — counted from the sample at which that command reached it (its recorded latency:
+/// on a busy machine the last command arrives samples late, and the watchdog rightly counts from
+/// then) — or, where the machine did not run the bridge then (it published no joint state for
+/// those samples: CI's virtual cores lose up to 40 % of their time to the hypervisor), at the
+/// first sample it ran for after them. Returns how many such gaps there were (in real time, a
+/// busy machine's late commands make gaps of their own).
 pub fn stops_within_watchdog(rec: &std::path::Path, what: &str) -> usize {
     let r = cabwipe_recording::Recording::open(rec).unwrap();
     let cmds = r.topic::<cabwipe_interfaces::JointVelocityCommand>("/sim/joint_command").unwrap();
@@ -311,9 +313,19 @@ pub fn stops_within_watchdog(rec: &std::path::Path, what: &str) -> usize {
     let controller: Vec<u64> =
         cmds.iter().filter(|c| !watchdog_stop(&c.msg)).map(|c| c.msg.header.source_seq).collect();
     let gaps: Vec<&[u64]> = controller.windows(2).filter(|w| w[1] > w[0] + 4).collect();
+    let period_ns = 1e9 / r.metadata[cabwipe_recording::META_RUN]["rate_hz"].parse::<f64>().unwrap();
+    // How many samples after its own each command reached the bridge (its ActuatorStatus).
+    let late: std::collections::BTreeMap<u64, u64> = r
+        .topic::<cabwipe_interfaces::ActuatorStatus>("/actuator/status")
+        .unwrap()
+        .iter()
+        .map(|s| (s.msg.header.source_seq, (s.msg.latency_ns as f64 / period_ns).ceil() as u64))
+        .collect();
     for w in &gaps {
-        // The watchdog ran out at sample w0 + 4; the bridge's first sample from then on.
-        let due = ran.range(w[0] + 4..w[1]).next().copied().unwrap_or(w[0] + 4);
+        // The watchdog ran out 4 samples after the last command reached the bridge; the
+        // bridge's first sample from then on.
+        let out = w[0] + late.get(&w[0]).copied().unwrap_or(0) + 4;
+        let due = ran.range(out..w[1].max(out + 1)).next().copied().unwrap_or(out);
         assert!(
             cmds.iter()
                 .any(|c| watchdog_stop(&c.msg) && c.msg.header.source_seq > w[0] && c.msg.header.source_seq <= due),

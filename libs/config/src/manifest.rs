@@ -145,7 +145,8 @@ pub struct LaunchParams {
     #[serde(default = "default_stall_timeout")]
     pub stall_timeout_s: f64,
     /// A run that misses more than this share of its control cycles (%) over `missed_window_s`
-    /// ends with a named fault (windows with a restart or a swap in them are not judged).
+    /// ends with a named fault (windows with a restart or a swap in them are not judged); 100:
+    /// never.
     #[serde(default = "default_max_missed_pct")]
     pub max_missed_pct: f64,
     #[serde(default = "default_missed_window")]

@@ -252,7 +252,8 @@ impl MissedWindow {
 
     /// The plant's sample `seq` reported `missed` cycles missed so far, at `now`. Returns the
     /// missed percentage over the last window once a whole window is covered and the rate is
-    /// above the limit.
+    /// above the limit. A limit of 100 % is no limit: the misses counted over a window can
+    /// overshoot its samples by the cycles in flight at its edges (a silent sensor reads 100.2 %).
     pub fn observe(&mut self, now: Instant, seq: u64, missed: u64) -> Option<f64> {
         self.samples.push_back((now, seq, missed));
         while self.samples.len() > 2 && now.duration_since(self.samples[1].0) >= self.window {
@@ -263,7 +264,7 @@ impl MissedWindow {
             return None;
         }
         let pct = 100.0 * missed.saturating_sub(m0) as f64 / (seq - s0) as f64;
-        (pct > self.limit_pct).then_some(pct)
+        (self.limit_pct < 100.0 && pct > self.limit_pct).then_some(pct)
     }
 }
 
@@ -488,5 +489,10 @@ mod tests {
         assert!((0..400u64).all(|k| ok.observe(t0 + Duration::from_millis(10 * k), k, k / 20).is_none()));
         w.reset();
         assert_eq!(w.observe(t0 + Duration::from_secs(5), 500, 100), None);
+        // 100 % is off, even for a count that overshoots the window's samples.
+        let mut off = MissedWindow::new(Duration::from_secs(2), 100.0);
+        assert!((0..400u64).all(|k| off.observe(t0 + Duration::from_millis(10 * k), k, k + k / 100).is_none()));
+        let mut on = MissedWindow::new(Duration::from_secs(2), 99.0);
+        assert!(on.observe(t0, 0, 0).is_none() && on.observe(t0 + Duration::from_secs(3), 300, 301).is_some());
     }
 }
