@@ -1,7 +1,8 @@
-//! `cabwipe component <stage>`: each built-in stage as its own process. A thin wrapper: open the
-//! stage's inputs and outputs in the graph named by `CABWIPE_GRAPH`, sleep in a wait set until an
-//! input arrives (or its deadline passes), run the stage's step function, publish. SIGINT/SIGTERM
-//! end the loop; ports are released on the way out. Started by `cabwipe launch`.
+//! `cabwipe component <stage>`: each built-in component as its own process, started by
+//! `cabwipe launch`. This file is the table of components: it loads the manifest, opens the
+//! component's ports and account (the kit's `Ctx`), builds the component's own section of the
+//! manifest (`SensorConfig`, `PlantConfig`, `TapsConfig`, `GatewayConfig`, …) and hands both to
+//! its process crate under `components/`, which waits, steps and publishes until SIGINT/SIGTERM.
 
 use crate::manifest::Manifest;
 use crate::resume::Resume;

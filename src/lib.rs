@@ -1,6 +1,8 @@
-//! The `cabwipe` library: every command's logic, the built-in components' process wrappers, the
-//! launcher, recording and replay. `src/main.rs` is a thin entry over [`cmd::main`]; one file per
-//! command under `cmd/` holds its arguments and dispatch.
+//! The `cabwipe` command line: one file per command under [`cmd`] (parse → call one library
+//! function → print) and [`component`] (`cabwipe component <stage>`: each built-in component's
+//! section of the manifest, handed to its process crate under `components/`). `src/main.rs` is a
+//! thin entry over [`cmd::main`]. The logic lives in the crates under `libs/` and `components/`;
+//! the re-exports below are the names the commands (and the tests) use for them.
 //!
 //! Every user error (bad file, bad argument, bad manifest) is reported as one `error:` line on
 //! stderr naming what and where, with exit code 2; no panics.

@@ -29,11 +29,10 @@ use cabwipe_node::kit::Ctx;
 use cabwipe_node::taps::TapsConfig;
 use cabwipe_node::transport::{In, Out, Ports};
 use cabwipe_recording::Message;
-use cabwipe_runtime::{monotonic_ns, serve, FdWake, Wake, Wakeup, ZeroCopySend};
+use cabwipe_runtime::{monotonic_ns, serve, Bell, FdWake, Wake, Wakeup, ZeroCopySend};
 use clock::{ClockSync, Exchange};
 use std::collections::{BTreeMap, VecDeque};
 use std::fmt::Debug;
-use std::os::fd::{AsRawFd, FromRawFd, OwnedFd, RawFd};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
@@ -43,39 +42,6 @@ pub use cabwipe_graph::names::HOST_ENV;
 
 pub use cabwipe_interfaces::gateway_counter as counter;
 pub use cabwipe_interfaces::gateway_counter::{peers_of, peers_word};
-
-/// A Linux eventfd: zenoh's threads ring it, the gateway's wait set sleeps on it.
-struct Bell(OwnedFd);
-
-impl Bell {
-    fn new() -> Result<Bell> {
-        // SAFETY: a plain syscall; the descriptor is owned from here on.
-        let fd = unsafe { libc::eventfd(0, libc::EFD_NONBLOCK | libc::EFD_CLOEXEC) };
-        if fd < 0 {
-            return Err(std::io::Error::last_os_error()).context("gateway: create an eventfd");
-        }
-        // SAFETY: a fresh descriptor nobody else owns.
-        Ok(Bell(unsafe { OwnedFd::from_raw_fd(fd) }))
-    }
-
-    fn ring(&self) {
-        let one: u64 = 1;
-        // SAFETY: 8 bytes from a u64 we own to our eventfd; a full counter only means it rang.
-        unsafe { libc::write(self.0.as_raw_fd(), (&one as *const u64).cast(), 8) };
-    }
-
-    fn reset(&self) {
-        let mut n: u64 = 0;
-        // SAFETY: 8 bytes into a u64 we own from our non-blocking eventfd.
-        unsafe { libc::read(self.0.as_raw_fd(), (&mut n as *mut u64).cast(), 8) };
-    }
-}
-
-impl AsRawFd for Bell {
-    fn as_raw_fd(&self) -> RawFd {
-        self.0.as_raw_fd()
-    }
-}
 
 /// What zenoh's callbacks hand over: per imported service, the newest samples.
 struct Inbound {
@@ -317,7 +283,7 @@ pub fn run(k: &mut Ctx, c: GatewayConfig) -> Result<()> {
         queues: Mutex::new(vec![VecDeque::new(); share.imports.len()]),
         cap: g.queue,
         overrun: AtomicU64::new(0),
-        bell: Bell::new()?,
+        bell: Bell::new().context("gateway: create an eventfd")?,
     });
     let (imports, _subscribers) = open_imports(ports, &session, &share, &inbound)?;
     let bell = FdWake::of(&inbound.bell)?;

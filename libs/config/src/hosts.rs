@@ -3,7 +3,7 @@
 //! The manifest assigns every component (built-in stage or user node) to one host, and gives each
 //! host the zenoh endpoints its gateway listens on. `cabwipe launch MANIFEST --host NAME` starts
 //! that host's [`Share`]: its components, in their own iceoryx2 graph, and a gateway
-//! (`crate::gateway`) that exports what they publish and imports what the other hosts' components
+//! (the gateway component, `cabwipe-gateway`) that exports what they publish and imports what the other hosts' components
 //! publish — every service a remote component produces, so that each host's stages, monitor and
 //! recorder see the whole graph. Which services cross, and in which direction, follows from the
 //! assignment; the wiring itself is checked on the whole graph, as for a single host.

@@ -86,6 +86,28 @@ pub fn spawn(
     Ok((child, last))
 }
 
+/// What every child of a launch is told of its graph: its name (the files' prefix), whether it is
+/// lossless (lockstep) and how many extra readers its services admit — for the components, the
+/// observers and the live view alike.
+pub fn graph_env(cmd: &mut Command, graph: &Graph) {
+    cmd.env(cabwipe_runtime::GRAPH_ENV, graph.prefix())
+        .env(cabwipe_runtime::LOSSLESS_ENV, if graph.lossless() { "1" } else { "0" })
+        .env(cabwipe_runtime::EXTRA_READERS_ENV, graph.extra_readers().to_string());
+}
+
+/// A child in its own process group (a terminal's Ctrl-C reaches the launcher only, which then
+/// stops the graph in order) that dies with the launcher, however the launcher dies.
+pub fn die_with_parent(cmd: &mut Command) {
+    // SAFETY: only async-signal-safe calls between fork and exec.
+    unsafe {
+        cmd.pre_exec(|| {
+            libc::setpgid(0, 0);
+            libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
+            Ok(())
+        });
+    }
+}
+
 /// The program and its arguments: the user's, or `cabwipe component <stage>` with the
 /// launch's options.
 fn command(p: &Planned, o: &SpawnOptions, generation: u32, resume: Option<String>) -> Result<Command> {
@@ -128,11 +150,9 @@ fn command(p: &Planned, o: &SpawnOptions, generation: u32, resume: Option<String
 /// host, a user node's spec and (Python) where the SDK is.
 fn environment(cmd: &mut Command, p: &Planned, o: &SpawnOptions, generation: u32) -> Result<()> {
     let graph = o.graph;
-    cmd.env(cabwipe_runtime::GRAPH_ENV, graph.prefix())
-        .env(cabwipe_runtime::LOSSLESS_ENV, if graph.lossless() { "1" } else { "0" })
-        .env("CABWIPE_GENERATION", generation.to_string())
+    graph_env(cmd, graph);
+    cmd.env("CABWIPE_GENERATION", generation.to_string())
         .env(cabwipe_graph::names::OBSERVERS_ENV, o.observers.to_string())
-        .env(cabwipe_runtime::EXTRA_READERS_ENV, graph.extra_readers().to_string())
         .env(crate::payload::PAYLOAD_ENV, o.payload_bytes.to_string());
     if let Some(h) = &o.host {
         cmd.env(cabwipe_graph::names::HOST_ENV, h);
@@ -159,6 +179,7 @@ fn environment(cmd: &mut Command, p: &Planned, o: &SpawnOptions, generation: u32
 /// Its own process group, death with the launcher, and the CPUs and real-time priority the
 /// manifest gives it (the recorder: the other CPUs, normal priority).
 fn schedule(cmd: &mut Command, p: &Planned, o: &SpawnOptions) {
+    die_with_parent(cmd);
     let rt_priority = o.rt_priority;
     let parent = std::process::id() as libc::pid_t;
     // Built before fork: only the syscall runs in the child.
@@ -178,10 +199,6 @@ fn schedule(cmd: &mut Command, p: &Planned, o: &SpawnOptions) {
     // SAFETY: only async-signal-safe calls between fork and exec.
     unsafe {
         cmd.pre_exec(move || {
-            // Own process group: a terminal's Ctrl-C reaches the launcher only, which then stops
-            // the graph in order. Die with the launcher, however it dies.
-            libc::setpgid(0, 0);
-            libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
             if pin {
                 libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &cpuset);
             }

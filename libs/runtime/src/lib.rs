@@ -29,12 +29,14 @@ pub type GraphNode = Node<Svc>;
 pub use iceoryx2::waitset::WaitSetRunResult;
 
 pub mod account;
+mod bell;
 mod bytes;
 mod control;
 mod fd;
 mod files;
 mod inbox;
 mod ports;
+pub use bell::Bell;
 pub use bytes::{frame, frame_seq, BytesInput, BytesOutput};
 pub use control::{answer, control_call, ControlRequest, ControlServer};
 pub use fd::{DatagramSocket, FdWake, PeriodicTimer};

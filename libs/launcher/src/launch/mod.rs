@@ -88,10 +88,9 @@ fn spawn_observers(
             if let Some(d) = uds_dir {
                 c.arg("--uds-dir").arg(d);
             }
-            c.env(cabwipe_runtime::GRAPH_ENV, graph.prefix())
-                .env(cabwipe_runtime::LOSSLESS_ENV, "0")
-                .env(cabwipe_runtime::EXTRA_READERS_ENV, graph.extra_readers().to_string())
-                .env(crate::payload::PAYLOAD_ENV, payload_bytes.to_string())
+            crate::process::graph_env(&mut c, graph);
+            crate::process::die_with_parent(&mut c);
+            c.env(crate::payload::PAYLOAD_ENV, payload_bytes.to_string())
                 .stdin(std::process::Stdio::null())
                 .stdout(std::process::Stdio::null());
             c.spawn().map_err(|e| anyhow::anyhow!("cannot start observer {i}: {e}"))

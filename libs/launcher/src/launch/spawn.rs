@@ -132,23 +132,11 @@ pub(super) fn stop_one(p: &mut Proc, grace: Duration) -> bool {
 /// address it serves; a view that cannot listen (address in use) fails the launch by name.
 pub(super) fn start_live(addr: &str, manifest: &std::path::Path, graph: &Graph) -> Result<(Child, String)> {
     use std::io::BufRead;
-    use std::os::unix::process::CommandExt;
     let mut c = std::process::Command::new(std::env::current_exe()?);
     c.args(["live", "--addr", addr, "--manifest"]).arg(manifest);
-    c.env(cabwipe_runtime::GRAPH_ENV, graph.prefix())
-        .env(cabwipe_runtime::LOSSLESS_ENV, if graph.lossless() { "1" } else { "0" })
-        .env(cabwipe_runtime::EXTRA_READERS_ENV, graph.extra_readers().to_string())
-        .stdin(std::process::Stdio::null())
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::piped());
-    // SAFETY: only async-signal-safe calls between fork and exec.
-    unsafe {
-        c.pre_exec(|| {
-            libc::setpgid(0, 0);
-            libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
-            Ok(())
-        });
-    }
+    crate::process::graph_env(&mut c, graph);
+    crate::process::die_with_parent(&mut c);
+    c.stdin(std::process::Stdio::null()).stdout(std::process::Stdio::null()).stderr(std::process::Stdio::piped());
     let mut child = c.spawn().map_err(|e| anyhow::anyhow!("cannot start the live view: {e}"))?;
     let err = child.stderr.take().ok_or_else(|| anyhow::anyhow!("the live view has no stderr"))?;
     let (tx, rx) = std::sync::mpsc::channel::<String>();
