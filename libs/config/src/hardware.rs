@@ -74,7 +74,8 @@ impl Cell {
             "ur_rtde" => {
                 let own = s.ur_rtde.clone().unwrap_or_default();
                 let bridge = b.ur_rtde.as_ref();
-                if own.emulate || (own.address.is_empty() && bridge.is_some_and(|u| u.emulate)) {
+                // The same rule the plant serves it by (backend `ur_rtde` here).
+                if Emulated::of(raw).ur_sensor {
                     Source::Emulated(if own.emulate { "sensor.ur_rtde" } else { "actuator_bridge.ur_rtde" })
                 } else {
                     let at = if own.address.is_empty() { bridge.map(|u| u.address.clone()) } else { Some(own.address) };
