@@ -379,9 +379,23 @@ fn futex_inboxes_give_the_same_run_and_keep_the_watchdog() {
     assert!(left.is_empty(), "files of the graph left behind: {left:?}");
 }
 
-/// `cabwipe bench`: the four variants run on the same manifest and report every figure.
+/// The median of a list, written again here (the library's is what is checked).
+fn median_of(v: &[f64]) -> f64 {
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    let n = s.len();
+    if n % 2 == 1 {
+        s[n / 2]
+    } else {
+        (s[n / 2 - 1] + s[n / 2]) / 2.0
+    }
+}
+
+/// `cabwipe bench`: every variant repeated in rotated order, medians over the repeats, and each
+/// ratio's paired bootstrap interval — recomputed here from the repeats the JSON reports (the
+/// 27 resamples of three repeats enumerated by nested loops).
 #[test]
-fn bench_reports_all_four_variants() {
+fn bench_repeats_every_variant_and_its_ratios_follow_from_the_repeats() {
     let plots = scratch("bench-plots");
     let o = cabwipe(&[
         "bench",
@@ -389,75 +403,112 @@ fn bench_reports_all_four_variants() {
         "--rate",
         "100",
         "--seconds",
-        "1.5",
+        "1",
+        "--repeat",
+        "3",
         "--observers",
         "2",
-        "--payload-bytes",
-        "65536",
         "--plot",
         plots.to_str().unwrap(),
         "--json",
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let v: Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let repeats = |w: &Value, key: &str| -> Vec<f64> {
+        let r = w["repeats"].as_array().unwrap();
+        assert_eq!(r.len(), 3, "{w}");
+        r.iter().map(|x| x["latency_sample_to_bridge"][key].as_f64().or(x[key].as_f64()).unwrap()).collect()
+    };
     for k in ["in_process", "iceoryx2_graph", "iceoryx2_inbox_graph", "unix_socket_graph"] {
         let w = &v[k];
-        assert!(w["cycles"].as_u64().unwrap() >= 100, "{k}: {w}");
-        let l = &w["latency_sample_to_bridge"];
-        let (p50, p99, max) = (f(l, &["p50_us"]), f(l, &["p99_us"]), f(l, &["max_us"]));
-        assert!(p50 > 0.0 && p50 <= p99 && p99 <= max, "{k}: {l}");
-        let hops = w["hops"].as_array().unwrap();
-        assert_eq!(hops.len(), 6, "{k}");
-        // Every hop is timed from the sensor sample, and the bridge is downstream of them all:
-        // for each sample it arrives last, so its median is the largest.
-        let p50s: Vec<f64> = hops.iter().map(|h| f(h, &["latency", "p50_us"])).collect();
-        let bridge = *p50s.last().unwrap();
-        assert!(p50s.iter().all(|p| *p >= 0.0 && *p <= bridge), "{k}: {p50s:?}");
-        // (The last hop and the summary's sample-to-bridge latency are two accounts of the
-        // bridge's input, taken at different points of its cycle: over Unix sockets they differed
-        // by 7 µs at the median, so they are not compared here.)
-        assert!(f(w, &["cpu_us_per_cycle"]) > 0.0, "{k}");
-    }
-    // The ratios are the figures' quotients (computed again here).
-    let p = |k: &str, q: &str| f(&v, &[k, "latency_sample_to_bridge", q]);
-    for q in ["p50", "p99"] {
-        let key = format!("{q}_us");
-        let pairs = [
-            ("ratio_iceoryx2_to_in_process", p("iceoryx2_graph", &key) / p("in_process", &key)),
-            ("ratio_unix_sockets_to_iceoryx2", p("unix_socket_graph", &key) / p("iceoryx2_graph", &key)),
-        ];
-        for (name, want) in pairs {
-            let got = f(&v, &[name, q]);
-            assert!((got - want).abs() <= 1e-9 * want.abs(), "{name}.{q}: {got} vs {want}");
+        for r in w["repeats"].as_array().unwrap() {
+            assert!(r["cycles"].as_u64().unwrap() >= 80, "{k}: {r}");
+            let l = &r["latency_sample_to_bridge"];
+            let (p50, p99, max) = (f(l, &["p50_us"]), f(l, &["p99_us"]), f(l, &["max_us"]));
+            assert!(p50 > 0.0 && p50 <= p99 && p99 <= max, "{k}: {l}");
+            // Every hop is timed from the sensor sample, and the bridge is downstream of them
+            // all: for each sample it arrives last, so its median is the largest.
+            let hops = r["hops"].as_array().unwrap();
+            assert_eq!(hops.len(), 6, "{k}");
+            let p50s: Vec<f64> = hops.iter().map(|h| f(h, &["latency", "p50_us"])).collect();
+            let bridge = *p50s.last().unwrap();
+            assert!(p50s.iter().all(|p| *p >= 0.0 && *p <= bridge), "{k}: {p50s:?}");
+        }
+        for key in ["p50_us", "p99_us", "cpu_us_per_cycle"] {
+            let x = repeats(w, key);
+            assert_eq!(f(w, &["median", key]), median_of(&x), "{k}.{key}");
+            let lo = x.iter().copied().fold(f64::INFINITY, f64::min);
+            let hi = x.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            assert_eq!(w["spread"][key], serde_json::json!([lo, hi]), "{k}.{key}");
         }
     }
-    assert!(f(&v, &["ratio_iceoryx2_to_in_process", "p50"]) > 1.0, "{v}");
-    // The machine's own timer floor, measured in the same invocation.
-    let t = &v["timer_floor"];
-    assert!(t["slots"].as_u64().unwrap() >= 150, "{t}");
-    assert!((0.0..=100.0).contains(&f(t, &["overrun_pct"])), "{t}");
-    assert!(v["ratio_cpu_iceoryx2_to_in_process"].as_f64().unwrap() > 0.0, "{v}");
-    assert!(f(&v, &["ratio_unix_sockets_to_iceoryx2", "p50"]) > 0.0, "{v}");
-    assert!(f(&v, &["inbox", "ratio_unix_sockets_to_inbox", "p99"]) > 0.0, "{v}");
-    // The growth sweep: 2 observers; one observer with the stream; both together.
+    // Each repeat ran the floors, the four variants and both loaded graphs, each once, and each
+    // repeat's order is the one before rotated by one.
+    let orders: Vec<Vec<String>> = serde_json::from_value(v["orders"].clone()).unwrap();
+    assert_eq!(orders.len(), 3);
+    assert_eq!(orders[0].len(), 8, "{orders:?}");
+    for r in 1..3 {
+        let mut want = orders[r - 1].clone();
+        want.rotate_left(1);
+        assert_eq!(orders[r], want);
+    }
+    // "best" is the iceoryx2 variant with the lower median p99.
+    let best = v["best"].as_str().unwrap();
+    let med99 = |k: &str| median_of(&repeats(&v[k], "p99_us"));
+    let want =
+        if med99("iceoryx2_inbox_graph") < med99("iceoryx2_graph") { "iceoryx2_inbox_graph" } else { "iceoryx2_graph" };
+    assert_eq!(best, want);
+    // The ratios, recomputed: median over median, and the exact paired bootstrap over the 27
+    // resamples (the 2.5 % and 97.5 % points: the 1st and the 27th of them sorted).
+    let (a, b) = (repeats(&v["unix_socket_graph"], "p99_us"), repeats(&v[best], "p99_us"));
+    let r = &v["ratios"]["sockets_to_best_p99"];
+    assert!((f(r, &["median"]) - median_of(&a) / median_of(&b)).abs() < 1e-12, "{r}");
+    let mut boot = Vec::new();
+    for i in 0..3 {
+        for j in 0..3 {
+            for k in 0..3 {
+                let pick = |v: &[f64]| [v[i], v[j], v[k]];
+                boot.push(median_of(&pick(&a)) / median_of(&pick(&b)));
+            }
+        }
+    }
+    boot.sort_by(f64::total_cmp);
+    assert_eq!(r["ci95"], serde_json::json!([boot[0], boot[26]]), "{r}");
+    assert_eq!(r["resolved"], boot[0] > 1.0 || boot[26] < 1.0, "{r}");
+    // A hop against the futex floor: (best p50 − in-process p50) / 4 hops / futex p50.
+    let hop = (median_of(&repeats(&v[best], "p50_us")) - median_of(&repeats(&v["in_process"], "p50_us")))
+        / 4.0
+        / median_of(&repeats(&v["futex_floor"], "p50_us"));
+    assert!((f(&v, &["ratios", "hop_to_futex_floor_p50", "median"]) - hop).abs() < 1e-9 * hop.abs(), "{v}");
+    for name in ["sockets_to_best_p50", "best_to_in_process_p99", "best_to_in_process_cpu"] {
+        let r = &v["ratios"][name];
+        let (lo, m, hi) = (r["ci95"][0].as_f64().unwrap(), f(r, &["median"]), r["ci95"][1].as_f64().unwrap());
+        assert!(lo <= m && m <= hi, "{name}: {r}");
+    }
+    // The machine's floors, measured in each repeat.
+    for x in v["timer_floor"]["repeats"].as_array().unwrap() {
+        assert!(x["slots"].as_u64().unwrap() >= 100, "{x}");
+        assert!((0.0..=100.0).contains(&f(x, &["overrun_pct"])), "{x}");
+    }
+    assert!(repeats(&v["futex_floor"], "p50_us").iter().all(|p| *p > 0.0), "{v}");
+    // The growth sweep: 2 observers, against the same graph's base runs, paired by repeat.
     let sweep = v["sweep"].as_array().unwrap();
-    let loads: Vec<(u64, u64)> =
-        sweep.iter().map(|r| (r["observers"].as_u64().unwrap(), r["payload_bytes"].as_u64().unwrap())).collect();
-    assert_eq!(loads, [(2, 0), (1, 65536), (2, 65536)], "{v}");
-    for r in sweep {
-        for k in ["iceoryx2", "unix_sockets"] {
-            assert!(f(r, &["growth_over_base", k, "cpu"]) > 0.0, "{r}");
-            assert!(f(r, &["growth_over_base", k, "p99"]) > 0.0, "{r}");
-        }
-        assert!(r["unix_socket_graph"]["cycles"].as_u64().unwrap() >= 100, "{r}");
-    }
-    // Against N and against B, p99 and CPU, PNG and SVG.
-    assert_eq!(v["plots"].as_array().unwrap().len(), 8, "{v}");
+    assert_eq!(sweep.len(), 1, "{v}");
+    let (with, base) =
+        (repeats(&sweep[0]["iceoryx2_graph"], "cpu_us_per_cycle"), repeats(&v["iceoryx2_graph"], "cpu_us_per_cycle"));
+    let g = f(&sweep[0], &["growth_over_base", "iceoryx2", "cpu", "median"]);
+    assert!((g - median_of(&with) / median_of(&base)).abs() < 1e-12, "{}", sweep[0]);
+    assert!(sweep[0]["unix_socket_graph"]["repeats"][0]["cycles"].as_u64().unwrap() >= 80);
+    // Each variant's repeats (p50, p99, CPU) and the growth against N (p99, CPU), PNG and SVG.
+    assert_eq!(v["plots"].as_array().unwrap().len(), 10, "{v}");
     for p in v["plots"].as_array().unwrap() {
         assert!(std::fs::metadata(p.as_str().unwrap()).unwrap().len() > 1000, "{p}");
     }
     let o = cabwipe(&["bench", "--rate", "0"]);
     assert_eq!(o.status.code(), Some(2));
+    let o = cabwipe(&["bench", "--repeat", "0"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("--repeat 0"), "{}", stderr(&o));
 }
 
 /// Passive observers (`--observers`, for `cabwipe bench`): each reads every service of the loop,

@@ -1,20 +1,7 @@
-//! `cabwipe bench`: what splitting the controller into processes costs. The same six stages and
-//! the sim plant, on the same manifest and seed, at the same rate, for the same time:
-//!
-//! 1. **in one process** (the floor): the step functions called in order on a timerfd schedule;
-//! 2. **the launched iceoryx2 process graph** (`cabwipe launch`, real time);
-//! 3. **the same iceoryx2 graph with futex inboxes** (`launch.wakeup = "inbox"`): each component
-//!    sleeps on one shared word instead of a wait set over a Unix-datagram event per input;
-//! 4. **the same process graph over Unix-domain sockets**, every message serialized as CDR
-//!    (`cabwipe launch --unix-sockets`): what a team would otherwise build, ROS-2-like.
-//!
-//! For each: end-to-end latency from the sensor sample to the joint command at the actuator
-//! bridge, and the latency at each hop (arrival at every stage, counted from the sample), as
-//! p50 / p99 / p99.9 / max; missed control cycles; CPU time per control cycle (all processes).
-//! All times are CLOCK_MONOTONIC. The variants run one after the other, on the same manifest and
-//! seed (so on the same inputs: the same plant, pattern and sensor noise stream). First, the
-//! machine's own timer floor at the rate: one process doing nothing but wake on the timerfd
-//! schedule, the slots it overran — what no graph can beat on this machine.
+//! `cabwipe bench`: what splitting the controller into processes costs — the loop in one
+//! process, as an iceoryx2 graph (wait sets, futex inboxes) and over Unix sockets, each repeated
+//! in rotated order, with medians, spreads and bootstrap intervals of the ratios
+//! (`cabwipe_bench`).
 
 use anyhow::Result;
 use serde_json::Value;
@@ -29,9 +16,13 @@ pub struct BenchArgs {
     /// Control rate (Hz).
     #[arg(long, default_value_t = 1000.0)]
     rate: f64,
-    /// Seconds of each variant.
+    /// Seconds of each variant in each repeat.
     #[arg(long, default_value_t = 10.0)]
     seconds: f64,
+    /// How many times every variant runs, in rotated order (ABCD, BCDA, …); figures are medians
+    /// over the repeats, ratios come with a bootstrap 95 % interval (resolved from 3 repeats on).
+    #[arg(long, default_value_t = 5)]
+    repeat: usize,
     /// Also run both process graphs with N passive observers of every service, for each N of
     /// the list (at most 16): what extra readers (a viewer, a monitor, a logging node) cost the
     /// loop, e.g. `--observers 4,16`.
@@ -43,7 +34,8 @@ pub struct BenchArgs {
     /// are also run together.
     #[arg(long, value_delimiter = ',', value_name = "B,…")]
     payload_bytes: Vec<usize>,
-    /// Draw p99 and CPU per cycle against N and against B (PNG and SVG) into this directory.
+    /// Draw each variant's repeats (p50, p99, CPU) and the sweep's growth against N and B (PNG
+    /// and SVG) into this directory.
     #[arg(long, value_name = "DIR")]
     plot: Option<PathBuf>,
     #[arg(long)]
@@ -55,6 +47,7 @@ pub fn run(a: &BenchArgs) -> Result<ExitCode> {
         manifest: a.manifest.clone(),
         rate: a.rate,
         seconds: a.seconds,
+        repeat: a.repeat,
         observers: a.observers.clone(),
         payload_bytes: a.payload_bytes.clone(),
         plot: a.plot.clone(),
@@ -69,78 +62,86 @@ pub fn run(a: &BenchArgs) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
+fn num(x: &Value, digits: usize) -> String {
+    x.as_f64().map_or("–".to_string(), |x| format!("{x:.digits$}"))
+}
+
+/// "median [min–max]" of a summary's figure.
+fn cell(s: &Value, key: &str, digits: usize) -> String {
+    let sp = &s["spread"][key];
+    format!("{} [{}–{}]", num(&s["median"][key], digits), num(&sp[0], digits), num(&sp[1], digits))
+}
+
 fn print_table(v: &Value) {
-    let f = |x: &Value| x.as_f64().map_or("–".to_string(), |x| format!("{x:.0}"));
-    println!("{} Hz for {} s", v["rate_hz"], v["seconds"]);
+    println!(
+        "{} Hz, {} s per run, {} repeats in rotated order: medians over the repeats [min–max]",
+        v["rate_hz"], v["seconds"], v["repeat"]
+    );
     let t = &v["timer_floor"];
     println!(
-        "the machine's timer floor: {:.3} % of {} slots overrun, worst wake-up {} µs late",
-        t["overrun_pct"].as_f64().unwrap_or(0.0),
-        t["slots"],
-        f(&t["worst_late_us"])
+        "the machine's timer floor: {} % of slots overrun; worst wake-up {} µs late",
+        cell(t, "overrun_pct", 3),
+        cell(t, "worst_late_us", 0)
+    );
+    let fx = &v["futex_floor"];
+    println!(
+        "one futex wake-up between two processes: p50 {} µs, p99 {} µs",
+        cell(fx, "p50_us", 1),
+        cell(fx, "p99_us", 1)
     );
     println!(
-        "{:<28} {:>10} {:>10} {:>10} {:>10} {:>10} {:>12}",
-        "", "p50 µs", "p99 µs", "p99.9 µs", "max µs", "missed %", "CPU µs/cycle"
+        "{:<27} {:>17} {:>17} {:>17} {:>19} {:>17}",
+        "", "p50 µs", "p99 µs", "p99.9 µs", "missed %", "CPU µs/cycle"
     );
     for (name, k) in [
         ("in one process", "in_process"),
-        ("iceoryx2 process graph", "iceoryx2_graph"),
+        ("iceoryx2, wait sets", "iceoryx2_graph"),
         ("iceoryx2, futex inboxes", "iceoryx2_inbox_graph"),
         ("Unix-socket process graph", "unix_socket_graph"),
     ] {
-        let w = &v[k];
-        let l = &w["latency_sample_to_bridge"];
+        let s = &v[k];
         println!(
-            "{:<28} {:>10} {:>10} {:>10} {:>10} {:>10.3} {:>12}",
+            "{:<27} {:>17} {:>17} {:>17} {:>19} {:>17}",
             name,
-            f(&l["p50_us"]),
-            f(&l["p99_us"]),
-            f(&l["p999_us"]),
-            f(&l["max_us"]),
-            w["missed_cycles_pct"].as_f64().unwrap_or(0.0),
-            f(&w["cpu_us_per_cycle"])
+            cell(s, "p50_us", 0),
+            cell(s, "p99_us", 0),
+            cell(s, "p999_us", 0),
+            cell(s, "missed_cycles_pct", 2),
+            cell(s, "cpu_us_per_cycle", 0)
         );
-        if let Some(hops) = w["hops"].as_array() {
-            for h in hops {
-                let l = &h["latency"];
-                println!(
-                    "    {:<24} {:>10} {:>10} {:>10} {:>10}",
-                    h["hop"].as_str().unwrap_or(""),
-                    f(&l["p50_us"]),
-                    f(&l["p99_us"]),
-                    f(&l["p999_us"]),
-                    f(&l["max_us"])
-                );
-            }
+        for h in s["hops_median"].as_array().into_iter().flatten() {
+            println!(
+                "    {:<23} {:>17} {:>17}",
+                h["hop"].as_str().unwrap_or(""),
+                num(&h["p50_us"], 0),
+                num(&h["p99_us"], 0)
+            );
         }
     }
-    for (what, k) in [
-        ("iceoryx2 / in one process", "ratio_iceoryx2_to_in_process"),
-        ("Unix sockets / iceoryx2", "ratio_unix_sockets_to_iceoryx2"),
-        ("inboxes / in one process", "inbox.ratio_to_in_process"),
-        ("Unix sockets / inboxes", "inbox.ratio_unix_sockets_to_inbox"),
-    ] {
-        let r = k.split('.').fold(v, |v, k| &v[k]);
-        println!("{what}: p50 ×{:.2}, p99 ×{:.2}", r["p50"].as_f64().unwrap_or(0.0), r["p99"].as_f64().unwrap_or(0.0));
+    println!("best iceoryx2 variant (lower median p99): {}", v["best"].as_str().unwrap_or("–"));
+    println!("ratios: median, bootstrap 95 % interval over the repeats, resolved when it excludes 1");
+    if let Some(r) = v["ratios"].as_object() {
+        for (name, x) in r {
+            println!("  {name:<28} {}", ratio(x));
+        }
     }
     print_sweep(v["sweep"].as_array().map_or(&[], |a| a.as_slice()));
     for p in v["plots"].as_array().into_iter().flatten() {
         println!("plot: {}", p.as_str().unwrap_or(""));
     }
-    let x = |k: &str| v[k].as_f64().map_or("–".to_string(), |x| format!("×{x:.2}"));
-    println!(
-        "iceoryx2 CPU / in one process: {}; iceoryx2 missed / timer floor: {}",
-        x("ratio_cpu_iceoryx2_to_in_process"),
-        x("ratio_missed_iceoryx2_to_timer_floor")
-    );
-    let i = &v["inbox"];
-    let y = |k: &str| i[k].as_f64().map_or("–".to_string(), |x| format!("×{x:.2}"));
-    println!(
-        "inboxes CPU / in one process: {}; inboxes missed / timer floor: {}",
-        y("ratio_cpu_to_in_process"),
-        y("ratio_missed_to_timer_floor")
-    );
+}
+
+fn ratio(x: &Value) -> String {
+    if x.is_null() {
+        return "– (undefined)".into();
+    }
+    format!(
+        "×{} [{}–{}] {}",
+        num(&x["median"], 2),
+        num(&x["ci95"][0], 2),
+        num(&x["ci95"][1], 2),
+        if x["resolved"] == true { "resolved" } else { "not resolved" }
+    )
 }
 
 /// The growth sweep's table (`--observers`, `--payload-bytes`).
@@ -148,24 +149,20 @@ fn print_sweep(sweep: &[Value]) {
     if sweep.is_empty() {
         return;
     }
-    println!("{:<30} {:>30} {:>30}", "load", "iceoryx2 p99 µs, CPU µs/cycle", "Unix sockets p99 µs, CPU µs/cycle");
-    let cell = |w: &Value, g: &Value| {
-        let n = |v: &Value| v.as_f64().unwrap_or(f64::NAN);
-        format!(
-            "{:.0} (×{:.2}), {:.0} (×{:.2})",
-            n(&w["latency_sample_to_bridge"]["p99_us"]),
-            n(&g["p99"]),
-            n(&w["cpu_us_per_cycle"]),
-            n(&g["cpu"])
-        )
-    };
+    println!("growth over the runs without load (p99, CPU per cycle):");
     for r in sweep {
-        let load = format!("{} observers, {} B/cycle", r["observers"], r["payload_bytes"]);
         let g = &r["growth_over_base"];
-        println!(
-            "{load:<30} {:>30} {:>30}",
-            cell(&r["iceoryx2_graph"], &g["iceoryx2"]),
-            cell(&r["unix_socket_graph"], &g["unix_sockets"])
-        );
+        println!("  {} observers, {} B/cycle", r["observers"], r["payload_bytes"]);
+        for (name, k, s) in
+            [("iceoryx2", "iceoryx2", "iceoryx2_graph"), ("Unix sockets", "unix_sockets", "unix_socket_graph")]
+        {
+            println!(
+                "    {name:<13} p99 {} µs {}; CPU {} µs {}",
+                num(&r[s]["median"]["p99_us"], 0),
+                ratio(&g[k]["p99"]),
+                num(&r[s]["median"]["cpu_us_per_cycle"], 0),
+                ratio(&g[k]["cpu"])
+            );
+        }
     }
 }

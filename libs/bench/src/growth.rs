@@ -5,14 +5,15 @@
 //! each at once. Each run is set against the run without either (N = 0, B = 0) of the same
 //! invocation; `--plot DIR` draws p99 and CPU per cycle against N and against B.
 
-use crate::{per, process_graph, ratio};
+use crate::stats::ratio_of_medians;
+use crate::{series, summarize, Run, GRAPH_FIGURES};
 use anyhow::{Context, Result};
-use cabwipe_plots::{lines, Series, BLUE_LINE, ORANGE_LINE};
+use cabwipe_plots::{lines_and_dots, Series, BLUE_LINE, ORANGE_LINE};
 use serde_json::{json, Value};
 use std::path::Path;
 
 /// One run of the sweep: how many observers, how many bytes per cycle.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Load {
     pub observers: usize,
     pub payload_bytes: usize,
@@ -32,31 +33,33 @@ pub fn loads(observers: &[usize], payloads: &[usize]) -> Vec<Load> {
     out
 }
 
-fn growth(with: &Value, base: &Value) -> Value {
-    json!({ "p99": ratio(with, base, "p99_us"), "cpu": per(&with["cpu_us_per_cycle"], &base["cpu_us_per_cycle"]) })
+/// p99 and CPU of the loaded runs over the same graph's base runs, paired by repeat.
+fn growth(with: &[Value], base: &[Value]) -> Value {
+    let r = |k: &str| match (series(with, k), series(base, k)) {
+        (Some(a), Some(b)) => ratio_of_medians(&a, &b).map_or(Value::Null, |r| json!(r)),
+        _ => Value::Null,
+    };
+    json!({ "p99": r("p99_us"), "cpu": r("cpu_us_per_cycle") })
 }
 
-/// Runs every load in both process graphs; `base` = the two graphs' runs without load.
-pub fn sweep(path: &Path, seconds: f64, loads: &[Load], base: (&Value, &Value), quiet: bool) -> Result<Vec<Value>> {
-    let mut out = Vec::new();
-    for l in loads {
-        if !quiet {
-            eprintln!(
-                "bench: … both graphs with {} observers and {} bytes per cycle to observer 0 …",
-                l.observers, l.payload_bytes
-            );
-        }
-        let g = process_graph(path, seconds, false, *l)?;
-        let s = process_graph(path, seconds, true, *l)?;
-        out.push(json!({
-            "observers": l.observers,
-            "payload_bytes": l.payload_bytes,
-            "growth_over_base": { "iceoryx2": growth(&g, base.0), "unix_sockets": growth(&s, base.1) },
-            "iceoryx2_graph": g,
-            "unix_socket_graph": s,
-        }));
-    }
-    Ok(out)
+/// Every load's repeats in both process graphs (wait sets, sockets), summarized, with their
+/// growth over the base runs; `repeats_of` gives a run's repeats.
+pub fn sweep(loads: &[Load], repeats_of: impl Fn(Run) -> Vec<Value>) -> Vec<Value> {
+    let (g0, s0) = (repeats_of(Run::WAIT_SET), repeats_of(Run::SOCKETS));
+    loads
+        .iter()
+        .map(|&load| {
+            let g = repeats_of(Run::Graph { inbox: false, sockets: false, load });
+            let s = repeats_of(Run::Graph { inbox: false, sockets: true, load });
+            json!({
+                "observers": load.observers,
+                "payload_bytes": load.payload_bytes,
+                "growth_over_base": { "iceoryx2": growth(&g, &g0), "unix_sockets": growth(&s, &s0) },
+                "iceoryx2_graph": summarize(&g, &GRAPH_FIGURES),
+                "unix_socket_graph": summarize(&s, &GRAPH_FIGURES),
+            })
+        })
+        .collect()
 }
 
 /// One x axis of the plots: which runs of the sweep it shows, and where each sits on it.
@@ -72,7 +75,8 @@ struct Measure {
     name: &'static str,
     title: &'static str,
     label: &'static str,
-    y: fn(&Value) -> Option<f64>,
+    /// The figure (see `crate::figure`).
+    key: &'static str,
 }
 
 const AXES: [Axis; 2] = [
@@ -91,17 +95,13 @@ const AXES: [Axis; 2] = [
 ];
 
 const MEASURES: [Measure; 2] = [
-    Measure {
-        name: "p99",
-        title: "p99",
-        label: "sample → command p99 (µs)",
-        y: |v| v["latency_sample_to_bridge"]["p99_us"].as_f64(),
-    },
-    Measure { name: "cpu", title: "CPU", label: "CPU per control cycle (µs)", y: |v| v["cpu_us_per_cycle"].as_f64() },
+    Measure { name: "p99", title: "p99", label: "sample → command p99 (µs)", key: "p99_us" },
+    Measure { name: "cpu", title: "CPU", label: "CPU per control cycle (µs)", key: "cpu_us_per_cycle" },
 ];
 
 /// p99 and CPU per cycle against N (runs without a stream) and against B (runs with one
-/// observer), each variant a line from the base run; PNG and SVG in `dir`.
+/// observer): each variant a line through the medians from the base run, and a dot per repeat;
+/// PNG and SVG in `dir`. `base` = the two graphs' summaries without load.
 pub fn plot(dir: &Path, base: (&Value, &Value), sweep: &[Value]) -> Result<Vec<std::path::PathBuf>> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let mut files = Vec::new();
@@ -111,20 +111,39 @@ pub fn plot(dir: &Path, base: (&Value, &Value), sweep: &[Value]) -> Result<Vec<s
             continue;
         }
         for m in &MEASURES {
-            let line = |base: &Value, key: &str| -> Vec<(f64, f64)> {
-                let mut pts: Vec<(f64, f64)> = (m.y)(base).map(|v| (0.0, v)).into_iter().collect();
-                pts.extend(rows.iter().filter_map(|r| (m.y)(&r[key]).map(|v| ((axis.x)(r), v))));
-                pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-                pts
+            // (x, summary) of the base run and of each row, by x.
+            let at = |base: &Value, key: &str| -> Vec<(f64, Value)> {
+                let mut v = vec![(0.0, base.clone())];
+                v.extend(rows.iter().map(|r| ((axis.x)(r), r[key].clone())));
+                v.sort_by(|a, b| a.0.total_cmp(&b.0));
+                v
             };
-            let (g, s) = (line(base.0, "iceoryx2_graph"), line(base.1, "unix_socket_graph"));
+            let medians = |pts: &[(f64, Value)]| -> Vec<(f64, f64)> {
+                pts.iter().filter_map(|(x, s)| s["median"][m.key].as_f64().map(|y| (*x, y))).collect()
+            };
+            let dots = |pts: &[(f64, Value)]| -> Vec<(f64, f64)> {
+                pts.iter()
+                    .flat_map(|(x, s)| {
+                        series(s["repeats"].as_array().map_or(&[], |v| v), m.key)
+                            .unwrap_or_default()
+                            .into_iter()
+                            .map(move |y| (*x, y))
+                    })
+                    .collect()
+            };
+            let (g, s) = (at(base.0, "iceoryx2_graph"), at(base.1, "unix_socket_graph"));
+            let (gm, sm, gd, sd) = (medians(&g), medians(&s), dots(&g), dots(&s));
             let series = [
-                Series { name: "iceoryx2", points: &g, color: BLUE_LINE },
-                Series { name: "Unix sockets", points: &s, color: ORANGE_LINE },
+                Series { name: "iceoryx2 (median)", points: &gm, color: BLUE_LINE },
+                Series { name: "Unix sockets (median)", points: &sm, color: ORANGE_LINE },
+            ];
+            let dots = [
+                Series { name: "iceoryx2 (one repeat)", points: &gd, color: BLUE_LINE },
+                Series { name: "Unix sockets (one repeat)", points: &sd, color: ORANGE_LINE },
             ];
             let title = format!("The control loop's {} as the cell grows", m.title);
             let base_name = dir.join(format!("bench_{}_{}", axis.name, m.name));
-            files.extend(lines(&base_name, &title, axis.label, m.label, &series, false)?);
+            files.extend(lines_and_dots(&base_name, &title, axis.label, m.label, &series, &dots)?);
         }
     }
     Ok(files)

@@ -11,157 +11,99 @@
 //! For each: end-to-end latency from the sensor sample to the joint command at the actuator
 //! bridge, and the latency at each hop (arrival at every stage, counted from the sample), as
 //! p50 / p99 / p99.9 / max; missed control cycles; CPU time per control cycle (all processes).
-//! All times are CLOCK_MONOTONIC. The variants run one after the other, on the same manifest and
-//! seed (so on the same inputs: the same plant, pattern and sensor noise stream). First, the
-//! machine's own timer floor at the rate: one process doing nothing but wake on the timerfd
-//! schedule, the slots it overran — what no graph can beat on this machine.
+//! All times are CLOCK_MONOTONIC. Beside them, the machine's own floors: a process that only
+//! wakes on the timerfd schedule (the slots it overran — what no graph can beat), and one futex
+//! wake-up between two processes placed as the graph's are (what a hop costs at the bottom).
+//!
+//! **The method.** One run on a shared machine is not a fact: a noisy window decides its p99.
+//! So every repeat runs every variant (the floors, the four variants and each load of the growth
+//! sweep) once, in an order rotated by one from the repeat before (ABCD, BCDA, …), so that no
+//! variant always runs first or after the same one; each figure is then the median over repeats
+//! with its spread, and each ratio a paired bootstrap interval over the repeats
+//! ([`stats`]), called *resolved* when that interval excludes 1.
 
-use anyhow::{bail, Context, Result};
+use anyhow::{bail, Result};
 use cabwipe_config::manifest::Manifest;
-use cabwipe_lockstep::Lockstep;
-use cabwipe_node::stats::{cpu_ns, Latency};
-use cabwipe_runtime::{monotonic_ns, PeriodicTimer};
-use serde_json::{json, Value};
-use std::path::PathBuf;
-use std::process::Command;
-use std::time::Duration;
+use serde_json::{json, Map, Value};
+use std::path::{Path, PathBuf};
 
 pub mod growth;
+pub mod plot;
+pub mod runs;
+pub mod stats;
+
+use growth::Load;
+use stats::{median, ratio_of_medians, spread};
 
 /// No observers, no stream: the base runs.
-const NONE: growth::Load = growth::Load { observers: 0, payload_bytes: 0 };
+const NONE: Load = Load { observers: 0, payload_bytes: 0 };
 
-/// The hops, as `Lockstep::hops` and the graph's components name them.
-const HOPS: [&str; 6] = [
-    "sensor→frame_transform",
-    "→admittance",
-    "→path_tracker",
-    "→ik_solver (force twist)",
-    "→ik_solver (motion twist)",
-    "→actuator_bridge (command)",
+/// One run of a repeat.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Run {
+    TimerFloor,
+    FutexFloor,
+    InProcess,
+    Graph { inbox: bool, sockets: bool, load: Load },
+}
+
+impl Run {
+    pub const WAIT_SET: Run = Run::Graph { inbox: false, sockets: false, load: NONE };
+    pub const INBOX: Run = Run::Graph { inbox: true, sockets: false, load: NONE };
+    pub const SOCKETS: Run = Run::Graph { inbox: false, sockets: true, load: NONE };
+
+    /// What the progress lines call it.
+    fn label(&self) -> String {
+        match *self {
+            Run::TimerFloor => "the timer floor".into(),
+            Run::FutexFloor => "the futex floor".into(),
+            Run::InProcess => "in one process".into(),
+            Run::Graph { inbox, sockets, load } => {
+                let g = if sockets {
+                    "the Unix-socket graph"
+                } else if inbox {
+                    "the iceoryx2 graph with futex inboxes"
+                } else {
+                    "the iceoryx2 graph"
+                };
+                if load == NONE {
+                    g.into()
+                } else {
+                    format!("{g} with {} observers, {} B per cycle", load.observers, load.payload_bytes)
+                }
+            }
+        }
+    }
+}
+
+/// The four variants: their keys in the JSON and their short names in the ratios.
+pub const VARIANTS: [(&str, &str, Run); 4] = [
+    ("in_process", "in_process", Run::InProcess),
+    ("iceoryx2_graph", "wait_set", Run::WAIT_SET),
+    ("iceoryx2_inbox_graph", "inbox", Run::INBOX),
+    ("unix_socket_graph", "sockets", Run::SOCKETS),
 ];
 
-fn us(l: &Latency) -> Value {
-    json!(cabwipe_node::stats::LatencySummary::of(l))
+/// Every run of one repeat, before rotation: the floors, the variants, then both graphs (wait
+/// sets, sockets) under each load.
+pub fn schedule(loads: &[Load]) -> Vec<Run> {
+    let mut s = vec![Run::TimerFloor, Run::FutexFloor];
+    s.extend(VARIANTS.iter().map(|v| v.2));
+    for &load in loads {
+        s.push(Run::Graph { inbox: false, sockets: false, load });
+        s.push(Run::Graph { inbox: false, sockets: true, load });
+    }
+    s
 }
 
-/// The machine's floor: a timerfd at `rate` for `seconds`, nothing else; the share of slots
-/// overrun (woken too late to serve) and the worst lateness.
-fn timer_floor(rate: f64, seconds: f64) -> Result<Value> {
-    let period = (1e9 / rate).round() as u64;
-    let start = monotonic_ns() + 10 * period;
-    let timer = PeriodicTimer::new(start, Duration::from_nanos(period))?;
-    let slots_wanted = (seconds * rate).round() as u64;
-    let (mut slots, mut overrun, mut worst) = (0u64, 0u64, 0u64);
-    while slots < slots_wanted {
-        let n = timer.wait();
-        slots += n;
-        overrun += n - 1;
-        worst = worst.max(monotonic_ns().saturating_sub(start + (slots - 1) * period));
+/// Repeat `r`'s order: the schedule rotated left by `r`.
+pub fn rotated(schedule: &[Run], r: usize) -> Vec<Run> {
+    let mut s = schedule.to_vec();
+    if !s.is_empty() {
+        let n = s.len();
+        s.rotate_left(r % n);
     }
-    Ok(json!({
-        "slots": slots,
-        "overrun_pct": 100.0 * overrun as f64 / slots.max(1) as f64,
-        "worst_late_us": worst as f64 / 1e3,
-    }))
-}
-
-/// Variant 1: every step function in this process, one cycle per timer expiry.
-fn in_process(m: &Manifest, rate: f64, seconds: f64) -> Result<Value> {
-    let mut ls = Lockstep::new(m, m.raw.run.seed).map_err(anyhow::Error::msg)?;
-    ls.timed = true;
-    let period = Duration::from_secs_f64(1.0 / rate);
-    let timer = PeriodicTimer::new(monotonic_ns() + period.as_nanos() as u64, period)?;
-    let cycles = (seconds * rate).round() as u64;
-    let mut e2e = Latency::default();
-    let mut hops: Vec<Latency> = (0..HOPS.len()).map(|_| Latency::default()).collect();
-    let mut missed = 0u64;
-    let cpu0 = cpu_ns();
-    let mut done = 0u64;
-    while done < cycles && !ls.finished() {
-        let expired = timer.wait();
-        missed += expired - 1;
-        done += expired;
-        if ls.step().is_none() {
-            continue;
-        }
-        let h = ls.hops;
-        // Arrival at each stage = the previous stage done; the IK's two twists arrive when
-        // admittance and path_tracker are done.
-        let at = [h[1], h[2], h[3], h[3], h[4], h[5]];
-        for (k, t) in at.iter().enumerate() {
-            hops[k].record(t - h[0]);
-        }
-        e2e.record(h[6] - h[0]);
-        if monotonic_ns() - h[0] > period.as_nanos() as u64 {
-            missed += 1;
-        }
-    }
-    let cpu = cpu_ns() - cpu0;
-    Ok(json!({
-        "cycles": done,
-        "latency_sample_to_bridge": us(&e2e),
-        "hops": HOPS.iter().zip(&hops).map(|(n, l)| json!({ "hop": n, "latency": us(l) })).collect::<Vec<_>>(),
-        "missed_cycles": missed,
-        "missed_cycles_pct": 100.0 * missed as f64 / done.max(1) as f64,
-        "cpu_us_per_cycle": cpu as f64 / 1e3 / done.max(1) as f64,
-    }))
-}
-
-/// Variants 2–4 (and the growth sweep's runs): `cabwipe launch` of the same manifest in real time.
-fn process_graph(manifest: &std::path::Path, seconds: f64, unix_sockets: bool, load: growth::Load) -> Result<Value> {
-    let mut cmd = Command::new(std::env::current_exe()?);
-    cmd.args(["launch"]).arg(manifest).args(["--duration", &format!("{}", seconds + 1.0), "--json", "--quiet"]);
-    if unix_sockets {
-        cmd.arg("--unix-sockets");
-    }
-    if load.observers > 0 {
-        cmd.args(["--observers", &load.observers.to_string()]);
-    }
-    if load.payload_bytes > 0 {
-        cmd.args(["--payload-bytes", &load.payload_bytes.to_string()]);
-    }
-    let out = cmd.output().context("cannot run cabwipe launch")?;
-    let v: Value = serde_json::from_slice(&out.stdout)
-        .with_context(|| format!("cabwipe launch gave no summary: {}", String::from_utf8_lossy(&out.stderr)))?;
-    let comp = |name: &str, input: usize| -> Value {
-        v["components"]
-            .as_array()
-            .and_then(|cs| cs.iter().find(|c| c["name"] == name))
-            .map(|c| c["input_latency"][input].clone())
-            .unwrap_or(Value::Null)
-    };
-    // The components' inputs in their order: frame_transform (wrench, joint state), admittance,
-    // path_tracker (contact), ik_solver (force, motion, joint state), actuator_bridge (command).
-    let at = [
-        comp("frame_transform", 0),
-        comp("admittance", 0),
-        comp("path_tracker", 0),
-        comp("ik_solver", 0),
-        comp("ik_solver", 1),
-        comp("actuator_bridge", 0),
-    ];
-    Ok(json!({
-        "cycles": v["steps"],
-        "latency_sample_to_bridge": v["latency_sample_to_bridge"],
-        "hops": HOPS.iter().zip(at).map(|(n, l)| json!({ "hop": n, "latency": l })).collect::<Vec<_>>(),
-        "missed_cycles": v["missed_cycles"],
-        "missed_cycles_pct": v["missed_cycles_pct"],
-        "cpu_us_per_cycle": v["cpu_us_per_cycle"],
-        "completed_cleanly": v["stopped_cleanly"],
-    }))
-}
-
-fn ratio(a: &Value, b: &Value, k: &str) -> Value {
-    per(&a["latency_sample_to_bridge"][k], &b["latency_sample_to_bridge"][k])
-}
-
-/// `a / b` as JSON (null when `b` is 0 or either is missing).
-fn per(a: &Value, b: &Value) -> Value {
-    match (a.as_f64(), b.as_f64()) {
-        (Some(x), Some(y)) if y > 0.0 => json!(x / y),
-        _ => Value::Null,
-    }
+    s
 }
 
 /// What a bench runs.
@@ -171,25 +113,29 @@ pub struct BenchOptions {
     pub manifest: PathBuf,
     /// Control rate (Hz).
     pub rate: f64,
-    /// Seconds of each variant.
+    /// Seconds of each variant in each repeat.
     pub seconds: f64,
+    /// How many times every variant runs (interleaved).
+    pub repeat: usize,
     /// Passive observers of every service, one sweep run per entry (at most 16).
     pub observers: Vec<usize>,
     /// Bytes per cycle from the sensor to one observer, one sweep run per entry.
     pub payload_bytes: Vec<usize>,
-    /// Draw the sweep into this directory.
+    /// Draw the repeats and the sweep into this directory.
     pub plot: Option<PathBuf>,
     /// No progress lines on stderr.
     pub quiet: bool,
 }
 
-/// Every variant, one after the other, and their ratios, as one JSON object.
-pub fn bench(a: &BenchOptions) -> Result<Value> {
+fn check(a: &BenchOptions) -> Result<()> {
     if !(a.rate > 0.0 && a.rate <= 10_000.0) {
         bail!("--rate {}: must be in (0, 10000] Hz", a.rate);
     }
     if !(a.seconds > 0.0 && a.seconds.is_finite()) {
         bail!("--seconds {}: must be positive", a.seconds);
+    }
+    if !(1..=100).contains(&a.repeat) {
+        bail!("--repeat {}: must be in 1–100", a.repeat);
     }
     if let Some(n) = a.observers.iter().find(|n| **n > cabwipe_graph::names::MAX_OBSERVERS) {
         bail!("--observers {n}: at most {}", cabwipe_graph::names::MAX_OBSERVERS);
@@ -197,8 +143,18 @@ pub fn bench(a: &BenchOptions) -> Result<Value> {
     if let Some(b) = a.payload_bytes.iter().find(|b| **b > cabwipe_graph::names::MAX_PAYLOAD_BYTES) {
         bail!("--payload-bytes {b}: at most {}", cabwipe_graph::names::MAX_PAYLOAD_BYTES);
     }
-    let original = Manifest::load(&a.manifest)?;
-    let dir = cabwipe_config::tempdir::TempDir::new("bench")?;
+    Ok(())
+}
+
+/// The manifests the runs use: the user's at the bench's rate on wait sets, and the same on
+/// inboxes.
+struct Setup {
+    manifest: Manifest,
+    wait_set: PathBuf,
+    inbox: PathBuf,
+}
+
+fn setup(a: &BenchOptions, original: &Manifest, dir: &Path) -> Result<Setup> {
     let physics = original.raw.sim.physics_rate_hz.max(a.rate);
     let sets = [
         format!("run.rate_hz={}", a.rate),
@@ -207,65 +163,235 @@ pub fn bench(a: &BenchOptions) -> Result<Value> {
         // The iceoryx2 variant on wait sets whatever the manifest says; the inbox variant below.
         "launch.wakeup=\"wait-set\"".to_string(),
     ];
-    let path = cabwipe_config::derived::override_manifest(&original.path, &sets, None, "", &dir.0)?;
-    let m = Manifest::load(&path)?;
-    if !a.quiet {
-        eprintln!("bench: {} at {} Hz, {} s per variant: in one process …", m.raw.run.name, a.rate, a.seconds);
-    }
-    let floor = timer_floor(a.rate, a.seconds)?;
-    let one = in_process(&m, a.rate, a.seconds)?;
-    if !a.quiet {
-        eprintln!("bench: … the iceoryx2 process graph …");
-    }
-    let graph = process_graph(&path, a.seconds, false, NONE)?;
-    if !a.quiet {
-        eprintln!("bench: … the iceoryx2 graph with futex inboxes …");
-    }
-    let inbox_dir = dir.0.join("inbox");
+    let wait_set = cabwipe_config::derived::override_manifest(&original.path, &sets, None, "", dir)?;
+    let inbox_dir = dir.join("inbox");
     std::fs::create_dir_all(&inbox_dir)?;
-    let inbox_path = cabwipe_config::derived::override_manifest(
-        &path,
+    let inbox = cabwipe_config::derived::override_manifest(
+        &wait_set,
         &["launch.wakeup=\"inbox\"".to_string()],
         None,
         "",
         &inbox_dir,
     )?;
-    let inbox = process_graph(&inbox_path, a.seconds, false, NONE)?;
-    if !a.quiet {
-        eprintln!("bench: … the same graph over Unix sockets …");
+    Ok(Setup { manifest: Manifest::load(&wait_set)?, wait_set, inbox })
+}
+
+fn run_one(run: Run, a: &BenchOptions, s: &Setup) -> Result<Value> {
+    match run {
+        Run::TimerFloor => runs::timer_floor(a.rate, a.seconds),
+        Run::FutexFloor => runs::futex_floor(&s.manifest.raw.launch.cpus),
+        Run::InProcess => runs::in_process(&s.manifest, a.rate, a.seconds),
+        Run::Graph { inbox, sockets, load } => {
+            runs::process_graph(if inbox { &s.inbox } else { &s.wait_set }, a.seconds, sockets, load)
+        }
     }
-    let sockets = process_graph(&path, a.seconds, true, NONE)?;
-    let loads = growth::loads(&a.observers, &a.payload_bytes);
-    let sweep = growth::sweep(&path, a.seconds, &loads, (&graph, &sockets), a.quiet)?;
-    let plots = match &a.plot {
-        Some(dir) => growth::plot(dir, (&graph, &sockets), &sweep)?,
-        None => Vec::new(),
+}
+
+/// A figure of one run: the sample-to-bridge latency's (`p50_us`, …) or the run's own.
+pub fn figure(run: &Value, key: &str) -> Option<f64> {
+    run["latency_sample_to_bridge"][key].as_f64().or_else(|| run[key].as_f64())
+}
+
+/// The figure over all repeats; `None` when a repeat lacks it.
+pub fn series(repeats: &[Value], key: &str) -> Option<Vec<f64>> {
+    repeats.iter().map(|r| figure(r, key)).collect()
+}
+
+const GRAPH_FIGURES: [&str; 6] = ["p50_us", "p99_us", "p999_us", "max_us", "missed_cycles_pct", "cpu_us_per_cycle"];
+const TIMER_FIGURES: [&str; 2] = ["overrun_pct", "worst_late_us"];
+const FUTEX_FIGURES: [&str; 4] = ["p50_us", "p99_us", "p999_us", "cpu_us_per_wake"];
+
+/// The repeats of one thing, their medians and spreads (and per hop, the median p50 and p99).
+pub fn summarize(repeats: &[Value], figures: &[&str]) -> Value {
+    let (mut med, mut spr) = (Map::new(), Map::new());
+    for k in figures {
+        if let Some(v) = series(repeats, k) {
+            med.insert(k.to_string(), json!(median(&v)));
+            spr.insert(k.to_string(), json!(spread(&v)));
+        }
+    }
+    let mut out = json!({ "repeats": repeats, "median": med, "spread": spr });
+    if repeats.iter().all(|r| r["hops"].is_array()) && !repeats.is_empty() {
+        let hops: Vec<Value> = (0..runs::HOPS.len())
+            .map(|h| {
+                let m = |q: &str| {
+                    let v: Option<Vec<f64>> = repeats.iter().map(|r| r["hops"][h]["latency"][q].as_f64()).collect();
+                    v.map_or(Value::Null, |v| json!(median(&v)))
+                };
+                json!({ "hop": runs::HOPS[h], "p50_us": m("p50_us"), "p99_us": m("p99_us") })
+            })
+            .collect();
+        out["hops_median"] = json!(hops);
+    }
+    out
+}
+
+/// Every repeat's runs, by what they are, in schedule order.
+struct Results(Vec<(Run, Vec<Value>)>);
+
+impl Results {
+    fn of(&self, run: Run) -> &[Value] {
+        self.0.iter().find(|(r, _)| *r == run).map_or(&[], |(_, v)| v.as_slice())
+    }
+}
+
+/// Runs every repeat, each in its rotated order.
+fn measure_all(a: &BenchOptions, s: &Setup, loads: &[Load]) -> Result<(Results, Vec<Vec<Run>>)> {
+    let base = schedule(loads);
+    let mut results = Results(base.iter().map(|r| (*r, Vec::new())).collect());
+    let mut orders = Vec::new();
+    if !a.quiet {
+        let graphs = base.iter().filter(|r| matches!(r, Run::Graph { .. })).count() as f64;
+        let secs = a.repeat as f64 * (graphs * (a.seconds + 2.5) + 2.0 * a.seconds + 2.0);
+        eprintln!(
+            "bench: {} at {} Hz, {} s per run, {} repeats of {} runs: about {:.0} min",
+            s.manifest.raw.run.name,
+            a.rate,
+            a.seconds,
+            a.repeat,
+            base.len(),
+            (secs / 60.0).ceil()
+        );
+    }
+    for r in 0..a.repeat {
+        let order = rotated(&base, r);
+        for (k, run) in order.iter().enumerate() {
+            if !a.quiet {
+                eprintln!("bench: repeat {}/{}, run {}/{}: {} …", r + 1, a.repeat, k + 1, order.len(), run.label());
+            }
+            let v = run_one(*run, a, s)?;
+            results.0.iter_mut().find(|(x, _)| x == run).expect("scheduled").1.push(v);
+        }
+        orders.push(order);
+    }
+    Ok((results, orders))
+}
+
+/// A ratio entry as JSON (null when undefined, e.g. a zero divisor).
+fn ratio_json(r: Option<stats::Ratio>) -> Value {
+    r.map_or(Value::Null, |r| json!(r))
+}
+
+/// The pairs of variants whose ratios are reported, by short name (`best`: the iceoryx2 variant
+/// with the lower median p99).
+const PAIRS: [(&str, &str); 7] = [
+    ("sockets", "best"),
+    ("best", "in_process"),
+    ("sockets", "wait_set"),
+    ("sockets", "inbox"),
+    ("inbox", "wait_set"),
+    ("wait_set", "in_process"),
+    ("inbox", "in_process"),
+];
+
+/// Every pair's ratio at p50, p99 and CPU, and the cost of a hop against the futex floor.
+fn ratios(results: &Results, best: Run) -> Value {
+    let by_short = |name: &str| -> &[Value] {
+        if name == "best" {
+            return results.of(best);
+        }
+        VARIANTS.iter().find(|v| v.1 == name).map_or(&[], |v| results.of(v.2))
     };
-    let v = json!({
+    let mut out = Map::new();
+    for (a, b) in PAIRS {
+        for (suffix, key) in [("p50", "p50_us"), ("p99", "p99_us"), ("cpu", "cpu_us_per_cycle")] {
+            let r = match (series(by_short(a), key), series(by_short(b), key)) {
+                (Some(x), Some(y)) => ratio_of_medians(&x, &y),
+                _ => None,
+            };
+            out.insert(format!("{a}_to_{b}_{suffix}"), ratio_json(r));
+        }
+    }
+    out.insert("hop_to_futex_floor_p50".into(), ratio_json(hop_ratio(results, best)));
+    json!(out)
+}
+
+/// One hop's cost at the median — (best graph p50 − in-process p50) / [`runs::CRITICAL_HOPS`] —
+/// over one futex wake-up's p50, each repeat's three figures taken together.
+fn hop_ratio(results: &Results, best: Run) -> Option<stats::Ratio> {
+    let g = series(results.of(best), "p50_us")?;
+    let one = series(results.of(Run::InProcess), "p50_us")?;
+    let fx = series(results.of(Run::FutexFloor), "p50_us")?;
+    if g.len() != one.len() || g.len() != fx.len() || g.is_empty() {
+        return None;
+    }
+    let pick = |v: &[f64], idx: &[usize]| idx.iter().map(|&i| v[i]).collect::<Vec<f64>>();
+    let stat = |idx: &[usize]| {
+        let f = median(&pick(&fx, idx));
+        (f > 0.0).then(|| (median(&pick(&g, idx)) - median(&pick(&one, idx))) / runs::CRITICAL_HOPS / f)
+    };
+    stats::bootstrap(g.len(), None, &stat)
+}
+
+/// The iceoryx2 variant with the lower median p99.
+fn best_of(results: &Results) -> Run {
+    let p99 = |r: Run| series(results.of(r), "p99_us").map_or(f64::INFINITY, |v| median(&v));
+    if p99(Run::INBOX) < p99(Run::WAIT_SET) {
+        Run::INBOX
+    } else {
+        Run::WAIT_SET
+    }
+}
+
+/// Every repeat of every variant, their medians and the ratios, as one JSON object.
+pub fn bench(a: &BenchOptions) -> Result<Value> {
+    check(a)?;
+    let original = Manifest::load(&a.manifest)?;
+    let dir = cabwipe_config::tempdir::TempDir::new("bench")?;
+    let s = setup(a, &original, &dir.0)?;
+    let loads = growth::loads(&a.observers, &a.payload_bytes);
+    let (results, orders) = measure_all(a, &s, &loads)?;
+    let best = best_of(&results);
+    let best_key = VARIANTS.iter().find(|v| v.2 == best).map_or("", |v| v.0);
+    let mut v = json!({
         "manifest": original.path.display().to_string(),
         "rate_hz": a.rate,
         "seconds": a.seconds,
+        "repeat": a.repeat,
         "machine": { "cpus": unsafe { libc::sysconf(libc::_SC_NPROCESSORS_ONLN) } },
-        "timer_floor": floor,
-        "in_process": one,
-        "iceoryx2_graph": graph,
-        "iceoryx2_inbox_graph": inbox,
-        "unix_socket_graph": sockets,
-        "ratio_iceoryx2_to_in_process": { "p50": ratio(&graph, &one, "p50_us"), "p99": ratio(&graph, &one, "p99_us") },
-        "ratio_unix_sockets_to_iceoryx2": { "p50": ratio(&sockets, &graph, "p50_us"), "p99": ratio(&sockets, &graph, "p99_us") },
-        "ratio_cpu_iceoryx2_to_in_process": per(&graph["cpu_us_per_cycle"], &one["cpu_us_per_cycle"]),
-        "ratio_missed_iceoryx2_to_timer_floor": per(&graph["missed_cycles_pct"], &floor["overrun_pct"]),
-        "inbox": {
-            "ratio_to_in_process": { "p50": ratio(&inbox, &one, "p50_us"), "p99": ratio(&inbox, &one, "p99_us") },
-            "ratio_unix_sockets_to_inbox": {
-                "p50": ratio(&sockets, &inbox, "p50_us"),
-                "p99": ratio(&sockets, &inbox, "p99_us"),
-            },
-            "ratio_cpu_to_in_process": per(&inbox["cpu_us_per_cycle"], &one["cpu_us_per_cycle"]),
-            "ratio_missed_to_timer_floor": per(&inbox["missed_cycles_pct"], &floor["overrun_pct"]),
-        },
-        "sweep": sweep,
-        "plots": plots.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
+        "orders": orders.iter().map(|o| o.iter().map(Run::label).collect::<Vec<_>>()).collect::<Vec<_>>(),
+        "timer_floor": summarize(results.of(Run::TimerFloor), &TIMER_FIGURES),
+        "futex_floor": summarize(results.of(Run::FutexFloor), &FUTEX_FIGURES),
+        "best": best_key,
+        "ratios": ratios(&results, best),
     });
+    for (key, _, run) in VARIANTS {
+        v[key] = summarize(results.of(run), &GRAPH_FIGURES);
+    }
+    let sweep = growth::sweep(&loads, |run| results.of(run).to_vec());
+    let mut plots = Vec::new();
+    if let Some(dir) = &a.plot {
+        plots.extend(plot::repeats(dir, &v)?);
+        plots.extend(growth::plot(dir, (&v["iceoryx2_graph"], &v["unix_socket_graph"]), &sweep)?);
+    }
+    v["sweep"] = json!(sweep);
+    v["plots"] = json!(plots.iter().map(|p| p.display().to_string()).collect::<Vec<_>>());
     Ok(v)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_repeat_runs_everything_once_in_a_rotated_order() {
+        let base = schedule(&[Load { observers: 2, payload_bytes: 0 }]);
+        assert_eq!(base.len(), 2 + 4 + 2);
+        let n = base.len();
+        for r in 0..2 * n {
+            let o = rotated(&base, r);
+            // The same runs, each once…
+            for run in &base {
+                assert_eq!(o.iter().filter(|x| *x == run).count(), 1);
+            }
+            // …and each one place earlier than in the repeat before.
+            let prev = rotated(&base, r + n - 1);
+            for (k, run) in o.iter().enumerate() {
+                assert_eq!(prev[(k + 1) % n], *run, "repeat {r}");
+            }
+        }
+        // Over n repeats every run has been first once.
+        let firsts: Vec<Run> = (0..n).map(|r| rotated(&base, r)[0]).collect();
+        assert!(base.iter().all(|b| firsts.contains(b)));
+    }
 }

@@ -98,13 +98,29 @@ pub fn lines(
     let yr = range(series.iter().flat_map(|s| s.points.iter().map(|p| p.1)), 0.08);
     let (xr, yr) = if equal_axes { square(xr, yr) } else { (xr, yr) };
     let labels = (title, x_label, y_label);
-    both(base, |r| draw_lines(r, labels, series, xr, yr), |r| draw_lines(r, labels, series, xr, yr))
+    both(base, |r| draw_lines(r, labels, (series, &[]), xr, yr), |r| draw_lines(r, labels, (series, &[]), xr, yr))
+}
+
+/// Lines on x–y axes with points beside them (e.g. the medians as lines, each repeat a dot).
+pub fn lines_and_dots(
+    base: &Path,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[Series],
+    dots: &[Series],
+) -> Result<Vec<PathBuf>, PlotError> {
+    let all = || series.iter().chain(dots).flat_map(|s| s.points.iter());
+    let xr = range(all().map(|p| p.0), 0.03);
+    let yr = range(all().map(|p| p.1), 0.08);
+    let labels = (title, x_label, y_label);
+    both(base, |r| draw_lines(r, labels, (series, dots), xr, yr), |r| draw_lines(r, labels, (series, dots), xr, yr))
 }
 
 fn draw_lines<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     (title, x_label, y_label): (&str, &str, &str),
-    series: &[Series],
+    (series, dots): (&[Series], &[Series]),
     xr: (f64, f64),
     yr: (f64, f64),
 ) -> Result<(), String> {
@@ -134,6 +150,14 @@ fn draw_lines<DB: DrawingBackend>(
                 .label(s.name)
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
         }
+        for s in dots {
+            let c = s.color;
+            chart
+                .draw_series(s.points.iter().map(|p| Circle::new(*p, 3, c.mix(0.6).filled())))
+                .map_err(|e| e.to_string())?
+                .label(s.name)
+                .legend(move |(x, y)| Circle::new((x + 10, y), 3, c.mix(0.6).filled()));
+        }
         chart
             .configure_series_labels()
             .label_font(("sans-serif", 14))
@@ -144,6 +168,76 @@ fn draw_lines<DB: DrawingBackend>(
             .map_err(|e| e.to_string())?;
         Ok(())
     }
+}
+
+/// One group of a strip plot: its name under the axis and its values.
+pub struct Strip<'a> {
+    pub name: &'a str,
+    pub values: &'a [f64],
+}
+
+/// A strip plot: per group one dot per value (spread sideways in their order, so equal values
+/// stay visible) and a bar at `marks[i]` (e.g. the median).
+pub fn strips(
+    base: &Path,
+    title: &str,
+    y_label: &str,
+    groups: &[Strip],
+    marks: &[f64],
+) -> Result<Vec<PathBuf>, PlotError> {
+    let mut yr = range(groups.iter().flat_map(|g| g.values.iter().copied()).chain(marks.iter().copied()), 0.08);
+    yr.0 = yr.0.min(0.0);
+    let args = (title, y_label, groups, marks, yr);
+    both(base, |r| draw_strips(r, args), |r| draw_strips(r, args))
+}
+
+type StripArgs<'a> = (&'a str, &'a str, &'a [Strip<'a>], &'a [f64], (f64, f64));
+
+fn draw_strips<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    (title, y_label, groups, marks, yr): StripArgs,
+) -> Result<(), String> {
+    let n = groups.len().max(1) as f64;
+    let mut chart = ChartBuilder::on(root)
+        .caption(title, ("sans-serif", 22))
+        .margin(15)
+        .x_label_area_size(45)
+        .y_label_area_size(70)
+        .build_cartesian_2d(-0.5..n - 0.5, yr.0..yr.1)
+        .map_err(|e| e.to_string())?;
+    let names: Vec<String> = groups.iter().map(|g| g.name.to_string()).collect();
+    chart
+        .configure_mesh()
+        .disable_x_mesh()
+        .x_labels(groups.len())
+        .x_label_formatter(&|x: &f64| {
+            let i = x.round();
+            if (x - i).abs() < 1e-6 && i >= 0.0 {
+                names.get(i as usize).cloned().unwrap_or_default()
+            } else {
+                String::new()
+            }
+        })
+        .y_desc(y_label)
+        .label_style(("sans-serif", 14))
+        .light_line_style(RGBColor(235, 235, 235))
+        .draw()
+        .map_err(|e| e.to_string())?;
+    for (i, g) in groups.iter().enumerate() {
+        let k = g.values.len().max(1) as f64;
+        let dots = g.values.iter().enumerate().map(|(j, v)| {
+            let dx = if k > 1.0 { -0.2 + 0.4 * j as f64 / (k - 1.0) } else { 0.0 };
+            Circle::new((i as f64 + dx, *v), 4, BLUE_LINE.mix(0.7).filled())
+        });
+        chart.draw_series(dots).map_err(|e| e.to_string())?;
+        if let Some(m) = marks.get(i).filter(|m| m.is_finite()) {
+            let bar = [(i as f64 - 0.3, *m), (i as f64 + 0.3, *m)];
+            chart.draw_series(LineSeries::new(bar, RED_LINE.stroke_width(3))).map_err(|e| e.to_string())?;
+        }
+    }
+    root.draw(&Text::new("dots: one per repeat; bar: median", (90, 50), ("sans-serif", 14)))
+        .map_err(|e| e.to_string())?;
+    Ok(())
 }
 
 /// A path in 3D (m), e.g. the contact point in G.

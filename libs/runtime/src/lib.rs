@@ -36,6 +36,7 @@ mod fd;
 mod files;
 mod inbox;
 mod ports;
+pub mod wake;
 pub use bell::Bell;
 pub use bytes::{frame, frame_seq, BytesInput, BytesOutput};
 pub use control::{answer, control_call, ControlRequest, ControlServer};
