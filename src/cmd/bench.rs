@@ -40,6 +40,9 @@ pub struct BenchArgs {
     plot: Option<PathBuf>,
     #[arg(long)]
     json: bool,
+    /// No progress lines on stderr (they are printed with --json too: a bench takes minutes).
+    #[arg(long)]
+    quiet: bool,
 }
 
 pub fn run(a: &BenchArgs) -> Result<ExitCode> {
@@ -51,7 +54,7 @@ pub fn run(a: &BenchArgs) -> Result<ExitCode> {
         observers: a.observers.clone(),
         payload_bytes: a.payload_bytes.clone(),
         plot: a.plot.clone(),
-        quiet: a.json,
+        quiet: a.quiet,
     };
     let v = cabwipe_bench::bench(&o)?;
     if a.json {

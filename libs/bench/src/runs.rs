@@ -72,7 +72,7 @@ pub fn futex_floor(cpus: &[usize]) -> Result<Value> {
 /// Every step function in this process, one cycle per timer expiry.
 pub fn in_process(m: &Manifest, rate: f64, seconds: f64) -> Result<Value> {
     let mut ls = Lockstep::new(m, m.raw.run.seed).map_err(anyhow::Error::msg)?;
-    ls.timed = true;
+    ls.probe = Some(monotonic_ns);
     let period = Duration::from_secs_f64(1.0 / rate);
     let timer = PeriodicTimer::new(monotonic_ns() + period.as_nanos() as u64, period)?;
     let cycles = (seconds * rate).round() as u64;

@@ -39,10 +39,11 @@ pub struct Lockstep {
     phase: u32,
     last_status: Option<TrackingStatus>,
     pub metrics: RunningMetrics,
-    /// With `timed`, CLOCK_MONOTONIC at each hand-over of the last cycle (`cabwipe bench`): the
-    /// sample taken, then after sensor, frame_transform, admittance, path_tracker, ik_solver and
-    /// actuator_bridge.
-    pub timed: bool,
+    /// With a `probe`, its reading at each hand-over of the last cycle, in `hops`: the sample
+    /// taken, then after sensor, frame_transform, admittance, path_tracker, ik_solver and
+    /// actuator_bridge — CLOCK_MONOTONIC for `cabwipe bench`, an allocation count for the test
+    /// that every stage's step allocates nothing.
+    pub probe: Option<fn() -> u64>,
     pub hops: [u64; 7],
 }
 
@@ -76,7 +77,7 @@ impl Lockstep {
             phase: cabwipe_interfaces::PHASE_APPROACH,
             last_status: None,
             metrics: RunningMetrics { table: Accumulator::new(coverage), rejected_inputs: 0, limited_commands: 0 },
-            timed: false,
+            probe: None,
             hops: [0; 7],
         })
     }
@@ -102,10 +103,10 @@ impl Lockstep {
             self.plant.set_command(&stop.velocity[..stop.count as usize]);
         }
         let js = tick.joint_state;
-        let timed = self.timed;
+        let probe = self.probe;
         let stamp = |hops: &mut [u64; 7], i: usize| {
-            if timed {
-                hops[i] = cabwipe_runtime::monotonic_ns();
+            if let Some(p) = probe {
+                hops[i] = p();
             }
         };
         // sensor → frame_transform → admittance, path_tracker → ik_solver → actuator_bridge.

@@ -78,11 +78,13 @@ pub fn one_input<T: std::fmt::Debug + cabwipe_runtime::ZeroCopySend + Message + 
     let mut tally = InputTally::default();
     let mut rejected = 0u64;
     skips.ready()?;
+    // Kept across wake-ups: the loop allocates nothing in steady state.
+    let mut samples = Vec::new();
     let r = serve(graph, &[(input.wakeup(), Some(periods(rate, 5.0)))], None, |w| {
         if w == Wake::Data(0) {
-            let mut samples = Vec::new();
+            samples.clear();
             drain_fresh(input, &mut tally, |x| samples.push(x))?;
-            for x in samples {
+            for x in samples.drain(..) {
                 let h = *HasHeader::header(&x);
                 let outcome = f(x)?;
                 rejected += (outcome == Outcome::Rejected) as u64;

@@ -69,18 +69,19 @@ pub fn serve<E: From<RuntimeError>>(
     };
     let mut failure = None;
     run_waitset(&ws, |id| {
-        let mut wakes = Vec::with_capacity(2);
-        for (i, g) in guards.iter().enumerate() {
+        // Each attachment's wake-up handed on as it is found (no list per wake-up: the loop
+        // allocates nothing in steady state, `tests/allocations.rs`).
+        let woken = guards.iter().enumerate().filter_map(|(i, g)| {
             if id.has_event_from(g) {
-                wakes.push(Wake::Data(i));
+                Some(Wake::Data(i))
             } else if id.has_missed_deadline(g) {
-                wakes.push(Wake::Missed(i));
+                Some(Wake::Missed(i))
+            } else {
+                None
             }
-        }
-        if tick.as_ref().is_some_and(|t| id.has_event_from(t)) {
-            wakes.push(Wake::Tick);
-        }
-        for w in wakes {
+        });
+        let ticked = tick.as_ref().is_some_and(|t| id.has_event_from(t)).then_some(Wake::Tick);
+        for w in woken.chain(ticked) {
             match on(w) {
                 Ok(true) => {}
                 Ok(false) => return CallbackProgression::Stop,
@@ -120,6 +121,7 @@ fn serve_inbox<E: From<RuntimeError>>(
     let mut due: Vec<Option<Instant>> = inputs.iter().map(|(_, d)| d.map(|d| start + d)).collect();
     let mut next_tick = interval.map(|i| start + i);
     let mut rung = Vec::with_capacity(inputs.len());
+    let mut wakes = Vec::with_capacity(inputs.len() + 1);
     while !iceoryx2_bb_posix::signal::SignalHandler::termination_requested() {
         let now = Instant::now();
         let wake_at = due.iter().flatten().chain(next_tick.iter()).min().copied();
@@ -131,7 +133,7 @@ fn serve_inbox<E: From<RuntimeError>>(
             }
         })?;
         let now = Instant::now();
-        let mut wakes = Vec::with_capacity(inputs.len() + 1);
+        wakes.clear();
         for (pos, (_, deadline)) in inputs.iter().enumerate() {
             if rung.contains(&pos) {
                 wakes.push(Wake::Data(pos));
@@ -148,8 +150,8 @@ fn serve_inbox<E: From<RuntimeError>>(
                 next_tick = Some(if now >= t + i { now + i } else { t + i });
             }
         }
-        for w in wakes {
-            if !on(w)? {
+        for w in &wakes {
+            if !on(*w)? {
                 return Ok(());
             }
         }
