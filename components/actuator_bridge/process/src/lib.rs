@@ -110,6 +110,8 @@ fn drive(k: &mut Ctx, ab: &ActuatorParams, chain: &Chain, robot: &mut dyn Robot,
         }
         js_out.send(t.joint_state)
     };
+    // Kept across wake-ups: the loop allocates nothing in steady state.
+    let (mut states, mut cmds) = (Vec::new(), Vec::new());
     let result = serve(graph, &inputs, interval, |w| {
         match w {
             Wake::Missed(i) if i == cmd_input && !stopped_by_deadline => {
@@ -117,9 +119,8 @@ fn drive(k: &mut Ctx, ab: &ActuatorParams, chain: &Chain, robot: &mut dyn Robot,
                 stopped_by_deadline = true;
             }
             Wake::Data(i) if i == tick_input => {
-                let mut states = Vec::new();
                 robot_in.as_ref().expect("paced by the plant").drain(|s| states.push(s))?;
-                for s in states {
+                for s in states.drain(..) {
                     on_tick(robot, &mut b, &mut robot_q, s)?;
                 }
             }
@@ -130,9 +131,8 @@ fn drive(k: &mut Ctx, ab: &ActuatorParams, chain: &Chain, robot: &mut dyn Robot,
             }
             Wake::Data(i) if i == cmd_input => {
                 stopped_by_deadline = false;
-                let mut cmds = Vec::new();
                 drain_fresh(&cmd_in, &mut fresh_cmd, |c| cmds.push(c))?;
-                for c in cmds {
+                for c in cmds.drain(..) {
                     let latency_ns = cabwipe_runtime::latency_ns(&c.header);
                     match b.on_command(&c, &robot_q) {
                         Some(sent) => robot.send(&sent)?,

@@ -37,6 +37,8 @@ pub fn run(k: &mut Ctx, chain: Chain, tool: &ToolParams, params: &FrameTransform
         }
     };
     skips.ready()?;
+    // Kept across wake-ups: the loop allocates nothing in steady state.
+    let mut ws = Vec::new();
     let r = serve(graph, &[(js_in.wakeup(), None), (w_in.wakeup(), Some(periods(rate, 5.0)))], None, |wake| {
         match wake {
             Wake::Data(0) => {
@@ -52,9 +54,8 @@ pub fn run(k: &mut Ctx, chain: Chain, tool: &ToolParams, params: &FrameTransform
                 }
             }
             Wake::Data(1) => {
-                let mut ws = Vec::new();
                 drain_fresh(&w_in, &mut fresh_w, |w| ws.push(w))?;
-                for w in ws {
+                for w in ws.drain(..) {
                     if let Some(old) = pending.take() {
                         emit(&mut ft, &old)?;
                     }

@@ -11,7 +11,9 @@ use cabwipe_node::kit::{drain_fresh, serve, Ctx};
 use cabwipe_node::stats::InputTally;
 use cabwipe_node::transport::{In, Out};
 use cabwipe_runtime::{periods, Wake};
-use std::collections::BTreeMap;
+
+mod pending;
+pub use pending::Pending;
 
 pub fn run(k: &mut Ctx, chain: Chain, tool: &ToolParams, posture: &[f64], params: &IkParams) -> Result<()> {
     let generation = k.generation;
@@ -35,8 +37,9 @@ pub fn run(k: &mut Ctx, chain: Chain, tool: &ToolParams, posture: &[f64], params
     let mut js: Option<JointState> = None;
     let (mut fresh_js, mut fresh_f, mut fresh_m) =
         (InputTally::default(), InputTally::default(), InputTally::default());
-    let mut forces: BTreeMap<u64, ForceTwist> = BTreeMap::new();
-    let mut motions: BTreeMap<u64, MotionTwist> = BTreeMap::new();
+    // Up to 64 of each kept, and a drain's worth above that before they are trimmed.
+    let mut forces: Pending<ForceTwist> = Pending::with_capacity(128);
+    let mut motions: Pending<MotionTwist> = Pending::with_capacity(128);
     skips.ready()?;
     let r = serve(graph, &[(f_in.wakeup(), Some(periods(rate, 5.0))), (m_in.wakeup(), None)], None, |w| {
         if !matches!(w, Wake::Data(_)) {
@@ -52,24 +55,20 @@ pub fn run(k: &mut Ctx, chain: Chain, tool: &ToolParams, posture: &[f64], params
             forces.insert(x.contact_seq, x);
         })?;
         drain_fresh(&js_in, &mut fresh_js, |x| js = Some(x))?;
-        let newest = forces.keys().rev().find(|k| motions.contains_key(k)).copied();
+        let newest = forces.keys_newest_first().find(|k| motions.get(*k).is_some());
         if let (Some(j), Some(k)) = (js, newest) {
-            if let (Some(f), Some(mo)) = (forces.get(&k), motions.get(&k)) {
+            if let (Some(f), Some(mo)) = (forces.get(k), motions.get(k)) {
                 match ik.step(&j, f, mo) {
                     Some(c) => out.send(c)?,
                     None => skips.skip(&f.header)?,
                 }
             }
-            forces.retain(|s, _| *s > k);
-            motions.retain(|s, _| *s > k);
+            forces.drop_through(k);
+            motions.drop_through(k);
         }
         // Bound the queues if one input stops.
-        while forces.len() > 64 {
-            forces.pop_first();
-        }
-        while motions.len() > 64 {
-            motions.pop_first();
-        }
+        forces.keep_newest(64);
+        motions.keep_newest(64);
         stats.tick(&[&fresh_f, &fresh_m, &fresh_js], ik.rejected)?;
         Ok(true)
     });
