@@ -7,42 +7,12 @@
 use cabwipe_config::manifest::Manifest;
 use cabwipe_interfaces::PHASE_WIPING;
 use cabwipe_lockstep::Lockstep;
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 use std::path::Path;
 
-thread_local! {
-    static ALLOCS: Cell<u64> = const { Cell::new(0) };
-}
-
-struct Counting;
-
-// SAFETY: every call is passed to the system allocator unchanged; only a thread-local counter
-// (const-initialized: reading it never allocates) is added.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.with(|c| c.set(c.get() + 1));
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn alloc_zeroed(&self, l: Layout) -> *mut u8 {
-        ALLOCS.with(|c| c.set(c.get() + 1));
-        unsafe { System.alloc_zeroed(l) }
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        ALLOCS.with(|c| c.set(c.get() + 1));
-        unsafe { System.realloc(p, l, n) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        unsafe { System.dealloc(p, l) }
-    }
-}
-
 #[global_allocator]
-static A: Counting = Counting;
+static A: cabwipe_runtime::allocations::Counting = cabwipe_runtime::allocations::Counting;
 
-fn allocations() -> u64 {
-    ALLOCS.with(|c| c.get())
-}
+use cabwipe_runtime::allocations::count as allocations;
 
 /// The stages between two hand-overs of `Lockstep::hops`.
 const STAGES: [&str; 6] = ["sensor", "frame_transform", "admittance", "path_tracker", "ik_solver", "actuator_bridge"];

@@ -29,6 +29,7 @@ pub type GraphNode = Node<Svc>;
 pub use iceoryx2::waitset::WaitSetRunResult;
 
 pub mod account;
+pub mod allocations;
 mod bell;
 mod bytes;
 mod control;
