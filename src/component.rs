@@ -34,7 +34,7 @@ fn run_stage(a: &ComponentArgs, m: &Manifest, graph: &Graph) -> Result<ExitCode>
     let stats = StatsOut::open(&node, graph, a.stage.name(), a.generation)?;
     let transport = match &a.uds_dir {
         Some(d) => Transport::UnixSockets(d.clone()),
-        None if m.raw.launch.wakeup == crate::manifest::WakeupMode::Inbox => Transport::Iceoryx2Inbox,
+        None if m.wakeup() == crate::manifest::WakeupMode::Inbox => Transport::Iceoryx2Inbox,
         None => Transport::Iceoryx2,
     };
     let spin = std::time::Duration::from_secs_f64(m.raw.launch.spin_us * 1e-6);

@@ -328,8 +328,8 @@ fn a_killed_stage_in_real_time_leaves_the_robot_stopped_until_it_is_back() {
     assert!(stops_within_watchdog(&rec, "ik_solver") >= 1, "no gap in the commands: no restart?");
 }
 
-/// `launch.wakeup = "inbox"` (each component sleeps on one futex word): in lockstep the same
-/// run as with wait sets, to the bit (lockstep depends on the data only); in real time a killed
+/// `launch.wakeup = "inbox"` (each component sleeps on one futex word; the default): in lockstep
+/// the same run as with `wait-set`, to the bit (lockstep depends on the data only); in real time a killed
 /// ik_solver still leaves the robot stopped by the bridge's deadline until it is back; and no
 /// inbox word of the graph is left in /dev/shm.
 #[test]
@@ -339,7 +339,7 @@ fn futex_inboxes_give_the_same_run_and_keep_the_watchdog() {
         .replace("\"../robots/", &format!("\"{}/", root().join("robots").display()));
     let dir = scratch("inbox");
     let m = write(&dir, "m.toml", &format!("{text}\n[launch]\nwakeup = \"inbox\"\n"));
-    let plain = write(&dir, "plain.toml", &text);
+    let plain = write(&dir, "plain.toml", &format!("{text}\n[launch]\nwakeup = \"wait-set\"\n"));
     let (a, o) = launch_json(&[m.to_str().unwrap(), "--lockstep"]);
     assert!(o.status.success(), "{a}\n{}", stderr(&o));
     let (b, _) = launch_json(&[plain.to_str().unwrap(), "--lockstep"]);

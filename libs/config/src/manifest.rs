@@ -62,16 +62,16 @@ pub enum Restart {
 }
 
 /// What a component sleeps on between messages (`launch.wakeup`).
-#[derive(Debug, Clone, Copy, Default, Deserialize, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum WakeupMode {
     /// A wait set (epoll) over one iceoryx2 listener per input (a Unix-datagram event each),
-    /// deadlines and timers: what every backend supports.
-    #[default]
+    /// deadlines and timers.
     WaitSet,
-    /// One futex inbox per component (iceoryx2's semaphore-based event): producers ring their
-    /// consumers' inboxes, a component sleeps on its inbox alone (the plant, which also waits on
-    /// the emulated devices' descriptors, keeps its wait set). See BENCHMARKS.md.
+    /// One futex word per component (its inbox): producers ring their consumers' inboxes after
+    /// publishing, a component sleeps on its inbox alone (the plant, which also waits on the
+    /// emulated devices' descriptors, keeps its wait set; a component that waits on a device's
+    /// descriptor sleeps on a wait set). Lower latency and CPU than wait sets (BENCHMARKS.md).
     Inbox,
 }
 
@@ -151,9 +151,11 @@ pub struct LaunchParams {
     pub max_missed_pct: f64,
     #[serde(default = "default_missed_window")]
     pub missed_window_s: f64,
-    /// What the components sleep on: `wait-set` (default) or `inbox`.
+    /// What the components sleep on: `inbox` or `wait-set`. Unset: inboxes, except in a graph
+    /// with user nodes or over several hosts, whose nodes and gateways publish without ringing
+    /// inboxes (see `Manifest::wakeup`).
     #[serde(default)]
-    pub wakeup: WakeupMode,
+    pub wakeup: Option<WakeupMode>,
     /// With `wakeup = "inbox"`: how long (µs) a component watches its inbox before it sleeps
     /// (0, the default: it sleeps at once). Spends a core's time to save a wake-up's latency.
     #[serde(default)]
@@ -201,7 +203,7 @@ impl Default for LaunchParams {
             stall_timeout_s: default_stall_timeout(),
             max_missed_pct: default_max_missed_pct(),
             missed_window_s: default_missed_window(),
-            wakeup: WakeupMode::default(),
+            wakeup: None,
             spin_us: 0.0,
             live: None,
             allow_mixed_sim: false,
@@ -327,6 +329,17 @@ pub fn find_line(text: &str, section: &str, key: &str) -> Option<usize> {
 }
 
 impl Manifest {
+    /// What the components sleep on: `[launch] wakeup` if set; else futex inboxes, unless the
+    /// graph has user nodes or spans hosts — the SDK's nodes and the gateways publish without
+    /// ringing inboxes, so a stage fed by them sleeps on a wait set.
+    pub fn wakeup(&self) -> WakeupMode {
+        self.raw.launch.wakeup.unwrap_or(if self.nodes.is_empty() && self.raw.hosts.is_empty() {
+            WakeupMode::Inbox
+        } else {
+            WakeupMode::WaitSet
+        })
+    }
+
     /// The devices the sim plant serves in this manifest.
     pub fn emulated(&self) -> crate::hardware::Emulated {
         crate::hardware::Emulated::of(&self.raw)

@@ -40,12 +40,17 @@ pub(crate) fn validate(path: &Path, text: &str, raw: RawManifest) -> Result<Mani
     let posture = check_joints(&raw, &chain, &e)?;
     check_arm(&raw, &chain, &e)?;
     let nodes = crate::nodes::check(path, text, &raw)?;
-    if !nodes.is_empty() && raw.launch.wakeup == WakeupMode::Inbox {
-        return Err(e.at(
-            "launch",
-            "wakeup",
-            "user nodes ([[launch.node]]) need `wait-set` wake-ups: their producers do not ring inboxes".into(),
-        ));
+    if raw.launch.wakeup == Some(WakeupMode::Inbox) {
+        let why = if !nodes.is_empty() {
+            Some("user nodes ([[launch.node]]) need `wait-set` wake-ups: their producers do not ring inboxes")
+        } else if !raw.hosts.is_empty() {
+            Some("a graph over several hosts ([hosts.*]) needs `wait-set` wake-ups: its gateways do not ring inboxes")
+        } else {
+            None
+        };
+        if let Some(why) = why {
+            return Err(e.at("launch", "wakeup", why.into()));
+        }
     }
     let abs = std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf());
     Ok(Manifest { path: abs, raw, text: text.to_string(), chain, posture, nodes })

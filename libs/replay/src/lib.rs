@@ -63,7 +63,10 @@ pub struct ReplayOptions {
 pub fn run(a: &ReplayOptions) -> Result<ExitCode> {
     let (stage, rec) = open(a)?;
     let dir = cabwipe_launcher::tempdir::TempDir::new("replay")?;
-    let m = crate::derived::manifest(&rec, &a.sets, &dir.0)?;
+    // The replayed component sleeps on wait sets: the feeds publish without ringing inboxes.
+    let mut sets = vec!["launch.wakeup=\"wait-set\"".to_string()];
+    sets.extend(a.sets.iter().cloned());
+    let m = crate::derived::manifest(&rec, &sets, &dir.0)?;
     if let Some(stage) = stage {
         refuse_devices(stage, &m, &a.file)?;
     }
