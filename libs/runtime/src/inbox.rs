@@ -22,8 +22,11 @@
 //! One word per consumer *process* (`<prefix>inbox.<component>.<pid>` in /dev/shm): while a
 //! component is swapped its two generations each have their own, and a producer rings every
 //! inbox of the component, looking again for them whenever the number of subscribers of its
-//! service changes (a consumer started, restarted or gone). A consumer removes its word when it
-//! ends; the words of killed ones go with the graph ([`crate::Graph::release`]).
+//! service changes (a consumer started or gone) or the component's *opening count* does
+//! (`<prefix>inbox.<component>.gen`, one more for every inbox opened): a consumer killed and
+//! restarted between two rings leaves the subscriber count as it was, and without the count its
+//! producers would go on ringing the dead process's word. A consumer removes its word when it
+//! ends; the words of killed ones and the counts go with the graph ([`crate::Graph::release`]).
 
 use crate::{Graph, RuntimeError};
 use std::cell::{Cell, RefCell};
@@ -45,15 +48,29 @@ fn stem(graph: &Graph, consumer: &str) -> String {
     format!("{}inbox.{consumer}.", graph.prefix())
 }
 
+/// The component's opening count: one more for every inbox opened (see the module).
+fn opening_count(graph: &Graph, consumer: &str) -> std::io::Result<Word> {
+    Word::map(&Path::new(SHM).join(format!("{}gen", stem(graph, consumer))), false)
+}
+
 /// One shared word, mapped.
 struct Word {
     ptr: *mut AtomicU32,
 }
 
 impl Word {
-    fn map(path: &Path, create: bool) -> std::io::Result<Word> {
+    /// Maps the word of `path`: a new file with `exclusive`, else the file as it is or a new one
+    /// (both sides of an opening count may come first).
+    fn map(path: &Path, exclusive: bool) -> std::io::Result<Word> {
         use std::os::unix::fs::OpenOptionsExt;
-        let file = std::fs::OpenOptions::new().read(true).write(true).create_new(create).mode(0o600).open(path)?;
+        let file = std::fs::OpenOptions::new()
+            .read(true)
+            .write(true)
+            .create_new(exclusive)
+            .create(!exclusive)
+            .mode(0o600)
+            .open(path)?;
+        // A new file reads as zeros; an existing one keeps its word.
         file.set_len(4)?;
         use std::os::fd::AsRawFd;
         // SAFETY: a shared mapping of the 4-byte file we hold open; unmapped in Drop.
@@ -107,8 +124,10 @@ impl Inbox {
         let path = Path::new(SHM).join(format!("{}{}", stem(graph, consumer), std::process::id()));
         // A word left by a killed process of the same pid (pids are reused) is stale.
         let _ = std::fs::remove_file(&path);
-        let word =
-            Word::map(&path, true).map_err(|e| RuntimeError::Inbox { what: path.display().to_string(), source: e })?;
+        let err = |e| RuntimeError::Inbox { what: path.display().to_string(), source: e };
+        let word = Word::map(&path, true).map_err(err)?;
+        // After the word exists: a producer that sees the new count finds it.
+        opening_count(graph, consumer).map_err(err)?.get().fetch_add(1, Ordering::AcqRel);
         Ok(Inbox { name: consumer.to_string(), path, word, spin: Duration::ZERO })
     }
 
@@ -169,8 +188,10 @@ pub struct Doorbell {
     stem: String,
     bit: u32,
     words: RefCell<Vec<Word>>,
-    /// The subscriber count the inboxes were last looked for at.
-    looked_at: Cell<Option<usize>>,
+    /// The subscriber count and the opening count the inboxes were last looked for at.
+    looked_at: Cell<Option<(usize, u32)>>,
+    /// The consumer's opening count (see the module).
+    openings: Word,
 }
 
 impl Doorbell {
@@ -179,20 +200,24 @@ impl Doorbell {
         if input >= MAX_INPUTS {
             return Err(RuntimeError::TooManyInputs { consumer: consumer.to_string(), max: MAX_INPUTS });
         }
+        let openings = opening_count(graph, consumer)
+            .map_err(|e| RuntimeError::Inbox { what: format!("{}gen", stem(graph, consumer)), source: e })?;
         Ok(Doorbell {
             stem: stem(graph, consumer),
             bit: 1 << input,
             words: RefCell::new(Vec::new()),
             looked_at: Cell::new(None),
+            openings,
         })
     }
 
     /// Rings every inbox of the consumer; looks for them again first when `subscribers` (of the
-    /// service this bell goes with) differs from the last look.
+    /// service this bell goes with) or the consumer's opening count differs from the last look.
     pub fn ring(&self, subscribers: usize) {
-        if self.looked_at.get() != Some(subscribers) {
+        let now = (subscribers, self.openings.get().load(Ordering::Acquire));
+        if self.looked_at.get() != Some(now) {
             self.look();
-            self.looked_at.set(Some(subscribers));
+            self.looked_at.set(Some(now));
         }
         for w in self.words.borrow().iter() {
             if w.get().fetch_or(self.bit, Ordering::AcqRel) & ASLEEP != 0 {
@@ -278,22 +303,53 @@ mod tests {
     }
 
     #[test]
-    fn a_bell_finds_an_inbox_opened_after_it_when_the_subscribers_change() {
+    fn a_bell_finds_an_inbox_opened_after_it() {
         let g = Graph::unique();
         let bell = Doorbell::new(&g, "admittance", 0).unwrap();
         bell.ring(0); // nobody there yet
         let inbox = Inbox::open(&g, "admittance").unwrap();
-        bell.ring(0); // the same subscriber count: not looked for again
+        // The same subscriber count, but the opening count moved: looked for again.
+        bell.ring(0);
         let mut got = Vec::new();
-        inbox.wait(Duration::from_millis(20), |id| got.push(id)).unwrap();
-        assert!(got.is_empty());
+        inbox.wait(Duration::from_secs(30), |id| got.push(id)).unwrap();
+        assert_eq!(got, [0]);
+        got.clear();
         bell.ring(1);
         inbox.wait(Duration::from_secs(30), |id| got.push(id)).unwrap();
         assert_eq!(got, [0]);
         let path = inbox.path.clone();
         drop(inbox);
         assert!(!path.exists(), "an inbox removes its word");
-        assert!(leftovers(&g).is_empty());
+        // What is left for the graph's release is the opening count alone.
+        let left = leftovers(&g);
+        assert!(left.len() == 1 && left[0].extension().is_some_and(|e| e == "gen"), "{left:?}");
+        let _ = std::fs::remove_file(&left[0]);
+    }
+
+    /// A consumer killed and restarted between two rings (the subscriber count the same before
+    /// and after): its producer's next ring reaches the new process, by the opening count.
+    #[test]
+    fn a_restarted_consumer_is_rung_though_the_subscriber_count_is_unchanged() {
+        let g = Graph::unique();
+        let bell = Doorbell::new(&g, "sensor", 2).unwrap();
+        let first = Inbox::open(&g, "sensor").unwrap();
+        bell.ring(1);
+        let mut got = Vec::new();
+        first.wait(Duration::from_secs(30), |id| got.push(id)).unwrap();
+        assert_eq!(got, [2]);
+        // The first process "dies" without removing its word (as after SIGKILL); the new one's
+        // word is a new file (here under the same pid, as a reused pid: the stale file is
+        // replaced, while the bell still maps the old one). One subscriber before, one after.
+        std::mem::forget(first);
+        let second = Inbox::open(&g, "sensor").unwrap();
+        bell.ring(1);
+        got.clear();
+        second.wait(Duration::from_secs(5), |id| got.push(id)).unwrap();
+        assert_eq!(got, [2], "the restarted consumer was not rung");
+        drop(second);
+        for f in leftovers(&g) {
+            let _ = std::fs::remove_file(f);
+        }
     }
 
     #[test]
