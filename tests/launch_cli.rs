@@ -81,6 +81,22 @@ fn launched_graph_reproduces_the_single_process_run() {
     assert!(g["components"].as_array().unwrap().iter().all(|c| c["restarts"] == 0));
     assert!(f(&g, &["latency_sample_to_bridge", "count"]) > 1000.0, "latency measured per command: {g}");
     assert_eq!(g["stopped_cleanly"], true);
+    // The component processes' heap calls per cycle in steady state (on inboxes, the default):
+    // one per sample each publishes — iceoryx2 0.10's `Rc` per loan, measured in
+    // libs/runtime/tests/allocations.rs — and nothing of our own; the account's own message
+    // once a second adds a few ten-thousandths in lockstep.
+    for (stage, sends) in [
+        ("frame_transform", 1.0),
+        ("admittance", 1.0),
+        ("path_tracker", 2.0),
+        ("ik_solver", 1.0),
+        ("actuator_bridge", 3.0),
+    ] {
+        // contact; force twist; motion twist and status; command; joint state, status and the
+        // plant's command.
+        let a = f(component(&g, stage), &["allocations_per_cycle"]);
+        assert!((0.0..0.01).contains(&(a - sends)), "{stage}: {a} heap calls per cycle for {sends} samples sent");
+    }
 }
 
 #[test]

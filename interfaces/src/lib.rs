@@ -429,7 +429,9 @@ pub struct ComponentStats {
     pub device: [u64; DEVICE_COUNTERS],
     /// 1 in the last message, sent as the component stops.
     pub last: u32,
-    pub _reserved: u32,
+    /// Heap calls of the process so far, modulo 2³² (0 where no counting allocator is installed,
+    /// as in the SDK's nodes).
+    pub allocations: u32,
 }
 
 /// Capacity of [`ComponentStats::device`].

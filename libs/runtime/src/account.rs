@@ -128,6 +128,7 @@ impl StatsOut {
             cpu_ns: cpu_ns(),
             last: last as u32,
             device: self.device.get(),
+            allocations: crate::allocations::total() as u32,
             ..Default::default()
         };
         for (i, t) in inputs.iter().take(STATS_INPUTS).enumerate() {

@@ -7,11 +7,17 @@
 //! static A: cabwipe_runtime::allocations::Counting = cabwipe_runtime::allocations::Counting;
 //! ```
 //!
-//! and reads [`count`] around the code under test. Only the calling thread's calls are counted,
-//! so the test harness's other threads do not.
+//! and reads [`count`] around the code under test (only the calling thread's calls: the test
+//! harness's other threads do not count). The `cabwipe` binary installs it too, and each
+//! component reports [`total`] — the process's calls, all threads — in its account, from which
+//! the launch summary gives its heap calls per cycle in steady state.
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
+use std::sync::atomic::{AtomicU64, Ordering};
+
+/// The process's heap calls under [`Counting`].
+static TOTAL: AtomicU64 = AtomicU64::new(0);
 
 thread_local! {
     // const-initialized: reading it never allocates.
@@ -23,6 +29,7 @@ pub struct Counting;
 
 fn bump() {
     ALLOCS.with(|c| c.set(c.get() + 1));
+    TOTAL.fetch_add(1, Ordering::Relaxed);
 }
 
 // SAFETY: every call is passed to the system allocator unchanged; only a thread-local counter
@@ -48,4 +55,9 @@ unsafe impl GlobalAlloc for Counting {
 /// Heap calls this thread has made so far (under [`Counting`]; 0 under any other allocator).
 pub fn count() -> u64 {
     ALLOCS.with(|c| c.get())
+}
+
+/// Heap calls of the whole process so far (under [`Counting`]; 0 under any other allocator).
+pub fn total() -> u64 {
+    TOTAL.load(Ordering::Relaxed)
 }

@@ -33,6 +33,9 @@ pub(super) struct ComponentSummary {
     pub(super) rejected_inputs: u64,
     pub(super) dropped_inputs: u64,
     pub(super) cpu_s: f64,
+    /// The process's heap calls per message of its first input in steady state (its last
+    /// generation, after 200 messages), all threads; null where it cannot be told.
+    pub(super) allocations_per_cycle: Option<f64>,
     /// Per input (in the component's order), latency from the sensor sample to arrival here,
     /// of the last generation: `{count, p50_us, p99_us, p999_us, max_us}`.
     pub(super) input_latency: Vec<crate::stats::LatencySummary>,
@@ -191,13 +194,32 @@ pub(super) struct LaunchSummary<'a> {
     pub(super) swaps: &'a [serde_json::Value],
 }
 
-/// The last account of every (component, generation), as the components published them.
+/// The last account of every (component, generation), as the components published them, and
+/// the first one past the warm-up (see [`Accounts::allocations_per_cycle`]).
 #[derive(Default)]
-pub(super) struct Accounts(BTreeMap<(String, u32), ComponentStats>);
+pub(super) struct Accounts(BTreeMap<(String, u32), ComponentStats>, BTreeMap<(String, u32), ComponentStats>);
+
+/// Messages a component's first input must have taken before its heap calls are counted: the
+/// start (ports, buffers, the first samples) allocates, the steady state should not.
+const WARM_UP_MESSAGES: u64 = 200;
 
 impl Accounts {
     pub(super) fn insert(&mut self, s: ComponentStats) {
-        self.0.insert((field_text(&s.component), s.header.generation), s);
+        let key = (field_text(&s.component), s.header.generation);
+        if s.input_count[0] >= WARM_UP_MESSAGES {
+            self.1.entry(key.clone()).or_insert(s);
+        }
+        self.0.insert(key, s);
+    }
+
+    /// Heap calls per message of the first input in the component's last generation, between
+    /// its first account past the warm-up and its last one; `None` without two such accounts or
+    /// with an allocator that does not count (the SDK's nodes report 0).
+    fn allocations_per_cycle(&self, name: &str) -> Option<f64> {
+        let (key, last) = self.0.iter().rfind(|((n, _), _)| n == name)?;
+        let early = self.1.get(key)?;
+        let cycles = last.input_count[0].checked_sub(early.input_count[0]).filter(|c| *c > 0)?;
+        (last.allocations != 0).then(|| last.allocations.wrapping_sub(early.allocations) as f64 / cycles as f64)
     }
 
     fn of<'a>(&'a self, name: &'a str) -> impl Iterator<Item = &'a ComponentStats> + 'a {
@@ -291,6 +313,7 @@ impl Accounts {
             rejected_inputs: sum(|s| s.rejected),
             dropped_inputs: sum(|s| s.dropped),
             cpu_s: sum(|s| s.cpu_ns) as f64 * 1e-9,
+            allocations_per_cycle: self.allocations_per_cycle(name),
             device: p.plan.stage().and_then(|s| self.device(s, m)),
             gateway: if p.plan.is(Component::Gateway) { self.gateway() } else { None },
             input_latency,
@@ -301,6 +324,31 @@ impl Accounts {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Per cycle in the last generation, from its first account past the warm-up, across the
+    /// counter's wrap at 2³²; none before the warm-up or where nothing counts.
+    #[test]
+    fn heap_calls_per_cycle_come_from_the_last_generation_past_its_warm_up() {
+        let at = |generation: u32, taken: u64, allocations: u32| {
+            let mut s = account("ik_solver", generation, 0, 0);
+            s.input_count[0] = taken;
+            s.allocations = allocations;
+            s
+        };
+        let mut a = Accounts::default();
+        a.insert(at(0, 150, 10));
+        assert_eq!(a.allocations_per_cycle("ik_solver"), None, "still warming up");
+        a.insert(at(0, 5000, 7000));
+        a.insert(at(1, 100, 50));
+        a.insert(at(1, 250, u32::MAX - 9));
+        a.insert(at(1, 450, 190));
+        // Generation 1: 200 cycles from 250 to 450, 200 heap calls across the wrap.
+        assert_eq!(a.allocations_per_cycle("ik_solver"), Some(1.0));
+        let mut b = Accounts::default();
+        b.insert(at(0, 300, 0));
+        b.insert(at(0, 400, 0));
+        assert_eq!(b.allocations_per_cycle("ik_solver"), None, "an allocator that does not count");
+    }
 
     fn account(name: &str, generation: u32, rejected: u64, device: u64) -> ComponentStats {
         let mut s = ComponentStats { component: text_field(name), rejected, ..Default::default() };
