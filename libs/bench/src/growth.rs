@@ -44,7 +44,7 @@ fn growth(with: &[Value], base: &[Value]) -> Value {
 
 /// Every load's repeats in both process graphs (wait sets, sockets), summarized, with their
 /// growth over the base runs; `repeats_of` gives a run's repeats.
-pub fn sweep(loads: &[Load], repeats_of: impl Fn(Run) -> Vec<Value>) -> Vec<Value> {
+pub fn sweep<'a>(loads: &[Load], repeats_of: impl Fn(Run) -> &'a [Value]) -> Vec<Value> {
     let (g0, s0) = (repeats_of(Run::WAIT_SET), repeats_of(Run::SOCKETS));
     loads
         .iter()
@@ -54,9 +54,9 @@ pub fn sweep(loads: &[Load], repeats_of: impl Fn(Run) -> Vec<Value>) -> Vec<Valu
             json!({
                 "observers": load.observers,
                 "payload_bytes": load.payload_bytes,
-                "growth_over_base": { "iceoryx2": growth(&g, &g0), "unix_sockets": growth(&s, &s0) },
-                "iceoryx2_graph": summarize(&g, &GRAPH_FIGURES),
-                "unix_socket_graph": summarize(&s, &GRAPH_FIGURES),
+                "growth_over_base": { "iceoryx2": growth(g, g0), "unix_sockets": growth(s, s0) },
+                "iceoryx2_graph": summarize(g, &GRAPH_FIGURES),
+                "unix_socket_graph": summarize(s, &GRAPH_FIGURES),
             })
         })
         .collect()

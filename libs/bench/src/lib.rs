@@ -33,7 +33,7 @@ pub mod runs;
 pub mod stats;
 
 use growth::Load;
-use stats::{median, ratio_of_medians, spread};
+use stats::{median, pick, ratio_of_medians, spread};
 
 /// No observers, no stream: the base runs.
 const NONE: Load = Load { observers: 0, payload_bytes: 0 };
@@ -315,7 +315,6 @@ fn hop_ratio(results: &Results, best: Run) -> Option<stats::Ratio> {
     if g.len() != one.len() || g.len() != fx.len() || g.is_empty() {
         return None;
     }
-    let pick = |v: &[f64], idx: &[usize]| idx.iter().map(|&i| v[i]).collect::<Vec<f64>>();
     let stat = |idx: &[usize]| {
         let f = median(&pick(&fx, idx));
         (f > 0.0).then(|| (median(&pick(&g, idx)) - median(&pick(&one, idx))) / runs::CRITICAL_HOPS / f)
@@ -358,7 +357,7 @@ pub fn bench(a: &BenchOptions) -> Result<Value> {
     for (key, _, run) in VARIANTS {
         v[key] = summarize(results.of(run), &GRAPH_FIGURES);
     }
-    let sweep = growth::sweep(&loads, |run| results.of(run).to_vec());
+    let sweep = growth::sweep(&loads, |run| results.of(run));
     let mut plots = Vec::new();
     if let Some(dir) = &a.plot {
         plots.extend(plot::repeats(dir, &v)?);

@@ -113,12 +113,16 @@ pub fn bootstrap(n: usize, exact: Option<bool>, stat: &dyn Fn(&[usize]) -> Optio
     Some(Ratio { median, ci95, resolved })
 }
 
+/// The values of the repeats `idx` names (one resample of `v`).
+pub fn pick(v: &[f64], idx: &[usize]) -> Vec<f64> {
+    idx.iter().map(|&i| v[i]).collect()
+}
+
 /// median(a) / median(b) over the same repeats, paired: `a[i]` and `b[i]` ran in repeat `i`.
 pub fn ratio_of_medians(a: &[f64], b: &[f64]) -> Option<Ratio> {
     if a.len() != b.len() || a.is_empty() {
         return None;
     }
-    let pick = |v: &[f64], idx: &[usize]| idx.iter().map(|&i| v[i]).collect::<Vec<f64>>();
     let stat = |idx: &[usize]| {
         let d = median(&pick(b, idx));
         (d > 0.0).then(|| median(&pick(a, idx)) / d)
@@ -167,7 +171,6 @@ mod tests {
     fn drawn_resamples_agree_with_the_enumeration() {
         let a = [110.0, 131.0, 95.0, 150.0, 122.0, 101.0];
         let b = [60.0, 71.0, 66.0, 58.0, 90.0, 64.0];
-        let pick = |v: &[f64], idx: &[usize]| idx.iter().map(|&i| v[i]).collect::<Vec<f64>>();
         let stat = |idx: &[usize]| Some(median(&pick(&a, idx)) / median(&pick(&b, idx)));
         let exact = bootstrap(6, Some(true), &stat).unwrap();
         let drawn = bootstrap(6, Some(false), &stat).unwrap();
