@@ -94,11 +94,7 @@ pub fn lines(
     series: &[Series],
     equal_axes: bool,
 ) -> Result<Vec<PathBuf>, PlotError> {
-    let xr = range(series.iter().flat_map(|s| s.points.iter().map(|p| p.0)), 0.03);
-    let yr = range(series.iter().flat_map(|s| s.points.iter().map(|p| p.1)), 0.08);
-    let (xr, yr) = if equal_axes { square(xr, yr) } else { (xr, yr) };
-    let labels = (title, x_label, y_label);
-    both(base, |r| draw_lines(r, labels, (series, &[]), xr, yr), |r| draw_lines(r, labels, (series, &[]), xr, yr))
+    lines_on(base, (title, x_label, y_label), (series, &[]), equal_axes)
 }
 
 /// Lines on x–y axes with points beside them (e.g. the medians as lines, each repeat a dot).
@@ -110,10 +106,20 @@ pub fn lines_and_dots(
     series: &[Series],
     dots: &[Series],
 ) -> Result<Vec<PathBuf>, PlotError> {
+    lines_on(base, (title, x_label, y_label), (series, dots), false)
+}
+
+/// Both of the above: the axes span the lines and the dots.
+fn lines_on(
+    base: &Path,
+    labels: (&str, &str, &str),
+    (series, dots): (&[Series], &[Series]),
+    equal_axes: bool,
+) -> Result<Vec<PathBuf>, PlotError> {
     let all = || series.iter().chain(dots).flat_map(|s| s.points.iter());
     let xr = range(all().map(|p| p.0), 0.03);
     let yr = range(all().map(|p| p.1), 0.08);
-    let labels = (title, x_label, y_label);
+    let (xr, yr) = if equal_axes { square(xr, yr) } else { (xr, yr) };
     both(base, |r| draw_lines(r, labels, (series, dots), xr, yr), |r| draw_lines(r, labels, (series, dots), xr, yr))
 }
 
