@@ -50,7 +50,7 @@ fn stem(graph: &Graph, consumer: &str) -> String {
 
 /// The component's opening count: one more for every inbox opened (see the module).
 fn opening_count(graph: &Graph, consumer: &str) -> std::io::Result<Word> {
-    Word::map(&Path::new(SHM).join(format!("{}gen", stem(graph, consumer))), false)
+    Word::map(&Path::new(SHM).join(format!("{}gen", stem(graph, consumer))), Open::Either)
 }
 
 /// One shared word, mapped.
@@ -58,16 +58,27 @@ struct Word {
     ptr: *mut AtomicU32,
 }
 
+/// Which file [`Word::map`] maps.
+#[derive(Clone, Copy)]
+enum Open {
+    /// A new file (an inbox's own word).
+    New,
+    /// A file that is there (another process's word, found by a bell: one gone meanwhile is
+    /// not made again).
+    Existing,
+    /// Either (an opening count, which the consumer or its producers may make first).
+    Either,
+}
+
 impl Word {
-    /// Maps the word of `path`: a new file with `exclusive`, else the file as it is or a new one
-    /// (both sides of an opening count may come first).
-    fn map(path: &Path, exclusive: bool) -> std::io::Result<Word> {
+    /// Maps the word of `path`, opened as `how` says.
+    fn map(path: &Path, how: Open) -> std::io::Result<Word> {
         use std::os::unix::fs::OpenOptionsExt;
         let file = std::fs::OpenOptions::new()
             .read(true)
             .write(true)
-            .create_new(exclusive)
-            .create(!exclusive)
+            .create_new(matches!(how, Open::New))
+            .create(matches!(how, Open::Either))
             .mode(0o600)
             .open(path)?;
         // A new file reads as zeros; an existing one keeps its word.
@@ -125,7 +136,7 @@ impl Inbox {
         // A word left by a killed process of the same pid (pids are reused) is stale.
         let _ = std::fs::remove_file(&path);
         let err = |e| RuntimeError::Inbox { what: path.display().to_string(), source: e };
-        let word = Word::map(&path, true).map_err(err)?;
+        let word = Word::map(&path, Open::New).map_err(err)?;
         // After the word exists: a producer that sees the new count finds it.
         opening_count(graph, consumer).map_err(err)?.get().fetch_add(1, Ordering::AcqRel);
         Ok(Inbox { name: consumer.to_string(), path, word, spin: Duration::ZERO })
@@ -237,7 +248,7 @@ impl Doorbell {
                     unsafe { libc::kill(p, 0) == 0 || *libc::__errno_location() == libc::EPERM }
                 });
                 if alive {
-                    words.extend(Word::map(&e.path(), false).ok());
+                    words.extend(Word::map(&e.path(), Open::Existing).ok());
                 }
             }
         }
