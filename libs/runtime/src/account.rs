@@ -80,9 +80,14 @@ impl InputTally {
 
 /// User + system CPU time of this process so far (ns).
 pub fn cpu_ns() -> u64 {
+    rusage_ns(libc::RUSAGE_SELF)
+}
+
+/// User + system CPU time (ns) of `who` (`RUSAGE_SELF`, `RUSAGE_CHILDREN`: the reaped ones).
+pub(crate) fn rusage_ns(who: libc::c_int) -> u64 {
     // SAFETY: getrusage writes into the struct we pass.
     let mut u: libc::rusage = unsafe { std::mem::zeroed() };
-    unsafe { libc::getrusage(libc::RUSAGE_SELF, &mut u) };
+    unsafe { libc::getrusage(who, &mut u) };
     let t = |tv: libc::timeval| tv.tv_sec as u64 * 1_000_000_000 + tv.tv_usec as u64 * 1000;
     t(u.ru_utime) + t(u.ru_stime)
 }

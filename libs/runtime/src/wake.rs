@@ -78,16 +78,10 @@ fn futex_wake(word: &AtomicU32) {
     }
 }
 
+/// CPU time (s) of this process and its reaped children (the echoing child, once waited for).
 fn cpu_s() -> f64 {
-    let mut u: libc::rusage = unsafe { std::mem::zeroed() };
-    let mut total = 0.0;
-    for who in [libc::RUSAGE_SELF, libc::RUSAGE_CHILDREN] {
-        // SAFETY: getrusage into a struct we own.
-        unsafe { libc::getrusage(who, &mut u) };
-        total += u.ru_utime.tv_sec as f64 + u.ru_utime.tv_usec as f64 * 1e-6;
-        total += u.ru_stime.tv_sec as f64 + u.ru_stime.tv_usec as f64 * 1e-6;
-    }
-    total
+    use crate::account::rusage_ns;
+    (rusage_ns(libc::RUSAGE_SELF) + rusage_ns(libc::RUSAGE_CHILDREN)) as f64 * 1e-9
 }
 
 /// The child's side: pass the token back until told to stop. Only atomics and system calls (it
