@@ -24,7 +24,8 @@ thread_local! {
     static ALLOCS: Cell<u64> = const { Cell::new(0) };
 }
 
-/// The system allocator, counting `alloc`, `alloc_zeroed` and `realloc` calls per thread.
+/// The system allocator, counting `alloc`, `alloc_zeroed` and `realloc` calls per thread and
+/// for the whole process.
 pub struct Counting;
 
 fn bump() {
@@ -32,8 +33,8 @@ fn bump() {
     TOTAL.fetch_add(1, Ordering::Relaxed);
 }
 
-// SAFETY: every call is passed to the system allocator unchanged; only a thread-local counter
-// is added.
+// SAFETY: every call is passed to the system allocator unchanged; only two counters (one
+// thread-local, one atomic; neither allocates) are added.
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: Layout) -> *mut u8 {
         bump();
