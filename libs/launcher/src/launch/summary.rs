@@ -197,7 +197,10 @@ pub(super) struct LaunchSummary<'a> {
 /// The last account of every (component, generation), as the components published them, and
 /// the first one past the warm-up (see [`Accounts::allocations_per_cycle`]).
 #[derive(Default)]
-pub(super) struct Accounts(BTreeMap<(String, u32), ComponentStats>, BTreeMap<(String, u32), ComponentStats>);
+pub(super) struct Accounts {
+    last: BTreeMap<(String, u32), ComponentStats>,
+    warm: BTreeMap<(String, u32), ComponentStats>,
+}
 
 /// Messages a component's first input must have taken before its heap calls are counted: the
 /// start (ports, buffers, the first samples) allocates, the steady state should not.
@@ -207,23 +210,23 @@ impl Accounts {
     pub(super) fn insert(&mut self, s: ComponentStats) {
         let key = (field_text(&s.component), s.header.generation);
         if s.input_count[0] >= WARM_UP_MESSAGES {
-            self.1.entry(key.clone()).or_insert(s);
+            self.warm.entry(key.clone()).or_insert(s);
         }
-        self.0.insert(key, s);
+        self.last.insert(key, s);
     }
 
     /// Heap calls per message of the first input in the component's last generation, between
     /// its first account past the warm-up and its last one; `None` without two such accounts or
     /// with an allocator that does not count (the SDK's nodes report 0).
     fn allocations_per_cycle(&self, name: &str) -> Option<f64> {
-        let (key, last) = self.0.iter().rfind(|((n, _), _)| n == name)?;
-        let early = self.1.get(key)?;
+        let (key, last) = self.last.iter().rfind(|((n, _), _)| n == name)?;
+        let early = self.warm.get(key)?;
         let cycles = last.input_count[0].checked_sub(early.input_count[0]).filter(|c| *c > 0)?;
         (last.allocations != 0).then(|| last.allocations.wrapping_sub(early.allocations) as f64 / cycles as f64)
     }
 
     fn of<'a>(&'a self, name: &'a str) -> impl Iterator<Item = &'a ComponentStats> + 'a {
-        self.0.iter().filter(move |((n, _), _)| n == name).map(|(_, s)| s)
+        self.last.iter().filter(move |((n, _), _)| n == name).map(|(_, s)| s)
     }
 
     /// Inputs rejected by every stage, over all generations.
