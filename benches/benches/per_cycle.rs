@@ -85,6 +85,7 @@ fn contact_model(c: &mut Criterion) {
             side_width: 0.1,
             side_slope: 1.2,
         },
+        bumps: Vec::new(),
         pad: PadParams {
             radius: 0.05,
             thickness: 0.04,

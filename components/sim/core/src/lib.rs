@@ -152,15 +152,8 @@ impl Plant {
         }
         let dt_ns = (1e9 / p.physics_rate_hz).round() as u64;
         let dt = dt_ns as f64 * 1e-9;
-        let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
         let np = p.pad.points as usize;
-        let samples = (0..np)
-            .map(|j| {
-                let r = p.pad.radius * ((j as f64 + 0.5) / np as f64).sqrt();
-                let a = j as f64 * golden;
-                (r * a.cos(), r * a.sin())
-            })
-            .collect();
+        let samples = p.pad.layout();
         let mut tool = tool.clone();
         if let Some(m) = p.tool_mass {
             tool.mass = m;
@@ -175,7 +168,7 @@ impl Plant {
             n_t_f: tool.n_t_f(),
             tool,
             gravity: Vector3::from(p.gravity),
-            surface: Surface::new(&p.surface),
+            surface: p.surface(),
             pad: p.pad.clone(),
             samples,
             prev_face: vec![Point3::origin(); np],

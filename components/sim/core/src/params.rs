@@ -1,7 +1,7 @@
 //! The plant's settings as the manifest gives them (`[sim]`, `[sim.pad]`), and their checks.
 
 use crate::profile;
-use crate::surface::SurfaceParams;
+use crate::surface::{BumpParams, SurfaceParams, MAX_BUMPS};
 use cabwipe_params::positive;
 use serde::Deserialize;
 
@@ -60,6 +60,20 @@ impl PadParams {
     pub fn sample_spacing(&self) -> f64 {
         self.radius * (std::f64::consts::PI / self.points as f64).sqrt()
     }
+
+    /// Where the face's sample points sit in S's x–y plane (m): a sunflower (Vogel) spiral, so
+    /// each stands for the same share of the face's area.
+    pub fn layout(&self) -> Vec<(f64, f64)> {
+        let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
+        let np = self.points as usize;
+        (0..np)
+            .map(|j| {
+                let r = self.radius * ((j as f64 + 0.5) / np as f64).sqrt();
+                let a = j as f64 * golden;
+                (r * a.cos(), r * a.sin())
+            })
+            .collect()
+    }
 }
 
 fn default_pad_damping() -> f64 {
@@ -88,6 +102,9 @@ pub struct SimParams {
     #[serde(default = "default_servo_tau")]
     pub servo_time_constant: f64,
     pub surface: SurfaceParams,
+    /// Raised features on the surface (a plane or a cab front only).
+    #[serde(default)]
+    pub bumps: Vec<BumpParams>,
     pub pad: PadParams,
     /// The tool's true mass, if it differs from the controller's `[tool]` model (kg).
     #[serde(default)]
@@ -166,7 +183,21 @@ impl SimParams {
         if self.tool_mass.is_some_and(|m| !(0.0..=cabwipe_kinematics::tool::MAX_TOOL_MASS).contains(&m)) {
             return Err(("tool_mass", format!("must be in [0, {}] kg", cabwipe_kinematics::tool::MAX_TOOL_MASS)));
         }
-        self.surface.validate().map_err(|(f, why)| (surface_field(f), why))
+        self.surface.validate().map_err(|(f, why)| (surface_field(f), why))?;
+        if self.bumps.len() > MAX_BUMPS {
+            return Err(("bumps", format!("{} bumps: at most {MAX_BUMPS}", self.bumps.len())));
+        }
+        if !self.bumps.is_empty()
+            && !matches!(self.surface, SurfaceParams::Plane { .. } | SurfaceParams::CabFront { .. })
+        {
+            return Err(("bumps", "bumps go on a plane or a cab front surface only".into()));
+        }
+        self.bumps.iter().try_for_each(|b| b.validate())
+    }
+
+    /// The surface with its bumps.
+    pub fn surface(&self) -> crate::surface::Surface {
+        crate::surface::Surface::new(&self.surface).with_bumps(&self.bumps)
     }
 }
 

@@ -57,6 +57,53 @@ impl SurfaceParams {
     }
 }
 
+/// A raised feature on a plane or a cab front (`[[sim.bumps]]`): a plateau of `height` over a
+/// disk of `radius` about `centre` (the surface's local x, y), falling to the surface over `ramp`
+/// along a half cosine — a horn grille or a wiper's base, something the pad rides over.
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct BumpParams {
+    pub centre: [f64; 2],
+    pub radius: f64,
+    pub height: f64,
+    pub ramp: f64,
+}
+
+/// The most bumps a surface may carry.
+pub const MAX_BUMPS: usize = 8;
+
+impl BumpParams {
+    pub fn validate(&self) -> Result<(), (&'static str, String)> {
+        if !self.centre.iter().all(|v| v.is_finite() && v.abs() <= 10.0) {
+            return Err(("bumps.centre", "must be finite, within ±10 m".into()));
+        }
+        if !(self.radius >= 0.0 && self.radius <= 1.0) {
+            return Err(("bumps.radius", format!("must be in [0, 1] m, got {}", self.radius)));
+        }
+        within("bumps.height", self.height, -0.1, 0.1, "m")?;
+        positive("bumps.ramp", self.ramp)?;
+        within("bumps.ramp", self.ramp, 1e-3, 1.0, "m")?;
+        Ok(())
+    }
+
+    /// Height and its gradient at local (x, y).
+    fn at(&self, x: f64, y: f64) -> (f64, f64, f64) {
+        let (dx, dy) = (x - self.centre[0], y - self.centre[1]);
+        let rho = dx.hypot(dy);
+        if rho <= self.radius {
+            return (self.height, 0.0, 0.0);
+        }
+        let s = (rho - self.radius) / self.ramp;
+        if s >= 1.0 {
+            return (0.0, 0.0, 0.0);
+        }
+        let pi = std::f64::consts::PI;
+        let h = self.height * 0.5 * (1.0 + (pi * s).cos());
+        let dh = -self.height * 0.5 * pi / self.ramp * (pi * s).sin();
+        (h, dh * dx / rho, dh * dy / rho)
+    }
+}
+
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Shape {
     Plane,
@@ -71,6 +118,7 @@ pub struct Surface {
     pose: Isometry3<f64>,
     inv: Isometry3<f64>,
     shape: Shape,
+    bumps: [Option<BumpParams>; MAX_BUMPS],
 }
 
 impl Surface {
@@ -84,17 +132,36 @@ impl Surface {
             }
         };
         let iso = pose.isometry();
-        Surface { pose: iso, inv: iso.inverse(), shape }
+        Surface { pose: iso, inv: iso.inverse(), shape, bumps: [None; MAX_BUMPS] }
+    }
+
+    /// The same surface with `bumps` on it (at most [`MAX_BUMPS`]; a plane or a cab front: the
+    /// manifest's check refuses others).
+    pub fn with_bumps(mut self, bumps: &[BumpParams]) -> Surface {
+        for (slot, b) in self.bumps.iter_mut().zip(bumps) {
+            *slot = Some(*b);
+        }
+        self
+    }
+
+    /// The bumps' height and gradient at local (x, y).
+    fn bumps_at(&self, x: f64, y: f64) -> (f64, f64, f64) {
+        self.bumps.iter().flatten().map(|b| b.at(x, y)).fold((0.0, 0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1, a.2 + b.2))
     }
 
     /// Signed distance of a G point (positive on the tool's side) and the outward unit normal in
-    /// G at the nearest surface point. For the cab front, the distance is the first-order
+    /// G at the nearest surface point. For the cab front and a plane with bumps, the distance is the first-order
     /// height-field estimate (z − h)/√(1 + |∇h|²), exact on its tangent plane and accurate to
     /// O(d²·curvature) — ample for millimetre pad compressions.
     pub fn query(&self, p_g: &Point3<f64>) -> (f64, Vector3<f64>) {
         let p = self.inv * p_g;
         let (d, n) = match self.shape {
-            Shape::Plane => (p.z, Vector3::z()),
+            Shape::Plane => {
+                let (h, hx, hy) = self.bumps_at(p.x, p.y);
+                let g = Vector3::new(-hx, -hy, 1.0);
+                let l = g.norm();
+                ((p.z - h) / l, g / l)
+            }
             Shape::Sphere(r) => {
                 let v = p.coords;
                 let l = v.norm();
@@ -107,6 +174,8 @@ impl Surface {
             }
             Shape::CabFront { rx, w, k } => {
                 let (h, hx, hy) = cab_height(p.x, p.y, rx, w, k);
+                let (b, bx, by) = self.bumps_at(p.x, p.y);
+                let (h, hx, hy) = (h + b, hx + bx, hy + by);
                 let g = Vector3::new(-hx, -hy, 1.0);
                 let l = g.norm();
                 ((p.z - h) / l, g / l)
@@ -140,6 +209,24 @@ mod tests {
         let (d, n) = s.query(&Point3::new(0.3, 0.0, 1.2));
         assert!((n - Vector3::new(0.0, -a.sin(), a.cos())).norm() < 1e-12);
         assert!((d - 0.2 * a.cos()).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_bump_raises_the_plane_and_its_normal_matches_finite_differences() {
+        let b = BumpParams { centre: [0.1, -0.05], radius: 0.02, height: 0.01, ramp: 0.03 };
+        let s = Surface::new(&SurfaceParams::Plane { pose: pose([0.0; 3], [0.0; 3]) }).with_bumps(&[b]);
+        // On the plateau, beyond the ramp, and half way down it (half the height).
+        assert!((s.query(&Point3::new(0.11, -0.05, 0.01)).0).abs() < 1e-12);
+        assert!((s.query(&Point3::new(0.3, 0.0, 0.004)).0 - 0.004).abs() < 1e-12);
+        let h = |x: f64, y: f64| b.at(x, y).0;
+        assert!((h(0.1 + 0.035, -0.05) - 0.005).abs() < 1e-12);
+        for &(x, y) in &[(0.13, -0.05), (0.1, -0.02), (0.08, -0.07)] {
+            let e = 1e-7;
+            let hx = (h(x + e, y) - h(x - e, y)) / (2.0 * e);
+            let hy = (h(x, y + e) - h(x, y - e)) / (2.0 * e);
+            let (_, n) = s.query(&Point3::new(x, y, h(x, y)));
+            assert!((n - Vector3::new(-hx, -hy, 1.0).normalize()).norm() < 1e-6, "at ({x}, {y})");
+        }
     }
 
     #[test]

@@ -38,6 +38,7 @@ fn params(pad: PadParams) -> SimParams {
         physics_rate_hz: 1000.0,
         servo_time_constant: 0.02,
         surface: SurfaceParams::Plane { pose: PoseParams::default() },
+        bumps: Vec::new(),
         pad,
         tool_mass: None,
         gravity: [0.0, 0.0, -9.81],
