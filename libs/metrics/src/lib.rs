@@ -50,6 +50,39 @@ pub struct Stats {
     pub min: f64,
 }
 
+/// A regular grid of square cells over P, row-major from (`x0`, `y0`) (cell centres).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Grid {
+    pub x0: f64,
+    pub y0: f64,
+    pub nx: usize,
+    pub ny: usize,
+    pub cell: f64,
+}
+
+impl Grid {
+    /// The centre of cell `i` in P.
+    pub fn centre(&self, i: usize) -> Vector2<f64> {
+        Vector2::new(self.x0 + (i % self.nx) as f64 * self.cell, self.y0 + (i / self.nx) as f64 * self.cell)
+    }
+
+    /// Calls `f` with every cell whose centre is within `r` of `centre`.
+    pub fn each_in_disk(&self, centre: Vector2<f64>, r: f64, mut f: impl FnMut(usize)) {
+        let lo = |c: f64, o: f64| ((c - r - o) / self.cell).floor().max(0.0) as usize;
+        let hi = |c: f64, o: f64| ((c + r - o) / self.cell).ceil().max(0.0) as usize;
+        let (ix0, ix1) = (lo(centre.x, self.x0), hi(centre.x, self.x0));
+        let (iy0, iy1) = (lo(centre.y, self.y0), hi(centre.y, self.y0));
+        for iy in iy0..=iy1.min(self.ny - 1) {
+            for ix in ix0..=ix1.min(self.nx - 1) {
+                let p = Vector2::new(self.x0 + ix as f64 * self.cell, self.y0 + iy as f64 * self.cell);
+                if (p - centre).norm_squared() <= r * r {
+                    f(iy * self.nx + ix);
+                }
+            }
+        }
+    }
+}
+
 /// Coverage of the planned area by the pad's true footprint, on a 1 mm grid in P.
 #[derive(Debug, Clone)]
 pub struct Coverage {
@@ -113,22 +146,22 @@ impl Coverage {
     }
 
     fn disk(&self, grid: &mut [bool], centre: Vector2<f64>, r: f64) {
-        let (ix0, ix1) = (
-            ((centre.x - r - self.x0) / self.cell).floor().max(0.0) as usize,
-            ((centre.x + r - self.x0) / self.cell).ceil().max(0.0) as usize,
-        );
-        let (iy0, iy1) = (
-            ((centre.y - r - self.y0) / self.cell).floor().max(0.0) as usize,
-            ((centre.y + r - self.y0) / self.cell).ceil().max(0.0) as usize,
-        );
-        for iy in iy0..=iy1.min(self.ny - 1) {
-            for ix in ix0..=ix1.min(self.nx - 1) {
-                let p = Vector2::new(self.x0 + ix as f64 * self.cell, self.y0 + iy as f64 * self.cell);
-                if (p - centre).norm_squared() <= r * r {
-                    grid[iy * self.nx + ix] = true;
-                }
-            }
-        }
+        self.grid().each_in_disk(centre, r, |i| grid[i] = true);
+    }
+
+    /// The grid's geometry (cells of 1 mm over the path's bounding box, grown by the pad).
+    pub fn grid(&self) -> Grid {
+        Grid { x0: self.x0, y0: self.y0, nx: self.nx, ny: self.ny, cell: self.cell }
+    }
+
+    /// Which cells are in the planned area (row-major, `grid().nx` per row).
+    pub fn planned(&self) -> &[bool] {
+        &self.planned
+    }
+
+    /// The radius of the disk each contact point marks (m).
+    pub fn stamp_radius(&self) -> f64 {
+        self.stamp_radius
     }
 
     /// Marks the footprint: the pad's contact points, projected onto P.
