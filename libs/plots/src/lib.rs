@@ -1,9 +1,11 @@
 //! The run's figures, as the paper draws them (Fig. 7–11): the contact path on the pattern plane
 //! P against the reference path, the contact path in 3D, and time series (f_z against its
-//! set-point, tracking error, alignment). Each figure is written as `NAME.png` and `NAME.svg`.
+//! set-point, tracking error, alignment), and maps over P ([`maps`]). Each figure is written as `NAME.png` and `NAME.svg`.
 //!
 //! Pure: data in, files out. Text in PNGs uses an embedded DejaVu Sans, so no system font
 //! libraries are needed.
+
+pub mod maps;
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -84,6 +86,7 @@ pub const ORANGE_LINE: RGBColor = RGBColor(255, 127, 14);
 pub const GREEN_LINE: RGBColor = RGBColor(44, 160, 44);
 pub const RED_LINE: RGBColor = RGBColor(214, 39, 40);
 pub const GREY_LINE: RGBColor = RGBColor(120, 120, 120);
+pub const BLACK_LINE: RGBColor = RGBColor(0, 0, 0);
 
 /// Lines on x–y axes; `equal_axes` for paths in a plane (m), else a time series.
 pub fn lines(

@@ -1,0 +1,229 @@
+//! Maps over a plane: a heat map of values on a grid of cells, with regions outlined, and the
+//! same colours on a surface in 3D.
+
+use crate::{both, PlotError, H, W};
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use std::path::{Path, PathBuf};
+
+/// Values on a grid of square cells (row-major from the cell whose centre is (`x0`, `y0`)), NaN
+/// where there is none (drawn blank), coloured over `range`.
+pub struct HeatMap<'a> {
+    pub x0: f64,
+    pub y0: f64,
+    pub cell: f64,
+    pub nx: usize,
+    pub ny: usize,
+    pub values: &'a [f64],
+    pub range: (f64, f64),
+    /// What the colours mean, with the unit (the colour bar's label).
+    pub label: &'a str,
+}
+
+/// Cells to outline (same grid as the map), in a colour, named in the legend.
+pub struct Outline<'a> {
+    pub cells: &'a [bool],
+    pub color: RGBColor,
+    pub name: &'a str,
+}
+
+/// Viridis, at five stops: dark blue (low) to yellow (high), readable in grey too.
+const STOPS: [(u8, u8, u8); 5] = [(68, 1, 84), (59, 82, 139), (33, 145, 140), (94, 201, 98), (253, 231, 37)];
+
+/// The colour of `v` over `range`.
+pub fn colour(v: f64, (lo, hi): (f64, f64)) -> RGBColor {
+    let t = if hi > lo { ((v - lo) / (hi - lo)).clamp(0.0, 1.0) } else { 0.5 };
+    let x = t * (STOPS.len() - 1) as f64;
+    let k = (x.floor() as usize).min(STOPS.len() - 2);
+    let f = x - k as f64;
+    let mix = |a: u8, b: u8| (a as f64 + (b as f64 - a as f64) * f).round() as u8;
+    let (a, b) = (STOPS[k], STOPS[k + 1]);
+    RGBColor(mix(a.0, b.0), mix(a.1, b.1), mix(a.2, b.2))
+}
+
+/// A heat map on P (equal axes) with a colour bar and the outlines.
+pub fn heat_map(
+    base: &Path,
+    title: &str,
+    (x_label, y_label): (&str, &str),
+    map: &HeatMap,
+    outlines: &[Outline],
+) -> Result<Vec<PathBuf>, PlotError> {
+    both(
+        base,
+        |r| draw_map(r, title, (x_label, y_label), map, outlines),
+        |r| draw_map(r, title, (x_label, y_label), map, outlines),
+    )
+}
+
+fn draw_map<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    title: &str,
+    (x_label, y_label): (&str, &str),
+    m: &HeatMap,
+    outlines: &[Outline],
+) -> Result<(), String> {
+    let (plot, bar) = root.split_horizontally(W - 120);
+    let half = m.cell / 2.0;
+    let (x0, x1) = (m.x0 - half, m.x0 + (m.nx as f64 - 0.5) * m.cell);
+    let (y0, y1) = (m.y0 - half, m.y0 + (m.ny as f64 - 0.5) * m.cell);
+    // Equal axes within the plot's area.
+    let (pw, ph) = ((W - 120) as f64 - 90.0, H as f64 - 110.0);
+    let scale = ((x1 - x0) / pw).max((y1 - y0) / ph);
+    let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
+    let (hx, hy) = (scale * pw / 2.0, scale * ph / 2.0);
+    let mut chart = ChartBuilder::on(&plot)
+        .caption(title, ("sans-serif", 22))
+        .margin(15)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
+        .build_cartesian_2d(cx - hx..cx + hx, cy - hy..cy + hy)
+        .map_err(|e| e.to_string())?;
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .x_desc(x_label)
+        .y_desc(y_label)
+        .label_style(("sans-serif", 13))
+        .draw()
+        .map_err(|e| e.to_string())?;
+    let cells = (0..m.nx * m.ny).filter(|&i| m.values[i].is_finite()).map(|i| {
+        let (x, y) = (m.x0 + (i % m.nx) as f64 * m.cell, m.y0 + (i / m.nx) as f64 * m.cell);
+        Rectangle::new([(x - half, y - half), (x + half, y + half)], colour(m.values[i], m.range).filled())
+    });
+    chart.draw_series(cells).map_err(|e| e.to_string())?;
+    for o in outlines {
+        let edges = edges(m, o.cells);
+        let color = o.color;
+        chart
+            .draw_series(edges.into_iter().map(|e| PathElement::new(vec![e.0, e.1], color.stroke_width(2))))
+            .map_err(|e| e.to_string())?
+            .label(o.name)
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+    }
+    if !outlines.is_empty() {
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 13))
+            .draw()
+            .map_err(|e| e.to_string())?;
+    }
+    colour_bar(&bar, m.range, m.label)
+}
+
+/// The boundary of the `cells` set: the cell edges between a member and a non-member.
+type Edge = ((f64, f64), (f64, f64));
+
+fn edges(m: &HeatMap, cells: &[bool]) -> Vec<Edge> {
+    let half = m.cell / 2.0;
+    let at = |ix: i64, iy: i64| {
+        ix >= 0 && iy >= 0 && (ix as usize) < m.nx && (iy as usize) < m.ny && cells[iy as usize * m.nx + ix as usize]
+    };
+    let mut out = Vec::new();
+    for iy in 0..m.ny as i64 {
+        for ix in 0..m.nx as i64 {
+            if !at(ix, iy) {
+                continue;
+            }
+            let (x, y) = (m.x0 + ix as f64 * m.cell, m.y0 + iy as f64 * m.cell);
+            let (l, r, b, t) = (x - half, x + half, y - half, y + half);
+            if !at(ix - 1, iy) {
+                out.push(((l, b), (l, t)));
+            }
+            if !at(ix + 1, iy) {
+                out.push(((r, b), (r, t)));
+            }
+            if !at(ix, iy - 1) {
+                out.push(((l, b), (r, b)));
+            }
+            if !at(ix, iy + 1) {
+                out.push(((l, t), (r, t)));
+            }
+        }
+    }
+    out
+}
+
+fn colour_bar<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, range: (f64, f64), label: &str) -> Result<(), String> {
+    let (top, bottom, left) = (70, H as i32 - 70, 20);
+    let steps = 100;
+    for k in 0..steps {
+        let v = range.0 + (range.1 - range.0) * (k as f64 + 0.5) / steps as f64;
+        let y1 = bottom - (bottom - top) * k / steps;
+        let y0 = bottom - (bottom - top) * (k + 1) / steps;
+        area.draw(&Rectangle::new([(left, y0), (left + 25, y1)], colour(v, range).filled()))
+            .map_err(|e| e.to_string())?;
+    }
+    let text = |s: String, y: i32| Text::new(s, (left + 30, y - 7), ("sans-serif", 13));
+    for k in 0..=4 {
+        let v = range.0 + (range.1 - range.0) * k as f64 / 4.0;
+        area.draw(&text(
+            format!("{v:.3}").trim_end_matches('0').trim_end_matches('.').to_string(),
+            bottom - (bottom - top) * k / 4,
+        ))
+        .map_err(|e| e.to_string())?;
+    }
+    area.draw(&Text::new(label.to_string(), (5, top - 30), ("sans-serif", 13))).map_err(|e| e.to_string())?;
+    Ok(())
+}
+
+/// A surface in 3D: `points` on an `nx` × `ny` grid of nodes (x, y, z in G; NaN where none),
+/// each quad coloured by the mean of its four nodes' `values` over `range`.
+pub struct Surface3d<'a> {
+    pub nx: usize,
+    pub ny: usize,
+    pub points: &'a [[f64; 3]],
+    pub values: &'a [f64],
+    pub range: (f64, f64),
+    pub label: &'a str,
+}
+
+pub fn surface_3d(base: &Path, title: &str, s: &Surface3d) -> Result<Vec<PathBuf>, PlotError> {
+    both(base, |r| draw_surface(r, title, s), |r| draw_surface(r, title, s))
+}
+
+fn draw_surface<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, title: &str, s: &Surface3d) -> Result<(), String> {
+    let (plot, bar) = root.split_horizontally(W - 120);
+    let finite = || s.points.iter().filter(|p| p.iter().all(|v| v.is_finite()));
+    let r = |k: usize| crate::range(finite().map(|p| p[k]), 0.05);
+    let (xr, yr, zr) = (r(0), r(1), r(2));
+    let mut chart = ChartBuilder::on(&plot)
+        .caption(title, ("sans-serif", 22))
+        .margin(15)
+        .build_cartesian_3d(xr.0..xr.1, zr.0..zr.1, yr.0..yr.1)
+        .map_err(|e| e.to_string())?;
+    chart.with_projection(|mut p| {
+        p.pitch = 0.6;
+        p.yaw = 0.6;
+        p.scale = 0.85;
+        p.into_matrix()
+    });
+    chart
+        .configure_axes()
+        .label_style(("sans-serif", 12))
+        .light_grid_style(RGBColor(235, 235, 235))
+        .max_light_lines(3)
+        .draw()
+        .map_err(|e| e.to_string())?;
+    let mut quads = Vec::new();
+    for iy in 0..s.ny.saturating_sub(1) {
+        for ix in 0..s.nx.saturating_sub(1) {
+            let ids = [iy * s.nx + ix, iy * s.nx + ix + 1, (iy + 1) * s.nx + ix + 1, (iy + 1) * s.nx + ix];
+            let v: Vec<f64> = ids.iter().map(|&i| s.values[i]).filter(|v| v.is_finite()).collect();
+            if v.is_empty() || ids.iter().any(|&i| !s.points[i].iter().all(|c| c.is_finite())) {
+                continue;
+            }
+            let mean = v.iter().sum::<f64>() / v.len() as f64;
+            // Axes: x, z (up), y — plotters draws its second axis vertically.
+            let poly: Vec<(f64, f64, f64)> =
+                ids.iter().map(|&i| (s.points[i][0], s.points[i][2], s.points[i][1])).collect();
+            quads.push(Polygon::new(poly, colour(mean, s.range).filled()));
+        }
+    }
+    chart.draw_series(quads).map_err(|e| e.to_string())?;
+    root.draw(&Text::new("x, y, z in G (m); z up", (20, H as i32 - 30), ("sans-serif", 14)))
+        .map_err(|e| e.to_string())?;
+    colour_bar(&bar, s.range, s.label)
+}
