@@ -150,3 +150,35 @@ fn absolute_paths(table: &mut toml::Table, base: &Path) {
         }
     }
 }
+
+/// The recording's manifest, changed by `edit`, written to `out` for the user to run: `header`
+/// (comment lines) on top, the recorded URDF beside it as `<stem>.urdf`, its other relative paths
+/// made absolute. Checked like any manifest before it is left there.
+pub fn write_from_recording(
+    rec: &Recording,
+    out: &Path,
+    header: &str,
+    edit: impl FnOnce(&mut toml::Table),
+) -> Result<()> {
+    let text = rec.attachment_text(ATTACH_MANIFEST)?;
+    let urdf = rec.attachment_text(ATTACH_URDF)?;
+    let mut table: toml::Table = toml::from_str(&text)
+        .with_context(|| format!("{}: the recorded manifest does not parse", rec.path.display()))?;
+    if let Some(from) = rec.metadata[cabwipe_recording::META_RUN].get("manifest_dir") {
+        absolute_paths(&mut table, Path::new(from));
+    }
+    let stem = out.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "rewipe".into());
+    let urdf_name = format!("{stem}.urdf");
+    if let toml::Value::Table(r) = table.entry("robot").or_insert_with(|| toml::Value::Table(toml::Table::new())) {
+        r.insert("urdf".into(), toml::Value::String(urdf_name.clone()));
+    }
+    edit(&mut table);
+    let dir = out.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    std::fs::write(dir.join(&urdf_name), urdf)
+        .with_context(|| format!("cannot write {}", dir.join(&urdf_name).display()))?;
+    let body = toml::to_string(&table)?;
+    std::fs::write(out, format!("{header}\n{body}")).with_context(|| format!("cannot write {}", out.display()))?;
+    Manifest::load(out)
+        .map_err(|e| anyhow::anyhow!("{}: the manifest written is invalid: {}", out.display(), e.what()))?;
+    Ok(())
+}

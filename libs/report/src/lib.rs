@@ -2,7 +2,12 @@
 //! `cabwipe sim` under the same names, and, as the paper draws them (Fig. 7–11), the contact path
 //! on P against the reference, the contact path in 3D, f_z against its set-point, the tracking
 //! error and the alignment error over time — PNG and SVG, with a Markdown summary that embeds
-//! them and a `metrics.json`.
+//! them and a `metrics.json`. And what was cleaned, from the runs' own measurements
+//! ([`coverage`]): maps of passes and force over the planned area, over one run or several
+//! (a first pass and its re-wipes), and the re-wipe manifest of what was missed.
+
+pub mod coverage;
+mod coverage_figures;
 
 use anyhow::{Context, Result};
 use cabwipe_config::manifest::Manifest;
@@ -38,8 +43,23 @@ pub struct Report {
     pub figures: usize,
 }
 
+/// How to map what was cleaned.
+#[derive(Debug, Clone)]
+pub struct Options {
+    /// The force band (a share of the set-point: 0.3 = ±30 %).
+    pub force_band: f64,
+    /// Write the re-wipe manifest of the missed regions here.
+    pub rewipe: Option<PathBuf>,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options { force_band: 0.3, rewipe: None }
+    }
+}
+
 /// The recorded messages a report reads.
-struct Recorded {
+pub struct Recorded {
     statuses: Vec<Stamped<TrackingStatus>>,
     contacts: Vec<Stamped<ContactState>>,
     truths: Vec<Stamped<SimTruth>>,
@@ -60,34 +80,69 @@ struct Traces {
 /// One figure: its file stem, its caption, the files written.
 type Figure = (&'static str, &'static str, Vec<PathBuf>);
 
-/// The report of the recording `file` into `out` (default: FILE without `.mcap`, plus `_report`).
-pub fn report(file: &Path, out: Option<&Path>) -> Result<Report> {
+/// A recording opened for the report: the file, its manifest (loaded from a scratch folder that
+/// lives as long as this) and its messages.
+struct Opened {
+    rec: Recording,
+    manifest: Manifest,
+    recorded: Recorded,
+    _dir: cabwipe_config::tempdir::TempDir,
+}
+
+fn open(file: &Path) -> Result<Opened> {
     let rec = cabwipe_config::derived::open(file)?;
     let dir = cabwipe_config::tempdir::TempDir::new("report")?;
-    let m = cabwipe_config::derived::manifest(&rec, &[], &dir.0)?;
-    let r = Recorded {
+    let manifest = cabwipe_config::derived::manifest(&rec, &[], &dir.0)?;
+    let recorded = Recorded {
         statuses: topic(&rec, services::TRACKING_STATUS)?,
         contacts: topic(&rec, services::CONTACT_STATE)?,
         truths: topic(&rec, services::SIM_TRUTH)?,
         acts: topic(&rec, services::ACTUATOR_STATUS)?,
     };
-    if r.statuses.is_empty() || r.contacts.is_empty() {
+    if recorded.statuses.is_empty() || recorded.contacts.is_empty() {
         anyhow::bail!(
             "{}: the recording has no tracking status or contact state messages: nothing to report",
             file.display()
         );
     }
-    let (gm, metrics) = replay_metrics(&m, &r)?;
-    let traces = traces(&m, &r)?;
+    Ok(Opened { rec, manifest, recorded, _dir: dir })
+}
+
+/// The report of the recordings `files` into `out` (default: the first FILE without `.mcap`,
+/// plus `_report`): the first run's Table I row and figures, and what all of them cleaned of
+/// the first run's planned area.
+pub fn report(files: &[PathBuf], out: Option<&Path>, opts: &Options) -> Result<Report> {
+    let Some(file) = files.first() else { anyhow::bail!("no recording given") };
+    if !(opts.force_band > 0.0 && opts.force_band < 1.0) {
+        anyhow::bail!("--force-band {}: give a share of the set-point in (0, 100) %", 100.0 * opts.force_band);
+    }
+    let opened: Vec<Opened> = files.iter().map(|f| open(f)).collect::<Result<_>>()?;
+    let (rec, m, r) = (&opened[0].rec, &opened[0].manifest, &opened[0].recorded);
+    let (gm, metrics) = replay_metrics(m, r)?;
+    let traces = traces(m, r)?;
     let out = out.map(Path::to_path_buf).unwrap_or_else(|| {
         let stem = file.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "run".into());
         file.with_file_name(format!("{stem}_report"))
     });
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
     let figures = draw(&out, &traces)?;
+    let runs: Vec<coverage::Run> =
+        opened.iter().map(|o| coverage::Run { manifest: &o.manifest, recorded: &o.recorded }).collect();
+    let cleaned = coverage::cleaned(&runs, opts.force_band)?;
+    let maps = match &cleaned {
+        Some(c) => coverage_figures::draw(&out, c)?,
+        None => Vec::new(),
+    };
 
     let seed: u64 = rec.metadata[META_RUN].get("seed").and_then(|s| s.parse().ok()).unwrap_or(m.raw.run.seed);
-    let md = markdown(file, &rec, &m, &metrics, &figures);
+    let mut md = markdown(file, rec, m, &metrics, &figures);
+    let rewipe = match (&opts.rewipe, &cleaned) {
+        (Some(p), Some(c)) => coverage::write_rewipe(rec, m, c, p)?.then(|| p.clone()),
+        _ => None,
+    };
+    if let Some(c) = &cleaned {
+        md.push_str(&coverage_figures::markdown(files, c, &maps, rewipe.as_deref()));
+    }
     let md_path = out.join("summary.md");
     std::fs::write(&md_path, md).with_context(|| format!("cannot write {}", md_path.display()))?;
     let mut v = serde_json::to_value(&metrics)?;
@@ -99,11 +154,27 @@ pub fn report(file: &Path, out: Option<&Path>) -> Result<Report> {
     if let Some(r) = &m.raw.run.reference {
         v["paper"] = serde_json::to_value(r)?;
     }
-    let files: Vec<String> = figures.iter().flat_map(|f| f.2.iter().map(|p| p.display().to_string())).collect();
+    match &cleaned {
+        Some(c) => {
+            let cj = coverage::json(c);
+            for (k, x) in cj.as_object().into_iter().flatten() {
+                v[k] = x.clone();
+            }
+            // Over several runs, the truth's coverage is all of them, as the measured one.
+            if let (true, Some(t)) = (files.len() > 1, &c.truth) {
+                v["coverage_pct"] = serde_json::json!(t.covered_pct());
+            }
+        }
+        None => v["measured_coverage_pct"] = serde_json::json!(null),
+    }
+    v["runs"] = serde_json::json!(files.iter().map(|f| f.display().to_string()).collect::<Vec<_>>());
+    v["rewipe"] = serde_json::json!(rewipe.as_ref().map(|p| p.display().to_string()));
+    let files: Vec<String> =
+        figures.iter().chain(&maps).flat_map(|f| f.2.iter().map(|p| p.display().to_string())).collect();
     v["figures"] = serde_json::json!(files);
     v["summary"] = serde_json::json!(md_path.display().to_string());
     std::fs::write(out.join("metrics.json"), serde_json::to_string_pretty(&v)?)?;
-    Ok(Report { manifest: m, seed, metrics, json: v, summary: md_path, figures: figures.len() })
+    Ok(Report { manifest: m.clone(), seed, metrics, json: v, summary: md_path, figures: figures.len() + maps.len() })
 }
 
 /// Metrics, exactly as `launch` computes them live: messages in the order they were recorded.

@@ -1,0 +1,122 @@
+//! `cabwipe report`'s maps of what was cleaned, from the measured contact alone, against the
+//! simulation's truth (true contact points, true surface) on recorded lockstep runs: the five
+//! Table I experiments, a run cut short, and its re-wipe.
+mod common;
+use common::*;
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+
+/// A lockstep run of `manifest` with `sets`, recorded into `dir/name.mcap`.
+fn record(dir: &Path, name: &str, manifest: &str, sets: &[&str]) -> PathBuf {
+    let file = dir.join(format!("{name}.mcap"));
+    let mut args = vec!["launch", manifest, "--lockstep", "--json", "--quiet", "--record", file.to_str().unwrap()];
+    for s in sets {
+        args.extend(["--set", s]);
+    }
+    let o = cabwipe(&args);
+    assert!(file.is_file(), "{name}: {}\n{}", stdout(&o), stderr(&o));
+    file
+}
+
+/// `cabwipe report FILES --json` and more arguments; the exit code is the first run's
+/// completion, so it is not asserted here.
+fn report(files: &[&Path], out: &Path, more: &[&str]) -> Value {
+    let mut args = vec!["report"];
+    args.extend(files.iter().map(|f| f.to_str().unwrap()));
+    args.extend(["--out", out.to_str().unwrap(), "--json"]);
+    args.extend(more);
+    let o = cabwipe(&args);
+    assert!(o.status.code().is_some_and(|c| c <= 1), "{}", stderr(&o));
+    json(&o)
+}
+
+/// The measured figures agree with the truth's within 2 percentage points.
+fn assert_agrees(v: &Value, what: &str) {
+    let (m, t) = (f(v, &["measured_coverage_pct"]), f(v, &["truth_coverage_pct"]));
+    assert!((m - t).abs() <= 2.0, "{what}: measured coverage {m:.2} % vs truth {t:.2} %");
+    let (m, t) = (f(v, &["force_band_coverage_pct"]), f(v, &["truth_force_band_coverage_pct"]));
+    assert!((m - t).abs() <= 2.0, "{what}: within the band {m:.2} % vs truth {t:.2} %");
+}
+
+#[test]
+fn on_the_table_i_runs_the_measured_maps_agree_with_the_truth() {
+    let dir = scratch("coverage-table-i");
+    let runs =
+        ["baxter_spiral", "baxter_raster_3cm", "baxter_raster_6cm", "prototype_raster_1p5cm", "prototype_raster_3cm"];
+    std::thread::scope(|s| {
+        for name in runs {
+            let dir = &dir;
+            s.spawn(move || {
+                let file = record(dir, name, &format!("launch/{name}.toml"), &[]);
+                let out = dir.join(format!("{name}_report"));
+                let v = report(&[&file], &out, &[]);
+                assert_agrees(&v, name);
+                // The runs wipe their whole planned area within the band.
+                assert!(f(&v, &["measured_coverage_pct"]) >= 99.0, "{name}: {v}");
+                assert!(f(&v, &["force_band_coverage_pct"]) >= 99.0, "{name}: {v}");
+                // The surface from the measured contact within 1 mm RMS of the true one.
+                let e = f(&v, &["surface_error_rms_mm"]);
+                assert!(e > 0.0 && e <= 1.0, "{name}: surface error {e} mm");
+                assert_eq!(v["missed_regions"], serde_json::json!([]), "{name}");
+                // The estimate reaches over the planned area (the spiral's 10 cm radius, the rasters').
+                let u = &v["surface_extent"]["u_m"];
+                assert!(u[1].as_f64().unwrap() - u[0].as_f64().unwrap() > 0.1, "{name}: {u}");
+                for fig in ["coverage_passes", "coverage_force", "coverage_surface"] {
+                    let png = std::fs::read(out.join(format!("{fig}.png"))).unwrap();
+                    assert_eq!(&png[1..4], b"PNG", "{name}: {fig}");
+                }
+                let md = std::fs::read_to_string(out.join("summary.md")).unwrap();
+                assert!(md.contains("## What was cleaned") && md.contains("coverage_passes.png"), "{md}");
+            });
+        }
+    });
+}
+
+#[test]
+fn a_run_cut_short_is_mapped_as_such_and_its_rewipe_completes_the_area() {
+    let dir = scratch("coverage-rewipe");
+    // The 3 cm raster stopped at 50 s of its 92: about the first two thirds wiped.
+    let cut = record(&dir, "cut", "launch/baxter_raster_3cm.toml", &["run.max_duration_s=50"]);
+    let rewipe = dir.join("rewipe.toml");
+    let v = report(&[&cut], &dir.join("cut_report"), &["--rewipe", rewipe.to_str().unwrap()]);
+    assert_agrees(&v, "cut short");
+    let measured = f(&v, &["measured_coverage_pct"]);
+    assert!((50.0..90.0).contains(&measured), "cut short: {measured} %");
+    let regions = v["missed_regions"].as_array().unwrap();
+    assert_eq!(regions.len(), 1, "one region, the raster's last third: {v}");
+    // The region is the top of the rectangle (P's y up to 9 cm), its full width.
+    let (lo, hi) = (&regions[0]["lo"], &regions[0]["hi"]);
+    assert!(hi[1].as_f64().unwrap() > 0.085 && lo[1].as_f64().unwrap() > 0.0, "{}", regions[0]);
+    assert!(hi[0].as_f64().unwrap() - lo[0].as_f64().unwrap() > 0.17, "{}", regions[0]);
+    assert_eq!(v["rewipe"], rewipe.to_str().unwrap());
+    // The re-wipe manifest is a manifest (it runs where it is written: its URDF beside it).
+    let text = std::fs::read_to_string(&rewipe).unwrap();
+    assert!(text.starts_with("# Re-wipe of `baxter_raster_3cm`"), "{text}");
+    let o = cabwipe(&["validate", rewipe.to_str().unwrap()]);
+    assert!(o.status.success(), "{}\n{}", stdout(&o), stderr(&o));
+    // Run it, and map both runs together over the first one's planned area.
+    let again = record(&dir, "again", rewipe.to_str().unwrap(), &[]);
+    let v = report(&[&cut, &again], &dir.join("both_report"), &[]);
+    assert_agrees(&v, "cut short + re-wipe");
+    assert!(f(&v, &["measured_coverage_pct"]) >= 98.0, "after the re-wipe: {v}");
+    assert!(v["max_passes"].as_u64().unwrap() >= 2, "the two runs overlap: {v}");
+    assert_eq!(v["runs"].as_array().unwrap().len(), 2);
+    // The first run's Table I row stays its own.
+    let alone = report(&[&cut], &dir.join("cut_again"), &[]);
+    assert_eq!(alone["tracking_error_mm"], v["tracking_error_mm"]);
+}
+
+#[test]
+fn bad_report_arguments_are_clear_errors() {
+    let dir = scratch("coverage-bad");
+    for band in ["0", "100", "-5", "nan"] {
+        let o = cabwipe(&["report", "nonexistent.mcap", &format!("--force-band={band}")]);
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "--force-band {band}: {e}");
+        assert!(e.contains("force-band") || e.contains("force_band"), "--force-band {band}: {e}");
+        assert!(!e.contains("panicked"), "{e}");
+    }
+    let o = cabwipe(&["report"]);
+    assert_eq!(o.status.code(), Some(2));
+    let _ = dir;
+}
