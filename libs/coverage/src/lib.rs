@@ -24,6 +24,7 @@
 //! contact points and force, so the two coverages are counted the same way.
 
 pub mod footprint;
+pub mod grid;
 pub mod maps;
 pub mod rewipe;
 pub mod surface;
@@ -144,6 +145,9 @@ pub struct Measured {
     /// for a height field over P there.
     pub used: usize,
     pub steep: usize,
+    /// Of the cycles used, those with the pad not square on the surface ([`Sample::aligned`]):
+    /// in the maps, not in the surface estimate.
+    pub tilted: usize,
 }
 
 /// Times the surface is refitted from the footprints on the previous fit before the maps are
@@ -153,13 +157,7 @@ pub const REFINE: usize = 2;
 
 /// The maps and the surface of `samples` (every run's, in order; those not touching are
 /// skipped) on `coverage`'s grid, with the force band `band` (a share of the set-point).
-pub fn measure(
-    samples: &[Sample],
-    pad: &Pad,
-    frame: &Frame,
-    coverage: &cabwipe_metrics::Coverage,
-    band: f64,
-) -> Measured {
+pub fn measure(samples: &[Sample], pad: &Pad, frame: &Frame, coverage: &grid::Coverage, band: f64) -> Measured {
     let touching = || samples.iter().filter(|s| s.touching());
     // Where the surface is: from the cycles with the pad square on it.
     let aligned = || touching().filter(|s| s.aligned());
@@ -181,13 +179,19 @@ pub fn measure(
     }
     let field = estimate.fit(margin);
     let mut out = Measured {
-        maps: maps::Maps::new(coverage),
+        maps: maps::Maps::new(coverage, pad.radius),
         surface: Default::default(),
         field: Default::default(),
         used: 0,
         steep: 0,
+        tilted: 0,
     };
+    let (mut travelled, mut last) = (0.0, None::<&Sample>);
     for s in touching() {
+        if let Some(l) = last.filter(|l| l.run == s.run) {
+            travelled += (s.position_g - l.position_g).norm();
+        }
+        last = Some(s);
         points.clear();
         let Some(p) = footprint::footprint(s, pad, frame, &field, &mut points) else {
             out.steep += 1;
@@ -196,10 +200,12 @@ pub fn measure(
         out.used += 1;
         if s.aligned() {
             out.surface.push(p.uv, p.h, p.grad);
+        } else {
+            out.tilted += 1;
         }
         out.maps.stamp(&maps::Cycle {
             run: s.run,
-            t: s.t,
+            travelled,
             dt: s.dt,
             force: s.pressing(),
             in_band: s.in_band(band),

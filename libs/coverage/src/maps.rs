@@ -1,12 +1,13 @@
 //! The maps over P: per 1 mm cell, the time the pad spent on it, its passes, the force it was
 //! wiped with and the time within the force band — fed one cycle's footprint at a time, on the
-//! grid and with the stamp of the simulation's truth-based coverage ([`cabwipe_metrics::Coverage`]).
+//! grid and with the stamp of the simulation's truth-based coverage ([`Coverage`]).
 
-use cabwipe_metrics::{Coverage, Grid};
+use crate::grid::{Coverage, Grid};
 use nalgebra::Vector2;
 
-/// A cell left for this long (s) and then touched again starts a new pass.
-pub const PASS_GAP_S: f64 = 0.5;
+/// A cell touched again after the pad's centre has travelled this many pad diameters since
+/// it last touched it starts a new pass (the rim's flicker at the footprint's edge does not).
+pub const PASS_GAP_DIAMETERS: f64 = 1.0;
 /// A cell counts as wiped within the band when at least this share of its time under the pad
 /// was.
 pub const BAND_SHARE: f64 = 0.5;
@@ -15,7 +16,8 @@ pub const BAND_SHARE: f64 = 0.5;
 #[derive(Debug, Clone, Copy)]
 pub struct Cycle<'a> {
     pub run: u32,
-    pub t: f64,
+    /// The path the pad's centre has travelled in this run so far (m).
+    pub travelled: f64,
     pub dt: f64,
     /// The pressing force (N, ≥ 0) and whether it was within the band.
     pub force: f64,
@@ -29,6 +31,7 @@ pub struct Maps {
     pub grid: Grid,
     pub planned: Vec<bool>,
     stamp_radius: f64,
+    pass_gap: f64,
     /// Seconds under the pad, N·s of force, seconds within the band, passes.
     pub time: Vec<f64>,
     pub impulse: Vec<f64>,
@@ -40,14 +43,15 @@ pub struct Maps {
 }
 
 impl Maps {
-    /// Empty maps on `coverage`'s grid and planned area.
-    pub fn new(coverage: &Coverage) -> Maps {
+    /// Empty maps on `coverage`'s grid and planned area, for a pad of `pad_radius` (m).
+    pub fn new(coverage: &Coverage, pad_radius: f64) -> Maps {
         let grid = coverage.grid();
         let n = grid.nx * grid.ny;
         Maps {
             grid,
             planned: coverage.planned().to_vec(),
             stamp_radius: coverage.stamp_radius(),
+            pass_gap: PASS_GAP_DIAMETERS * 2.0 * pad_radius,
             time: vec![0.0; n],
             impulse: vec![0.0; n],
             band_time: vec![0.0; n],
@@ -61,7 +65,7 @@ impl Maps {
     /// Adds one cycle: every cell within the stamp of a pressing point, once.
     pub fn stamp(&mut self, c: &Cycle) {
         self.cycle += 1;
-        let (grid, r, cycle) = (self.grid, self.stamp_radius, self.cycle);
+        let (grid, r, cycle, gap) = (self.grid, self.stamp_radius, self.cycle, self.pass_gap);
         for p in c.points {
             let Maps { time, impulse, band_time, passes, last, marked, .. } = self;
             grid.each_in_disk(*p, r, |i| {
@@ -69,10 +73,10 @@ impl Maps {
                     return;
                 }
                 marked[i] = cycle;
-                if last[i].0 != c.run || c.t - last[i].1 > PASS_GAP_S {
+                if last[i].0 != c.run || c.travelled - last[i].1 > gap {
                     passes[i] += 1;
                 }
-                last[i] = (c.run, c.t);
+                last[i] = (c.run, c.travelled);
                 time[i] += c.dt;
                 impulse[i] += c.force * c.dt;
                 if c.in_band {

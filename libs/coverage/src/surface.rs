@@ -5,10 +5,11 @@
 //! quadratic h(u, v) fitted to the bins nearby, their heights and their slopes, Gaussian-weighted
 //! with width [`SIGMA`] (exact on planes, spheres and cylinders to far below a millimetre, and
 //! it bridges the gap between two raster lines with the curvature their slopes imply). Where
-//! the bins within reach of that width do not determine the whole quadratic — beyond the
-//! outermost line, where one line says nothing of the curvature across it — a wider one
-//! ([`SIGMA_FAR`]) reaches the lines further in; a node with nothing within either has no
-//! height. Between nodes, bilinear interpolation.
+//! the bins within reach of that width do not determine the quadratic well (its height's
+//! variance more than [`MAX_INFLATION`] times a plain mean's: beyond the outermost line, where
+//! one line says nothing of the curvature across it, or between lines far apart) a wider one
+//! ([`SIGMA_FAR`]) reaches the lines further in, and the node is marked as not measured; a
+//! node with nothing within either has no height. Between nodes, bilinear interpolation.
 
 use nalgebra::{Matrix6, Vector2, Vector6};
 use std::collections::HashMap;
@@ -20,6 +21,11 @@ pub const BIN: f64 = 2e-3;
 pub const NODE: f64 = 4e-3;
 /// Width of the fit's Gaussian (m); bins up to 3.5 σ away are used.
 pub const SIGMA: f64 = 0.01;
+/// The most a measured node's height variance may exceed a plain weighted mean's: on the
+/// data it is 1–2, at the end of a line or midway between lines 5 cm apart in the hundreds.
+/// (Over the Table I runs, 5, 20 and 100 give the same surface error; 1000 admits nodes a few
+/// millimetres off.)
+pub const MAX_INFLATION: f64 = 20.0;
 /// The wider width where nothing is within 3.5 [`SIGMA`] (m); bins up to 3 σ away.
 pub const SIGMA_FAR: f64 = 0.025;
 
@@ -148,16 +154,22 @@ impl<'a> Grouped<'a> {
         if total < 1e-9 {
             return None;
         }
-        if determined && a.symmetric_eigen().eigenvalues.min() < 1e-3 * total {
-            return None;
-        }
         // A ridge on the curvatures: where the data cannot tell one (a single line), it is taken
         // as zero rather than anything; extrapolating, a stronger one keeps a curvature the data
         // barely show from growing into centimetres at the rim.
         for k in 3..6 {
             a[(k, k)] += if determined { 1e-6 } else { 1e-2 } * total;
         }
-        a.cholesky().map(|ch| ch.solve(&b)[0]).filter(|h| h.is_finite())
+        let ch = a.cholesky()?;
+        if determined {
+            // The variance of the fitted height against that of a plain weighted mean of the
+            // bins: large where the bins leave the quadratic free (a line's end, its far side).
+            let inflation = ch.solve(&Vector6::new(1.0, 0.0, 0.0, 0.0, 0.0, 0.0))[0] * total;
+            if inflation.is_nan() || inflation > MAX_INFLATION {
+                return None;
+            }
+        }
+        Some(ch.solve(&b)[0]).filter(|h| h.is_finite())
     }
 }
 

@@ -1,9 +1,9 @@
 //! Against surfaces and pads whose contact is computed here, independently: a spring per face
 //! point, pressed into an analytic plane or sphere.
 
+use crate::grid::Coverage;
 use crate::maps::{Cycle, Maps};
 use crate::*;
-use cabwipe_metrics::Coverage;
 use cabwipe_path_tracker::pattern::{Pattern, PatternParams};
 use cabwipe_path_tracker::{Plane, PlaneParams};
 use nalgebra::{UnitQuaternion, Vector2, Vector3};
@@ -154,11 +154,19 @@ fn on_a_sphere_the_rim_lifts_and_the_force_locates_the_surface() {
 #[test]
 fn passes_band_and_mean_force_per_cell() {
     let cov = coverage(0.1, 0.04, 0.02);
-    let mut maps = Maps::new(&cov);
+    let mut maps = Maps::new(&cov, 0.05);
     let here = [Vector2::new(0.0, 0.0)];
-    let cycle = |t: f64, force: f64, in_band: bool| Cycle { run: 0, t, dt: 0.01, force, in_band, points: &here };
-    // Three visits to the same spot: two 0.1 s apart (one pass), one a second later (another).
-    for (k, t) in [0.0, 0.1, 1.2].iter().enumerate() {
+    let cycle = |travelled: f64, force: f64, in_band: bool| Cycle {
+        run: 0,
+        travelled,
+        dt: 0.01,
+        force,
+        in_band,
+        points: &here,
+    };
+    // Three visits to the same spot: two 5 cm of travel apart (one pass: less than the 10 cm
+    // pad's diameter), one 15 cm later (another).
+    for (k, t) in [0.0, 0.05, 0.2].iter().enumerate() {
         maps.stamp(&cycle(*t, [10.0, 12.0, 2.0][k], k != 2));
     }
     let i = (0..maps.planned.len())
@@ -167,25 +175,25 @@ fn passes_band_and_mean_force_per_cell() {
     assert_eq!(maps.passes[i], 2);
     assert!((maps.mean_force(i) - 8.0).abs() < 1e-9);
     assert!(maps.in_band(i), "2 of 3 cycles in the band");
-    maps.stamp(&cycle(1.3, 1.0, false));
+    maps.stamp(&cycle(0.21, 1.0, false));
     assert!(maps.in_band(i), "2 of 4: half");
-    maps.stamp(&cycle(1.4, 1.0, false));
+    maps.stamp(&cycle(0.22, 1.0, false));
     assert!(!maps.in_band(i), "2 of 5: less than half");
     // A new run is a new pass even at once.
-    maps.stamp(&Cycle { run: 1, ..cycle(1.3, 10.0, true) });
+    maps.stamp(&Cycle { run: 1, ..cycle(0.0, 10.0, true) });
     assert_eq!(maps.passes[i], 3);
 }
 
 #[test]
 fn the_missed_rectangle_becomes_one_region_and_its_raster() {
     let cov = coverage(0.1, 0.04, 0.02);
-    let mut maps = Maps::new(&cov);
+    let mut maps = Maps::new(&cov, 0.05);
     // Everything wiped except x ∈ [0.01, 0.03], y ∈ [−0.01, 0.005].
     let pts: Vec<Vector2<f64>> = (0..maps.planned.len())
         .map(|i| maps.grid.centre(i))
         .filter(|c| !(c.x >= 0.01 - 1e-9 && c.x <= 0.03 + 1e-9 && c.y >= -0.01 - 1e-9 && c.y <= 0.005 + 1e-9))
         .collect();
-    maps.stamp(&Cycle { run: 0, t: 0.0, dt: 0.01, force: 10.0, in_band: true, points: &pts });
+    maps.stamp(&Cycle { run: 0, travelled: 0.0, dt: 0.01, force: 10.0, in_band: true, points: &pts });
     let rs = rewipe::regions(&maps, 0.005);
     assert_eq!(rs.len(), 1, "{rs:?}");
     let r = rs[0];

@@ -104,6 +104,7 @@ fn draw_map<DB: DrawingBackend>(
     if !outlines.is_empty() {
         chart
             .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)
             .label_font(("sans-serif", 13))
@@ -170,7 +171,8 @@ fn colour_bar<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, range: (f64, f6
 }
 
 /// A surface in 3D: `points` on an `nx` × `ny` grid of nodes (x, y, z in G; NaN where none),
-/// each quad coloured by the mean of its four nodes' `values` over `range`.
+/// each quad coloured by the mean of its four nodes' `values` over `range` — grey where any of
+/// them has none.
 pub struct Surface3d<'a> {
     pub nx: usize,
     pub ny: usize,
@@ -187,16 +189,20 @@ pub fn surface_3d(base: &Path, title: &str, s: &Surface3d) -> Result<Vec<PathBuf
 fn draw_surface<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, title: &str, s: &Surface3d) -> Result<(), String> {
     let (plot, bar) = root.split_horizontally(W - 120);
     let finite = || s.points.iter().filter(|p| p.iter().all(|v| v.is_finite()));
+    // One scale on all three axes: the surface's true shape, not each axis stretched to the box.
     let r = |k: usize| crate::range(finite().map(|p| p[k]), 0.05);
     let (xr, yr, zr) = (r(0), r(1), r(2));
+    let half = [xr, yr, zr].iter().map(|r| (r.1 - r.0) / 2.0).fold(0.0, f64::max);
+    let cube = |r: (f64, f64)| ((r.0 + r.1) / 2.0 - half, (r.0 + r.1) / 2.0 + half);
+    let (xr, yr, zr) = (cube(xr), cube(yr), cube(zr));
     let mut chart = ChartBuilder::on(&plot)
         .caption(title, ("sans-serif", 22))
         .margin(15)
         .build_cartesian_3d(xr.0..xr.1, zr.0..zr.1, yr.0..yr.1)
         .map_err(|e| e.to_string())?;
     chart.with_projection(|mut p| {
-        p.pitch = 0.6;
-        p.yaw = 0.6;
+        p.pitch = 0.7;
+        p.yaw = 0.5;
         p.scale = 0.85;
         p.into_matrix()
     });
@@ -211,19 +217,69 @@ fn draw_surface<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, title: &str, 
     for iy in 0..s.ny.saturating_sub(1) {
         for ix in 0..s.nx.saturating_sub(1) {
             let ids = [iy * s.nx + ix, iy * s.nx + ix + 1, (iy + 1) * s.nx + ix + 1, (iy + 1) * s.nx + ix];
-            let v: Vec<f64> = ids.iter().map(|&i| s.values[i]).filter(|v| v.is_finite()).collect();
-            if v.is_empty() || ids.iter().any(|&i| !s.points[i].iter().all(|c| c.is_finite())) {
+            if ids.iter().any(|&i| !s.points[i].iter().all(|c| c.is_finite())) {
                 continue;
             }
-            let mean = v.iter().sum::<f64>() / v.len() as f64;
+            let v: Vec<f64> = ids.iter().map(|&i| s.values[i]).collect();
+            let color = if v.iter().all(|v| v.is_finite()) {
+                colour(v.iter().sum::<f64>() / 4.0, s.range)
+            } else {
+                RGBColor(190, 190, 190)
+            };
             // Axes: x, z (up), y — plotters draws its second axis vertically.
             let poly: Vec<(f64, f64, f64)> =
                 ids.iter().map(|&i| (s.points[i][0], s.points[i][2], s.points[i][1])).collect();
-            quads.push(Polygon::new(poly, colour(mean, s.range).filled()));
+            let spec = chart.as_coord_spec();
+            let depth: i64 = poly.iter().map(|p| spec.projected_depth(&p.0, &p.1, &p.2) as i64).sum();
+            quads.push((depth, Polygon::new(poly, color.filled())));
         }
     }
-    chart.draw_series(quads).map_err(|e| e.to_string())?;
+    // Painter's order: the farthest first, so nearer quads cover them.
+    quads.sort_by_key(|q| std::cmp::Reverse(q.0));
+    chart.draw_series(quads.into_iter().map(|q| q.1)).map_err(|e| e.to_string())?;
     root.draw(&Text::new("x, y, z in G (m); z up", (20, H as i32 - 30), ("sans-serif", 14)))
         .map_err(|e| e.to_string())?;
     colour_bar(&bar, s.range, s.label)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_map_and_a_surface_show_their_cells_in_their_colours() {
+        let dir = std::env::temp_dir().join(format!("cabwipe-maps-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        // A ridge; its first third without values (grey), the rest coloured by row.
+        let (nx, ny) = (20, 30);
+        let mut points = Vec::new();
+        let mut values = Vec::new();
+        for iy in 0..ny {
+            for ix in 0..nx {
+                let (x, y) = (0.4 + ix as f64 * 0.01, 0.3 + iy as f64 * 0.01);
+                points.push([x, y, 0.1 - (y - 0.45f64).powi(2)]);
+                values.push(if iy < 10 { f64::NAN } else { iy as f64 });
+            }
+        }
+        let s = Surface3d { nx, ny, points: &points, values: &values, range: (0.0, 30.0), label: "v" };
+        let files = surface_3d(&dir.join("s"), "ridge", &s).unwrap();
+        let svg = std::fs::read_to_string(&files[1]).unwrap();
+        let hex = |c: RGBColor| format!("#{:02X}{:02X}{:02X}", c.0, c.1, c.2);
+        assert!(svg.contains(&hex(RGBColor(190, 190, 190))), "grey quads");
+        assert!(svg.contains(&hex(colour(28.5, (0.0, 30.0)))), "the last quad row's colour: rows 28 and 29");
+        // A 3 × 2 map with one cell outlined: its four edges, nothing else.
+        let v = [0.0, 1.0, 2.0, 3.0, f64::NAN, 5.0];
+        let m = HeatMap { x0: 0.0, y0: 0.0, cell: 0.01, nx: 3, ny: 2, values: &v, range: (0.0, 5.0), label: "v" };
+        let one = [false, true, false, false, false, false];
+        assert_eq!(edges(&m, &one).len(), 4);
+        let two = [true, true, false, false, false, false];
+        assert_eq!(edges(&m, &two).len(), 6, "the shared edge is not a boundary");
+        let files =
+            heat_map(&dir.join("m"), "map", ("x", "y"), &m, &[Outline { cells: &one, color: BLACK, name: "one" }])
+                .unwrap();
+        assert!(std::fs::read_to_string(&files[1]).unwrap().contains(&hex(colour(5.0, (0.0, 5.0)))));
+        assert_eq!(colour(0.0, (0.0, 1.0)), RGBColor(68, 1, 84));
+        assert_eq!(colour(2.0, (0.0, 1.0)), RGBColor(253, 231, 37), "clamped");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }

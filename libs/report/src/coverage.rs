@@ -5,11 +5,11 @@
 use crate::Recorded;
 use anyhow::Result;
 use cabwipe_config::manifest::Manifest;
+use cabwipe_coverage::grid::Coverage;
 use cabwipe_coverage::maps::{Cycle, Maps};
 use cabwipe_coverage::rewipe::{self, Region, Rewipe};
 use cabwipe_coverage::{Frame, Measured, Pad, Sample};
 use cabwipe_interfaces::*;
-use cabwipe_metrics::Coverage;
 use cabwipe_path_tracker::pattern::{Pattern, PatternParams};
 use nalgebra::{Quaternion, UnitQuaternion, Vector2, Vector3};
 use serde_json::json;
@@ -65,20 +65,29 @@ fn samples(run: u32, r: &Run) -> Vec<Sample> {
 }
 
 /// The truth's maps: every run's true contact points, with the true normal force.
-fn truth_maps(coverage: &Coverage, frame: &Frame, runs: &[Run], band: f64) -> Maps {
-    let mut maps = Maps::new(coverage);
+fn truth_maps(coverage: &Coverage, frame: &Frame, runs: &[Run], band: f64, pad_radius: f64) -> Maps {
+    let mut maps = Maps::new(coverage, pad_radius);
     let mut points = Vec::new();
     for (k, r) in runs.iter().enumerate() {
         let wiping = wiping(r.recorded);
         let (dt, set) = (1.0 / r.manifest.raw.run.rate_hz, r.manifest.raw.admittance.fz.abs());
+        let (mut travelled, mut last) = (0.0, None::<Vector3<f64>>);
         for t in r.recorded.truths.iter().map(|t| &t.msg).filter(|t| wiping.contains(&t.header.source_seq)) {
+            let centre = t.contact_points[..t.contact_count as usize]
+                .iter()
+                .fold(Vector3::zeros(), |a, p| a + Vector3::from(*p));
+            if t.contact_count > 0 {
+                let centre = centre / t.contact_count as f64;
+                travelled += last.map_or(0.0, |l| (centre - l).norm());
+                last = Some(centre);
+            }
             points.clear();
             points.extend(
                 t.contact_points[..t.contact_count as usize].iter().map(|p| frame.plane.project(&Vector3::from(*p))),
             );
             maps.stamp(&Cycle {
                 run: k as u32,
-                t: t.header.source_stamp_ns as f64 * 1e-9,
+                travelled,
                 dt,
                 force: t.normal_force,
                 in_band: (t.normal_force - set).abs() <= band * set,
@@ -107,7 +116,7 @@ pub fn cleaned(runs: &[Run], band: f64) -> Result<Option<Cleaned>> {
     let frame = Frame::facing(*tracker.plane(), &(first.rotation * Vector3::z()));
     let measured = cabwipe_coverage::measure(&all, &pad, &frame, &coverage, band);
     let simulated = runs.iter().all(|r| !r.recorded.truths.is_empty());
-    let truth = simulated.then(|| truth_maps(&coverage, &frame, runs, band));
+    let truth = simulated.then(|| truth_maps(&coverage, &frame, runs, band, pad.radius));
     let surface_error_rms_mm = simulated.then(|| surface_error(m, &frame, &measured)).flatten();
     let regions = rewipe::regions(&measured.maps, pad.radius / 2.0);
     Ok(Some(Cleaned {
@@ -171,6 +180,7 @@ pub fn json(c: &Cleaned) -> serde_json::Value {
         "truth_force_band_coverage_pct": c.truth.as_ref().map(|t| t.in_band_pct()),
         "cycles_mapped": c.measured.used,
         "cycles_too_steep": c.measured.steep,
+        "cycles_tilted": c.measured.tilted,
         "missed_regions": regions,
     })
 }

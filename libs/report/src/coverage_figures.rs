@@ -88,7 +88,7 @@ pub fn draw(out: &Path, c: &Cleaned) -> Result<Vec<Figure>> {
     if let Some(s) = surface(out, c, force_range)? {
         figures.push((
             "coverage_surface",
-            "The surface as the run measured it, in G, coloured by the mean pressing force",
+            "The surface as the run measured it, in G, coloured by the mean pressing force (grey: wiped, but between lines too far apart for the surface to be measured there)",
             s,
         ));
     }
@@ -110,11 +110,12 @@ fn surface(out: &Path, c: &Cleaned, range: (f64, f64)) -> Result<Option<Vec<std:
         for ix in 0..nx {
             let (jx, jy) = ((ix * step).min(f.nx - 1), (iy * step).min(f.ny - 1));
             let (uv, h) = f.node(jx, jy);
-            let h = if f.measured[jy * f.nx + jx] { h } else { f64::NAN };
             let (cx, cy) = (((uv.x - g.x0) / g.cell).round(), ((uv.y - g.y0) / g.cell).round());
             let inside = h.is_finite() && cx >= 0.0 && cy >= 0.0 && (cx as usize) < g.nx && (cy as usize) < g.ny;
-            let v = if inside { maps.mean_force(cy as usize * g.nx + cx as usize) } else { f64::NAN };
-            let p = c.frame.to_g(&uv, if v.is_finite() { h } else { f64::NAN });
+            let force = if inside { maps.mean_force(cy as usize * g.nx + cx as usize) } else { f64::NAN };
+            // Wiped, but between lines too far apart to say the surface there: drawn grey.
+            let v = if f.measured[jy * f.nx + jx] { force } else { f64::NAN };
+            let p = c.frame.to_g(&uv, if force.is_finite() { h } else { f64::NAN });
             points.push([p.x, p.y, p.z]);
             values.push(v);
         }
