@@ -177,13 +177,21 @@ pub fn report(files: &[PathBuf], out: Option<&Path>, opts: &Options) -> Result<R
     Ok(Report { manifest: m.clone(), seed, metrics, json: v, summary: md_path, figures: figures.len() + maps.len() })
 }
 
-/// Metrics, exactly as `launch` computes them live: messages in the order they were recorded.
+/// Metrics, as `launch` computes them live, the messages of each sample paired: fed in the
+/// order of their samples (the recorder drains one service after another, so in the file one
+/// may run ahead of the others by as many samples as a slow poll lets through — more than the
+/// live pairing's window of 200 in lockstep on a loaded machine).
 fn replay_metrics(m: &Manifest, r: &Recorded) -> Result<(GraphMetrics, Metrics)> {
     let (statuses, contacts, truths) = (&r.statuses, &r.contacts, &r.truths);
     let mut gm = GraphMetrics::new(m, !truths.is_empty())?;
     let (mut i, mut j, mut k) = (0, 0, 0);
+    let seq = |h: &Header| h.source_seq;
     loop {
-        let next = [statuses.get(i).map(|s| s.index), contacts.get(j).map(|c| c.index), truths.get(k).map(|t| t.index)];
+        let next = [
+            statuses.get(i).map(|s| (seq(&s.msg.header), s.index)),
+            contacts.get(j).map(|c| (seq(&c.msg.header), c.index)),
+            truths.get(k).map(|t| (seq(&t.msg.header), t.index)),
+        ];
         let Some((which, _)) = next.iter().enumerate().filter_map(|(w, x)| x.map(|x| (w, x))).min_by_key(|x| x.1)
         else {
             break;
