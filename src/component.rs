@@ -121,6 +121,21 @@ pub(crate) fn taps_config(m: &Manifest, urdf_text: String) -> cabwipe_node::taps
         n_t_s: m.raw.tool.n_t_s(),
         rate_hz: m.raw.run.rate_hz,
         user_outputs: m.nodes.iter().flat_map(|u| &u.spec.outputs).map(|o| (o.service.clone(), o.ty.clone())).collect(),
+        coverage: Some(coverage_config(m)),
+    }
+}
+
+/// The live coverage maps' share of the manifest: P, the pattern, the pad, the force.
+fn coverage_config(m: &Manifest) -> cabwipe_node::coverage_view::CoverageConfig {
+    let r = &m.raw;
+    cabwipe_node::coverage_view::CoverageConfig {
+        base: r.robot.base.clone(),
+        plane: r.path_tracker.plane.clone(),
+        pattern: r.path_tracker.pattern.clone(),
+        pad: cabwipe_report::coverage::pad(m),
+        spacing: r.sim.pad.sample_spacing(),
+        set_point: r.admittance.fz,
+        band: 0.3,
     }
 }
 

@@ -103,6 +103,45 @@ fn the_ros2_tooling_decodes_every_channel_without_cabwipe() {
         let (a, b) = (tf["s_origin_from_tf"][i].as_f64().unwrap(), tf["contact_position_g"][i].as_f64().unwrap());
         assert!((a - b).abs() < 1e-9, "S from TF {a} vs contact state {b}");
     }
+    the_coverage_grids_cover_the_spiral(&py);
+}
+
+/// The live coverage maps, as the ROS 2 decoder reads the last of each: grids on P (the
+/// spiral's plane, z = 0.2 m in G), which cover the spiral's planned disk (radius 10 cm about
+/// (0.555, 0.45)) — computed here from the grid's own origin and resolution — with the mean
+/// force at the set-point (50 = |f_z| at the set-point).
+fn the_coverage_grids_cover_the_spiral(py: &Value) {
+    let share_and_mean = |topic: &str| {
+        let g = &py[topic]["last"];
+        assert_eq!(py[topic]["schema"], "nav_msgs/msg/OccupancyGrid", "{topic}");
+        let info = &g["info"];
+        let (res, w) = (info["resolution"].as_f64().unwrap(), info["width"].as_u64().unwrap() as usize);
+        let o = &info["origin"]["position"];
+        let (ox, oy) = (o["x"].as_f64().unwrap(), o["y"].as_f64().unwrap());
+        assert!((o["z"].as_f64().unwrap() - 0.2).abs() < 1e-9, "{topic}: on P");
+        let data: Vec<i64> = g["data"].as_array().unwrap().iter().map(|v| v.as_i64().unwrap()).collect();
+        let (mut inside, mut covered, mut sum) = (0, 0, 0);
+        for (i, v) in data.iter().enumerate() {
+            let (x, y) = (ox + ((i % w) as f64 + 0.5) * res, oy + ((i / w) as f64 + 0.5) * res);
+            if (x - 0.555).hypot(y - 0.45) <= 0.098 {
+                inside += 1;
+                if *v >= 0 {
+                    covered += 1;
+                    sum += v;
+                }
+            }
+        }
+        assert!(inside > 5000, "{topic}: {inside} cells in the disk");
+        (covered as f64 / inside as f64, sum as f64 / covered.max(1) as f64)
+    };
+    let (share, passes) = share_and_mean("/viz/coverage/passes");
+    assert!(share > 0.99, "the planned disk covered: {share}");
+    assert!(passes >= 1.0, "{passes}");
+    let (_, force) = share_and_mean("/viz/coverage/force");
+    assert!((force - 50.0).abs() < 5.0, "mean force {force} (50: at the set-point)");
+    // One a second of the wiping phase, and one at the end.
+    let n = py["/viz/coverage/passes"]["count"].as_u64().unwrap();
+    assert!((40..=60).contains(&n), "{n} grids");
 }
 
 fn replay(args: &[&str]) -> (Value, std::process::Output) {

@@ -60,6 +60,7 @@ pub fn run(
     }
     // Stopped (SIGTERM from the launcher, after every other component): take what is left.
     taps.poll(&mut w).with_context(on)?;
+    taps.last_views(&mut w).with_context(on)?;
     let mut counts = taps.counts(w.written());
     counts.insert("stopped_realtime_ns".into(), realtime_ns().to_string());
     w.finish(counts).with_context(on)?;

@@ -4,6 +4,7 @@
 //! state a restarted stage resumes from ([`resume`]) and the bench's payload stream ([`payload`]).
 //! It reads no manifest: a process hands it the graph, its ports and its rate.
 
+pub mod coverage_view;
 pub mod kit;
 pub mod payload;
 pub mod rendezvous;

@@ -144,6 +144,8 @@ pub struct TapsConfig {
     pub rate_hz: f64,
     /// (service, message type) of every user node's output.
     pub user_outputs: Vec<(String, String)>,
+    /// The coverage maps' settings (`/viz/coverage/*`), `None`: no maps.
+    pub coverage: Option<crate::coverage_view::CoverageConfig>,
 }
 
 /// Every tap of a graph, on one sink.
@@ -162,6 +164,7 @@ pub struct Taps<S: Sink> {
     sim_cmd: Tap<JointVelocityCommand>,
     user: Vec<Box<dyn UserTap<S>>>,
     views: ViewChannels,
+    map: Option<crate::coverage_view::LiveMap>,
     arm: Arm,
     /// The 3D view at most 50 Hz (TF of a whole URDF is large), the joint states at most 100 Hz.
     tf_every: u64,
@@ -202,7 +205,11 @@ impl<S: Sink + 'static> Taps<S> {
             tf_every: 1,
             js_every: 1,
             js_count: 0,
+            map: None,
         };
+        if let Some(cov) = c.coverage {
+            taps.map = Some(crate::coverage_view::LiveMap::open(cov, c.rate_hz, w)?);
+        }
         for (service, ty) in &c.user_outputs {
             let service = service.as_str();
             user.push(
@@ -253,9 +260,11 @@ impl<S: Sink + 'static> Taps<S> {
             Ok(())
         })?;
         self.cmd.drain(w, |_, _, _| Ok(()))?;
+        let map = &mut self.map;
         self.contact.drain(w, |m, now, w| {
             let stamp = m.header.source_stamp_ns;
-            Ok(w.write_view(v.wrench_s, now, stamp, |c| views::stamped6(c, stamp, "S", &m.wrench_s))?)
+            w.write_view(v.wrench_s, now, stamp, |c| views::stamped6(c, stamp, "S", &m.wrench_s))?;
+            map.as_mut().map_or(Ok(()), |map| map.contact(m, now, w))
         })?;
         self.force.drain(w, |m, now, w| {
             let stamp = m.header.source_stamp_ns;
@@ -265,7 +274,13 @@ impl<S: Sink + 'static> Taps<S> {
             let stamp = m.header.source_stamp_ns;
             Ok(w.write_view(v.twist_motion, now, stamp, |c| views::stamped6(c, stamp, "S", &m.twist))?)
         })?;
-        self.status.drain(w, |_, _, _| Ok(()))?;
+        let map = &mut self.map;
+        self.status.drain(w, |m, _, _| {
+            if let Some(map) = map.as_mut() {
+                map.status(m);
+            }
+            Ok(())
+        })?;
         self.act.drain(w, |_, _, _| Ok(()))?;
         self.truth.drain(w, |_, _, _| Ok(()))?;
         self.sim_w.drain(w, |_, _, _| Ok(()))?;
@@ -275,6 +290,15 @@ impl<S: Sink + 'static> Taps<S> {
             u.drain(w)?;
         }
         Ok(())
+    }
+
+    /// The views that are sent only now and then, as they stand now (the coverage maps): once
+    /// the run is over, so that the recording ends with the whole map.
+    pub fn last_views(&mut self, w: &mut S) -> Result<()> {
+        match self.map.as_mut() {
+            Some(m) => m.write(realtime_ns(), w),
+            None => Ok(()),
+        }
     }
 
     /// Per channel: received, written, lost before the tap (the recorder's metadata record).

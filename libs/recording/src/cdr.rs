@@ -67,6 +67,15 @@ impl CdrWriter {
             self.f64(*x);
         }
     }
+    pub fn f32(&mut self, v: f32) {
+        self.align(4);
+        self.buf.extend_from_slice(&v.to_le_bytes());
+    }
+    /// A sequence of int8: count, then the bytes.
+    pub fn i8_seq(&mut self, v: &[i8]) {
+        self.u32(v.len() as u32);
+        self.buf.extend(v.iter().map(|b| *b as u8));
+    }
     /// A sequence of f64: count, then the values.
     pub fn f64_seq(&mut self, v: &[f64]) {
         self.u32(v.len() as u32);

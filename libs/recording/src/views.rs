@@ -7,7 +7,9 @@
 use crate::cdr::CdrWriter;
 use nalgebra::Isometry3;
 
-pub use crate::schema::{POINT, QUATERNION, STD_HEADER, TIME, TRANSFORM, TRANSFORM_STAMPED, TWIST, VECTOR3, WRENCH};
+pub use crate::schema::{
+    MAP_META_DATA, POINT, POSE, QUATERNION, STD_HEADER, TIME, TRANSFORM, TRANSFORM_STAMPED, TWIST, VECTOR3, WRENCH,
+};
 
 /// A standard message type: schema name, definition, dependencies.
 pub struct View {
@@ -47,6 +49,19 @@ pub const TF_MESSAGE: View = View {
         HEADER_DEPS[1],
         ("geometry_msgs/Transform", TRANSFORM),
         ("geometry_msgs/Vector3", VECTOR3),
+        ("geometry_msgs/Quaternion", QUATERNION),
+    ],
+};
+/// A map over a plane (Foxglove's 3D panel draws it, coloured by value): the coverage maps.
+pub const OCCUPANCY_GRID: View = View {
+    name: "nav_msgs/msg/OccupancyGrid",
+    definition: "std_msgs/Header header\nnav_msgs/MapMetaData info\nint8[] data\n",
+    dependencies: &[
+        HEADER_DEPS[0],
+        HEADER_DEPS[1],
+        ("nav_msgs/MapMetaData", MAP_META_DATA),
+        ("geometry_msgs/Pose", POSE),
+        ("geometry_msgs/Point", POINT),
         ("geometry_msgs/Quaternion", QUATERNION),
     ],
 };
@@ -98,6 +113,29 @@ pub fn tf<'a>(
         let q = t.rotation.coords;
         w.f64s(&[q.x, q.y, q.z, q.w]);
     }
+}
+
+/// An occupancy grid of `width` × `height` cells of `resolution` (m), row-major from the cell
+/// whose corner is at `origin` (in `frame`), values in `data` (0–100, −1 unknown).
+pub fn occupancy_grid(
+    w: &mut CdrWriter,
+    stamp_ns: u64,
+    frame: &str,
+    (resolution, width, height): (f32, u32, u32),
+    origin: &Isometry3<f64>,
+    data: &[i8],
+) {
+    w.reset();
+    std_header(w, stamp_ns, frame);
+    w.i32((stamp_ns / 1_000_000_000) as i32);
+    w.u32((stamp_ns % 1_000_000_000) as u32);
+    w.f32(resolution);
+    w.u32(width);
+    w.u32(height);
+    w.f64s(origin.translation.vector.as_slice());
+    let q = origin.rotation.coords;
+    w.f64s(&[q.x, q.y, q.z, q.w]);
+    w.i8_seq(data);
 }
 
 pub fn string(w: &mut CdrWriter, s: &str) {
