@@ -120,3 +120,28 @@ fn bad_report_arguments_are_clear_errors() {
     assert_eq!(o.status.code(), Some(2));
     let _ = dir;
 }
+
+/// An obstacle region: a recess 12 cm across and 5 cm deep in the middle of the 3 cm raster, with
+/// walls a few millimetres wide. The pad falls in and hits its walls, the tracker gives up
+/// (tracking error over its limit) and the rest of the area is left: the measured map says how
+/// much: 2.0 points under the truth (70.5 against 72.5 %), the step rounded off by the fit.
+#[test]
+fn a_run_stopped_by_an_obstacle_is_mapped_within_about_two_points() {
+    let dir = scratch("coverage-obstacle");
+    let text = std::fs::read_to_string(root().join("launch/baxter_raster_3cm.toml"))
+        .unwrap()
+        .replace("\"../robots/", &format!("\"{}/robots/", root().display()));
+    let m = write(
+        &dir,
+        "recess.toml",
+        &format!("{text}\n[[sim.bumps]]\ncentre = [0.0, 0.0]\nradius = 0.06\nheight = -0.05\nramp = 0.005\n"),
+    );
+    let file = record(&dir, "recess", m.to_str().unwrap(), &[]);
+    let v = report(&[&file], &dir.join("report"), &[]);
+    assert_eq!(v["completed"], false, "{v}");
+    let (m, t) = (f(&v, &["measured_coverage_pct"]), f(&v, &["truth_coverage_pct"]));
+    assert!(t < 90.0, "the obstacle must leave part of the area, or this proves nothing: {t} %");
+    assert!((m - t).abs() <= 2.1, "measured {m:.2} % vs truth {t:.2} %");
+    // The step is where the estimate is poor: say so, do not hide it.
+    assert!(f(&v, &["surface_error_rms_mm"]) > 2.0, "{v}");
+}

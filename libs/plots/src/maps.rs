@@ -87,11 +87,11 @@ fn draw_map<DB: DrawingBackend>(
         .label_style(("sans-serif", 13))
         .draw()
         .map_err(|e| e.to_string())?;
-    let cells = (0..m.nx * m.ny).filter(|&i| m.values[i].is_finite()).map(|i| {
-        let (x, y) = (m.x0 + (i % m.nx) as f64 * m.cell, m.y0 + (i / m.nx) as f64 * m.cell);
-        Rectangle::new([(x - half, y - half), (x + half, y + half)], colour(m.values[i], m.range).filled())
-    });
-    chart.draw_series(cells).map_err(|e| e.to_string())?;
+    chart.draw_series(runs(m).into_iter().map(|(ix0, ix1, iy, c)| {
+        let (xa, xb, y) = (m.x0 + ix0 as f64 * m.cell, m.x0 + ix1 as f64 * m.cell, m.y0 + iy as f64 * m.cell);
+        Rectangle::new([(xa - half, y - half), (xb + half, y + half)], c.filled())
+    }))
+    .map_err(|e| e.to_string())?;
     for o in outlines {
         let edges = edges(m, o.cells);
         let color = o.color;
@@ -112,6 +112,26 @@ fn draw_map<DB: DrawingBackend>(
             .map_err(|e| e.to_string())?;
     }
     colour_bar(&bar, m.range, m.label)
+}
+
+/// The map's cells as runs of one colour along each row (first and last column, row, colour):
+/// one rectangle per run keeps an SVG small.
+fn runs(m: &HeatMap) -> Vec<(usize, usize, usize, RGBColor)> {
+    let mut out: Vec<(usize, usize, usize, RGBColor)> = Vec::new();
+    for iy in 0..m.ny {
+        for ix in 0..m.nx {
+            let v = m.values[iy * m.nx + ix];
+            if !v.is_finite() {
+                continue;
+            }
+            let c = colour(v, m.range);
+            match out.last_mut() {
+                Some(r) if r.2 == iy && r.1 + 1 == ix && r.3 == c => r.1 = ix,
+                _ => out.push((ix, ix, iy, c)),
+            }
+        }
+    }
+    out
 }
 
 /// The boundary of the `cells` set: the cell edges between a member and a non-member.
@@ -274,6 +294,11 @@ mod tests {
         assert_eq!(edges(&m, &one).len(), 4);
         let two = [true, true, false, false, false, false];
         assert_eq!(edges(&m, &two).len(), 6, "the shared edge is not a boundary");
+        // Runs: one per cell here (all colours differ), none for the blank one.
+        assert_eq!(runs(&m).len(), 5);
+        let same = [1.0, 1.0, 1.0, 2.0, f64::NAN, 2.0];
+        let flat = HeatMap { values: &same, ..m };
+        assert_eq!(runs(&flat).iter().map(|r| (r.0, r.1, r.2)).collect::<Vec<_>>(), [(0, 2, 0), (0, 0, 1), (2, 2, 1)]);
         let files =
             heat_map(&dir.join("m"), "map", ("x", "y"), &m, &[Outline { cells: &one, color: BLACK, name: "one" }])
                 .unwrap();
