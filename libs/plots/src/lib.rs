@@ -260,6 +260,38 @@ pub fn path_3d(base: &Path, title: &str, points: &[(f64, f64, f64)]) -> Result<V
 
 type Ranges3 = ((f64, f64), (f64, f64), (f64, f64));
 
+/// A 3D chart over G's x, y, z (`ranges`; drawn with z up: plotters' second axis is the vertical
+/// one, so points go in as (x, z, y)), seen from `(pitch, yaw)`, its axes drawn.
+type Chart3d<'a, DB> = ChartContext<'a, DB, plotters::coord::ranged3d::Cartesian3d<F64, F64, F64>>;
+type F64 = plotters::coord::types::RangedCoordf64;
+
+fn chart_3d<'a, DB: DrawingBackend>(
+    root: &'a DrawingArea<DB, Shift>,
+    title: &str,
+    (xr, yr, zr): Ranges3,
+    (pitch, yaw): (f64, f64),
+) -> Result<Chart3d<'a, DB>, String> {
+    let mut chart = ChartBuilder::on(root)
+        .caption(title, ("sans-serif", 22))
+        .margin(15)
+        .build_cartesian_3d(xr.0..xr.1, zr.0..zr.1, yr.0..yr.1)
+        .map_err(|e| e.to_string())?;
+    chart.with_projection(|mut p| {
+        p.pitch = pitch;
+        p.yaw = yaw;
+        p.scale = 0.85;
+        p.into_matrix()
+    });
+    chart
+        .configure_axes()
+        .label_style(("sans-serif", 12))
+        .light_grid_style(RGBColor(235, 235, 235))
+        .max_light_lines(3)
+        .draw()
+        .map_err(|e| e.to_string())?;
+    Ok(chart)
+}
+
 fn draw_3d<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     title: &str,
@@ -267,24 +299,7 @@ fn draw_3d<DB: DrawingBackend>(
     (xr, yr, zr): Ranges3,
 ) -> Result<(), String> {
     {
-        let mut chart = ChartBuilder::on(root)
-            .caption(title, ("sans-serif", 22))
-            .margin(15)
-            .build_cartesian_3d(xr.0..xr.1, zr.0..zr.1, yr.0..yr.1)
-            .map_err(|e| e.to_string())?;
-        chart.with_projection(|mut p| {
-            p.pitch = 0.5;
-            p.yaw = 0.6;
-            p.scale = 0.85;
-            p.into_matrix()
-        });
-        chart
-            .configure_axes()
-            .label_style(("sans-serif", 12))
-            .light_grid_style(RGBColor(235, 235, 235))
-            .max_light_lines(3)
-            .draw()
-            .map_err(|e| e.to_string())?;
+        let mut chart = chart_3d(root, title, (xr, yr, zr), (0.5, 0.6))?;
         // Axes: x, z (up), y — plotters draws its second axis vertically.
         chart
             .draw_series(LineSeries::new(points.iter().map(|p| (p.0, p.2, p.1)), BLUE_LINE.stroke_width(2)))

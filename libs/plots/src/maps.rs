@@ -87,11 +87,12 @@ fn draw_map<DB: DrawingBackend>(
         .label_style(("sans-serif", 13))
         .draw()
         .map_err(|e| e.to_string())?;
-    chart.draw_series(runs(m).into_iter().map(|(ix0, ix1, iy, c)| {
-        let (xa, xb, y) = (m.x0 + ix0 as f64 * m.cell, m.x0 + ix1 as f64 * m.cell, m.y0 + iy as f64 * m.cell);
-        Rectangle::new([(xa - half, y - half), (xb + half, y + half)], c.filled())
-    }))
-    .map_err(|e| e.to_string())?;
+    chart
+        .draw_series(runs(m).into_iter().map(|(ix0, ix1, iy, c)| {
+            let (xa, xb, y) = (m.x0 + ix0 as f64 * m.cell, m.x0 + ix1 as f64 * m.cell, m.y0 + iy as f64 * m.cell);
+            Rectangle::new([(xa - half, y - half), (xb + half, y + half)], c.filled())
+        }))
+        .map_err(|e| e.to_string())?;
     for o in outlines {
         let edges = edges(m, o.cells);
         let color = o.color;
@@ -214,25 +215,7 @@ fn draw_surface<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, title: &str, 
     let (xr, yr, zr) = (r(0), r(1), r(2));
     let half = [xr, yr, zr].iter().map(|r| (r.1 - r.0) / 2.0).fold(0.0, f64::max);
     let cube = |r: (f64, f64)| ((r.0 + r.1) / 2.0 - half, (r.0 + r.1) / 2.0 + half);
-    let (xr, yr, zr) = (cube(xr), cube(yr), cube(zr));
-    let mut chart = ChartBuilder::on(&plot)
-        .caption(title, ("sans-serif", 22))
-        .margin(15)
-        .build_cartesian_3d(xr.0..xr.1, zr.0..zr.1, yr.0..yr.1)
-        .map_err(|e| e.to_string())?;
-    chart.with_projection(|mut p| {
-        p.pitch = 0.7;
-        p.yaw = 0.5;
-        p.scale = 0.85;
-        p.into_matrix()
-    });
-    chart
-        .configure_axes()
-        .label_style(("sans-serif", 12))
-        .light_grid_style(RGBColor(235, 235, 235))
-        .max_light_lines(3)
-        .draw()
-        .map_err(|e| e.to_string())?;
+    let mut chart = crate::chart_3d(&plot, title, (cube(xr), cube(yr), cube(zr)), (0.7, 0.5))?;
     let mut quads = Vec::new();
     for iy in 0..s.ny.saturating_sub(1) {
         for ix in 0..s.nx.saturating_sub(1) {
