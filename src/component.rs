@@ -175,7 +175,8 @@ fn gateway_config(m: &Manifest) -> Result<cabwipe_gateway::GatewayConfig> {
     let views = (g.keys == "rmw_zenoh" && crate::hosts::ros2_host(m).as_deref() == Some(host.as_str()))
         .then(|| -> Result<_> {
             Ok(cabwipe_gateway::ViewsConfig {
-                taps: taps_config(m, m.urdf_text()?),
+                // The ROS 2 views are the standard ones; the coverage maps stay off the wire.
+                taps: cabwipe_node::taps::TapsConfig { coverage: None, ..taps_config(m, m.urdf_text()?) },
                 graph_name: crate::hosts::graph_name(m),
                 domain: g.ros2_domain,
             })
