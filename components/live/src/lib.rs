@@ -145,6 +145,8 @@ mod tests {
             ("/viz/wrench_f", &views::WRENCH_STAMPED),
             ("/joint_states", &views::JOINT_STATE),
             ("/robot_description", &views::STRING),
+            ("/viz/coverage/passes", &views::OCCUPANCY_GRID),
+            ("/viz/coverage/force", &views::OCCUPANCY_GRID),
         ] {
             schemas.insert(topic.into(), v.schema());
         }
@@ -156,6 +158,10 @@ mod tests {
                         match (k.as_str(), x) {
                             ("value" | "topic", serde_json::Value::String(s)) if s.starts_with('/') => {
                                 out.push(s.clone())
+                            }
+                            // A 3D panel's topics are its keys.
+                            ("topics", serde_json::Value::Object(t)) => {
+                                out.extend(t.keys().filter(|k| k.starts_with('/')).cloned())
                             }
                             _ => walk(x, out),
                         }
