@@ -23,6 +23,13 @@ impl Grid {
         Vector2::new(self.x0 + (i % self.nx) as f64 * self.cell, self.y0 + (i / self.nx) as f64 * self.cell)
     }
 
+    /// The cell whose centre is nearest `p`, `None` outside the grid.
+    pub fn cell_at(&self, p: &Vector2<f64>) -> Option<usize> {
+        let (cx, cy) = (((p.x - self.x0) / self.cell).round(), ((p.y - self.y0) / self.cell).round());
+        (cx >= 0.0 && cy >= 0.0 && (cx as usize) < self.nx && (cy as usize) < self.ny)
+            .then(|| cy as usize * self.nx + cx as usize)
+    }
+
     /// Calls `f` with every cell whose centre is within `r` of `centre`.
     pub fn each_in_disk(&self, centre: Vector2<f64>, r: f64, mut f: impl FnMut(usize)) {
         let lo = |c: f64, o: f64| ((c - r - o) / self.cell).floor().max(0.0) as usize;
@@ -37,6 +44,53 @@ impl Grid {
                 }
             }
         }
+    }
+}
+
+/// A coarser grid over a [`Grid`]: `b` × `b` blocks of its cells (the last row and column may
+/// be narrower) — the maps' pictures and their grids on the wire.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Blocks {
+    pub grid: Grid,
+    pub b: usize,
+    pub nx: usize,
+    pub ny: usize,
+}
+
+impl Blocks {
+    /// Blocks of `b` cells a side.
+    pub fn of_size(grid: Grid, b: usize) -> Blocks {
+        let b = b.max(1);
+        Blocks { grid, b, nx: grid.nx.div_ceil(b), ny: grid.ny.div_ceil(b) }
+    }
+
+    /// Blocks so that the longer side has at most `max` of them.
+    pub fn at_most(grid: Grid, max: usize) -> Blocks {
+        Blocks::of_size(grid, grid.nx.max(grid.ny).div_ceil(max.max(1)))
+    }
+
+    /// Per block (row-major), `f` of the indices of its cells.
+    pub fn each<T>(&self, mut f: impl FnMut(&[usize]) -> T) -> Vec<T> {
+        let g = self.grid;
+        let mut out = Vec::with_capacity(self.nx * self.ny);
+        let mut ids = Vec::with_capacity(self.b * self.b);
+        for by in 0..self.ny {
+            for bx in 0..self.nx {
+                ids.clear();
+                for iy in by * self.b..((by + 1) * self.b).min(g.ny) {
+                    ids.extend((bx * self.b..((bx + 1) * self.b).min(g.nx)).map(|ix| iy * g.nx + ix));
+                }
+                out.push(f(&ids));
+            }
+        }
+        out
+    }
+
+    /// The size of a block (m), and the centre of block (0, 0) in P.
+    pub fn size_and_origin(&self) -> (f64, Vector2<f64>) {
+        let g = self.grid;
+        let half = (self.b as f64 - 1.0) / 2.0 * g.cell;
+        (g.cell * self.b as f64, Vector2::new(g.x0 + half, g.y0 + half))
     }
 }
 

@@ -53,6 +53,22 @@ pub struct Sample {
 }
 
 impl Sample {
+    /// A contact state as a sample of run `run`, whose control period is `dt` and force
+    /// set-point `set_point`.
+    pub fn from_contact(run: u32, c: &cabwipe_interfaces::ContactState, dt: f64, set_point: f64) -> Sample {
+        let [x, y, z, w] = c.orientation_g;
+        Sample {
+            run,
+            t: c.header.source_stamp_ns as f64 * 1e-9,
+            dt,
+            position_g: Vector3::from(c.position_g),
+            rotation: UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z)),
+            fz: c.wrench_s[2],
+            set_point,
+            torque_xy: [c.wrench_s[3], c.wrench_s[4]],
+        }
+    }
+
     /// The pressing force (N, ≥ 0).
     pub fn pressing(&self) -> f64 {
         (-self.fz).max(0.0)

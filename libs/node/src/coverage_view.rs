@@ -6,7 +6,7 @@
 //! the pad has not been). `cabwipe report` redraws the maps after the run on the fitted surface.
 
 use anyhow::Result;
-use cabwipe_coverage::grid::Coverage;
+use cabwipe_coverage::grid::{Blocks, Coverage};
 use cabwipe_coverage::maps::{Cycle, Maps};
 use cabwipe_coverage::surface::HeightField;
 use cabwipe_coverage::{Frame, Pad, Sample};
@@ -14,7 +14,7 @@ use cabwipe_interfaces::{ContactState, TrackingStatus, CONTACT_FLAG_TARED, PHASE
 use cabwipe_path_tracker::pattern::{Pattern, PatternParams};
 use cabwipe_path_tracker::{Plane, PlaneParams};
 use cabwipe_recording::{views, ChannelId, Sink};
-use nalgebra::{Isometry3, Matrix3, Quaternion, Rotation3, Translation3, UnitQuaternion, Vector2, Vector3};
+use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector2, Vector3};
 
 /// The grids' cells are blocks of this many 1 mm cells a side (2 mm: a 30 cm map in 23 kB).
 const BLOCK: usize = 2;
@@ -52,7 +52,6 @@ pub struct LiveMap {
     since: u64,
     passes: ChannelId,
     force: ChannelId,
-    data: Vec<i8>,
 }
 
 impl LiveMap {
@@ -74,7 +73,6 @@ impl LiveMap {
             since: 0,
             passes: w.view_channel("/viz/coverage/passes", &views::OCCUPANCY_GRID)?,
             force: w.view_channel("/viz/coverage/force", &views::OCCUPANCY_GRID)?,
-            data: Vec::new(),
             c,
         })
     }
@@ -89,24 +87,11 @@ impl LiveMap {
         if self.phase != PHASE_WIPING || m.flags & CONTACT_FLAG_TARED == 0 {
             return Ok(());
         }
-        let [x, y, z, qw] = m.orientation_g;
-        let s = Sample {
-            run: 0,
-            t: m.header.source_stamp_ns as f64 * 1e-9,
-            dt: self.dt,
-            position_g: Vector3::from(m.position_g),
-            rotation: UnitQuaternion::from_quaternion(Quaternion::new(qw, x, y, z)),
-            fz: m.wrench_s[2],
-            set_point: self.c.set_point,
-            torque_xy: [m.wrench_s[3], m.wrench_s[4]],
-        };
+        let s = Sample::from_contact(0, m, self.dt, self.c.set_point);
         if !s.touching() {
             return Ok(());
         }
-        if self.frame.is_none() {
-            self.frame = Some(Frame::facing(self.plane, &(s.rotation * Vector3::z())));
-        }
-        let frame = self.frame.unwrap_or_else(|| Frame::facing(self.plane, &Vector3::z()));
+        let frame = *self.frame.get_or_insert(Frame::facing(self.plane, &(s.rotation * Vector3::z())));
         self.travelled += self.last.map_or(0.0, |l| (s.position_g - l).norm());
         self.last = Some(s.position_g);
         self.stamp = m.header.source_stamp_ns;
@@ -138,35 +123,36 @@ impl LiveMap {
             return Ok(());
         }
         let g = self.maps.grid;
-        let (nx, ny) = (g.nx.div_ceil(BLOCK), g.ny.div_ceil(BLOCK));
+        let blocks = Blocks::of_size(g, BLOCK);
         let half = g.cell / 2.0;
         let corner = self.plane.to_world(&Vector2::new(g.x0 - half, g.y0 - half));
         let n = self.plane.normal();
         let r = Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[self.plane.e1, self.plane.e2, n]));
         let origin = Isometry3::from_parts(Translation3::from(corner), UnitQuaternion::from_rotation_matrix(&r));
-        let info = ((g.cell * BLOCK as f64) as f32, nx as u32, ny as u32);
+        let info = (blocks.size_and_origin().0 as f32, blocks.nx as u32, blocks.ny as u32);
         let set = self.c.set_point.abs().max(1e-9);
+        let maps = &self.maps;
+        let mut covered = Vec::with_capacity(BLOCK * BLOCK);
         for (ch, value) in [(self.passes, 0), (self.force, 1)] {
-            self.data.clear();
-            for by in 0..ny {
-                for bx in 0..nx {
-                    let cells = (by * BLOCK..((by + 1) * BLOCK).min(g.ny))
-                        .flat_map(|iy| (bx * BLOCK..((bx + 1) * BLOCK).min(g.nx)).map(move |ix| iy * g.nx + ix));
-                    let covered: Vec<usize> = cells.filter(|&i| self.maps.covered(i)).collect();
-                    let v = if covered.is_empty() {
-                        -1.0
-                    } else if value == 0 {
-                        covered.iter().map(|&i| self.maps.passes[i]).max().unwrap_or(0) as f64
-                    } else {
-                        let f = covered.iter().map(|&i| self.maps.mean_force(i)).sum::<f64>() / covered.len() as f64;
-                        50.0 * f / set
-                    };
-                    self.data.push(if v < 0.0 { -1 } else { v.round().min(100.0) as i8 });
+            let data = blocks.each(|cells| {
+                covered.clear();
+                covered.extend(cells.iter().copied().filter(|&i| maps.covered(i)));
+                let v = if covered.is_empty() {
+                    -1.0
+                } else if value == 0 {
+                    covered.iter().map(|&i| maps.passes[i]).max().unwrap_or(0) as f64
+                } else {
+                    let f = covered.iter().map(|&i| maps.mean_force(i)).sum::<f64>() / covered.len() as f64;
+                    50.0 * f / set
+                };
+                if v < 0.0 {
+                    -1
+                } else {
+                    v.round().min(100.0) as i8
                 }
-            }
+            });
             let base = &self.c.base;
-            let data = &self.data;
-            w.write_view(ch, now, stamp, |c| views::occupancy_grid(c, stamp, base, info, &origin, data))?;
+            w.write_view(ch, now, stamp, |c| views::occupancy_grid(c, stamp, base, info, &origin, &data))?;
         }
         Ok(())
     }

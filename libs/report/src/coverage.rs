@@ -11,7 +11,7 @@ use cabwipe_coverage::rewipe::{self, Region, Rewipe};
 use cabwipe_coverage::{Frame, Measured, Pad, Sample};
 use cabwipe_interfaces::*;
 use cabwipe_path_tracker::pattern::{Pattern, PatternParams};
-use nalgebra::{Quaternion, UnitQuaternion, Vector2, Vector3};
+use nalgebra::Vector3;
 use serde_json::json;
 use std::collections::HashSet;
 
@@ -48,19 +48,7 @@ fn samples(run: u32, r: &Run) -> Vec<Sample> {
         .iter()
         .map(|c| &c.msg)
         .filter(|c| c.flags & CONTACT_FLAG_TARED != 0 && wiping.contains(&c.header.source_seq))
-        .map(|c| {
-            let [x, y, z, w] = c.orientation_g;
-            Sample {
-                run,
-                t: c.header.source_stamp_ns as f64 * 1e-9,
-                dt,
-                position_g: Vector3::from(c.position_g),
-                rotation: UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z)),
-                fz: c.wrench_s[2],
-                set_point: r.manifest.raw.admittance.fz,
-                torque_xy: [c.wrench_s[3], c.wrench_s[4]],
-            }
-        })
+        .map(|c| Sample::from_contact(run, c, dt, r.manifest.raw.admittance.fz))
         .collect()
 }
 
@@ -73,18 +61,15 @@ fn truth_maps(coverage: &Coverage, frame: &Frame, runs: &[Run], band: f64, pad_r
         let (dt, set) = (1.0 / r.manifest.raw.run.rate_hz, r.manifest.raw.admittance.fz.abs());
         let (mut travelled, mut last) = (0.0, None::<Vector3<f64>>);
         for t in r.recorded.truths.iter().map(|t| &t.msg).filter(|t| wiping.contains(&t.header.source_seq)) {
-            let centre = t.contact_points[..t.contact_count as usize]
-                .iter()
-                .fold(Vector3::zeros(), |a, p| a + Vector3::from(*p));
-            if t.contact_count > 0 {
-                let centre = centre / t.contact_count as f64;
+            let pressing = &t.contact_points[..t.contact_count as usize];
+            if !pressing.is_empty() {
+                let centre =
+                    pressing.iter().fold(Vector3::zeros(), |a, p| a + Vector3::from(*p)) / pressing.len() as f64;
                 travelled += last.map_or(0.0, |l| (centre - l).norm());
                 last = Some(centre);
             }
             points.clear();
-            points.extend(
-                t.contact_points[..t.contact_count as usize].iter().map(|p| frame.plane.project(&Vector3::from(*p))),
-            );
+            points.extend(pressing.iter().map(|p| frame.plane.project(&Vector3::from(*p))));
             maps.stamp(&Cycle {
                 run: k as u32,
                 travelled,
@@ -140,11 +125,7 @@ fn surface_error(m: &Manifest, frame: &Frame, measured: &Measured) -> Option<f64
     for iy in 0..f.ny {
         for ix in 0..f.nx {
             let (uv, h) = f.node(ix, iy);
-            let (cx, cy) = (((uv.x - g.x0) / g.cell).round(), ((uv.y - g.y0) / g.cell).round());
-            if !h.is_finite() || cx < 0.0 || cy < 0.0 || cx as usize >= g.nx || cy as usize >= g.ny {
-                continue;
-            }
-            let i = cy as usize * g.nx + cx as usize;
+            let Some(i) = g.cell_at(&uv).filter(|_| h.is_finite()) else { continue };
             if !(measured.maps.covered(i) && f.measured[iy * f.nx + ix]) {
                 continue;
             }
@@ -196,33 +177,22 @@ pub fn write_rewipe(
     let spacing = c.pad.radius;
     let Some(plan) = rewipe::plan(&c.regions, spacing) else { return Ok(false) };
     let plane = &c.frame.plane;
-    let params = match &plan {
-        Rewipe::Raster { width, height, spacing, .. } => {
-            PatternParams::Raster { width: *width, height: *height, spacing: *spacing }
-        }
-        Rewipe::Polyline { points, corner_radius } => {
-            PatternParams::Polyline { points: points.clone(), corner_radius: *corner_radius }
-        }
-    };
-    let (pattern, origin) = match plan {
+    let (params, origin) = match plan {
         Rewipe::Raster { centre, width, height, spacing } => {
-            let mut t = toml::Table::new();
-            t.insert("type".into(), "raster".into());
-            t.insert("width".into(), width.into());
-            t.insert("height".into(), height.into());
-            t.insert("spacing".into(), spacing.into());
-            (t, plane.to_world(&centre))
+            (PatternParams::Raster { width, height, spacing }, plane.to_world(&centre))
         }
         Rewipe::Polyline { points, corner_radius } => {
-            let mut t = toml::Table::new();
-            t.insert("type".into(), "polyline".into());
-            let pts: Vec<toml::Value> = points.iter().map(|p| toml::Value::from(vec![p[0], p[1]])).collect();
-            t.insert("points".into(), toml::Value::Array(pts));
-            let r = if params.validate().is_ok() { corner_radius } else { 0.0 };
-            t.insert("corner_radius".into(), r.into());
-            (t, plane.origin)
+            // Rounded corners where the path's segments allow them, sharp ones otherwise.
+            let rounded = PatternParams::Polyline { points: points.clone(), corner_radius };
+            let params = if rounded.validate().is_ok() {
+                rounded
+            } else {
+                PatternParams::Polyline { points, corner_radius: 0.0 }
+            };
+            (params, plane.origin)
         }
     };
+    let pattern = toml::Table::try_from(&params)?;
     let area: f64 = c.regions.iter().map(|r| r.cells as f64 * 0.01).sum();
     let header = format!(
         "# Re-wipe of `{}` ({}): {} region(s), {area:.1} cm² of the planned area not wiped within ±{:.0} % of\n\
@@ -255,44 +225,22 @@ pub fn write_rewipe(
     Ok(true)
 }
 
-/// Display cells: `b` × `b` blocks of the map's cells.
-pub struct Blocks {
-    pub b: usize,
-    pub nx: usize,
-    pub ny: usize,
-}
+#[cfg(test)]
+mod tests {
+    use cabwipe_path_tracker::pattern::PatternParams;
 
-impl Blocks {
-    /// Blocks so that the longer side has at most `max` of them.
-    pub fn of(maps: &Maps, max: usize) -> Blocks {
-        let g = maps.grid;
-        let b = g.nx.max(g.ny).div_ceil(max).max(1);
-        Blocks { b, nx: g.nx.div_ceil(b), ny: g.ny.div_ceil(b) }
-    }
-
-    /// Per block, `f` over the cells of it (row-major).
-    pub fn each<T>(&self, maps: &Maps, f: impl Fn(&[usize]) -> T) -> Vec<T> {
-        let g = maps.grid;
-        let mut out = Vec::with_capacity(self.nx * self.ny);
-        let mut ids = Vec::with_capacity(self.b * self.b);
-        for by in 0..self.ny {
-            for bx in 0..self.nx {
-                ids.clear();
-                for iy in by * self.b..((by + 1) * self.b).min(g.ny) {
-                    for ix in bx * self.b..((bx + 1) * self.b).min(g.nx) {
-                        ids.push(iy * g.nx + ix);
-                    }
-                }
-                out.push(f(&ids));
-            }
+    /// What `--rewipe` writes of a pattern reads back as the same pattern (every variant).
+    #[test]
+    fn a_pattern_written_as_toml_reads_back_the_same() {
+        for p in [
+            PatternParams::Raster { width: 0.179, height: 0.1, spacing: 0.05 },
+            PatternParams::Polyline { points: vec![[0.0, 0.0], [0.1, 0.0], [0.1, 0.05]], corner_radius: 0.02 },
+            PatternParams::Spiral { pitch: 0.03, outer_radius: 0.1, inner_radius: None },
+            PatternParams::Spiral { pitch: 0.03, outer_radius: 0.1, inner_radius: Some(0.02) },
+        ] {
+            let t = toml::Table::try_from(&p).unwrap();
+            let back: PatternParams = toml::Value::Table(t.clone()).try_into().unwrap();
+            assert_eq!(back, p, "{t}");
         }
-        out
-    }
-
-    /// The centre of block (0, 0) in P, and the blocks' size.
-    pub fn origin(&self, maps: &Maps) -> (Vector2<f64>, f64) {
-        let g = maps.grid;
-        let half = (self.b as f64 - 1.0) / 2.0 * g.cell;
-        (Vector2::new(g.x0 + half, g.y0 + half), g.cell * self.b as f64)
     }
 }

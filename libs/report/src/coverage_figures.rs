@@ -1,9 +1,10 @@
 //! The maps' pictures: passes and mean force over P (heat maps with the missed and the
 //! out-of-band areas outlined) and the estimated surface in 3D in the force's colours.
 
-use crate::coverage::{Blocks, Cleaned};
+use crate::coverage::Cleaned;
 use crate::Figure;
 use anyhow::Result;
+use cabwipe_coverage::grid::Blocks;
 use cabwipe_plots::maps::{heat_map, surface_3d, HeatMap, Outline, Surface3d};
 use cabwipe_plots::{BLACK_LINE, GREY_LINE, RED_LINE};
 use std::path::Path;
@@ -15,17 +16,17 @@ const MAX_NODES: usize = 70;
 
 pub fn draw(out: &Path, c: &Cleaned) -> Result<Vec<Figure>> {
     let maps = &c.measured.maps;
-    let blocks = Blocks::of(maps, MAX_CELLS);
-    let (origin, size) = blocks.origin(maps);
+    let blocks = Blocks::at_most(maps.grid, MAX_CELLS);
+    let (size, origin) = blocks.size_and_origin();
     // A block is in a set when more than half of its cells of the kind are.
     let share = |ids: &[usize], of: &dyn Fn(usize) -> bool, is: &dyn Fn(usize) -> bool| {
         let n = ids.iter().filter(|&&i| of(i)).count();
         n > 0 && 2 * ids.iter().filter(|&&i| of(i) && is(i)).count() > n
     };
-    let planned = blocks.each(maps, |ids| share(ids, &|_| true, &|i| maps.planned[i]));
-    let missed = blocks.each(maps, |ids| share(ids, &|i| maps.planned[i], &|i| !maps.covered(i)));
-    let off_band = blocks.each(maps, |ids| share(ids, &|i| maps.covered(i), &|i| !maps.in_band(i)));
-    let passes = blocks.each(maps, |ids| {
+    let planned = blocks.each(|ids| share(ids, &|_| true, &|i| maps.planned[i]));
+    let missed = blocks.each(|ids| share(ids, &|i| maps.planned[i], &|i| !maps.covered(i)));
+    let off_band = blocks.each(|ids| share(ids, &|i| maps.covered(i), &|i| !maps.in_band(i)));
+    let passes = blocks.each(|ids| {
         let max = ids.iter().map(|&i| maps.passes[i]).max().unwrap_or(0);
         if max == 0 {
             f64::NAN
@@ -33,7 +34,7 @@ pub fn draw(out: &Path, c: &Cleaned) -> Result<Vec<Figure>> {
             max as f64
         }
     });
-    let force = blocks.each(maps, |ids| {
+    let force = blocks.each(|ids| {
         let v: Vec<f64> = ids.iter().map(|&i| maps.mean_force(i)).filter(|v| v.is_finite()).collect();
         if v.is_empty() {
             f64::NAN
@@ -110,9 +111,8 @@ fn surface(out: &Path, c: &Cleaned, range: (f64, f64)) -> Result<Option<Vec<std:
         for ix in 0..nx {
             let (jx, jy) = ((ix * step).min(f.nx - 1), (iy * step).min(f.ny - 1));
             let (uv, h) = f.node(jx, jy);
-            let (cx, cy) = (((uv.x - g.x0) / g.cell).round(), ((uv.y - g.y0) / g.cell).round());
-            let inside = h.is_finite() && cx >= 0.0 && cy >= 0.0 && (cx as usize) < g.nx && (cy as usize) < g.ny;
-            let force = if inside { maps.mean_force(cy as usize * g.nx + cx as usize) } else { f64::NAN };
+            let cell = g.cell_at(&uv).filter(|_| h.is_finite());
+            let force = cell.map_or(f64::NAN, |i| maps.mean_force(i));
             // Wiped, but between lines too far apart to say the surface there: drawn grey.
             let v = if f.measured[jy * f.nx + jx] { force } else { f64::NAN };
             let p = c.frame.to_g(&uv, if force.is_finite() { h } else { f64::NAN });

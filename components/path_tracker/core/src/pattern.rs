@@ -10,11 +10,12 @@ pub const MIN_FEATURE: f64 = 1e-3;
 /// Longest pattern (m of arc length): 14 hours of wiping at 2 cm/s.
 pub const MAX_LENGTH: f64 = 1000.0;
 use nalgebra::Vector2;
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
-/// A pattern as the manifest gives it (`[path_tracker.pattern]`).
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+/// A pattern as the manifest gives it (`[path_tracker.pattern]`; written back by `cabwipe
+/// report --rewipe`).
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
 #[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
 pub enum PatternParams {
     /// Archimedean spiral about the plane's origin, from `inner_radius` out to `outer_radius`,
@@ -22,7 +23,7 @@ pub enum PatternParams {
     Spiral {
         pitch: f64,
         outer_radius: f64,
-        #[serde(default)]
+        #[serde(default, skip_serializing_if = "Option::is_none")]
         inner_radius: Option<f64>,
     },
     /// Raster scan: straight lines of length `width` along P's x axis, stacked along P's y axis
