@@ -424,7 +424,8 @@ pub struct ComponentStats {
     pub input_latency_ns: [[u64; 4]; STATS_INPUTS],
     /// A device backend's own counters (names: [`NETFT_CLIENT_COUNTERS`],
     /// [`NETFT_EMULATOR_COUNTERS`], [`DYNAMIXEL_CLIENT_COUNTERS`],
-    /// [`DYNAMIXEL_EMULATOR_COUNTERS`], [`UR_CLIENT_COUNTERS`], [`UR_EMULATOR_COUNTERS`]); zeros
+    /// [`DYNAMIXEL_EMULATOR_COUNTERS`], [`UR_CLIENT_COUNTERS`], [`UR_EMULATOR_COUNTERS`],
+    /// [`BAXTER_CLIENT_COUNTERS`], [`BAXTER_EMULATOR_COUNTERS`]); zeros
     /// for the others.
     pub device: [u64; DEVICE_COUNTERS],
     /// 1 in the last message, sent as the component stops.
@@ -474,6 +475,13 @@ pub const UR_EMULATOR_COUNTERS: [&str; 8] = [
     "watchdog_stop_ms",
     "dropped_connections",
 ];
+
+/// [`ComponentStats::device`] of the bridge's `baxter` backend: joint states received, commands
+/// published, ticks with no new joint state, robot states received.
+pub const BAXTER_CLIENT_COUNTERS: [&str; 4] = ["joint_states", "commands", "stale_ticks", "robot_states"];
+/// [`ComponentStats::device`] of the sim plant serving an emulated Baxter: joint states and
+/// robot states published, commands taken, commands ignored, command timeouts (velocity mode left).
+pub const BAXTER_EMULATOR_COUNTERS: [&str; 5] = ["joint_states", "states", "commands", "ignored", "timeouts"];
 
 /// The gateway's counters in its component account (`ComponentStats::device`): exported,
 /// imported, dropped stale, dropped unsynced, dropped overrun, the peers (see [`gateway_counter::peers_word`]),

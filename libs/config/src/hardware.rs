@@ -61,6 +61,13 @@ impl Cell {
                 Some(u) => Source::Real(format!("the UR controller at {}", u.address)),
                 None => Source::Real("a UR controller".into()),
             },
+            "baxter" => match &b.baxter {
+                Some(x) if x.emulate => Source::Emulated("actuator_bridge.baxter"),
+                Some(x) if !x.master_uri.is_empty() => {
+                    Source::Real(format!("the Baxter on the ROS master {}", x.master_uri))
+                }
+                _ => Source::Real("the Baxter on the ROS master of ROS_MASTER_URI".into()),
+            },
             _ => Source::Sim,
         };
         let s = &raw.sensor;
@@ -103,6 +110,8 @@ pub struct Emulated {
     pub dynamixel: bool,
     /// A UR controller the bridge drives (backend `ur_rtde`, `[actuator_bridge.ur_rtde] emulate`).
     pub ur_arm: bool,
+    /// A Baxter on a ROS master (backend `baxter`, `[actuator_bridge.baxter] emulate`).
+    pub baxter: bool,
     /// A UR controller the sensor reads: its own `emulate`, or the bridge's emulated controller
     /// when the `ur_rtde` sensor names no address of its own.
     pub ur_sensor: bool,
@@ -116,6 +125,8 @@ impl Emulated {
             netft: raw.sensor.netft.as_ref().is_some_and(|n| n.emulate),
             dynamixel: raw.actuator_bridge.dynamixel.as_ref().is_some_and(|d| d.emulate),
             ur_arm: raw.actuator_bridge.backend == "ur_rtde" && bridge.is_some_and(|b| b.emulate),
+            baxter: raw.actuator_bridge.backend == "baxter"
+                && raw.actuator_bridge.baxter.as_ref().is_some_and(|b| b.emulate),
             ur_sensor: wrist.is_some_and(|s| s.emulate)
                 || (raw.sensor.backend == "ur_rtde"
                     && wrist.is_none_or(|s| s.address.is_empty())
@@ -166,14 +177,20 @@ fn without_plant(raw: &RawManifest, cell: &Cell) -> Result<(), Refusal> {
                 "actuator_bridge",
                 "backend",
                 format!(
-                    "`{}` drives the sim plant's joints, and {OFF}: set backend = \"dynamixel\" or \"ur_rtde\" \
-                     with its table (README, \"Connecting hardware\"), or enable the plant",
+                    "`{}` drives the sim plant's joints, and {OFF}: set backend = \"dynamixel\", \"ur_rtde\" or \
+                     \"baxter\" with its table (README, \"Connecting hardware\"), or enable the plant",
                     raw.actuator_bridge.backend
                 ),
             ))
         }
         Source::Emulated(section) => {
-            let key = if section.ends_with("dynamixel") { "port" } else { "address" };
+            let key = if section.ends_with("dynamixel") {
+                "port"
+            } else if section.ends_with("baxter") {
+                "master_uri"
+            } else {
+                "address"
+            };
             return Err((
                 section,
                 "emulate",
@@ -208,6 +225,7 @@ fn without_plant(raw: &RawManifest, cell: &Cell) -> Result<(), Refusal> {
     let b = &raw.actuator_bridge;
     let arm_pace = match b.backend.as_str() {
         "dynamixel" => b.dynamixel.as_ref().map(|d| ("actuator_bridge.dynamixel", d.pace.as_str())),
+        "baxter" => b.baxter.as_ref().map(|x| ("actuator_bridge.baxter", x.pace.as_str())),
         _ => b.ur_rtde.as_ref().map(|u| ("actuator_bridge.ur_rtde", u.pace.as_str())),
     };
     let s = &raw.sensor;

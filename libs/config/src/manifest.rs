@@ -372,6 +372,12 @@ impl Manifest {
             {
                 Some(SIM_JOINT_STATE)
             }
+            ActuatorBridge
+                if r.actuator_bridge.backend == "baxter"
+                    && r.actuator_bridge.baxter.as_ref().is_some_and(|d| d.pace == "device") =>
+            {
+                Some(SIM_JOINT_STATE)
+            }
             _ => None,
         }
     }

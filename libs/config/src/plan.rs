@@ -118,10 +118,11 @@ pub fn plan(m: &Manifest) -> Result<Vec<Planned>> {
             }
             None => None,
         };
-        // The sim plant is the robot; a UR arm's bridge that failed (a protective stop, a lost
-        // connection) is not restarted unless the manifest asks: a restart would start motion
-        // again by itself.
-        let ur_arm = stage == Component::ActuatorBridge && m.raw.actuator_bridge.backend == "ur_rtde";
+        // The sim plant is the robot; a UR arm's or a Baxter's bridge that failed (a protective
+        // stop, a lost connection, a disabled robot) is not restarted unless the manifest asks:
+        // a restart would enable the robot and start motion again by itself.
+        let ur_arm = stage == Component::ActuatorBridge
+            && matches!(m.raw.actuator_bridge.backend.as_str(), "ur_rtde" | "baxter");
         let restart = if stage == Component::Sim {
             Restart::Never
         } else if ur_arm {

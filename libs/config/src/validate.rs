@@ -112,6 +112,9 @@ fn check_sections(raw: &RawManifest, e: &At) -> Result<(), ManifestError> {
     if let Some(u) = &raw.actuator_bridge.ur_rtde {
         e.check("actuator_bridge", u.validate(run.rate_hz))?;
     }
+    if let Some(b) = &raw.actuator_bridge.baxter {
+        e.check("actuator_bridge", b.validate(run.rate_hz))?;
+    }
     if raw.sensor.backend == "ur_rtde" {
         let bridge = raw.actuator_bridge.ur_rtde.as_ref();
         let s = raw.sensor.ur_rtde.clone().unwrap_or_default();

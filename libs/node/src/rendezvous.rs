@@ -14,6 +14,9 @@ pub const DYNAMIXEL_BUS: &str = "dynamixel-bus";
 /// `Addresses::to_text` writes them.
 pub const UR_CONTROLLER: &str = "ur-controller";
 
+/// The rendezvous of an emulated Baxter: the URI of the ROS master it is registered with.
+pub const BAXTER_MASTER: &str = "baxter-master";
+
 /// The rendezvous file of the graph's device `name` (`dynamixel-bus`, `ur-controller`).
 pub fn path(graph: &Graph, name: &str) -> PathBuf {
     std::env::temp_dir().join(format!("{}{name}", graph.prefix()))

@@ -11,9 +11,11 @@
 //! Pure step functions: [`ActuatorBridge::on_command`] when a command arrives,
 //! [`ActuatorBridge::tick`] on each joint state read from the robot.
 
+pub mod baxter;
 pub mod dynamixel;
 pub mod ur;
 
+pub use baxter::BaxterParams;
 use cabwipe_interfaces::{Header, JointState, JointVelocityCommand, COMMAND_WATCHDOG_STOP, MAX_JOINTS};
 use cabwipe_kinematics::JointLimits;
 pub use dynamixel::DynamixelParams;
@@ -25,8 +27,9 @@ pub use ur::UrParams;
 #[serde(deny_unknown_fields)]
 pub struct ActuatorParams {
     /// Robot backend: `sim` (the sim plant's joints over the graph), `dynamixel` (a
-    /// Dynamixel bus, `[actuator_bridge.dynamixel]`) or `ur_rtde` (a Universal Robots arm,
-    /// `[actuator_bridge.ur_rtde]`).
+    /// Dynamixel bus, `[actuator_bridge.dynamixel]`), `ur_rtde` (a Universal Robots arm,
+    /// `[actuator_bridge.ur_rtde]`) or `baxter` (a Rethink Baxter over ROS 1,
+    /// `[actuator_bridge.baxter]`).
     #[serde(default = "default_backend")]
     pub backend: String,
     /// Robot cycles without a fresh command before the watchdog stops the arm.
@@ -36,6 +39,8 @@ pub struct ActuatorParams {
     pub dynamixel: Option<DynamixelParams>,
     #[serde(default)]
     pub ur_rtde: Option<UrParams>,
+    #[serde(default)]
+    pub baxter: Option<BaxterParams>,
 }
 
 fn default_backend() -> String {
@@ -45,7 +50,7 @@ fn default_watchdog() -> u32 {
     3
 }
 
-pub const BACKENDS: &[&str] = &["sim", "dynamixel", "ur_rtde"];
+pub const BACKENDS: &[&str] = &["sim", "dynamixel", "ur_rtde", "baxter"];
 
 impl Default for ActuatorParams {
     fn default() -> Self {
@@ -54,6 +59,7 @@ impl Default for ActuatorParams {
             watchdog_cycles: default_watchdog(),
             dynamixel: None,
             ur_rtde: None,
+            baxter: None,
         }
     }
 }
@@ -75,6 +81,9 @@ impl ActuatorParams {
         }
         if self.backend == "ur_rtde" && self.ur_rtde.is_none() {
             return Err(("ur_rtde", "the ur_rtde backend needs an [actuator_bridge.ur_rtde] table".into()));
+        }
+        if self.backend == "baxter" && self.baxter.is_none() {
+            return Err(("baxter", "the baxter backend needs an [actuator_bridge.baxter] table".into()));
         }
         Ok(())
     }

@@ -4,6 +4,7 @@
 //! commanded to stop. What a tick is depends on the backend: the sim plant's sample
 //! (`sim/joint_state`), or — a real bus with no plant (`pace = "device"`) — the bridge's own timer.
 
+pub mod baxter;
 pub mod dynamixel;
 pub mod ur;
 
@@ -63,6 +64,11 @@ pub fn run(k: &mut Ctx, ab: &ActuatorParams, chain: &Chain) -> Result<()> {
     }
     if let Some(p) = ab.ur_rtde.as_ref().filter(|_| ab.backend == "ur_rtde") {
         let mut arm = ur::UrArm::open(p, chain.dof(), k.rate, graph, notice)?;
+        return drive(k, ab, chain, &mut arm, p.pace == "device");
+    }
+    if let Some(p) = ab.baxter.as_ref().filter(|_| ab.backend == "baxter") {
+        let names = chain.joint_names().map(String::from).collect();
+        let mut arm = baxter::BaxterArm::open(p, names, k.rate, graph, notice)?;
         return drive(k, ab, chain, &mut arm, p.pace == "device");
     }
     drive(k, ab, chain, &mut SimRobot { out: notice }, false)

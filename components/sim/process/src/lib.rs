@@ -3,11 +3,13 @@
 //! a real sensor does; with `--lockstep` it advances one control period per answered sample, as
 //! fast as the graph computes, and reproduces `cabwipe sim` on any load (see `cabwipe_node::skips`).
 
+pub mod baxter;
 pub mod dynamixel;
 pub mod netft;
 pub mod ur;
 
 use anyhow::{bail, Result};
+use baxter::BaxterHost;
 use cabwipe_actuator_bridge::ActuatorParams;
 use cabwipe_interfaces::services::*;
 use cabwipe_interfaces::*;
@@ -39,6 +41,8 @@ struct Outputs {
     /// The emulated UR controller, when the bridge or the sensor talks to one: the joints
     /// follow its program when the bridge drives it.
     ur: RefCell<Option<UrHost>>,
+    /// The emulated Baxter, when the bridge drives one: the joints follow its limb.
+    baxter: RefCell<Option<BaxterHost>>,
     js: Out<JointState>,
     wrench: Out<RawWrench>,
     truth: Out<SimTruth>,
@@ -49,6 +53,10 @@ impl Outputs {
     fn publish(&self, plant: &mut Plant, missed: u64) -> Result<u64> {
         if let Some(d) = self.dxl.borrow_mut().as_mut() {
             d.on_sample(plant);
+        }
+        if let Some(b) = self.baxter.borrow_mut().as_mut() {
+            // Its joint states go out before the graph's tick that the bridge reads them at.
+            b.on_sample(plant);
         }
         let mut js = plant.joint_state();
         let w = plant.true_wrench();
@@ -130,6 +138,7 @@ pub fn run(k: &mut Ctx, c: &PlantConfig) -> Result<()> {
         netft: RefCell::new(NetFtHost::start(c.sensor, c.rate_hz, seed, a.lockstep)?),
         dxl: RefCell::new(DxlHost::start(c.bridge, c.chain.dof(), graph, a.lockstep)?),
         ur: RefCell::new(ur),
+        baxter: RefCell::new(BaxterHost::start(c, Some(graph), a.lockstep)?),
         js: Out::open(ports, SIM_JOINT_STATE)?,
         wrench: Out::open(ports, SIM_TRUE_WRENCH)?,
         truth: Out::open(ports, SIM_TRUTH)?,
@@ -154,6 +163,14 @@ pub fn run(k: &mut Ctx, c: &PlantConfig) -> Result<()> {
         h.wind_down(&mut plant, period_ns);
         k.stats.device_counters().set(h.finish());
     }
+    if let Some(mut h) = out.baxter.take() {
+        h.wind_down(&mut plant, period_ns);
+        let counters = h.finish();
+        // One account per process: an emulated Net F/T box beside it keeps its own.
+        if !c.sensor.netft.as_ref().is_some_and(|n| n.emulate) {
+            k.stats.device_counters().set(counters);
+        }
+    }
     result
 }
 
@@ -161,7 +178,10 @@ impl Outputs {
     /// A command over the graph moves the joints — unless they follow an emulated bus (the
     /// command then only says that the sample was answered).
     fn apply(&self, plant: &mut Plant, c: &JointVelocityCommand) {
-        if self.dxl.borrow().is_none() && !self.ur.borrow().as_ref().is_some_and(UrHost::drives) {
+        let follows = self.dxl.borrow().is_some()
+            || self.ur.borrow().as_ref().is_some_and(UrHost::drives)
+            || self.baxter.borrow().is_some();
+        if !follows {
             plant.set_command(&c.velocity[..(c.count as usize).min(self.dof)]);
         }
     }
@@ -188,6 +208,29 @@ impl Outputs {
         if let Some(u) = self.ur.borrow_mut().as_mut().filter(|u| u.drives()) {
             u.settle(c.header.seq as i32);
             u.on_inputs(plant);
+        }
+    }
+
+    /// The emulated Baxter's word that a command arrived (real time).
+    fn baxter_wake(&self) -> Result<Option<cabwipe_runtime::FdWake>> {
+        Ok(match self.baxter.borrow().as_ref() {
+            Some(b) => Some(cabwipe_runtime::FdWake::of(b.command_wake())?),
+            None => None,
+        })
+    }
+
+    /// Lockstep: a notice of the Baxter bridge — its `seq`-th command is on its way; the limb's
+    /// cycle runs once it has arrived.
+    fn settle_baxter(&self, plant: &mut Plant, c: &JointVelocityCommand) {
+        if let Some(b) = self.baxter.borrow_mut().as_mut() {
+            b.settle(plant, c.header.seq);
+        }
+    }
+
+    /// Real time: a command arrived at the emulated Baxter; the limb's cycle runs now.
+    fn serve_baxter(&self, plant: &mut Plant) {
+        if let Some(b) = self.baxter.borrow_mut().as_mut() {
+            b.on_inputs(plant);
         }
     }
 
@@ -243,6 +286,7 @@ fn lockstep(
                 cmd_in.drain(|c| {
                     out.apply(plant, &c);
                     out.settle_ur(plant, &c);
+                    out.settle_baxter(plant, &c);
                     let got = sample.is_some_and(|s| answers(&c, s));
                     warm |= got;
                     advance |= got;
@@ -306,6 +350,11 @@ fn realtime(
         Some(u) => Some(cabwipe_runtime::attach(&ws, &cabwipe_runtime::Wakeup::Fd(u), None)?),
         None => None,
     };
+    let baxter = out.baxter_wake()?;
+    let baxter_guard = match &baxter {
+        Some(b) => Some(cabwipe_runtime::attach(&ws, &cabwipe_runtime::Wakeup::Fd(b), None)?),
+        None => None,
+    };
     let mut failure: Option<anyhow::Error> = None;
     // Integrates up to now (within the period that began at `tick_wall`) with the set-points so far.
     let catch_up = |plant: &mut Plant, k: u64, tick_wall: u64| {
@@ -336,6 +385,11 @@ fn realtime(
                 // Up to now with the old velocities, then the controller's cycle with the new.
                 catch_up(plant, k, tick_wall);
                 out.serve_ur(plant);
+            }
+            if baxter_guard.as_ref().is_some_and(|g| id.has_event_from(g)) {
+                // Up to now with the old velocities, then the limb's cycle with the new command.
+                catch_up(plant, k, tick_wall);
+                out.serve_baxter(plant);
             }
             if id.has_event_from(&cmd_guard) {
                 on_command(plant, &mut answered, &mut warm, k, sample, tick_wall)?;
