@@ -480,8 +480,11 @@ pub const UR_EMULATOR_COUNTERS: [&str; 8] = [
 /// published, ticks with no new joint state, robot states received.
 pub const BAXTER_CLIENT_COUNTERS: [&str; 4] = ["joint_states", "commands", "stale_ticks", "robot_states"];
 /// [`ComponentStats::device`] of the sim plant serving an emulated Baxter: joint states and
-/// robot states published, commands taken, commands ignored, command timeouts (velocity mode left).
-pub const BAXTER_EMULATOR_COUNTERS: [&str; 5] = ["joint_states", "states", "commands", "ignored", "timeouts"];
+/// robot states published, commands taken, commands ignored, command timeouts (velocity mode left),
+/// position-mode commands taken (a client's hold), and 1 if the limb ended in velocity mode with a
+/// non-zero velocity (the arm left moving: never, for a bridge that exits or dies).
+pub const BAXTER_EMULATOR_COUNTERS: [&str; 7] =
+    ["joint_states", "states", "commands", "ignored", "timeouts", "position_commands", "ended_moving"];
 
 /// The gateway's counters in its component account (`ComponentStats::device`): exported,
 /// imported, dropped stale, dropped unsynced, dropped overrun, the peers (see [`gateway_counter::peers_word`]),

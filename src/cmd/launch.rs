@@ -89,7 +89,7 @@ pub fn run(a: &LaunchArgs) -> Result<ExitCode> {
     launch(&a.options(), preflight)
 }
 
-/// A real Net F/T box, Dynamixel bus or UR controller that this host drives answers (and its
+/// A real Net F/T box, Dynamixel bus, UR controller or Baxter that this host drives answers (and its
 /// servos and recipes are what the manifest says) before anything starts.
 pub fn preflight(m: &Manifest, here: Here) -> Result<()> {
     let sensor = &m.raw.sensor;
@@ -104,6 +104,11 @@ pub fn preflight(m: &Manifest, here: Here) -> Result<()> {
     if let Some(u) = bridge.ur_rtde.as_ref().filter(|u| bridge.backend == "ur_rtde" && !u.emulate && here.bridge) {
         cabwipe_actuator_bridge_process::ur::preflight(u, m.raw.run.rate_hz)
             .map_err(|e| anyhow::anyhow!("actuator_bridge (ur_rtde): {e:#}"))?;
+    }
+    if let Some(b) = bridge.baxter.as_ref().filter(|b| bridge.backend == "baxter" && !b.emulate && here.bridge) {
+        let names: Vec<String> = m.chain.joint_names().map(String::from).collect();
+        cabwipe_actuator_bridge_process::baxter::preflight(b, &names)
+            .map_err(|e| anyhow::anyhow!("actuator_bridge (baxter): {e:#}"))?;
     }
     Ok(())
 }

@@ -32,6 +32,7 @@ pub struct Counters {
     pub commands: u64,
     pub ignored: u64,
     pub timeouts: u64,
+    pub position_commands: u64,
 }
 
 /// What the plant's cycle and the supervisory thread share.
@@ -91,6 +92,7 @@ impl Core {
         self.counters.ignored += e.iter().filter(|e| matches!(e, Event::Ignored(_))).count() as u64;
         self.counters.commands = self.limb.commands;
         self.counters.timeouts = self.limb.timeouts;
+        self.counters.position_commands = self.limb.position_commands;
         self.events.extend(e);
     }
 }

@@ -46,6 +46,8 @@ pub struct Limb {
     pub timeout_s: f64,
     pub events: Vec<Event>,
     pub commands: u64,
+    /// Commands in position mode taken (a client's hold, as at its exit).
+    pub position_commands: u64,
     pub timeouts: u64,
 }
 
@@ -62,6 +64,7 @@ impl Limb {
             timeout_s: crate::limb::DEFAULT_COMMAND_TIMEOUT_S,
             events: Vec::new(),
             commands: 0,
+            position_commands: 0,
             timeouts: 0,
         }
     }
@@ -148,6 +151,7 @@ impl Limb {
         self.mode = if c.mode == JointCommand::VELOCITY_MODE { Mode::Velocity(target) } else { Mode::Position(target) };
         self.last_command_s = now;
         self.commands += 1;
+        self.position_commands += (c.mode == JointCommand::POSITION_MODE) as u64;
     }
 
     /// The joint velocities the limb runs at `now` with the joints at `q`.

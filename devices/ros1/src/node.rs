@@ -33,6 +33,9 @@ pub(crate) struct Inner {
     pub pubs: Mutex<HashMap<String, Arc<PubShared>>>,
     pub subs: Mutex<HashMap<String, Arc<SubShared>>>,
     pub shutdown: AtomicBool,
+    /// The slave API's `shutdown` was called (the master does when another node registers
+    /// under this name).
+    pub told_to_stop: Mutex<Option<String>>,
 }
 
 /// A node; cloning shares it.
@@ -95,6 +98,7 @@ impl Node {
             pubs: Mutex::default(),
             subs: Mutex::default(),
             shutdown: AtomicBool::new(false),
+            told_to_stop: Mutex::default(),
         });
         let node = Node { inner };
         let weak = Arc::downgrade(&node.inner);
@@ -117,6 +121,12 @@ impl Node {
     }
     pub fn master(&self) -> &str {
         &self.inner.master
+    }
+
+    /// Why the master (or a node) told this node to stop, if it did: another node registered
+    /// under the same name.
+    pub fn told_to_stop(&self) -> Option<String> {
+        self.inner.told_to_stop.lock().unwrap_or_else(|e| e.into_inner()).clone()
     }
 
     /// A master API call (`caller_id` first).
@@ -248,7 +258,8 @@ fn slave_api(i: &Arc<Inner>, method: &str, p: &[Value]) -> Value {
         }
         "paramUpdate" => ok(Value::Int(0)),
         "shutdown" => {
-            i.shutdown.store(true, Ordering::SeqCst);
+            let why = p.get(1).and_then(Value::as_str).unwrap_or("").to_string();
+            *i.told_to_stop.lock().unwrap_or_else(|e| e.into_inner()) = Some(why);
             ok(Value::Int(0))
         }
         other => Value::Array(vec![Value::Int(-1), Value::Str(format!("unknown method {other}")), Value::Int(0)]),

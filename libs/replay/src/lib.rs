@@ -318,7 +318,8 @@ fn write_out(
     Ok(())
 }
 
-/// A stage that talked to a device in the run (a Net F/T box, a Dynamixel bus) cannot be re-run
+/// A stage that talked to a device in the run (a Net F/T box, a Dynamixel bus, a UR arm, a
+/// Baxter) cannot be re-run
 /// without it: said at once, with what can be replayed instead.
 fn refuse_devices(stage: Component, m: &crate::manifest::Manifest, file: &std::path::Path) -> Result<()> {
     let r = &m.raw;
@@ -327,6 +328,7 @@ fn refuse_devices(stage: Component, m: &crate::manifest::Manifest, file: &std::p
         Component::ActuatorBridge if r.actuator_bridge.backend == "dynamixel" => Some("drove a Dynamixel bus"),
         Component::Sensor if r.sensor.backend == "ur_rtde" => Some("read a UR wrist sensor"),
         Component::ActuatorBridge if r.actuator_bridge.backend == "ur_rtde" => Some("drove a UR arm"),
+        Component::ActuatorBridge if r.actuator_bridge.backend == "baxter" => Some("drove a Baxter"),
         _ => None,
     };
     if let Some(what) = device {

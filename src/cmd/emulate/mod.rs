@@ -1,8 +1,10 @@
 //! `cabwipe emulate DEVICE`: a device's wire protocol served on this machine, to check a set-up
 //! or a client without the device: `netft` (a Net F/T box on UDP/HTTP), `dynamixel` (a servo
 //! bus on a pseudo-terminal, the sim plant's joints behind it), `ur` (a Universal Robots
-//! controller: RTDE, secondary interface, dashboard).
+//! controller: RTDE, secondary interface, dashboard), `baxter` (a Rethink Baxter on a ROS 1
+//! graph).
 
+mod baxter;
 mod dynamixel;
 mod netft;
 mod ur;
@@ -27,6 +29,10 @@ enum Device {
     /// A Universal Robots controller (RTDE 30004, secondary 30002, dashboard 29999) whose arm
     /// is the manifest's robot in the sim plant.
     Ur(ur::UrArgs),
+    /// A Rethink Baxter on a ROS 1 master (joint states, robot state, enable/stop/reset,
+    /// velocity and position commands with the command timeout) whose limb is the manifest's
+    /// arm; prints the master's URI on its first line.
+    Baxter(baxter::BaxterArgs),
 }
 
 pub fn run(a: &EmulateArgs) -> Result<ExitCode> {
@@ -34,6 +40,7 @@ pub fn run(a: &EmulateArgs) -> Result<ExitCode> {
         Device::Netft(a) => netft::run(a),
         Device::Dynamixel(a) => dynamixel::run(a),
         Device::Ur(a) => ur::run(a),
+        Device::Baxter(a) => baxter::run(a),
     }
 }
 

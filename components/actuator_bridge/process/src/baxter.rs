@@ -118,6 +118,88 @@ pub struct BaxterArm {
     counters: [u64; 4],
 }
 
+/// What the start finds: the node, its streams, and the first joint state of the chain.
+struct Connected {
+    node: Node,
+    js: Subscriber<RosJointState>,
+    state: Subscriber<AssemblyState>,
+    first: RosJointState,
+    q: Vec<f64>,
+    qd: Vec<f64>,
+    timeout: Duration,
+}
+
+/// The master, the joint states (every chain joint in them), the robot's state (not stopped).
+fn connect(p: &BaxterParams, uri: &str, names: &[String]) -> Result<Connected> {
+    let timeout = Duration::from_secs_f64(p.timeout_s);
+    let node = Node::new(uri, "cabwipe_actuator_bridge", timeout)?;
+    let js = node.subscribe::<RosJointState>(limb::JOINT_STATES, 8)?;
+    let state = node.subscribe::<AssemblyState>(limb::STATE, 8)?;
+    let first = first(&js, timeout, "is the robot on, and its SDK running (`rostopic hz /robot/joint_states`)?")?;
+    let (q, qd) = joints_of(&first, names).map_err(|missing| {
+        anyhow!(
+            "the robot's joint states have no joint {} of the manifest's chain (it has {}): is [actuator_bridge.baxter] \
+             side `{}` the limb the URDF's chain is?",
+            missing.join(", "),
+            first.name.join(", "),
+            p.side
+        )
+    })?;
+    let s = self::first(&state, timeout, "the robot publishes no state")?;
+    refuse(&s)?;
+    if let Some(Ok(newer)) = state.drain().pop() {
+        refuse(&newer)?;
+    }
+    Ok(Connected { node, js, state, first, q, qd, timeout })
+}
+
+/// The limb's command topic, with the robot's subscriber on it (one of another type refused).
+fn command_topic(node: &Node, topic: &str, timeout: Duration) -> Result<Publisher<JointCommand>> {
+    let cmd = node.advertise::<JointCommand>(topic, false)?;
+    if !cmd.wait_for_subscriber(timeout) {
+        let refused = cmd.refused();
+        if !refused.is_empty() {
+            bail!("the robot's subscriber of {topic} is of another type: {}", refused.join("; "));
+        }
+        bail!(
+            "nothing subscribes {topic} after {:.1} s: is the robot's limb controller running?",
+            timeout.as_secs_f64()
+        );
+    }
+    Ok(cmd)
+}
+
+/// Enables the robot: `set_super_enable` until `/robot/state` says enabled.
+fn enable(node: &Node, state: &Subscriber<AssemblyState>, already: bool, timeout: Duration) -> Result<()> {
+    let enable = node.advertise::<Bool>(limb::SET_SUPER_ENABLE, false)?;
+    let t0 = Instant::now();
+    let mut enabled = already;
+    while !enabled {
+        enable.publish(&Bool(true));
+        if t0.elapsed() > timeout {
+            bail!(
+                "the robot did not enable in {:.1} s (is it e-stopped, or another node disabling it?)",
+                timeout.as_secs_f64()
+            );
+        }
+        if let Some(Ok(s)) = state.recv_timeout(Duration::from_millis(50)) {
+            refuse(&s)?;
+            enabled = s.enabled;
+        }
+    }
+    Ok(())
+}
+
+/// Before a launch on a real Baxter: the master, the joint states and their names, the robot's
+/// state and the command topic's subscriber — nothing is enabled, nothing moves.
+pub fn preflight(p: &BaxterParams, chain_names: &[String]) -> Result<()> {
+    let uri = master_uri(p, None)?;
+    let c = connect(p, &uri, chain_names)?;
+    let cmd = command_topic(&c.node, &Topics::of(&p.side).joint_command, c.timeout);
+    c.node.shutdown();
+    cmd.map(|_| ())
+}
+
 impl BaxterArm {
     pub fn open(
         p: &BaxterParams,
@@ -127,55 +209,15 @@ impl BaxterArm {
         notice: Out<JointVelocityCommand>,
     ) -> Result<BaxterArm> {
         let uri = master_uri(p, Some(graph))?;
-        let timeout = Duration::from_secs_f64(p.timeout_s);
-        let node = Node::new(&uri, "cabwipe_actuator_bridge", timeout)?;
+        let Connected { node, js, state, first, q, qd, timeout } = connect(p, &uri, &chain_names)?;
         let topics = Topics::of(&p.side);
-        let js = node.subscribe::<RosJointState>(limb::JOINT_STATES, 8)?;
-        let state = node.subscribe::<AssemblyState>(limb::STATE, 8)?;
-        let m = first(&js, timeout, "is the robot on, and its SDK running (`rostopic hz /robot/joint_states`)?")?;
-        let (q, qd) = joints_of(&m, &chain_names).map_err(|missing| {
-            anyhow!(
-                "the robot's joint states have no joint {} of the manifest's chain (it has {}): is [actuator_bridge.baxter] \
-                 side `{}` the limb the URDF's chain is?",
-                missing.join(", "),
-                m.name.join(", "),
-                p.side
-            )
-        })?;
-        let s = first(&state, timeout, "the robot publishes no state")?;
-        refuse(&s)?;
-        let enable = node.advertise::<Bool>(limb::SET_SUPER_ENABLE, false)?;
-        let t0 = Instant::now();
-        let mut enabled = s.enabled;
-        while !enabled {
-            enable.publish(&Bool(true));
-            if t0.elapsed() > timeout {
-                bail!(
-                    "the robot did not enable in {:.1} s (is it e-stopped, or another node disabling it?)",
-                    p.timeout_s
-                );
-            }
-            if let Some(Ok(s)) = state.recv_timeout(Duration::from_millis(50)) {
-                refuse(&s)?;
-                enabled = s.enabled;
-            }
-        }
+        let cmd = command_topic(&node, &topics.joint_command, timeout)?;
+        let enabled = state.drain().into_iter().flatten().last().map(|s| s.enabled).unwrap_or(false);
+        enable(&node, &state, enabled, timeout)?;
         let ct = node.advertise::<Float64>(&topics.joint_command_timeout, true)?;
         ct.publish(&Float64(p.command_timeout_s));
         let rate_pub = node.advertise::<UInt16>(limb::JOINT_STATE_PUBLISH_RATE, true)?;
         rate_pub.publish(&UInt16(p.joint_state_rate_hz as u16));
-        let cmd = node.advertise::<JointCommand>(&topics.joint_command, false)?;
-        if !cmd.wait_for_subscriber(timeout) {
-            let refused = cmd.refused();
-            if !refused.is_empty() {
-                bail!("the robot's subscriber of {} is of another type: {}", topics.joint_command, refused.join("; "));
-            }
-            bail!(
-                "nothing subscribes {} after {:.1} s: is the robot's limb controller running?",
-                topics.joint_command,
-                p.timeout_s
-            );
-        }
         // The latched settings reach the robot's subscribers before the first command.
         let t0 = Instant::now();
         while (ct.subscribers().is_empty() || rate_pub.subscribers().is_empty()) && t0.elapsed() < timeout {
@@ -183,8 +225,6 @@ impl BaxterArm {
         }
         let (master_lost, watch_done) = (Arc::new(AtomicBool::new(false)), Arc::new(AtomicBool::new(false)));
         watch_master(node.clone(), master_lost.clone(), watch_done.clone());
-        let mut counters = [0; 4];
-        counters[0] = 1;
         Ok(BaxterArm {
             node,
             names: chain_names,
@@ -203,10 +243,10 @@ impl BaxterArm {
             stall: Duration::from_secs_f64(p.stall_ms * 1e-3),
             q,
             qd,
-            stamp_s: m.header.stamp.ns() as f64 * 1e-9,
+            stamp_s: first.header.stamp.ns() as f64 * 1e-9,
             last_at: Instant::now(),
             published: 0,
-            counters,
+            counters: [1, 0, 0, 0],
         })
     }
 
@@ -268,6 +308,13 @@ impl BaxterArm {
             if !s.enabled {
                 bail!("the robot was disabled during the run (by the e-stop, the robot, or another node)");
             }
+        }
+        if let Some(why) = self.node.told_to_stop() {
+            bail!(
+                "the ROS master told {} to stop ({why}): another node registered under its name — a second cabwipe \
+                 driving this robot?",
+                self.node.name()
+            );
         }
         if self.master_lost.load(Ordering::SeqCst) {
             bail!(

@@ -79,7 +79,14 @@ impl BaxterHost {
     /// velocities to the plant; the joint states go out when due.
     pub fn cycle(&mut self, plant: &mut Plant) {
         let js = plant.joint_state();
-        let (q, qd) = (&js.position[..self.dof], &js.velocity[..self.dof]);
+        self.cycle_with(plant, &js.velocity[..self.dof]);
+    }
+
+    /// [`BaxterHost::cycle`], with the joint velocities to report given (`cabwipe emulate
+    /// baxter` reports a window's mean).
+    pub fn cycle_with(&mut self, plant: &mut Plant, qd: &[f64]) {
+        let js = plant.joint_state();
+        let q = &js.position[..self.dof];
         let t = plant.time_ns();
         let v = self.emu.cycle(q, qd, t as f64 * 1e-9, t);
         plant.set_command(&v);
@@ -157,9 +164,18 @@ impl BaxterHost {
             let _ = std::fs::remove_file(&self.link);
         }
         let c = self.emu.counters();
+        let moving = matches!(self.emu.mode(), cabwipe_baxter::robot::Mode::Velocity(v) if v.iter().any(|x| *x != 0.0));
         self.emu.shutdown();
         let mut out = [0; cabwipe_interfaces::DEVICE_COUNTERS];
-        out[..5].copy_from_slice(&[c.joint_states, c.states, c.commands, c.ignored, c.timeouts]);
+        out[..7].copy_from_slice(&[
+            c.joint_states,
+            c.states,
+            c.commands,
+            c.ignored,
+            c.timeouts,
+            c.position_commands,
+            moving as u64,
+        ]);
         out
     }
 }

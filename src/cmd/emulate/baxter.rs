@@ -1,0 +1,112 @@
+//! `cabwipe emulate baxter --manifest M [--master URI] [--side right]`: a Baxter on a ROS 1
+//! graph, the manifest's arm behind it in the sim plant (the `baxter` realistic profile unless
+//! `--profile` says otherwise), in real time. It registers with the master (`--master`, else
+//! `ROS_MASTER_URI`, else a master of cabwipe's own on a free loopback port, printed), publishes
+//! `/robot/joint_states` and `/robot/state`, and obeys enable, stop, reset, velocity and position
+//! commands with the command timeout — so that baxter_interface-style clients and cabwipe's own
+//! bridge can be tried without the robot. The limb runs at 1 kHz; a command acts from the next
+//! millisecond.
+
+use crate::manifest::Manifest;
+use anyhow::{bail, Result};
+use cabwipe_interfaces::BAXTER_EMULATOR_COUNTERS;
+use cabwipe_sim::Plant;
+use cabwipe_sim_process::baxter::BaxterHost;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+#[derive(clap::Args)]
+pub struct BaxterArgs {
+    /// The robot: its URDF's chain is the limb (7 joints named `<side>_s0` … `<side>_w2`).
+    #[arg(long)]
+    manifest: PathBuf,
+    /// The ROS master to register with (default: ROS_MASTER_URI, else one of cabwipe's own on
+    /// 127.0.0.1, its URI printed on the first line).
+    #[arg(long)]
+    master: Option<String>,
+    /// The limb the manifest's chain is.
+    #[arg(long, default_value = "right")]
+    side: String,
+    /// The plant's realistic profile (`ideal`, `baxter`, `prototype`).
+    #[arg(long, default_value = "baxter")]
+    profile: String,
+    /// Stop after this many seconds.
+    #[arg(long)]
+    duration: Option<f64>,
+    /// The counters at exit as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+/// The limb's cycle (s): 1 kHz.
+const CYCLE_NS: u64 = 1_000_000;
+
+pub fn run(a: &BaxterArgs) -> Result<ExitCode> {
+    let m = Manifest::load(&a.manifest)?;
+    let r = &m.raw;
+    if !matches!(a.side.as_str(), "right" | "left") {
+        bail!("--side {}: a Baxter's limbs are right and left", a.side);
+    }
+    let own = cabwipe_baxter::limb::joint_names(&a.side);
+    let names: Vec<String> = m.chain.joint_names().map(String::from).collect();
+    if names != own {
+        bail!(
+            "{}: the chain's joints are {} — the {} limb of a Baxter is {} (is --side right, or [robot] tip?)",
+            a.manifest.display(),
+            names.join(", "),
+            a.side,
+            own.join(", ")
+        );
+    }
+    if let Some(d) = a.duration.filter(|d| !(d.is_finite() && *d > 0.0)) {
+        bail!("--duration {d}: must be a positive number of seconds");
+    }
+    let mut sim = r.sim.clone();
+    sim.profile = toml::Value::String(a.profile.clone())
+        .try_into()
+        .map_err(|_| anyhow::anyhow!("--profile {}: one of ideal, baxter, prototype", a.profile))?;
+    let master = a.master.clone().or_else(|| std::env::var("ROS_MASTER_URI").ok()).unwrap_or_default();
+    let c = crate::component::plant_config(&m, r.run.seed);
+    let c = cabwipe_sim_process::PlantConfig { sim: &sim, ..c };
+    let mut host = BaxterHost::on_master(&c, &master, &a.side, false)?;
+    println!("{}", host.master_uri);
+    let mut plant =
+        Plant::new(m.chain.clone(), &r.tool, &sim, &r.robot.q0).map_err(anyhow::Error::msg)?.seeded(r.run.seed);
+    eprintln!("emulate baxter: Ctrl-C to stop");
+    super::stop_on_signals();
+    let t0 = Instant::now();
+    let mut k = 1u64;
+    // The joints of the last 10 ms: the velocities reported are their mean over that window
+    // (a 1 ms difference of 14-bit encoder counts is ±0.38 rad/s of noise).
+    let mut window: std::collections::VecDeque<Vec<f64>> = std::collections::VecDeque::new();
+    while !super::stopped() && a.duration.is_none_or(|d| t0.elapsed().as_secs_f64() < d) {
+        plant.advance_to(k * CYCLE_NS);
+        let js = plant.joint_state();
+        let n = m.chain.dof();
+        window.push_back(js.position[..n].to_vec());
+        if window.len() > 11 {
+            window.pop_front();
+        }
+        let span_s = (window.len() - 1) as f64 * CYCLE_NS as f64 * 1e-9;
+        let qd: Vec<f64> = match (window.front(), span_s > 0.0) {
+            (Some(old), true) => js.position[..n].iter().zip(old).map(|(q, o)| (q - o) / span_s).collect(),
+            _ => vec![0.0; n],
+        };
+        host.cycle_with(&mut plant, &qd);
+        k += 1;
+        let due = t0 + Duration::from_nanos(k * CYCLE_NS);
+        std::thread::sleep(due.saturating_duration_since(Instant::now()));
+    }
+    let c = host.finish();
+    let named: Vec<(&str, u64)> = BAXTER_EMULATOR_COUNTERS.iter().copied().zip(c).collect();
+    if a.json {
+        let obj: serde_json::Map<String, serde_json::Value> =
+            named.iter().map(|(k, v)| (k.to_string(), (*v).into())).collect();
+        println!("{}", serde_json::Value::Object(obj));
+    } else {
+        let text: Vec<String> = named.iter().map(|(k, v)| format!("{k} {v}")).collect();
+        eprintln!("emulate baxter: {}", text.join(", "));
+    }
+    Ok(ExitCode::SUCCESS)
+}
