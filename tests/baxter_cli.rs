@@ -127,8 +127,8 @@ fn the_emulated_baxter_answers_rostopic_and_a_baxter_interface_style_client() {
     std::io::Read::read_to_string(hz.0.stdout.as_mut().unwrap(), &mut text).unwrap();
     let rate: f64 = text
         .lines()
-        .filter_map(|l| l.trim().strip_prefix("average rate: "))
-        .last()
+        .rev()
+        .find_map(|l| l.trim().strip_prefix("average rate: "))
         .unwrap_or_else(|| panic!("rostopic hz printed no rate: {text}"))
         .parse()
         .unwrap();
