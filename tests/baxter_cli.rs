@@ -309,6 +309,27 @@ fn the_three_baxter_rows_over_tcpros_in_lockstep_equal_the_simulation() {
             assert_eq!(over[k], sim[k], "{row}: {k} over the emulated Baxter vs cabwipe sim");
         }
         assert!(n(device(&over, "actuator_bridge"), "commands") > 3000, "{row}: {over}");
+        if row == "baxter_spiral" {
+            // The sensor over a ROS wrench topic too (the plant's, stamped in its time, with the
+            // simulated sensor's noise stream): still `cabwipe sim`.
+            let topic = json(&cabwipe(&[
+                "launch",
+                ms,
+                "--lockstep",
+                "--json",
+                "--quiet",
+                "--set",
+                "sensor.backend=\"ros1_wrench\"",
+                "--set",
+                "sensor.netft.emulate=false",
+                "--set",
+                "sensor.ros1_wrench.emulate=true",
+            ]));
+            for k in FIELDS {
+                assert_eq!(topic[k], sim[k], "{row}: {k}, Baxter and the wrench over ROS 1 vs cabwipe sim");
+            }
+            assert_eq!(n(device(&topic, "sensor"), "stale_ticks"), 0, "{topic}");
+        }
         let shipped = json(&cabwipe(&["launch", ms, "--lockstep", "--json", "--quiet", "--set", &set]));
         assert_table_i_bounds(&shipped, &format!("{row} (Baxter + Net F/T, lockstep)"), -10.0);
         let sim_arm = json(&cabwipe(&[
@@ -396,4 +417,111 @@ fn a_recording_over_the_baxter_replays_its_stages() {
     let o = cabwipe(&["replay", rec.to_str().unwrap(), "--component", "actuator_bridge", "--fast"]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("drove a Baxter"), "{}", stderr(&o));
+}
+
+/// `rostopic` with its arguments, on the master at `master`.
+fn rostopic(master: &str, dir: &Path, args: &[&str]) -> Command {
+    let mut c = ros_python(master, dir);
+    c.arg(root().join("target/ros1/usr/bin/rostopic")).args(args);
+    c
+}
+
+/// The `ros1_wrench` sensor reads what Debian's `rostopic pub` publishes, exactly, and rejects
+/// (and counts) a wrench of another frame; the plant's emulated topic reads in `rostopic` as
+/// geometry_msgs/WrenchStamped at the control rate.
+#[test]
+fn a_wrench_topic_is_read_from_rostopic_pub_and_the_emulated_one_by_rostopic() {
+    let _turn = realtime_turn();
+    let dir = scratch("bx-wrench");
+    let (master, _m) = rosmaster(&dir);
+    let pubs: Vec<Guard> = [("ft_sensor", "-12.5"), ("elsewhere", "-99.0")]
+        .iter()
+        .map(|(frame, fz)| {
+            let msg = format!(
+                "{{header: {{stamp: now, frame_id: {frame}}}, wrench: {{force: {{x: 1.5, y: -2.0, z: {fz}}}, torque: {{x: 0.125, y: 0.0, z: -0.25}}}}}}"
+            );
+            let c = rostopic(&master, &dir, &["pub", "-s", "-r", "100", "/netft_data", "geometry_msgs/WrenchStamped", &msg])
+                .stdout(Stdio::null())
+                .stderr(Stdio::null())
+                .spawn()
+                .unwrap();
+            Guard(c)
+        })
+        .collect();
+    let rec = dir.join("run.mcap");
+    let set = format!("sensor.ros1_wrench={{master_uri=\"{master}\", frame_id=\"ft_sensor\", pace=\"device\"}}");
+    let m = root().join("launch/baxter_spiral.toml");
+    let o = cabwipe(&[
+        "launch",
+        m.to_str().unwrap(),
+        "--duration",
+        "3",
+        "--json",
+        "--quiet",
+        "--record",
+        rec.to_str().unwrap(),
+        "--set",
+        "sensor.backend=\"ros1_wrench\"",
+        "--set",
+        &set,
+        "--set",
+        "launch.max_missed_pct=100.0",
+    ]);
+    let v = json(&o);
+    drop(pubs);
+    let d = device(&v, "sensor");
+    assert!(n(d, "messages") > 300, "two publishers at 100 Hz for 3 s: {d}");
+    assert!(n(d, "wrong_frame") > 100 && n(d, "wrong_frame") < n(d, "messages"), "{d}");
+    assert_eq!(n(d, "undecodable"), 0, "{d}");
+    let r = cabwipe_recording::Recording::open(&rec).unwrap();
+    let raw = r.topic::<cabwipe_interfaces::RawWrench>("/wrench/raw").unwrap();
+    assert!(raw.len() > 100, "{} samples", raw.len());
+    for s in &raw {
+        assert_eq!(s.msg.wrench, [1.5, -2.0, -12.5, 0.125, 0.0, -0.25], "read as published, in F");
+    }
+    // The other side: the plant's emulated topic on this master, read by rostopic.
+    let m = baxter_ros1("bx-wrench-emu", NO_MISSED_LIMIT);
+    let b = format!("actuator_bridge.baxter.master_uri=\"{master}\"");
+    let child = spawn_cabwipe(&[
+        "launch",
+        m.to_str().unwrap(),
+        "--duration",
+        "8",
+        "--json",
+        "--quiet",
+        "--set",
+        "sensor.backend=\"ros1_wrench\"",
+        "--set",
+        "sensor.netft.emulate=false",
+        "--set",
+        "sensor.ros1_wrench={emulate=true, frame_id=\"ft_sensor\"}",
+        "--set",
+        &b,
+    ]);
+    std::thread::sleep(Duration::from_secs(3));
+    let o = rostopic(&master, &dir, &["echo", "-n", "1", "/netft_data"]).output().unwrap();
+    let echo = String::from_utf8_lossy(&o.stdout);
+    assert!(echo.contains("frame_id: \"ft_sensor\"") && echo.contains("force:"), "{echo}");
+    let o = rostopic(&master, &dir, &["type", "/netft_data"]).output().unwrap();
+    assert_eq!(String::from_utf8_lossy(&o.stdout).trim(), "geometry_msgs/WrenchStamped");
+    let o = Command::new("timeout")
+        .args(["-s", "INT", "3"])
+        .arg("python3")
+        .arg(root().join("target/ros1/usr/bin/rostopic"))
+        .args(["hz", "/netft_data"])
+        .envs(ros_python(&master, &dir).get_envs().filter_map(|(k, v)| v.map(|v| (k.to_owned(), v.to_owned()))))
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&o.stdout);
+    let rate: f64 = text
+        .lines()
+        .rev()
+        .find_map(|l| l.trim().strip_prefix("average rate: "))
+        .unwrap_or_else(|| panic!("rostopic hz printed no rate: {text}"))
+        .parse()
+        .unwrap();
+    assert!((rate - 100.0).abs() < 5.0, "{rate} Hz: {text}");
+    let v = json(&child.wait_with_output().unwrap());
+    assert_eq!(v["end"], "duration reached", "{v}");
+    assert_eq!(n(device(&v, "sensor"), "wrong_frame"), 0);
 }

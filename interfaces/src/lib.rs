@@ -479,6 +479,9 @@ pub const UR_EMULATOR_COUNTERS: [&str; 8] = [
 /// [`ComponentStats::device`] of the bridge's `baxter` backend: joint states received, commands
 /// published, ticks with no new joint state, robot states received.
 pub const BAXTER_CLIENT_COUNTERS: [&str; 4] = ["joint_states", "commands", "stale_ticks", "robot_states"];
+/// [`ComponentStats::device`] of the sensor's `ros1_wrench` backend: messages received, ticks with
+/// no new message, messages of another `frame_id` (rejected), messages that did not read.
+pub const ROS1_WRENCH_CLIENT_COUNTERS: [&str; 4] = ["messages", "stale_ticks", "wrong_frame", "undecodable"];
 /// [`ComponentStats::device`] of the sim plant serving an emulated Baxter: joint states and
 /// robot states published, commands taken, commands ignored, command timeouts (velocity mode left),
 /// position-mode commands taken (a client's hold), and 1 if the limb ended in velocity mode with a

@@ -96,6 +96,12 @@ pub fn preflight(m: &Manifest, here: Here) -> Result<()> {
     if let Some(n) = sensor.netft.as_ref().filter(|n| sensor.backend == "netft" && !n.emulate && here.sensor) {
         cabwipe_sensor_process::netft::preflight(n).map_err(|e| anyhow::anyhow!("sensor (netft): {e:#}"))?;
     }
+    if let Some(r) =
+        sensor.ros1_wrench.as_ref().filter(|r| sensor.backend == "ros1_wrench" && !r.emulate && here.sensor)
+    {
+        cabwipe_sensor_process::ros1_wrench::preflight(r)
+            .map_err(|e| anyhow::anyhow!("sensor (ros1_wrench): {e:#}"))?;
+    }
     let bridge = &m.raw.actuator_bridge;
     if let Some(d) = bridge.dynamixel.as_ref().filter(|d| bridge.backend == "dynamixel" && !d.emulate && here.bridge) {
         cabwipe_actuator_bridge_process::dynamixel::preflight(d, &m.chain)

@@ -22,6 +22,8 @@ struct State {
     /// Publishers' slave URIs with a live connection (or one being made).
     connected: HashSet<String>,
     errors: Vec<String>,
+    /// Connections past the header exchange.
+    live: usize,
     received: u64,
     dropped: u64,
 }
@@ -113,14 +115,22 @@ fn connect(me: Weak<SubShared>, node: Weak<Inner>, uri: String) {
         let who = h.get("callerid").cloned().unwrap_or_else(|| uri.clone());
         check_peer(&h, s.ty, &s.info.md5sum).map_err(|why| format!("{who} on {}: {why}", s.topic))?;
         c.set_read_timeout(None).map_err(|e| e.to_string())?;
+        s.lock().live += 1;
         drop((s, n));
-        loop {
-            let b = read_frame(&mut c).map_err(|e| format!("{who} on the topic: connection ended ({e})"))?;
+        let ended = loop {
+            let b = match read_frame(&mut c) {
+                Ok(b) => b,
+                Err(e) => break Err(format!("{who} on the topic: connection ended ({e})")),
+            };
             match me.upgrade() {
                 Some(s) => s.push(b),
                 None => return Ok(()),
             }
+        };
+        if let Some(s) = me.upgrade() {
+            s.lock().live -= 1;
         }
+        ended
     })();
     if let Some(s) = me.upgrade() {
         let mut st = s.lock();
@@ -184,6 +194,23 @@ impl<M: Message> Subscriber<M> {
     /// Readable when messages have arrived since the last [`Subscriber::drain`] (to wait on).
     pub fn wake(&self) -> &UnixStream {
         &self.shared.wake_rx
+    }
+
+    /// Publishers connected now (past the header exchange).
+    pub fn connected(&self) -> usize {
+        self.shared.lock().live
+    }
+
+    /// Waits up to `timeout` for a connected publisher; whether there is one.
+    pub fn wait_connected(&self, timeout: Duration) -> bool {
+        let t0 = Instant::now();
+        while self.connected() == 0 {
+            if t0.elapsed() > timeout {
+                return false;
+            }
+            std::thread::sleep(Duration::from_millis(2));
+        }
+        true
     }
 
     /// Publishers connected (or being connected) now.

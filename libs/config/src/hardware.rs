@@ -89,6 +89,15 @@ impl Cell {
                     Source::Real(format!("the UR wrist sensor at {}", at.unwrap_or_default()))
                 }
             }
+            "ros1_wrench" => {
+                let own = s.ros1_wrench.clone().unwrap_or_default();
+                if own.emulate {
+                    Source::Emulated("sensor.ros1_wrench")
+                } else {
+                    let master = if own.master_uri.is_empty() { "of ROS_MASTER_URI".into() } else { own.master_uri };
+                    Source::Real(format!("the wrench topic {} on the ROS master {master}", own.topic))
+                }
+            }
             _ => Source::Sim,
         };
         Cell { arm, sensor }
@@ -155,7 +164,7 @@ pub fn check(raw: &RawManifest) -> Result<(), Refusal> {
             format!(
                 "the actuator bridge drives real hardware ({}) but the forces would come from {}: the real arm \
                  would be force-controlled on contact it cannot feel. Give the sensor its real backend \
-                 ([sensor] backend = \"netft\" with [sensor.netft] address, or \"ur_rtde\"), or, for a dry run \
+                 ([sensor] backend = \"netft\" with [sensor.netft] address, \"ur_rtde\" or \"ros1_wrench\"), or, for a dry run \
                  with the arm in the air, set [launch] allow_mixed_sim = true",
                 cell.arm.describe(),
                 cell.sensor.describe()
@@ -186,7 +195,7 @@ fn without_plant(raw: &RawManifest, cell: &Cell) -> Result<(), Refusal> {
         Source::Emulated(section) => {
             let key = if section.ends_with("dynamixel") {
                 "port"
-            } else if section.ends_with("baxter") {
+            } else if section.ends_with("baxter") || section.ends_with("ros1_wrench") {
                 "master_uri"
             } else {
                 "address"
@@ -207,18 +216,19 @@ fn without_plant(raw: &RawManifest, cell: &Cell) -> Result<(), Refusal> {
                 format!(
                     "`{}` reads {} on the sim plant's clock, and {OFF}: a graph without the plant needs a real \
                      sensor backend ([sensor] backend = \"netft\" with [sensor.netft] address and pace = \"device\", \
-                     or \"ur_rtde\")",
+                     \"ur_rtde\", or \"ros1_wrench\" with [sensor.ros1_wrench] pace = \"device\")",
                     raw.sensor.backend,
                     if cell.sensor == Source::Replay { "a recording" } else { "the simulated sensor" }
                 ),
             ))
         }
         Source::Emulated(section) => {
+            let key = if section.ends_with("ros1_wrench") { "master_uri" } else { "address" };
             return Err((
                 section,
                 "emulate",
-                format!("the sim plant serves the emulated device, and {OFF}: remove `emulate` and set `address` to the real device's"),
-            ))
+                format!("the sim plant serves the emulated device, and {OFF}: remove `emulate` and set `{key}` to the real device's"),
+            ));
         }
         Source::Real(_) => {}
     }
@@ -231,6 +241,7 @@ fn without_plant(raw: &RawManifest, cell: &Cell) -> Result<(), Refusal> {
     let s = &raw.sensor;
     let sensor_pace = match s.backend.as_str() {
         "netft" => s.netft.as_ref().map(|n| ("sensor.netft", n.pace.as_str())),
+        "ros1_wrench" => Some(("sensor.ros1_wrench", s.ros1_wrench.as_ref().map_or("graph", |r| r.pace.as_str()))),
         _ => Some(("sensor.ur_rtde", s.ur_rtde.as_ref().map_or("graph", |u| u.pace.as_str()))),
     };
     for (section, pace) in [arm_pace, sensor_pace].into_iter().flatten() {

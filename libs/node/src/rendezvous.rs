@@ -17,6 +17,10 @@ pub const UR_CONTROLLER: &str = "ur-controller";
 /// The rendezvous of an emulated Baxter: the URI of the ROS master it is registered with.
 pub const BAXTER_MASTER: &str = "baxter-master";
 
+/// The rendezvous of the plant's emulated wrench topic (`[sensor.ros1_wrench] emulate`): the URI
+/// of its ROS master.
+pub const ROS1_WRENCH_MASTER: &str = "ros1-wrench-master";
+
 /// The rendezvous file of the graph's device `name` (`dynamixel-bus`, `ur-controller`).
 pub fn path(graph: &Graph, name: &str) -> PathBuf {
     std::env::temp_dir().join(format!("{}{name}", graph.prefix()))

@@ -12,9 +12,11 @@
 
 pub mod lowpass;
 pub mod netft;
+pub mod ros1_wrench;
 pub mod ur;
 pub use lowpass::LowPass;
 pub use netft::NetFtParams;
+pub use ros1_wrench::Ros1WrenchParams;
 pub use ur::UrSensorParams;
 
 use cabwipe_interfaces::{Header, RawWrench};
@@ -27,7 +29,8 @@ use serde::Deserialize;
 #[derive(Debug, Clone, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct SensorParams {
-    /// Acquisition backend: `sim` or `replay`.
+    /// Acquisition backend: `sim`, `replay`, `netft` (`[sensor.netft]`), `ur_rtde` (the UR
+    /// e-Series wrist sensor) or `ros1_wrench` (a WrenchStamped topic, `[sensor.ros1_wrench]`).
     #[serde(default = "default_backend")]
     pub backend: String,
     /// `replay` backend: the recording (MCAP, relative to the manifest) whose `/wrench/raw`
@@ -59,6 +62,9 @@ pub struct SensorParams {
     /// The `ur_rtde` backend's controller (the e-Series wrist sensor).
     #[serde(default)]
     pub ur_rtde: Option<UrSensorParams>,
+    /// The `ros1_wrench` backend's topic (a WrenchStamped stream on a ROS 1 master).
+    #[serde(default)]
+    pub ros1_wrench: Option<Ros1WrenchParams>,
 }
 
 fn default_backend() -> String {
@@ -83,7 +89,7 @@ pub const MAX_FORCE: f64 = 1e5;
 pub const MAX_TORQUE: f64 = 1e4;
 
 /// Known backends.
-pub const BACKENDS: &[&str] = &["sim", "replay", "netft", "ur_rtde"];
+pub const BACKENDS: &[&str] = &["sim", "replay", "netft", "ur_rtde", "ros1_wrench"];
 
 impl SensorParams {
     pub fn validate(&self) -> Result<(), (&'static str, String)> {
@@ -95,6 +101,9 @@ impl SensorParams {
         }
         if let Some(u) = &self.ur_rtde {
             u.validate()?;
+        }
+        if let Some(r) = &self.ros1_wrench {
+            r.validate()?;
         }
         if self.backend == "replay" && self.replay_file.is_none() {
             return Err(("replay_file", "the replay backend needs replay_file = \"run.mcap\"".into()));
@@ -327,6 +336,7 @@ mod tests {
             cutoff_hz: 0.0,
             netft: None,
             ur_rtde: None,
+            ros1_wrench: None,
         }
     }
 

@@ -1,10 +1,12 @@
 //! `cabwipe component sensor`: the sensor stage as a process, with its backends — the simulated
 //! sensor (`sim`: the plant's true wrench with bias and noise), a recorded stream (`replay`), a
-//! Net F/T box over RDT ([`netft`]) and the UR e-Series wrist sensor over RTDE ([`ur`]). Every
+//! Net F/T box over RDT ([`netft`]), the UR e-Series wrist sensor over RTDE ([`ur`]) and a ROS 1
+//! WrenchStamped topic ([`ros1_wrench`]). Every
 //! backend's samples go through the stage's `SampleFilter` (NaN, range and staleness checks,
 //! numbering, low-pass).
 
 pub mod netft;
+pub mod ros1_wrench;
 pub mod ur;
 
 use anyhow::{bail, Result};
@@ -38,6 +40,7 @@ pub fn run(k: &mut Ctx, c: &SensorConfig) -> Result<()> {
     match c.sensor.backend.as_str() {
         "netft" => netft::run(k, c.sensor),
         "ur_rtde" => ur::run(k, c),
+        "ros1_wrench" => ros1_wrench::run(k, c),
         "replay" => replay(k, c),
         _ => sim(k, c),
     }

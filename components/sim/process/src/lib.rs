@@ -6,6 +6,7 @@
 pub mod baxter;
 pub mod dynamixel;
 pub mod netft;
+pub mod ros1_wrench;
 pub mod ur;
 
 use anyhow::{bail, Result};
@@ -43,6 +44,8 @@ struct Outputs {
     ur: RefCell<Option<UrHost>>,
     /// The emulated Baxter, when the bridge drives one: the joints follow its limb.
     baxter: RefCell<Option<BaxterHost>>,
+    /// The emulated ROS 1 wrench topic, when the sensor reads one.
+    wrench_topic: RefCell<Option<ros1_wrench::WrenchHost>>,
     js: Out<JointState>,
     wrench: Out<RawWrench>,
     truth: Out<SimTruth>,
@@ -79,6 +82,9 @@ impl Outputs {
         };
         if let Some(h) = self.netft.borrow_mut().as_mut() {
             h.on_sample(&w.wrench, w.header.source_stamp_ns as f64 * 1e-9);
+        }
+        if let Some(h) = self.wrench_topic.borrow_mut().as_mut() {
+            h.on_sample(&w.wrench, w.header.source_stamp_ns);
         }
         if let Some(u) = self.ur.borrow_mut().as_mut() {
             // Its RTDE samples go out before the graph's tick that the bridge reads them at.
@@ -133,12 +139,15 @@ pub fn run(k: &mut Ctx, c: &PlantConfig) -> Result<()> {
         Some(drives) => Some(UrHost::start(c, graph, drives, a.lockstep)?),
         None => None,
     };
+    let baxter = BaxterHost::start(c, Some(graph), a.lockstep)?;
+    let wrench_topic = ros1_wrench::WrenchHost::start(c, graph, baxter.as_ref().map(|b| b.master_uri.as_str()))?;
     let out = Outputs {
         dof: c.chain.dof(),
         netft: RefCell::new(NetFtHost::start(c.sensor, c.rate_hz, seed, a.lockstep)?),
         dxl: RefCell::new(DxlHost::start(c.bridge, c.chain.dof(), graph, a.lockstep)?),
         ur: RefCell::new(ur),
-        baxter: RefCell::new(BaxterHost::start(c, Some(graph), a.lockstep)?),
+        baxter: RefCell::new(baxter),
+        wrench_topic: RefCell::new(wrench_topic),
         js: Out::open(ports, SIM_JOINT_STATE)?,
         wrench: Out::open(ports, SIM_TRUE_WRENCH)?,
         truth: Out::open(ports, SIM_TRUTH)?,
@@ -162,6 +171,9 @@ pub fn run(k: &mut Ctx, c: &PlantConfig) -> Result<()> {
     if let Some(mut h) = out.ur.take() {
         h.wind_down(&mut plant, period_ns);
         k.stats.device_counters().set(h.finish());
+    }
+    if let Some(h) = out.wrench_topic.take() {
+        h.finish();
     }
     if let Some(mut h) = out.baxter.take() {
         h.wind_down(&mut plant, period_ns);
