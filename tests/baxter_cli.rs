@@ -504,24 +504,60 @@ fn a_wrench_topic_is_read_from_rostopic_pub_and_the_emulated_one_by_rostopic() {
     assert!(echo.contains("frame_id: \"ft_sensor\"") && echo.contains("force:"), "{echo}");
     let o = rostopic(&master, &dir, &["type", "/netft_data"]).output().unwrap();
     assert_eq!(String::from_utf8_lossy(&o.stdout).trim(), "geometry_msgs/WrenchStamped");
+    let rate = rostopic_hz(&master, &dir, "/netft_data", 3);
+    assert!((rate - 100.0).abs() < 5.0, "{rate} Hz");
+    let v = json(&child.wait_with_output().unwrap());
+    assert_eq!(v["end"], "duration reached", "{v}");
+    assert_eq!(n(device(&v, "sensor"), "wrong_frame"), 0);
+}
+
+/// `rostopic hz` over `seconds` on `master`: the last average rate it printed.
+fn rostopic_hz(master: &str, dir: &Path, topic: &str, seconds: u32) -> f64 {
     let o = Command::new("timeout")
-        .args(["-s", "INT", "3"])
-        .arg("python3")
+        .args(["-s", "INT", &seconds.to_string(), "python3"])
         .arg(root().join("target/ros1/usr/bin/rostopic"))
-        .args(["hz", "/netft_data"])
-        .envs(ros_python(&master, &dir).get_envs().filter_map(|(k, v)| v.map(|v| (k.to_owned(), v.to_owned()))))
+        .args(["hz", topic])
+        .envs(ros_python(master, dir).get_envs().filter_map(|(k, v)| v.map(|v| (k.to_owned(), v.to_owned()))))
         .output()
         .unwrap();
     let text = String::from_utf8_lossy(&o.stdout);
-    let rate: f64 = text
-        .lines()
+    text.lines()
         .rev()
         .find_map(|l| l.trim().strip_prefix("average rate: "))
         .unwrap_or_else(|| panic!("rostopic hz printed no rate: {text}"))
         .parse()
-        .unwrap();
-    assert!((rate - 100.0).abs() < 5.0, "{rate} Hz: {text}");
-    let v = json(&child.wait_with_output().unwrap());
-    assert_eq!(v["end"], "duration reached", "{v}");
-    assert_eq!(n(device(&v, "sensor"), "wrong_frame"), 0);
+        .unwrap()
+}
+
+/// With no master named, `cabwipe emulate baxter` starts one of its own on loopback: Debian's
+/// rostopic lists the robot's topics on it, and their types, and measures the joint states.
+#[test]
+fn cabwipes_own_master_serves_rostopic() {
+    let dir = scratch("bx-own-master");
+    let m = root().join("launch/baxter_spiral.toml");
+    let mut emu = Guard(
+        Command::new(env!("CARGO_BIN_EXE_cabwipe"))
+            .args(["emulate", "baxter", "--manifest", m.to_str().unwrap(), "--side", "left", "--duration", "30"])
+            .env_remove("ROS_MASTER_URI")
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
+    let mut uri = String::new();
+    BufReader::new(emu.0.stdout.as_mut().unwrap()).read_line(&mut uri).unwrap();
+    let master = uri.trim().to_string();
+    assert!(master.starts_with("http://127.0.0.1:"), "{master}");
+    let o = rostopic(&master, &dir, &["list", "-v"]).output().unwrap();
+    let list = String::from_utf8_lossy(&o.stdout);
+    for (topic, ty) in [
+        ("/robot/joint_states", "sensor_msgs/JointState"),
+        ("/robot/state", "baxter_core_msgs/AssemblyState"),
+        ("/robot/limb/left/joint_command", "baxter_core_msgs/JointCommand"),
+        ("/robot/set_super_enable", "std_msgs/Bool"),
+    ] {
+        assert!(list.contains(&format!("{topic} [{ty}]")), "{topic} [{ty}] in:\n{list}");
+    }
+    let rate = rostopic_hz(&master, &dir, "/robot/joint_states", 4);
+    assert!((rate - 100.0).abs() < 2.0, "{rate} Hz");
 }

@@ -10,7 +10,7 @@ use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-const HARDWARE: [&str; 3] = ["prototype_dynamixel_onrobot", "ur5e_wrist_sensor", "ur5_netft"];
+const HARDWARE: [&str; 4] = ["prototype_dynamixel_onrobot", "ur5e_wrist_sensor", "ur5_netft", "baxter_netft"];
 
 /// A loopback copy of a hardware manifest, written to `dir`: its URDF path absolute, the
 /// missed-cycle limit relaxed (these tests check the wiring, not this machine's timing), and each
@@ -126,6 +126,36 @@ fn the_ur_netft_cell_runs_against_two_emulators() {
     let v = json(&o);
     assert_eq!(v["end"], "duration reached", "{v}\n{}", stderr(&o));
     assert!(n(device(&v, "actuator_bridge"), "commands") >= 100, "{v}");
+    assert!(n(device(&v, "sensor"), "records") >= 1000, "{v}");
+}
+
+/// The paper's cell: the Baxter from `cabwipe emulate baxter` (on a ROS master of its own, on
+/// loopback), the ATI box from `cabwipe emulate netft`.
+#[test]
+fn the_baxter_netft_cell_runs_against_two_emulators() {
+    let _turn = realtime_turn();
+    let dir = scratch("hw-baxter");
+    let (box_, mut edits) = netft_box();
+    let first = loopback_copy("baxter_netft", &dir, &edits);
+    let mut emu = std::process::Command::new(env!("CARGO_BIN_EXE_cabwipe"))
+        .args(["emulate", "baxter", "--manifest", first.to_str().unwrap(), "--side", "left", "--duration", "30"])
+        .env_remove("ROS_MASTER_URI")
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut master = String::new();
+    std::io::BufRead::read_line(&mut std::io::BufReader::new(emu.stdout.as_mut().unwrap()), &mut master).unwrap();
+    edits.push(("actuator_bridge.baxter.master_uri", string(master.trim())));
+    let m = loopback_copy("baxter_netft", &dir, &edits);
+    let o = cabwipe(&["launch", m.to_str().unwrap(), "--yes", "--duration", "3", "--json", "--quiet"]);
+    stop(vec![emu, box_]);
+    let v = json(&o);
+    assert_eq!(v["end"], "duration reached", "{v}\n{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(e.contains("about to drive REAL hardware") && e.contains("the Baxter on the ROS master"), "{e}");
+    let b = device(&v, "actuator_bridge");
+    assert!(n(b, "commands") >= 250 && n(b, "joint_states") >= 250, "{b}");
     assert!(n(device(&v, "sensor"), "records") >= 1000, "{v}");
 }
 
