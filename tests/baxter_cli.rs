@@ -291,58 +291,66 @@ const FIELDS: [&str; 9] = [
     "max_joint_velocity_ratio",
 ];
 
-/// The three Baxter rows over TCPROS in lockstep: with the simulated sensor, equal to `cabwipe
-/// sim` of the row field by field (the ROS hop changes nothing); with the emulated Net F/T box as
-/// shipped, equal to the same graph on the sim arm (the sensor's 1 kHz records make it differ
-/// from `cabwipe sim`) and within the Table I bounds.
+/// The realistic plant of the paper's robot, as the rows below run.
+const PROFILE: &str = "sim.profile=\"baxter\"";
+
+/// μ_ε, s_ε and s_fz of a summary as multiples of the paper's Table I row.
+fn paper_ratios(v: &Value) -> [f64; 3] {
+    let p = &v["paper"];
+    let r = |k: &[&str], paper: &str| f(v, k) / p[paper].as_f64().unwrap();
+    [
+        r(&["tracking_error_mm", "mean"], "tracking_error_mean_mm"),
+        r(&["tracking_error_mm", "std"], "tracking_error_std_mm"),
+        r(&["force_z_n", "std"], "force_z_std_n"),
+    ]
+}
+
+/// The three Baxter rows over TCPROS in lockstep on the realistic `baxter` plant: with the
+/// simulated sensor, equal to `cabwipe sim` of the row on the same profile field by field (the
+/// ROS hop changes nothing), and so in the realistic profile's band (0.5–2× Table I, as
+/// plant_cli checks of `cabwipe sim`); with the emulated Net F/T box as shipped, equal to the same
+/// graph on the sim arm (the box's 1 kHz records make it differ from `cabwipe sim`), completed,
+/// and no worse than 2× Table I.
 #[test]
 fn the_three_baxter_rows_over_tcpros_in_lockstep_equal_the_simulation() {
     for (row, pattern) in ROWS {
         let set = format!("path_tracker.pattern={pattern}");
         let m = baxter_ros1(&format!("bx-ls-{row}"), NO_MISSED_LIMIT);
         let ms = m.to_str().unwrap();
-        let sim = json(&cabwipe(&["sim", root().join(format!("launch/{row}.toml")).to_str().unwrap(), "--json"]));
-        let over = json(&cabwipe(
-            &[&["launch", ms, "--lockstep", "--json", "--quiet", "--set", &set][..], &SENSOR_SIM].concat(),
-        ));
+        let manifest = root().join(format!("launch/{row}.toml"));
+        let sim = json(&cabwipe(&["sim", manifest.to_str().unwrap(), "--json", "--set", PROFILE]));
+        let base = ["launch", ms, "--lockstep", "--json", "--quiet", "--set", &set, "--set", PROFILE];
+        let over = json(&cabwipe(&[&base[..], &SENSOR_SIM].concat()));
         for k in FIELDS {
             assert_eq!(over[k], sim[k], "{row}: {k} over the emulated Baxter vs cabwipe sim");
+        }
+        for (what, r) in ["μ_ε", "s_ε", "s_fz"].iter().zip(paper_ratios(&over)) {
+            assert!((0.5..=2.0).contains(&r), "{row}: {what} is {r:.2}× the paper's: {over}");
         }
         assert!(n(device(&over, "actuator_bridge"), "commands") > 3000, "{row}: {over}");
         if row == "baxter_spiral" {
             // The sensor over a ROS wrench topic too (the plant's, stamped in its time, with the
             // simulated sensor's noise stream): still `cabwipe sim`.
-            let topic = json(&cabwipe(&[
-                "launch",
-                ms,
-                "--lockstep",
-                "--json",
-                "--quiet",
-                "--set",
-                "sensor.backend=\"ros1_wrench\"",
-                "--set",
-                "sensor.netft.emulate=false",
-                "--set",
-                "sensor.ros1_wrench.emulate=true",
-            ]));
+            let topic = json(&cabwipe(
+                &[
+                    &base[..],
+                    &["--set", "sensor.backend=\"ros1_wrench\"", "--set", "sensor.netft.emulate=false"],
+                    &["--set", "sensor.ros1_wrench.emulate=true"],
+                ]
+                .concat(),
+            ));
             for k in FIELDS {
                 assert_eq!(topic[k], sim[k], "{row}: {k}, Baxter and the wrench over ROS 1 vs cabwipe sim");
             }
             assert_eq!(n(device(&topic, "sensor"), "stale_ticks"), 0, "{topic}");
         }
-        let shipped = json(&cabwipe(&["launch", ms, "--lockstep", "--json", "--quiet", "--set", &set]));
-        assert_table_i_bounds(&shipped, &format!("{row} (Baxter + Net F/T, lockstep)"), -10.0);
-        let sim_arm = json(&cabwipe(&[
-            "launch",
-            ms,
-            "--lockstep",
-            "--json",
-            "--quiet",
-            "--set",
-            &set,
-            "--set",
-            "actuator_bridge.backend=\"sim\"",
-        ]));
+        let shipped = json(&cabwipe(&base));
+        assert_eq!(shipped["completed"], true, "{row}: {shipped}");
+        assert!((f(&shipped, &["force_z_n", "mean"]) + 10.0).abs() <= 0.3, "{row}: {shipped}");
+        for (what, r) in ["μ_ε", "s_ε", "s_fz"].iter().zip(paper_ratios(&shipped)) {
+            assert!(r <= 2.0, "{row} (Baxter + Net F/T): {what} is {r:.2}× the paper's: {shipped}");
+        }
+        let sim_arm = json(&cabwipe(&[&base[..], &["--set", "actuator_bridge.backend=\"sim\""]].concat()));
         for k in FIELDS {
             assert_eq!(shipped[k], sim_arm[k], "{row}: {k}, Baxter vs the sim arm (both on the emulated box)");
         }
@@ -355,12 +363,41 @@ fn the_three_baxter_rows_over_tcpros_in_lockstep_equal_the_simulation() {
 fn the_shipped_set_up_wipes_in_real_time() {
     let _turn = realtime_turn();
     let m = baxter_ros1("bx-rt", NO_MISSED_LIMIT);
-    let v = json(&cabwipe(&["launch", m.to_str().unwrap(), "--duration", "10", "--json", "--quiet"]));
+    let v = json(&cabwipe(&["launch", m.to_str().unwrap(), "--duration", "10", "--json", "--quiet", "--set", PROFILE]));
     assert_wiping(&v, "Baxter + Net F/T, real time", -10.0);
     let b = device(&v, "actuator_bridge");
     assert!(n(b, "stale_ticks") * 100 <= n(b, "joint_states"), "{b}");
     assert!(n(b, "commands") > 900, "{b}");
     assert_eq!(device(&v, "sensor")["lost"], 0);
+}
+
+/// The three rows whole, in real time, as shipped (Baxter + Net F/T, both emulated) on the
+/// realistic plant: each completes, no worse than 2× Table I. Four minutes of real time, so not
+/// in the default suite: `cargo test --release --test baxter_cli -- --ignored` (figures in
+/// BENCHMARKS.md, "The Baxter path over TCPROS").
+#[test]
+#[ignore = "long: the three rows whole in real time (~4 min); run with -- --ignored"]
+fn the_three_rows_whole_in_real_time() {
+    let _turn = realtime_turn();
+    for (row, pattern) in ROWS {
+        let m = baxter_ros1(&format!("bx-rt-{row}"), NO_MISSED_LIMIT);
+        let set = format!("path_tracker.pattern={pattern}");
+        let v = json(&cabwipe(&["launch", m.to_str().unwrap(), "--json", "--quiet", "--set", &set, "--set", PROFILE]));
+        assert_eq!(v["completed"], true, "{row}: {v}");
+        let r = paper_ratios(&v);
+        eprintln!(
+            "{row}: μ_ε {:.2} mm ({:.2}×), s_ε {:.2}×, μ_fz {:.2} N, s_fz {:.2}×, missed {}, stale ticks {}",
+            f(&v, &["tracking_error_mm", "mean"]),
+            r[0],
+            r[1],
+            f(&v, &["force_z_n", "mean"]),
+            r[2],
+            v["missed_cycles"],
+            device(&v, "actuator_bridge")["stale_ticks"]
+        );
+        assert!(r.iter().all(|r| *r <= 2.0), "{row}: {r:?}× the paper's: {v}");
+        assert!((f(&v, &["force_z_n", "mean"]) + 10.0).abs() <= 0.3, "{row}: {v}");
+    }
 }
 
 /// Killed mid-run, the bridge leaves the arm to the robot's own timeout: velocity mode left,

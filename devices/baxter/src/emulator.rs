@@ -195,10 +195,11 @@ impl Emulated {
     }
 
     /// One cycle of the limb at time `now` (s), the joints at `q`, `qd`: the commands that have
-    /// arrived, in order, then the joint velocities it runs now; the joint states go out when
-    /// due (stamped `stamp_ns`).
-    pub fn cycle(&mut self, q: &[f64], qd: &[f64], now: f64, stamp_ns: u64) -> Vec<f64> {
+    /// arrived, in order, then the joint velocities it runs now, and whether it took a command
+    /// this cycle; the joint states go out when due (stamped `stamp_ns`).
+    pub fn cycle(&mut self, q: &[f64], qd: &[f64], now: f64, stamp_ns: u64) -> (Vec<f64>, bool) {
         let cmds = self.cmd.drain();
+        let took = !cmds.is_empty();
         let mut c = self.core();
         c.driven = true;
         for m in cmds {
@@ -213,7 +214,7 @@ impl Emulated {
             c.publish_joints(q, qd, stamp_ns);
         }
         c.take_limb_events();
-        v
+        (v, took)
     }
 
     /// Commands received so far (each counted as it arrives, taken or not).

@@ -82,7 +82,7 @@ pub fn run(a: &BaxterArgs) -> Result<ExitCode> {
     let mut window: std::collections::VecDeque<Vec<f64>> = std::collections::VecDeque::new();
     while !super::stopped() && a.duration.is_none_or(|d| t0.elapsed().as_secs_f64() < d) {
         plant.advance_to(k * CYCLE_NS);
-        let js = plant.joint_state();
+        let mut js = plant.joint_state();
         let n = m.chain.dof();
         window.push_back(js.position[..n].to_vec());
         if window.len() > 11 {
@@ -93,7 +93,8 @@ pub fn run(a: &BaxterArgs) -> Result<ExitCode> {
             (Some(old), true) => js.position[..n].iter().zip(old).map(|(q, o)| (q - o) / span_s).collect(),
             _ => vec![0.0; n],
         };
-        host.cycle_with(&mut plant, &qd);
+        js.velocity[..n].copy_from_slice(&qd);
+        host.on_sample(&mut plant, &js);
         k += 1;
         let due = t0 + Duration::from_nanos(k * CYCLE_NS);
         std::thread::sleep(due.saturating_duration_since(Instant::now()));

@@ -228,6 +228,12 @@ impl Plant {
         self.pad.sample_spacing()
     }
 
+    /// The servos' own command timeout (s; `None`: off) — for a host whose emulated robot
+    /// controller keeps its own (the emulated Baxter's 0.2 s).
+    pub fn set_command_timeout(&mut self, s: Option<f64>) {
+        self.command_timeout_ns = s.map_or(u64::MAX, |s| (s * 1e9) as u64);
+    }
+
     /// New servo set-points (chain order); missing or non-finite entries stop that joint.
     pub fn set_command(&mut self, v: &[f64]) {
         self.last_command_ns = self.t_ns;

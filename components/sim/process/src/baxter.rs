@@ -33,6 +33,10 @@ pub struct BaxterHost {
     lockstep: bool,
     dof: usize,
     lost_told: bool,
+    /// The velocities last set on the plant.
+    last_set: Vec<f64>,
+    /// The joints the plant last read.
+    last_js: cabwipe_interfaces::JointState,
 }
 
 impl BaxterHost {
@@ -72,24 +76,26 @@ impl BaxterHost {
             lockstep,
             dof: c.chain.dof(),
             lost_told: false,
+            last_set: vec![0.0; c.chain.dof()],
+            last_js: cabwipe_interfaces::JointState::default(),
         })
     }
 
-    /// The limb's cycle with the plant as it is now: the commands that arrived, then its
-    /// velocities to the plant; the joint states go out when due.
-    pub fn cycle(&mut self, plant: &mut Plant) {
-        let js = plant.joint_state();
-        self.cycle_with(plant, &js.velocity[..self.dof]);
-    }
-
-    /// [`BaxterHost::cycle`], with the joint velocities to report given (`cabwipe emulate
-    /// baxter` reports a window's mean).
-    pub fn cycle_with(&mut self, plant: &mut Plant, qd: &[f64]) {
-        let js = plant.joint_state();
-        let q = &js.position[..self.dof];
+    /// The limb's cycle with the joints as last sampled (a new reading would draw the realistic
+    /// plant's encoder noise again, and the run would differ from `cabwipe sim`): the commands
+    /// that arrived, then its velocities to the plant; the joint states go out when due.
+    fn cycle(&mut self, plant: &mut Plant) {
+        let js = self.last_js;
+        let (q, qd) = (&js.position[..self.dof], &js.velocity[..self.dof]);
         let t = plant.time_ns();
-        let v = self.emu.cycle(q, qd, t as f64 * 1e-9, t);
-        plant.set_command(&v);
+        let (v, took) = self.emu.cycle(q, qd, t as f64 * 1e-9, js.header.source_stamp_ns);
+        // A set-point reaches the servos when the limb's controller changes it (a command taken,
+        // the timeout's hold, the position servo), once — as the sim backend sets one per
+        // command: the realistic plant's command path counts each as a packet.
+        if took || v != self.last_set {
+            plant.set_command(&v);
+            self.last_set = v;
+        }
         for e in self.emu.take_events() {
             match e {
                 Event::Ignored(why) => eprintln!("sim: emulated Baxter: a command ignored: {why}"),
@@ -104,8 +110,15 @@ impl BaxterHost {
         }
     }
 
-    /// Each plant sample: the limb's cycle, and the joint states of this sample.
-    pub fn on_sample(&mut self, plant: &mut Plant) {
+    /// The plant's own command timeout (the sim backend's stand-in for a robot controller's
+    /// watchdog) is off: the emulated limb controller is the robot's, with its own timeout.
+    pub fn take_over(plant: &mut Plant) {
+        plant.set_command_timeout(None);
+    }
+
+    /// Each plant sample, with the joints it read: the limb's cycle, and their joint states.
+    pub fn on_sample(&mut self, plant: &mut Plant, js: &cabwipe_interfaces::JointState) {
+        self.last_js = *js;
         self.cycle(plant);
     }
 
@@ -143,7 +156,8 @@ impl BaxterHost {
             && t0.elapsed() < Duration::from_secs(1)
         {
             plant.advance_to(plant.time_ns() + period_ns);
-            self.cycle(plant);
+            let js = plant.joint_state();
+            self.on_sample(plant, &js);
             if !self.lockstep {
                 std::thread::sleep(Duration::from_nanos(period_ns));
             }

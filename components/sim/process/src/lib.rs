@@ -57,11 +57,11 @@ impl Outputs {
         if let Some(d) = self.dxl.borrow_mut().as_mut() {
             d.on_sample(plant);
         }
+        let mut js = plant.joint_state();
         if let Some(b) = self.baxter.borrow_mut().as_mut() {
             // Its joint states go out before the graph's tick that the bridge reads them at.
-            b.on_sample(plant);
+            b.on_sample(plant, &js);
         }
-        let mut js = plant.joint_state();
         let w = plant.true_wrench();
         js.header = Header {
             seq: w.header.seq,
@@ -153,6 +153,9 @@ pub fn run(k: &mut Ctx, c: &PlantConfig) -> Result<()> {
         truth: Out::open(ports, SIM_TRUTH)?,
     };
     let mut plant = Plant::new(c.chain.clone(), c.tool, c.sim, c.q0).map_err(anyhow::Error::msg)?.seeded(seed);
+    if out.baxter.borrow().is_some() {
+        BaxterHost::take_over(&mut plant);
+    }
     let period_ns = (1e9 / c.rate_hz).round() as u64;
     // Sample 0 at t = one period (then the lockstep loop and the real-time loop agree).
     plant.advance_to(period_ns);
