@@ -100,14 +100,6 @@ pub fn run(a: &BaxterArgs) -> Result<ExitCode> {
         std::thread::sleep(due.saturating_duration_since(Instant::now()));
     }
     let c = host.finish();
-    let named: Vec<(&str, u64)> = BAXTER_EMULATOR_COUNTERS.iter().copied().zip(c).collect();
-    if a.json {
-        let obj: serde_json::Map<String, serde_json::Value> =
-            named.iter().map(|(k, v)| (k.to_string(), (*v).into())).collect();
-        println!("{}", serde_json::Value::Object(obj));
-    } else {
-        let text: Vec<String> = named.iter().map(|(k, v)| format!("{k} {v}")).collect();
-        eprintln!("emulate baxter: {}", text.join(", "));
-    }
+    super::print_counters("baxter", &BAXTER_EMULATOR_COUNTERS, &c, a.json);
     Ok(ExitCode::SUCCESS)
 }

@@ -44,6 +44,19 @@ pub fn run(a: &EmulateArgs) -> Result<ExitCode> {
     }
 }
 
+/// An emulator's counters at exit: one JSON object (`--json`), else one line on stderr.
+fn print_counters(device: &str, names: &[&str], values: &[u64], json: bool) {
+    let named = names.iter().zip(values);
+    if json {
+        let obj: serde_json::Map<String, serde_json::Value> =
+            named.map(|(k, v)| (k.to_string(), (*v).into())).collect();
+        println!("{}", serde_json::Value::Object(obj));
+    } else {
+        let text: Vec<String> = named.map(|(k, v)| format!("{k} {v}")).collect();
+        eprintln!("emulate {device}: {}", text.join(", "));
+    }
+}
+
 static STOP: AtomicBool = AtomicBool::new(false);
 
 extern "C" fn on_signal(_: libc::c_int) {
