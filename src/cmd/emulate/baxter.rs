@@ -73,6 +73,7 @@ pub fn run(a: &BaxterArgs) -> Result<ExitCode> {
     println!("{}", host.master_uri);
     let mut plant =
         Plant::new(m.chain.clone(), &r.tool, &sim, &r.robot.q0).map_err(anyhow::Error::msg)?.seeded(r.run.seed);
+    BaxterHost::take_over(&mut plant);
     eprintln!("emulate baxter: Ctrl-C to stop");
     super::stop_on_signals();
     let t0 = Instant::now();
