@@ -65,16 +65,21 @@ fn rosmaster(dir: &Path) -> (String, Guard) {
     (uri, g)
 }
 
+/// Where these tests' emulated Net F/T box listens: a loopback address of its own, so that a
+/// "free" port cannot be taken meanwhile by one of the many ephemeral ports the ROS nodes bind on
+/// 127.0.0.1 (it was, once, under the full suite).
+const BOX_HOST: &str = "127.0.0.11";
+
 /// `launch/baxter_ros1.toml` with its robot's path made absolute, the emulated Net F/T box on
-/// free ports, and `extra` appended.
+/// free ports of [`BOX_HOST`], and `extra` appended.
 fn baxter_ros1(name: &str, extra: &str) -> PathBuf {
     let text = std::fs::read_to_string(root().join("launch/baxter_ros1.toml")).unwrap();
     let robots = root().join("robots");
     let (rdt, http) = (free_port(), free_port());
     let text = text
         .replace("\"../robots/", &format!("\"{}/", robots.display()))
-        .replace("127.0.0.1:49152", &format!("127.0.0.1:{rdt}"))
-        .replace("127.0.0.1:49153", &format!("127.0.0.1:{http}"));
+        .replace("127.0.0.1:49152", &format!("{BOX_HOST}:{rdt}"))
+        .replace("127.0.0.1:49153", &format!("{BOX_HOST}:{http}"));
     write(&scratch(name), "m.toml", &format!("{text}\n{extra}\n"))
 }
 

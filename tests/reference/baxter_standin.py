@@ -69,7 +69,7 @@ def on_rate(m):
 if wrong:
     rospy.Subscriber("/robot/limb/%s/joint_command" % side, Float64MultiArray, lambda m: None)
 else:
-    rospy.Subscriber("/robot/limb/%s/joint_command" % side, JointCommand, on_cmd, tcp_nodelay=True, queue_size=1)
+    rospy.Subscriber("/robot/limb/%s/joint_command" % side, JointCommand, on_cmd, tcp_nodelay=True, queue_size=100)
 rospy.Subscriber("/robot/set_super_enable", Bool, on_enable)
 rospy.Subscriber("/robot/limb/%s/joint_command_timeout" % side, Float64, on_timeout)
 rospy.Subscriber("/robot/joint_state_publish_rate", UInt16, on_rate)

@@ -373,9 +373,12 @@ impl Robot for BaxterArm {
         self.send(zero)
     }
 
-    /// On any exit, after the zero velocity: position mode at the current angles, then the
-    /// node unregisters.
+    /// On any exit, a period after the zero velocity: position mode at the current angles, then
+    /// the node unregisters.
     fn close(&mut self) {
+        // A control period between the zero velocity and the hold: a robot that takes the newest
+        // command at its own rate (a subscriber queue of one) sees the zero first.
+        std::thread::sleep(Duration::from_secs_f64(self.period_s));
         let _ =
             self.js.drain().into_iter().flatten().last().and_then(|m| joints_of(&m, &self.names).ok()).map(|(q, _)| {
                 self.q = q;
