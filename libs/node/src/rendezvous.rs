@@ -41,6 +41,23 @@ pub fn wait_for<T>(path: &Path, device: &str, mut found: impl FnMut(&Path) -> Op
     }
 }
 
+/// Writes `text` at the graph's rendezvous `name` for the `device` it names (atomically: a reader
+/// never sees half of it); returns the file, for the host to remove when it stops.
+pub fn write_text(graph: &Graph, name: &str, device: &str, text: &str) -> Result<PathBuf> {
+    let link = path(graph, name);
+    let tmp = link.with_extension("tmp");
+    std::fs::write(&tmp, text)
+        .and_then(|_| std::fs::rename(&tmp, &link))
+        .map_err(|e| anyhow::anyhow!("{device}: cannot write {}: {e}", link.display()))?;
+    Ok(link)
+}
+
+/// Waits (up to 30 s) for an emulated device's ROS master URI (`http://…`) at the graph's
+/// rendezvous `name`.
+pub fn wait_for_uri(graph: &Graph, name: &str, device: &str) -> Result<String> {
+    wait_for_text(graph, name, device, |t| Some(t.trim().to_string()).filter(|t| t.starts_with("http://")))
+}
+
 /// Waits (up to 30 s) for the text at the graph's rendezvous `name` to read as `parse` wants.
 pub fn wait_for_text<T>(graph: &Graph, name: &str, device: &str, parse: impl Fn(&str) -> Option<T>) -> Result<T> {
     wait_for(&path(graph, name), device, |p| std::fs::read_to_string(p).ok().as_deref().and_then(&parse))

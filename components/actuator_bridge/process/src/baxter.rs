@@ -34,9 +34,7 @@ const RENDEZVOUS: &str = cabwipe_node::rendezvous::BAXTER_MASTER;
 /// The master the manifest names, or `ROS_MASTER_URI`, or the emulator's.
 fn master_uri(p: &BaxterParams, graph: Option<&Graph>) -> Result<String> {
     if let Some(g) = graph.filter(|_| p.emulate) {
-        return cabwipe_node::rendezvous::wait_for_text(g, RENDEZVOUS, "Baxter", |t| {
-            Some(t.trim().to_string()).filter(|t| t.starts_with("http://"))
-        });
+        return cabwipe_node::rendezvous::wait_for_uri(g, RENDEZVOUS, "Baxter");
     }
     if !p.master_uri.is_empty() {
         return Ok(p.master_uri.clone());

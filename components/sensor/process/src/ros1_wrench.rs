@@ -23,9 +23,7 @@ pub const RENDEZVOUS: &str = cabwipe_node::rendezvous::ROS1_WRENCH_MASTER;
 
 fn master_uri(p: &Ros1WrenchParams, graph: Option<&Graph>) -> Result<String> {
     if let Some(g) = graph.filter(|_| p.emulate) {
-        return cabwipe_node::rendezvous::wait_for_text(g, RENDEZVOUS, "wrench topic", |t| {
-            Some(t.trim().to_string()).filter(|t| t.starts_with("http://"))
-        });
+        return cabwipe_node::rendezvous::wait_for_uri(g, RENDEZVOUS, "wrench topic");
     }
     if !p.master_uri.is_empty() {
         return Ok(p.master_uri.clone());

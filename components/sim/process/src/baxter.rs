@@ -47,11 +47,7 @@ impl BaxterHost {
         };
         let host = BaxterHost::on_master(c, &p.master_uri, &p.side, lockstep)?;
         let Some(graph) = graph else { return Ok(Some(host)) };
-        let link = cabwipe_node::rendezvous::path(graph, RENDEZVOUS);
-        let tmp = link.with_extension("tmp");
-        std::fs::write(&tmp, &host.master_uri)
-            .and_then(|_| std::fs::rename(&tmp, &link))
-            .with_context(|| format!("Baxter emulator: cannot write {}", link.display()))?;
+        let link = cabwipe_node::rendezvous::write_text(graph, RENDEZVOUS, "Baxter emulator", &host.master_uri)?;
         Ok(Some(BaxterHost { link, ..host }))
     }
 

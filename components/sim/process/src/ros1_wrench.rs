@@ -45,11 +45,12 @@ impl WrenchHost {
         let node = Node::new(&uri, "cabwipe_emulated_ft", Duration::from_secs(2))
             .map_err(|e| anyhow!("the emulated wrench topic: {e}"))?;
         let publisher = node.advertise::<WrenchStamped>(&p.topic, false)?;
-        let link = cabwipe_node::rendezvous::path(graph, cabwipe_node::rendezvous::ROS1_WRENCH_MASTER);
-        let tmp = link.with_extension("tmp");
-        std::fs::write(&tmp, &uri)
-            .and_then(|_| std::fs::rename(&tmp, &link))
-            .with_context(|| format!("wrench topic: cannot write {}", link.display()))?;
+        let link = cabwipe_node::rendezvous::write_text(
+            graph,
+            cabwipe_node::rendezvous::ROS1_WRENCH_MASTER,
+            "wrench topic",
+            &uri,
+        )?;
         eprintln!("sim: emulated F/T topic {} on the ROS master {uri}", p.topic);
         Ok(Some(WrenchHost {
             node,

@@ -23,11 +23,6 @@ use nalgebra::{Isometry3, Vector3};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-/// Where a graph's emulated controller says its ports are.
-pub fn rendezvous(graph: &Graph) -> PathBuf {
-    cabwipe_node::rendezvous::path(graph, cabwipe_node::rendezvous::UR_CONTROLLER)
-}
-
 pub struct UrHost {
     emu: Emulated,
     /// The bridge drives the arm through the emulator (else only the sensor reads it).
@@ -62,12 +57,8 @@ impl UrHost {
             dashboard: e.dashboard.address.to_string(),
         }
         .to_text();
-        let link = rendezvous(graph);
-        let tmp = link.with_extension("tmp");
-        std::fs::write(&tmp, text)
-            .and_then(|_| std::fs::rename(&tmp, &link))
-            .with_context(|| format!("UR emulator: cannot write {}", link.display()))?;
-        host.link = link;
+        host.link =
+            cabwipe_node::rendezvous::write_text(graph, cabwipe_node::rendezvous::UR_CONTROLLER, "UR emulator", &text)?;
         Ok(host)
     }
 
