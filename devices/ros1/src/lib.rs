@@ -31,3 +31,9 @@ pub use msgs::Message;
 pub use node::{Node, NodeError};
 pub use publisher::Publisher;
 pub use subscriber::Subscriber;
+
+/// The master a node should use: `given` (a manifest's `master_uri`) unless empty, else
+/// `ROS_MASTER_URI`, as every ROS 1 client resolves it.
+pub fn master_uri_or_env(given: &str) -> Option<String> {
+    Some(given.to_string()).filter(|g| !g.is_empty()).or_else(|| std::env::var("ROS_MASTER_URI").ok())
+}

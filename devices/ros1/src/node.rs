@@ -116,9 +116,6 @@ impl Node {
     pub fn name(&self) -> &str {
         &self.inner.name
     }
-    pub fn uri(&self) -> &str {
-        &self.inner.uri
-    }
     pub fn master(&self) -> &str {
         &self.inner.master
     }
@@ -140,30 +137,6 @@ impl Node {
     /// `getUri`: the master answers.
     pub fn master_uri_check(&self) -> Result<(), NodeError> {
         self.master_call("getUri", &[]).map(|_| ())
-    }
-
-    /// The master's `getSystemState`: (publishers, subscribers) of `topic`, as node names.
-    pub fn topic_nodes(&self, topic: &str) -> Result<(Vec<String>, Vec<String>), NodeError> {
-        let v = self.master_call("getSystemState", &[])?;
-        let list = |i: usize| -> Vec<String> {
-            let Some(a) = v.as_array().and_then(|a| a.get(i)).and_then(Value::as_array) else { return vec![] };
-            a.iter()
-                .filter_map(Value::as_array)
-                .filter(|e| e.first().and_then(Value::as_str) == Some(topic))
-                .flat_map(|e| e.get(1).and_then(Value::as_array).unwrap_or(&[]).to_vec())
-                .filter_map(|n| n.as_str().map(String::from))
-                .collect()
-        };
-        Ok((list(0), list(1)))
-    }
-
-    /// The type the master has for `topic` (`getTopicTypes`: the publishers' types).
-    pub fn topic_type(&self, topic: &str) -> Result<Option<String>, NodeError> {
-        let v = self.master_call("getTopicTypes", &[])?;
-        Ok(v.as_array().unwrap_or(&[]).iter().filter_map(Value::as_array).find_map(|e| match e {
-            [Value::Str(t), Value::Str(ty)] if t == topic => Some(ty.clone()),
-            _ => None,
-        }))
     }
 
     /// Advertises `topic`; `latch` resends the last message to each new subscriber.

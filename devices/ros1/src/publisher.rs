@@ -105,14 +105,15 @@ impl PubShared {
 
 /// A publisher of `M` on one topic.
 pub struct Publisher<M> {
-    node: Node,
+    /// Keeps the node — its slave API, which peers call to connect — alive as long as this publisher.
+    _node: Node,
     shared: Arc<PubShared>,
     _m: PhantomData<fn(M)>,
 }
 
 impl<M: Message> Publisher<M> {
     pub(crate) fn new(node: Node, shared: Arc<PubShared>) -> Publisher<M> {
-        Publisher { node, shared, _m: PhantomData }
+        Publisher { _node: node, shared, _m: PhantomData }
     }
 
     /// Sends `m` to every subscriber connected now; returns how many took it.
@@ -134,10 +135,6 @@ impl<M: Message> Publisher<M> {
         &self.shared.topic
     }
 
-    pub fn md5sum(&self) -> &str {
-        &self.shared.info.md5sum
-    }
-
     /// Waits up to `timeout` for a subscriber (or a refused one); true if one is connected.
     pub fn wait_for_subscriber(&self, timeout: Duration) -> bool {
         let t0 = std::time::Instant::now();
@@ -151,9 +148,5 @@ impl<M: Message> Publisher<M> {
             std::thread::sleep(Duration::from_millis(5));
         }
         !self.subscribers().is_empty()
-    }
-
-    pub fn node(&self) -> &Node {
-        &self.node
     }
 }

@@ -87,84 +87,80 @@ impl SubShared {
     }
 }
 
-/// One publisher's connection, until it ends.
-fn connect(me: Weak<SubShared>, node: Weak<Inner>, uri: String) {
-    let result = (|| -> Result<(), String> {
-        let (s, n) = (me.upgrade().ok_or("")?, node.upgrade().ok_or("")?);
-        let protocols = Value::Array(vec![Value::Array(vec!["TCPROS".into()])]);
-        let params = [Value::Str(n.name.clone()), Value::Str(s.topic.clone()), protocols];
-        let v = ros_result(&uri, "requestTopic", xmlrpc::call(&uri, "requestTopic", &params, n.timeout))
-            .map_err(|e| e.to_string())?;
-        let (host, port) = match v.as_array() {
-            Some([Value::Str(p), Value::Str(h), Value::Int(port)]) if p == "TCPROS" => (h.clone(), *port as u16),
-            _ => return Err(format!("{uri} offered no TCPROS connection for {}: {v:?}", s.topic)),
-        };
-        let mut c = TcpStream::connect((host.as_str(), port)).map_err(|e| format!("{host}:{port}: {e}"))?;
-        c.set_nodelay(true).map_err(|e| e.to_string())?;
-        c.write_all(&encode_header(&[
-            ("callerid", &n.name),
-            ("topic", &s.topic),
-            ("type", s.ty),
-            ("md5sum", &s.info.md5sum),
-            ("message_definition", &s.info.definition),
-            ("tcp_nodelay", "1"),
-        ]))
+/// `requestTopic` on the publisher's slave API, the TCP connection and the header exchange: the
+/// stream and the publisher's name.
+fn handshake(s: &SubShared, n: &Inner, uri: &str) -> Result<(TcpStream, String), String> {
+    let protocols = Value::Array(vec![Value::Array(vec!["TCPROS".into()])]);
+    let params = [Value::Str(n.name.clone()), Value::Str(s.topic.clone()), protocols];
+    let v = ros_result(uri, "requestTopic", xmlrpc::call(uri, "requestTopic", &params, n.timeout))
         .map_err(|e| e.to_string())?;
-        c.set_read_timeout(Some(n.timeout)).map_err(|e| e.to_string())?;
-        let h = decode_header(&read_frame(&mut c).map_err(|e| format!("the header from {host}:{port}: {e}"))?)?;
-        let who = h.get("callerid").cloned().unwrap_or_else(|| uri.clone());
-        check_peer(&h, s.ty, &s.info.md5sum).map_err(|why| format!("{who} on {}: {why}", s.topic))?;
-        c.set_read_timeout(None).map_err(|e| e.to_string())?;
-        s.lock().live += 1;
-        drop((s, n));
-        let ended = loop {
-            let b = match read_frame(&mut c) {
-                Ok(b) => b,
-                Err(e) => break Err(format!("{who} on the topic: connection ended ({e})")),
-            };
-            match me.upgrade() {
-                Some(s) => s.push(b),
-                None => return Ok(()),
-            }
-        };
-        if let Some(s) = me.upgrade() {
-            s.lock().live -= 1;
-        }
-        ended
-    })();
-    if let Some(s) = me.upgrade() {
-        let mut st = s.lock();
-        st.connected.remove(&uri);
-        if let Err(e) = result.filter_empty() {
-            st.errors.push(e);
-        }
-        drop(st);
-        s.cv.notify_all();
-    }
+    let (host, port) = match v.as_array() {
+        Some([Value::Str(p), Value::Str(h), Value::Int(port)]) if p == "TCPROS" => (h.clone(), *port as u16),
+        _ => return Err(format!("{uri} offered no TCPROS connection for {}: {v:?}", s.topic)),
+    };
+    let mut c = TcpStream::connect((host.as_str(), port)).map_err(|e| format!("{host}:{port}: {e}"))?;
+    c.set_nodelay(true).map_err(|e| e.to_string())?;
+    c.write_all(&encode_header(&[
+        ("callerid", &n.name),
+        ("topic", &s.topic),
+        ("type", s.ty),
+        ("md5sum", &s.info.md5sum),
+        ("message_definition", &s.info.definition),
+        ("tcp_nodelay", "1"),
+    ]))
+    .map_err(|e| e.to_string())?;
+    c.set_read_timeout(Some(n.timeout)).map_err(|e| e.to_string())?;
+    let h = decode_header(&read_frame(&mut c).map_err(|e| format!("the header from {host}:{port}: {e}"))?)?;
+    let who = h.get("callerid").cloned().unwrap_or_else(|| uri.to_string());
+    check_peer(&h, s.ty, &s.info.md5sum).map_err(|why| format!("{who} on {}: {why}", s.topic))?;
+    c.set_read_timeout(None).map_err(|e| e.to_string())?;
+    Ok((c, who))
 }
 
-trait FilterEmpty {
-    fn filter_empty(self) -> Result<(), String>;
-}
-impl FilterEmpty for Result<(), String> {
-    fn filter_empty(self) -> Result<(), String> {
-        match self {
-            Err(e) if e.is_empty() => Ok(()),
-            r => r,
+/// One publisher's connection, until it ends (or the subscriber is dropped): what ended it is
+/// kept for [`Subscriber::take_errors`].
+fn connect(me: Weak<SubShared>, node: Weak<Inner>, uri: String) {
+    let (Some(s), Some(n)) = (me.upgrade(), node.upgrade()) else { return };
+    let connected = handshake(&s, &n, &uri);
+    drop(n);
+    let (s, why) = match connected {
+        Err(e) => (s, e),
+        Ok((mut c, who)) => {
+            s.lock().live += 1;
+            // Not held while reading: a dropped subscriber ends the connection.
+            drop(s);
+            let ended = loop {
+                match read_frame(&mut c) {
+                    Ok(b) => match me.upgrade() {
+                        Some(s) => s.push(b),
+                        None => return,
+                    },
+                    Err(e) => break format!("{who} on the topic: connection ended ({e})"),
+                }
+            };
+            let Some(s) = me.upgrade() else { return };
+            s.lock().live -= 1;
+            (s, ended)
         }
-    }
+    };
+    let mut st = s.lock();
+    st.connected.remove(&uri);
+    st.errors.push(why);
+    drop(st);
+    s.cv.notify_all();
 }
 
 /// A subscriber of `M` on one topic.
 pub struct Subscriber<M> {
-    node: Node,
+    /// Keeps the node — its slave API, which peers call to connect — alive as long as this subscriber.
+    _node: Node,
     shared: Arc<SubShared>,
     _m: PhantomData<fn() -> M>,
 }
 
 impl<M: Message> Subscriber<M> {
     pub(crate) fn new(node: Node, shared: Arc<SubShared>) -> Subscriber<M> {
-        Subscriber { node, shared, _m: PhantomData }
+        Subscriber { _node: node, shared, _m: PhantomData }
     }
 
     /// The oldest queued message, waiting up to `timeout` for one.
@@ -180,6 +176,23 @@ impl<M: Message> Subscriber<M> {
                 return None;
             }
             s = self.shared.cv.wait_timeout(s, left).unwrap_or_else(|e| e.into_inner()).0;
+        }
+    }
+
+    /// The first message within `timeout`, or why none came in words: one that does not read,
+    /// the publishers' errors (another type or MD5, a lost connection), or silence — then with
+    /// `hint`, what the user should check.
+    pub fn first(&self, timeout: Duration, hint: &str) -> Result<M, String> {
+        let topic = &self.shared.topic;
+        match self.recv_timeout(timeout) {
+            Some(Ok(m)) => Ok(m),
+            Some(Err(e)) => Err(format!("{topic}: {e}")),
+            None => match self.take_errors() {
+                errors if errors.is_empty() => {
+                    Err(format!("nothing on {topic} in {:.1} s: {hint}", timeout.as_secs_f64()))
+                }
+                errors => Err(format!("{topic}: {}", errors.join("; "))),
+            },
         }
     }
 
@@ -213,11 +226,6 @@ impl<M: Message> Subscriber<M> {
         true
     }
 
-    /// Publishers connected (or being connected) now.
-    pub fn publishers(&self) -> usize {
-        self.shared.lock().connected.len()
-    }
-
     /// What went wrong with publishers so far (refused types, lost connections), and clears it.
     pub fn take_errors(&self) -> Vec<String> {
         std::mem::take(&mut self.shared.lock().errors)
@@ -231,9 +239,5 @@ impl<M: Message> Subscriber<M> {
 
     pub fn topic(&self) -> &str {
         &self.shared.topic
-    }
-
-    pub fn node(&self) -> &Node {
-        &self.node
     }
 }

@@ -20,12 +20,6 @@ pub enum Value {
 }
 
 impl Value {
-    pub fn as_int(&self) -> Option<i32> {
-        match self {
-            Value::Int(i) => Some(*i),
-            _ => None,
-        }
-    }
     pub fn as_str(&self) -> Option<&str> {
         match self {
             Value::Str(s) => Some(s),

@@ -66,7 +66,7 @@ pub fn run(a: &BaxterArgs) -> Result<ExitCode> {
     sim.profile = toml::Value::String(a.profile.clone())
         .try_into()
         .map_err(|_| anyhow::anyhow!("--profile {}: one of ideal, baxter, prototype", a.profile))?;
-    let master = a.master.clone().or_else(|| std::env::var("ROS_MASTER_URI").ok()).unwrap_or_default();
+    let master = cabwipe_ros1::master_uri_or_env(a.master.as_deref().unwrap_or("")).unwrap_or_default();
     let c = crate::component::plant_config(&m, r.run.seed);
     let c = cabwipe_sim_process::PlantConfig { sim: &sim, ..c };
     let mut host = BaxterHost::on_master(&c, &master, &a.side, false)?;

@@ -36,10 +36,7 @@ fn master_uri(p: &BaxterParams, graph: Option<&Graph>) -> Result<String> {
     if let Some(g) = graph.filter(|_| p.emulate) {
         return cabwipe_node::rendezvous::wait_for_uri(g, RENDEZVOUS, "Baxter");
     }
-    if !p.master_uri.is_empty() {
-        return Ok(p.master_uri.clone());
-    }
-    std::env::var("ROS_MASTER_URI").map_err(|_| {
+    cabwipe_ros1::master_uri_or_env(&p.master_uri).ok_or_else(|| {
         anyhow!("no ROS master: set [actuator_bridge.baxter] master_uri or ROS_MASTER_URI (README: \"Connecting a Baxter\")")
     })
 }
@@ -62,21 +59,6 @@ fn joints_of(m: &RosJointState, names: &[String]) -> Result<(Vec<f64>, Vec<f64>)
         Ok((q, qd))
     } else {
         Err(missing)
-    }
-}
-
-/// Waits for the first message of `s`.
-fn first<M: cabwipe_ros1::Message>(s: &Subscriber<M>, timeout: Duration, what: &str) -> Result<M> {
-    match s.recv_timeout(timeout) {
-        Some(Ok(m)) => Ok(m),
-        Some(Err(e)) => bail!("{what}: {e}"),
-        None => {
-            let errors = s.take_errors();
-            if errors.is_empty() {
-                bail!("nothing on {} in {:.1} s: {what}", s.topic(), timeout.as_secs_f64())
-            }
-            bail!("{}: {}", s.topic(), errors.join("; "))
-        }
     }
 }
 
@@ -112,7 +94,8 @@ pub struct BaxterArm {
     qd: Vec<f64>,
     stamp_s: f64,
     last_at: Instant,
-    published: u64,
+    /// [`cabwipe_interfaces::BAXTER_CLIENT_COUNTERS`]: joint states, commands published (the
+    /// lockstep notice's number), stale ticks, robot states.
     counters: [u64; 4],
 }
 
@@ -133,7 +116,9 @@ fn connect(p: &BaxterParams, uri: &str, names: &[String]) -> Result<Connected> {
     let node = Node::new(uri, "cabwipe_actuator_bridge", timeout)?;
     let js = node.subscribe::<RosJointState>(limb::JOINT_STATES, 8)?;
     let state = node.subscribe::<AssemblyState>(limb::STATE, 8)?;
-    let first = first(&js, timeout, "is the robot on, and its SDK running (`rostopic hz /robot/joint_states`)?")?;
+    let first = js
+        .first(timeout, "is the robot on, and its SDK running (`rostopic hz /robot/joint_states`)?")
+        .map_err(anyhow::Error::msg)?;
     let (q, qd) = joints_of(&first, names).map_err(|missing| {
         anyhow!(
             "the robot's joint states have no joint {} of the manifest's chain (it has {}): is [actuator_bridge.baxter] \
@@ -143,7 +128,7 @@ fn connect(p: &BaxterParams, uri: &str, names: &[String]) -> Result<Connected> {
             p.side
         )
     })?;
-    let s = self::first(&state, timeout, "the robot publishes no state")?;
+    let s = state.first(timeout, "the robot publishes no state").map_err(anyhow::Error::msg)?;
     refuse(&s)?;
     if let Some(Ok(newer)) = state.drain().pop() {
         refuse(&newer)?;
@@ -243,7 +228,6 @@ impl BaxterArm {
             qd,
             stamp_s: first.header.stamp.ns() as f64 * 1e-9,
             last_at: Instant::now(),
-            published: 0,
             counters: [1, 0, 0, 0],
         })
     }
@@ -326,8 +310,7 @@ impl BaxterArm {
 
     fn publish(&mut self, mode: i32, values: &[f64]) {
         self.cmd.publish(&JointCommand { mode, command: values.to_vec(), names: self.names.clone() });
-        self.published += 1;
-        self.counters[1] = self.published;
+        self.counters[1] += 1;
     }
 }
 
@@ -363,7 +346,7 @@ impl Robot for BaxterArm {
         self.publish(JointCommand::VELOCITY_MODE, &c.velocity[..n]);
         // The command's number is the notice's: in lockstep the plant waits for it to arrive.
         let mut notice = *c;
-        notice.header.seq = self.published;
+        notice.header.seq = self.counters[1];
         self.notice.send(notice)
     }
 

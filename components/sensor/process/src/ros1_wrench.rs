@@ -25,31 +25,14 @@ fn master_uri(p: &Ros1WrenchParams, graph: Option<&Graph>) -> Result<String> {
     if let Some(g) = graph.filter(|_| p.emulate) {
         return cabwipe_node::rendezvous::wait_for_uri(g, RENDEZVOUS, "wrench topic");
     }
-    if !p.master_uri.is_empty() {
-        return Ok(p.master_uri.clone());
-    }
-    std::env::var("ROS_MASTER_URI")
-        .map_err(|_| anyhow!("no ROS master: set [sensor.ros1_wrench] master_uri or ROS_MASTER_URI"))
+    cabwipe_ros1::master_uri_or_env(&p.master_uri)
+        .ok_or_else(|| anyhow!("no ROS master: set [sensor.ros1_wrench] master_uri or ROS_MASTER_URI"))
 }
 
 /// The topic's first message within the timeout (its publisher is up and of the right type).
 fn first(s: &Subscriber<WrenchStamped>, p: &Ros1WrenchParams) -> Result<WrenchStamped> {
-    match s.recv_timeout(Duration::from_secs_f64(p.timeout_s)) {
-        Some(Ok(m)) => Ok(m),
-        Some(Err(e)) => bail!("{}: {e}", p.topic),
-        None => {
-            let errors = s.take_errors();
-            if !errors.is_empty() {
-                bail!("{}: {}", p.topic, errors.join("; "));
-            }
-            bail!(
-                "nothing on {} in {:.1} s: is the F/T driver running (`rostopic hz {}`)?",
-                p.topic,
-                p.timeout_s,
-                p.topic
-            )
-        }
-    }
+    let hint = format!("is the F/T driver running (`rostopic hz {}`)?", p.topic);
+    s.first(Duration::from_secs_f64(p.timeout_s), &hint).map_err(anyhow::Error::msg)
 }
 
 /// Before a launch: the master answers and the topic carries WrenchStamped messages.
@@ -188,13 +171,7 @@ pub fn run(k: &mut Ctx, c: &SensorConfig) -> Result<()> {
                 topic.counts[1] += 1;
                 return Ok(Outcome::Nothing);
             };
-            match filter.accept(w, tick.header.source_stamp_ns, Some(tick.header.seq), monotonic_ns()) {
-                Ok(s) => {
-                    out.send(s)?;
-                    Ok(Outcome::Published)
-                }
-                Err(_) => Ok(Outcome::Rejected),
-            }
+            crate::publish(&out, filter.accept(w, tick.header.source_stamp_ns, Some(tick.header.seq), monotonic_ns()))
         })
     };
     counters.set(topic.counters());
