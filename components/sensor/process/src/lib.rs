@@ -46,6 +46,18 @@ pub fn run(k: &mut Ctx, c: &SensorConfig) -> Result<()> {
     }
 }
 
+/// What the stage's filter said of a device's sample: accepted, it is published; rejected, it is
+/// counted (by the filter) and never published.
+fn publish(out: &Out<RawWrench>, sample: Result<RawWrench, cabwipe_sensor::Rejection>) -> Result<Outcome> {
+    match sample {
+        Ok(w) => {
+            out.send(w)?;
+            Ok(Outcome::Published)
+        }
+        Err(_) => Ok(Outcome::Rejected),
+    }
+}
+
 /// The graph's sample clock (sim/wrench) paces the recorded stream.
 fn replay(k: &mut Ctx, c: &SensorConfig) -> Result<()> {
     let input = In::<RawWrench>::open(&k.ports, SIM_TRUE_WRENCH)?;

@@ -140,13 +140,7 @@ struct Publish<'a> {
 
 impl Publish<'_> {
     fn sample(&mut self, mean: [f64; 6], stamp_ns: u64, source_seq: Option<u64>) -> Result<Outcome> {
-        match self.filter.accept(mean, stamp_ns, source_seq, monotonic_ns()) {
-            Ok(w) => {
-                self.out.send(w)?;
-                Ok(Outcome::Published)
-            }
-            Err(_) => Ok(Outcome::Rejected),
-        }
+        crate::publish(&self.out, self.filter.accept(mean, stamp_ns, source_seq, monotonic_ns()))
     }
 }
 

@@ -146,13 +146,7 @@ pub fn run(k: &mut Ctx, c: &SensorConfig) -> Result<()> {
                 wrist.stale_ticks += 1;
                 return Ok(Outcome::Nothing);
             };
-            match filter.accept(w, tick.header.source_stamp_ns, Some(tick.header.seq), monotonic_ns()) {
-                Ok(s) => {
-                    out.send(s)?;
-                    Ok(Outcome::Published)
-                }
-                Err(_) => Ok(Outcome::Rejected),
-            }
+            crate::publish(&out, filter.accept(w, tick.header.source_stamp_ns, Some(tick.header.seq), monotonic_ns()))
         })
     };
     let _ = wrist.client.pause();
