@@ -90,9 +90,6 @@ impl Core {
     fn take_limb_events(&mut self) {
         let e = std::mem::take(&mut self.limb.events);
         self.counters.ignored += e.iter().filter(|e| matches!(e, Event::Ignored(_))).count() as u64;
-        self.counters.commands = self.limb.commands;
-        self.counters.timeouts = self.limb.timeouts;
-        self.counters.position_commands = self.limb.position_commands;
         self.events.extend(e);
     }
 }
@@ -244,17 +241,16 @@ impl Emulated {
         std::mem::take(&mut self.core().events)
     }
 
+    /// The emulator's own counts, with the limb's (commands taken, timeouts, position commands).
     pub fn counters(&self) -> Counters {
-        self.core().counters
+        let c = self.core();
+        let l = &c.limb;
+        Counters { commands: l.commands, timeouts: l.timeouts, position_commands: l.position_commands, ..c.counters }
     }
 
     /// The limb's mode now.
     pub fn mode(&self) -> crate::robot::Mode {
         self.core().limb.mode().clone()
-    }
-
-    pub fn joint_state_rate_hz(&self) -> f64 {
-        self.core().joint_state_rate_hz
     }
 
     /// Unregisters from the master and ends the supervisory thread.

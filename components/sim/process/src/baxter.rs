@@ -13,7 +13,7 @@
 
 use crate::PlantConfig;
 use anyhow::{anyhow, Context, Result};
-use cabwipe_baxter::emulator::{Counters, Emulated};
+use cabwipe_baxter::emulator::Emulated;
 use cabwipe_baxter::robot::Event;
 use cabwipe_ros1::master::Master;
 use cabwipe_runtime::Graph;
@@ -139,16 +139,12 @@ impl BaxterHost {
         self.emu.command_wake()
     }
 
-    pub fn lockstep(&self) -> bool {
-        self.lockstep
-    }
-
     /// On the plant's way out: the robot keeps running after the graph ends, so its command
     /// timeout still brings the arm to a hold — the plant runs the limb on (up to 1 s) until
     /// it is no longer in velocity mode.
     pub fn wind_down(&mut self, plant: &mut Plant, period_ns: u64) {
         let t0 = std::time::Instant::now();
-        while matches!(self.emu_mode(), cabwipe_baxter::robot::Mode::Velocity(_))
+        while matches!(self.emu.mode(), cabwipe_baxter::robot::Mode::Velocity(_))
             && t0.elapsed() < Duration::from_secs(1)
         {
             plant.advance_to(plant.time_ns() + period_ns);
@@ -158,14 +154,6 @@ impl BaxterHost {
                 std::thread::sleep(Duration::from_nanos(period_ns));
             }
         }
-    }
-
-    fn emu_mode(&self) -> cabwipe_baxter::robot::Mode {
-        self.emu.mode()
-    }
-
-    pub fn counters(&self) -> Counters {
-        self.emu.counters()
     }
 
     /// The counters ([`cabwipe_interfaces::BAXTER_EMULATOR_COUNTERS`]), and the rendezvous gone.
