@@ -31,13 +31,18 @@ fn ros1() -> PathBuf {
 /// python3 with rospy and the test packages, talking to the master at `master` over loopback.
 fn ros_python(master: &str, log: &Path) -> Command {
     let mut c = Command::new("python3");
+    ros_env(&mut c, master, log);
+    c
+}
+
+/// The environment of a ROS 1 client on `master` over loopback, its logs in `log`.
+fn ros_env<'a>(c: &'a mut Command, master: &str, log: &Path) -> &'a mut Command {
     let reference = root().join("tests/reference");
     c.env("PYTHONPATH", pythonpath(&[&ros1(), &reference]))
         .env("ROS_MASTER_URI", master)
         .env("ROS_IP", "127.0.0.1")
         .env("ROS_HOME", log)
-        .env("ROS_LOG_DIR", log);
-    c
+        .env("ROS_LOG_DIR", log)
 }
 
 /// Kills its child on drop (a failed assertion must not leave a master running).
@@ -118,26 +123,8 @@ fn the_emulated_baxter_answers_rostopic_and_a_baxter_interface_style_client() {
     BufReader::new(emu.0.stdout.as_mut().unwrap()).read_line(&mut first).unwrap();
     assert_eq!(first.trim(), master);
     // rostopic hz: the joint states at Baxter's 100 Hz.
-    let o = ros_python(&master, &dir)
-        .arg(root().join("target/ros1/usr/bin/rostopic"))
-        .args(["hz", "/robot/joint_states", "-w", "200"])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let mut hz = Guard(o);
-    std::thread::sleep(Duration::from_secs(4));
-    let _ = Command::new("kill").args(["-INT", &hz.0.id().to_string()]).status();
-    let mut text = String::new();
-    std::io::Read::read_to_string(hz.0.stdout.as_mut().unwrap(), &mut text).unwrap();
-    let rate: f64 = text
-        .lines()
-        .rev()
-        .find_map(|l| l.trim().strip_prefix("average rate: "))
-        .unwrap_or_else(|| panic!("rostopic hz printed no rate: {text}"))
-        .parse()
-        .unwrap();
-    assert!((rate - 100.0).abs() < 2.0, "rostopic hz: {rate} Hz\n{text}");
+    let rate = rostopic_hz(&master, &dir, "/robot/joint_states", 4);
+    assert!((rate - 100.0).abs() < 2.0, "rostopic hz: {rate} Hz");
     // The client: enable, velocity mode, the timeout's hold, the software stop.
     let o =
         ros_python(&master, &dir).arg(root().join("tests/reference/baxter_client.py")).arg("left").output().unwrap();
@@ -555,13 +542,11 @@ fn a_wrench_topic_is_read_from_rostopic_pub_and_the_emulated_one_by_rostopic() {
 
 /// `rostopic hz` over `seconds` on `master`: the last average rate it printed.
 fn rostopic_hz(master: &str, dir: &Path, topic: &str, seconds: u32) -> f64 {
-    let o = Command::new("timeout")
-        .args(["-s", "INT", &seconds.to_string(), "python3"])
+    let mut c = Command::new("timeout");
+    c.args(["-s", "INT", &seconds.to_string(), "python3"])
         .arg(root().join("target/ros1/usr/bin/rostopic"))
-        .args(["hz", topic])
-        .envs(ros_python(master, dir).get_envs().filter_map(|(k, v)| v.map(|v| (k.to_owned(), v.to_owned()))))
-        .output()
-        .unwrap();
+        .args(["hz", topic]);
+    let o = ros_env(&mut c, master, dir).output().unwrap();
     let text = String::from_utf8_lossy(&o.stdout);
     text.lines()
         .rev()
