@@ -139,9 +139,7 @@ pub fn run(k: &mut Ctx, c: &SensorConfig) -> Result<()> {
         let result = serve(graph, &[(cabwipe_runtime::Wakeup::Fd(&wake), None)], None, |w| {
             if w == Wake::Data(0) {
                 for (t, w) in topic.drain() {
-                    if let Ok(s) = filter.accept(w, (t * 1e9) as u64, None, monotonic_ns()) {
-                        out.send(s)?;
-                    }
+                    crate::publish(&out, filter.accept(w, (t * 1e9) as u64, None, monotonic_ns()))?;
                 }
                 counters.set(topic.counters());
             }

@@ -120,9 +120,7 @@ pub fn run(k: &mut Ctx, c: &SensorConfig) -> Result<()> {
         let result = serve(graph, &[], Some(periods(rate, 1.0)), |w| {
             if w == Wake::Tick {
                 for (t, w) in wrist.drain()? {
-                    if let Ok(s) = filter.accept(w, (t * 1e9) as u64, None, monotonic_ns()) {
-                        out.send(s)?;
-                    }
+                    crate::publish(&out, filter.accept(w, (t * 1e9) as u64, None, monotonic_ns()))?;
                 }
                 counters.set(wrist.counters());
             }
