@@ -322,9 +322,14 @@ pub fn stops_within_watchdog(rec: &std::path::Path, what: &str) -> usize {
         .map(|s| (s.msg.header.source_seq, (s.msg.latency_ns as f64 / period_ns).ceil() as u64))
         .collect();
     for w in &gaps {
-        // The watchdog ran out 4 samples after the last command reached the bridge; the
-        // bridge's first sample from then on.
+        // The watchdog ran out 4 samples after the last command reached the bridge — unless the
+        // next command had reached it by then (both late, the gap between them shorter at the
+        // bridge than in their samples): no stop was due.
         let out = w[0] + late.get(&w[0]).copied().unwrap_or(0) + 4;
+        if w[1] + late.get(&w[1]).copied().unwrap_or(0) <= out {
+            continue;
+        }
+        // The bridge's first sample from then on.
         let due = ran.range(out..w[1].max(out + 1)).next().copied().unwrap_or(out);
         assert!(
             cmds.iter()

@@ -188,8 +188,12 @@ fn the_spiral_split_over_two_hosts_meets_table_i_and_a_python_zenoh_client_reads
         if f(t, &["matched"]) > 0.0 {
             assert_eq!(f(t, &["bytes_identical"]), f(t, &["matched"]), "{topic}: {t}");
         }
-        // The client may see a few samples the recorder had not started or had stopped for.
-        assert!(same >= n - 5.0 - excused, "{topic}: {t}; the arm's gateway dropped {dropped}");
+        // The client may see samples the recorder had not started or had stopped for (before its
+        // first or after its last of that generation); one missing in between was lost — but
+        // most of what the client saw must have been compared.
+        let outside = t["missing_outside_recording"].as_f64().unwrap_or(0.0);
+        assert!(same > n / 2.0, "{topic}: {t}");
+        assert!(same >= n - outside - 2.0 - excused, "{topic}: {t}; the arm's gateway dropped {dropped}");
     }
     // What `ros2 topic echo` over rmw_zenoh would subscribe to: the keys with the type names and
     // REP 2011 hashes computed by the client, a publisher token per topic, payloads that decode

@@ -87,6 +87,11 @@ def compare(captured, recording, prefix):
         r = recorded.get(topic, {}).get(key)
         if r is None:
             o["missing"] += 1
+            # Missing before the recorder's first or after its last sample of this generation:
+            # the recorder was not running yet (or any more); a sample missing in between was lost.
+            seqs = [k[0] for k in recorded.get(topic, {}) if k[1] == key[1]]
+            if not seqs or key[0] < min(seqs) or key[0] > max(seqs):
+                o["missing_outside_recording"] = o.get("missing_outside_recording", 0) + 1
         elif r == d:
             o["matched"] += 1
             # Not only the values: the payload's bytes are those the independent encoder writes.
