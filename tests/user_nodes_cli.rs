@@ -505,3 +505,40 @@ fn a_user_node_is_swapped_with_new_parameters_while_the_graph_runs() {
     }
     assert!(checked > 100, "{checked}");
 }
+
+/// A Python node whose interpreter cannot import `iceoryx2` is refused by `validate` and by
+/// `launch` before anything starts, naming the node and the install line; the same interpreter
+/// with the package on its path passes. (The interpreter is a stand-in `python3` first on PATH
+/// that runs the real one without site-packages, so the package is surely absent.)
+#[test]
+fn a_python_node_without_iceoryx2_is_refused_before_anything_starts() {
+    let dir = scratch("no_iceoryx2");
+    let real = Command::new("python3").args(["-c", "import sys; print(sys.executable)"]).output().unwrap();
+    let real = String::from_utf8(real.stdout).unwrap();
+    let bin = dir.join("bin");
+    std::fs::create_dir_all(&bin).unwrap();
+    let stand_in = bin.join("python3");
+    std::fs::write(&stand_in, format!("#!/bin/sh\nexec {} -S \"$@\"\n", real.trim())).unwrap();
+    use std::os::unix::fs::PermissionsExt;
+    std::fs::set_permissions(&stand_in, std::fs::Permissions::from_mode(0o755)).unwrap();
+    let path = format!("{}:{}", bin.display(), std::env::var("PATH").unwrap());
+    let run = |args: &[&str], pythonpath: Option<std::ffi::OsString>| {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_cabwipe"));
+        c.args(args).current_dir(root()).env("PATH", &path).env_remove("PYTHONPATH");
+        if let Some(p) = pythonpath {
+            c.env("PYTHONPATH", p);
+        }
+        c.output().unwrap()
+    };
+    let m = "launch/examples/baxter_spiral_lowpass_py.toml";
+    let ok = run(&["validate", m], Some(pythonpath(&[]).into()));
+    assert!(ok.status.success(), "{}", stderr(&ok));
+    for args in [&["validate", m][..], &["launch", m, "--lockstep", "--quiet"][..]] {
+        let o = run(args, None);
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {e}");
+        assert!(e.contains("`lowpass` is a Python node") && e.contains("No module named 'iceoryx2'"), "{e}");
+        assert!(e.contains("pip install iceoryx2==0.10.0"), "{e}");
+        assert!(!e.contains("restart") && !e.contains("panicked"), "{e}");
+    }
+}

@@ -17,6 +17,10 @@ pub struct ValidateArgs {
 pub fn run(a: &ValidateArgs) -> Result<ExitCode> {
     let (m, _derived) = cabwipe_config::derived::load_with_sets(&a.manifest, &a.sets)?;
     let p = plan(&m)?;
+    // Python nodes' interpreters, where they run here (a graph over hosts: on `launch --host`).
+    if m.raw.hosts.is_empty() {
+        cabwipe_launcher::sdk::check_python_nodes(&m, &m.nodes)?;
+    }
     println!(
         "{}: ok — {} components, {} joints ({} → {}), {} Hz",
         a.manifest.display(),

@@ -160,17 +160,7 @@ fn environment(cmd: &mut Command, p: &Planned, o: &SpawnOptions, generation: u32
     if let Some(u) = p.user() {
         cmd.env(crate::nodes::NODE_ENV, serde_json::to_string(&spec_in_graph(&u.spec, graph))?);
         if u.python {
-            let sdk = crate::sdk::python_dir()?;
-            let path = match std::env::var_os("PYTHONPATH") {
-                Some(old) if !old.is_empty() => {
-                    let mut v = sdk.into_os_string();
-                    v.push(":");
-                    v.push(old);
-                    v
-                }
-                _ => sdk.into_os_string(),
-            };
-            cmd.env("PYTHONPATH", path).env("PYTHONUNBUFFERED", "1");
+            cmd.env("PYTHONPATH", crate::sdk::python_path()?).env("PYTHONUNBUFFERED", "1");
         }
     }
     Ok(())

@@ -164,6 +164,7 @@ pub fn launch(a: &LaunchOptions, preflight: Preflight) -> Result<ExitCode> {
     // A real device that does not answer is known before anything starts.
     let local_bridge = here(Component::ActuatorBridge);
     preflight(&m, Here { sensor: here(Component::Sensor), bridge: local_bridge })?;
+    crate::sdk::check_python_nodes(&m, planned.iter().filter_map(|p| p.user()))?;
     crate::hardware::confirm(&m, a.lockstep, a.yes, local_bridge)?;
     check_options(a, &m)?;
     let graph = Graph::unique().with_lossless(a.lockstep).with_extra_readers(a.observers);
