@@ -531,7 +531,7 @@ fn a_python_node_without_iceoryx2_is_refused_before_anything_starts() {
         c.output().unwrap()
     };
     let m = "launch/examples/baxter_spiral_lowpass_py.toml";
-    let ok = run(&["validate", m], Some(pythonpath(&[]).into()));
+    let ok = run(&["validate", m], Some(pythonpath(&[])));
     assert!(ok.status.success(), "{}", stderr(&ok));
     for args in [&["validate", m][..], &["launch", m, "--lockstep", "--quiet"][..]] {
         let o = run(args, None);

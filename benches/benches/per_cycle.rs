@@ -103,7 +103,7 @@ fn contact_model(c: &mut Criterion) {
             ripple: None,
             ripple_hz: None,
         },
-        tool_mass: None,
+        tool: Default::default(),
         gravity: [0.0, 0.0, -9.81],
         command_timeout_s: 1e9,
         profile: Default::default(),

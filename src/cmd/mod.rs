@@ -1,6 +1,7 @@
 //! The command line: one subcommand per command, each over the library modules.
 
 pub mod bench;
+mod calibrate;
 pub mod emulate;
 mod graph;
 pub mod kin;
@@ -29,6 +30,9 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Identify the tool's mass, centre of mass and the sensor's bias by moving the arm through
+    /// static poses (`calibrate tool MANIFEST`).
+    Calibrate(calibrate::CalibrateArgs),
     /// Forward kinematics and Jacobian of a URDF chain, to check a robot and tool set-up.
     Kin(kin::KinArgs),
     /// Run a manifest's whole control loop against the simulated plant, in one process.
@@ -67,6 +71,7 @@ pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Kin(a) => kin::run(&a),
+        Command::Calibrate(a) => calibrate::run(&a),
         Command::Sim(a) => sim::run(&a),
         Command::Component(a) => crate::component::run(&a),
         Command::Launch(a) => launch::run(&a),

@@ -155,8 +155,11 @@ impl Plant {
         let np = p.pad.points as usize;
         let samples = p.pad.layout();
         let mut tool = tool.clone();
-        if let Some(m) = p.tool_mass {
+        if let Some(m) = p.tool.mass {
             tool.mass = m;
+        }
+        if let Some(c) = p.tool.com {
+            tool.com = c;
         }
         let effects = p.effects(n).map_err(|(f, why)| format!("sim.{f}: {why}"))?;
         let real = Real::new(effects, &chain, q0, np, 1);

@@ -106,9 +106,10 @@ pub struct SimParams {
     #[serde(default)]
     pub bumps: Vec<BumpParams>,
     pub pad: PadParams,
-    /// The tool's true mass, if it differs from the controller's `[tool]` model (kg).
+    /// The tool as it really is (`[sim.tool]`), where it differs from the controller's belief
+    /// `[tool]` — a wrongly weighed tool, as on a real set-up before `cabwipe calibrate tool`.
     #[serde(default)]
-    pub tool_mass: Option<f64>,
+    pub tool: SimToolParams,
     #[serde(default = "default_gravity")]
     pub gravity: [f64; 3],
     /// The robot controller's own watchdog, as industrial arms have: with no new set-point for
@@ -126,6 +127,18 @@ pub struct SimParams {
     pub servo: profile::ServoParams,
     #[serde(default)]
     pub ft: profile::FtParams,
+}
+
+/// `[sim.tool]`: the plant's true tool; each key left out is the controller's `[tool]` value.
+#[derive(Debug, Clone, Default, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SimToolParams {
+    /// kg
+    #[serde(default)]
+    pub mass: Option<f64>,
+    /// Centre of mass in F (m).
+    #[serde(default)]
+    pub com: Option<[f64; 3]>,
 }
 
 fn default_command_timeout() -> f64 {
@@ -180,8 +193,18 @@ impl SimParams {
         if !(1..=MAX_PAD_POINTS).contains(&p.points) {
             return Err(("pad.points", format!("must be in [1, {MAX_PAD_POINTS}], got {}", p.points)));
         }
-        if self.tool_mass.is_some_and(|m| !(0.0..=cabwipe_kinematics::tool::MAX_TOOL_MASS).contains(&m)) {
-            return Err(("tool_mass", format!("must be in [0, {}] kg", cabwipe_kinematics::tool::MAX_TOOL_MASS)));
+        if self.tool.mass.is_some_and(|m| !(0.0..=cabwipe_kinematics::tool::MAX_TOOL_MASS).contains(&m)) {
+            return Err(("tool.mass", format!("must be in [0, {}] kg", cabwipe_kinematics::tool::MAX_TOOL_MASS)));
+        }
+        if self
+            .tool
+            .com
+            .is_some_and(|c| !c.iter().all(|v| v.is_finite() && v.abs() <= cabwipe_kinematics::tool::MAX_TOOL_OFFSET))
+        {
+            return Err((
+                "tool.com",
+                format!("must be finite, each within ±{} m", cabwipe_kinematics::tool::MAX_TOOL_OFFSET),
+            ));
         }
         self.surface.validate().map_err(|(f, why)| (surface_field(f), why))?;
         if self.bumps.len() > MAX_BUMPS {

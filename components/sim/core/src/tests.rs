@@ -40,7 +40,7 @@ fn params(pad: PadParams) -> SimParams {
         surface: SurfaceParams::Plane { pose: PoseParams::default() },
         bumps: Vec::new(),
         pad,
-        tool_mass: None,
+        tool: Default::default(),
         gravity: [0.0, 0.0, -9.81],
         // Long enough for the tests that hold one set-point for seconds.
         command_timeout_s: 10.0,
