@@ -12,6 +12,7 @@ pub mod report;
 pub mod sdk;
 pub mod sim;
 pub mod swap;
+mod tune;
 mod validate;
 
 use clap::{Parser, Subcommand};
@@ -33,6 +34,9 @@ enum Command {
     /// Identify the tool's mass, centre of mass and the sensor's bias by moving the arm through
     /// static poses (`calibrate tool MANIFEST`).
     Calibrate(calibrate::CalibrateArgs),
+    /// Search the controller's gains on the manifest's plant and perturbed ones (full simulated
+    /// runs per candidate) and write a tuned manifest.
+    Tune(tune::TuneArgs),
     /// Forward kinematics and Jacobian of a URDF chain, to check a robot and tool set-up.
     Kin(kin::KinArgs),
     /// Run a manifest's whole control loop against the simulated plant, in one process.
@@ -72,6 +76,7 @@ pub fn main() -> ExitCode {
     let result = match cli.command {
         Command::Kin(a) => kin::run(&a),
         Command::Calibrate(a) => calibrate::run(&a),
+        Command::Tune(a) => tune::run(&a),
         Command::Sim(a) => sim::run(&a),
         Command::Component(a) => crate::component::run(&a),
         Command::Launch(a) => launch::run(&a),
