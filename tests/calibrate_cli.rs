@@ -7,19 +7,7 @@
 mod common;
 use common::*;
 use serde_json::Value;
-use std::path::{Path, PathBuf};
-
-/// A copy of a shipped manifest in a scratch folder (the robot's URDF path made absolute), with
-/// `extra` appended.
-fn copy(name: &str, manifest: &str, extra: &str) -> (PathBuf, PathBuf) {
-    let dir = scratch(name);
-    let text = std::fs::read_to_string(root().join(manifest)).unwrap();
-    assert!(text.contains("\"../robots/"), "{manifest}: the URDF path");
-    let text = text.replace("\"../robots/", &format!("\"{}/", root().join("robots").display()));
-    let m = dir.join("m.toml");
-    std::fs::write(&m, text + extra).unwrap();
-    (dir, m)
-}
+use std::path::Path;
 
 fn calibrate(m: &Path, args: &[&str]) -> (Value, std::process::Output) {
     let mut all = vec!["calibrate", "tool", m.to_str().unwrap(), "--json"];
@@ -43,8 +31,11 @@ fn assert_identified(v: &Value, mass: f64, com: [f64; 3], what: &str) {
 fn a_tool_weighed_wrong_by_half_is_identified_on_the_realistic_plant() {
     let _turn = realtime_turn();
     // The controller believes 0.45 kg at 75 mm; the plant's tool is 0.3 kg at 50 mm.
-    let (dir, m) =
-        copy("calibrate_sim", "launch/baxter_spiral.toml", "\n[sim.tool]\nmass = 0.3\ncom = [0.0, 0.0, 0.05]\n");
+    let (dir, m) = manifest_copy(
+        "calibrate_sim",
+        "launch/baxter_spiral.toml",
+        "\n[sim.tool]\nmass = 0.3\ncom = [0.0, 0.0, 0.05]\n",
+    );
     let text = std::fs::read_to_string(&m).unwrap();
     let wrong = text.replacen("mass = 0.3  ", "mass = 0.45 ", 1).replacen(
         "com = [0.0, 0.0, 0.05] ",
@@ -79,14 +70,14 @@ fn a_tool_weighed_wrong_by_half_is_identified_on_the_realistic_plant() {
 fn the_emulated_baxter_and_net_ft_are_driven_unchanged() {
     let _turn = realtime_turn();
     // Baxter over TCPROS and the Net F/T over RDT, both emulated by the sim plant on loopback.
-    let (_dir, m) = copy("calibrate_ros1", "launch/baxter_ros1.toml", "");
+    let (_dir, m) = manifest_copy("calibrate_ros1", "launch/baxter_ros1.toml", "");
     let (v, _) = calibrate(&m, &["--poses", "6", "--samples", "40", "--speed", "0.5"]);
     assert_identified(&v, 0.3, [0.0, 0.0, 0.05], "baxter over ROS 1");
 }
 
 #[test]
 fn bad_requests_are_named_before_anything_moves() {
-    let (dir, m) = copy("calibrate_bad", "launch/baxter_spiral.toml", "");
+    let (dir, m) = manifest_copy("calibrate_bad", "launch/baxter_spiral.toml", "");
     let other = scratch("calibrate_elsewhere").join("x.toml");
     let cases: Vec<(Vec<String>, &str)> = vec![
         (vec!["--poses".into(), "2".into()], "3 poses: at least 3 with different wrist orientations"),

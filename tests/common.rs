@@ -359,3 +359,15 @@ pub fn bridge_ran_from(rec: &std::path::Path, from: u64) -> u64 {
     let r = cabwipe_recording::Recording::open(rec).unwrap();
     bridge_ran(&r).range(from..).next().copied().unwrap_or(from)
 }
+
+/// A copy of a shipped manifest in a scratch folder (the robot's URDF path made absolute), with
+/// `extra` appended: a run may write beside it (calibrated or tuned manifests, state files).
+pub fn manifest_copy(name: &str, manifest: &str, extra: &str) -> (PathBuf, PathBuf) {
+    let dir = scratch(name);
+    let text = std::fs::read_to_string(root().join(manifest)).unwrap();
+    assert!(text.contains("\"../robots/"), "{manifest}: the URDF path");
+    let text = text.replace("\"../robots/", &format!("\"{}/", root().join("robots").display()));
+    let m = dir.join("m.toml");
+    std::fs::write(&m, text + extra).unwrap();
+    (dir, m)
+}
