@@ -55,13 +55,21 @@ pub struct Encoder {
     resolution: f64,
     noise_std: f64,
     rng: ChaCha8Rng,
-    last: Option<(u64, Vec<f64>)>,
+    /// When the last reading was, and its positions.
+    last: Option<u64>,
+    last_pos: Vec<f64>,
 }
 
 impl Encoder {
     /// `resolution` (rad per count; 0 = exact), `noise_std` (rad, white).
     pub fn new(resolution: f64, noise_std: f64, seed: u64) -> Encoder {
-        Encoder { resolution, noise_std, rng: ChaCha8Rng::seed_from_u64(seed ^ 0x0065_6e63_6f64_6572), last: None }
+        Encoder {
+            resolution,
+            noise_std,
+            rng: ChaCha8Rng::seed_from_u64(seed ^ 0x0065_6e63_6f64_6572),
+            last: None,
+            last_pos: Vec::new(),
+        }
     }
 
     /// One count's position, as the encoder reports `q`.
@@ -73,25 +81,26 @@ impl Encoder {
         }
     }
 
-    /// The positions read at `t_ns`, and the velocities estimated from the previous reading
-    /// (`fallback` — the true velocities — for the first one).
-    pub fn read(&mut self, q: &[f64], fallback: &[f64], t_ns: u64) -> (Vec<f64>, Vec<f64>) {
-        let pos: Vec<f64> = q
-            .iter()
-            .map(|x| {
-                let n: f64 = if self.noise_std > 0.0 { StandardNormal.sample(&mut self.rng) } else { 0.0 };
-                self.quantize(x + n * self.noise_std)
-            })
-            .collect();
-        let vel = match &self.last {
-            Some((t0, p0)) if t_ns > *t0 => {
+    /// The positions read at `t_ns` into `pos`, and the velocities estimated from the previous
+    /// reading into `vel` (`fallback` — the true velocities — for the first one); the readings
+    /// kept in a buffer of the encoder's own (no allocation per reading once it has one).
+    pub fn read(&mut self, q: &[f64], fallback: &[f64], t_ns: u64, pos: &mut [f64], vel: &mut [f64]) {
+        for (p, x) in pos.iter_mut().zip(q) {
+            let n: f64 = if self.noise_std > 0.0 { StandardNormal.sample(&mut self.rng) } else { 0.0 };
+            *p = self.quantize(x + n * self.noise_std);
+        }
+        match self.last {
+            Some(t0) if t_ns > t0 => {
                 let dt = (t_ns - t0) as f64 * 1e-9;
-                pos.iter().zip(p0).map(|(a, b)| (a - b) / dt).collect()
+                for ((v, a), b) in vel.iter_mut().zip(pos.iter()).zip(&self.last_pos) {
+                    *v = (a - b) / dt;
+                }
             }
-            _ => fallback.to_vec(),
-        };
-        self.last = Some((t_ns, pos.clone()));
-        (pos, vel)
+            _ => vel.iter_mut().zip(fallback).for_each(|(v, f)| *v = *f),
+        }
+        self.last = Some(t_ns);
+        self.last_pos.clear();
+        self.last_pos.extend_from_slice(pos);
     }
 }
 
@@ -103,6 +112,8 @@ pub struct CommandPath {
     jitter_ns: u64,
     rng: ChaCha8Rng,
     queue: VecDeque<(u64, Vec<f64>)>,
+    /// Set-point buffers the servos have taken, reused by `send` (no allocation per command).
+    spare: Vec<Vec<f64>>,
     held: Vec<f64>,
     /// The next tick's nominal time (a multiple of the period) and its jittered time.
     nominal_ns: u64,
@@ -120,6 +131,7 @@ impl CommandPath {
             jitter_ns: ((jitter_s * 1e9).round() as u64).min(period_ns / 2),
             rng: ChaCha8Rng::seed_from_u64(seed ^ 0x0073_6572_766f),
             queue: VecDeque::new(),
+            spare: Vec::new(),
             held: vec![0.0; n],
             nominal_ns: 0,
             next_tick_ns: 0,
@@ -128,12 +140,15 @@ impl CommandPath {
 
     /// A command sent at `t_ns`.
     pub fn send(&mut self, t_ns: u64, cmd: &[f64]) {
-        self.queue.push_back((t_ns + self.delay_ns, cmd.to_vec()));
+        let mut c = self.spare.pop().unwrap_or_default();
+        c.clear();
+        c.extend_from_slice(cmd);
+        self.queue.push_back((t_ns + self.delay_ns, c));
     }
 
     /// Stops at once (the robot's own watchdog acts at the servos, not through the path).
     pub fn stop(&mut self) {
-        self.queue.clear();
+        self.spare.extend(self.queue.drain(..).map(|(_, c)| c));
         self.held.iter_mut().for_each(|v| *v = 0.0);
     }
 
@@ -143,7 +158,7 @@ impl CommandPath {
             // A servo tick: the newest command that has arrived is taken.
             while self.queue.front().is_some_and(|(arrive, _)| *arrive <= t_ns) {
                 if let Some((_, c)) = self.queue.pop_front() {
-                    self.held = c;
+                    self.spare.push(std::mem::replace(&mut self.held, c));
                 }
             }
             if self.period_ns > 0 {
@@ -327,7 +342,8 @@ mod tests {
         let n = 10_000;
         for k in 0..n {
             let q = 0.3 + k as f64 * 1.234e-5;
-            let (p, _) = e.read(&[q], &[0.0], k as u64 * 1_000_000);
+            let (mut p, mut v) = ([0.0], [0.0]);
+            e.read(&[q], &[0.0], k as u64 * 1_000_000, &mut p, &mut v);
             let err = p[0] - q;
             worst = worst.max(err.abs());
             sum += err * err;
@@ -338,8 +354,9 @@ mod tests {
         assert!((rms - res / 12f64.sqrt()).abs() / (res / 12f64.sqrt()) < 0.05, "{rms}");
         // Velocity from two readings 10 ms apart: the difference of the quantized positions.
         let mut e = Encoder::new(res, 0.0, 1);
-        e.read(&[0.0], &[0.0], 0);
-        let (p, v) = e.read(&[0.02], &[0.0], 10_000_000);
+        let (mut p, mut v) = ([0.0], [0.0]);
+        e.read(&[0.0], &[0.0], 0, &mut p, &mut v);
+        e.read(&[0.02], &[0.0], 10_000_000, &mut p, &mut v);
         assert_eq!(v[0], p[0] / 0.01);
         assert!((v[0] - 2.0).abs() <= res / 0.01);
     }

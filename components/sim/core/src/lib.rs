@@ -431,9 +431,7 @@ impl Plant {
         js.header.source_stamp_ns = self.t_ns;
         match &mut self.real.encoder {
             Some(e) => {
-                let (p, v) = e.read(&self.q, &self.qdot, self.t_ns);
-                js.position[..n].copy_from_slice(&p[..n]);
-                js.velocity[..n].copy_from_slice(&v[..n]);
+                e.read(&self.q[..n], &self.qdot[..n], self.t_ns, &mut js.position[..n], &mut js.velocity[..n]);
             }
             None => {
                 js.position[..n].copy_from_slice(&self.q[..n]);
