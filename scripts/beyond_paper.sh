@@ -6,17 +6,15 @@
 set -u
 cd "$(dirname "$0")/.."
 BIN=${BIN:-target/release/cabwipe}
-# The damped law's settings per robot (README "Beyond the paper on the realistic plant"), one
-# `--set` per line of scripts/damped/<profile>.sets (the golden tests read the same files).
-sets() { local out=(); while IFS= read -r l; do [[ -z $l || $l == \#* ]] || out+=(--set "$l"); done < "scripts/damped/$1.sets"; printf '%s\0' "${out[@]}"; }
-mapfile -d '' BAXTER < <(sets baxter)
-mapfile -d '' PROTOTYPE < <(sets prototype)
+# Each manifest runs its robot's realistic profile and the damped law with its settings from the
+# manifest's [law.damped.*] tables (README "Beyond the paper on the realistic plant"); LAW=paper
+# runs the paper's law and gains on the same plant.
+law=()
+[[ ${LAW:-damped} == paper ]] && law=(--set 'admittance.law="paper"')
 miss=0
 for m in baxter_spiral baxter_raster_3cm baxter_raster_6cm prototype_raster_1p5cm prototype_raster_3cm; do
-  if [[ $m == prototype* ]]; then prof=prototype; tuned=("${PROTOTYPE[@]}"); else prof=baxter; tuned=("${BAXTER[@]}"); fi
-  [[ ${LAW:-damped} == paper ]] && tuned=()
   for seed in ${SEEDS:-1 2 3 4 5}; do
-    out=$("$BIN" sim "launch/$m.toml" --seed "$seed" --set "sim.profile=\"$prof\"" "${tuned[@]}" --json --quiet) || { echo "$m seed $seed: failed"; miss=1; continue; }
+    out=$("$BIN" sim "launch/$m.toml" --seed "$seed" "${law[@]}" --no-compare --json --quiet) || { echo "$m seed $seed: failed"; miss=1; continue; }
     echo "$out" | python3 scripts/targets.py "$m" "$seed" || miss=1
   done
 done

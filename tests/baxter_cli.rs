@@ -310,7 +310,9 @@ fn the_three_baxter_rows_over_tcpros_in_lockstep_equal_the_simulation() {
         let m = baxter_ros1(&format!("bx-ls-{row}"), NO_MISSED_LIMIT);
         let ms = m.to_str().unwrap();
         let manifest = root().join(format!("launch/{row}.toml"));
-        let sim = json(&cabwipe(&["sim", manifest.to_str().unwrap(), "--json", "--set", PROFILE]));
+        // baxter_ros1.toml runs the paper's law (the paper's set-up); the rows, as shipped, the damped one.
+        let paper = "admittance.law=\"paper\"";
+        let sim = json(&cabwipe(&["sim", manifest.to_str().unwrap(), "--json", "--set", PROFILE, "--set", paper]));
         let base = ["launch", ms, "--lockstep", "--json", "--quiet", "--set", &set, "--set", PROFILE];
         let over = json(&cabwipe(&[&base[..], &SENSOR_SIM].concat()));
         for k in FIELDS {
@@ -495,6 +497,9 @@ fn a_wrench_topic_is_read_from_rostopic_pub_and_the_emulated_one_by_rostopic() {
         &set,
         "--set",
         "launch.max_missed_pct=100.0",
+        // As published: without the damped law's 30 Hz low-pass (`[law.damped.sensor]`).
+        "--set",
+        "sensor.cutoff_hz=0.0",
     ]);
     let v = json(&o);
     drop(pubs);

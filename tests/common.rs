@@ -360,6 +360,33 @@ pub fn bridge_ran_from(rec: &std::path::Path, from: u64) -> u64 {
     bridge_ran(&r).range(from..).next().copied().unwrap_or(from)
 }
 
+/// The paper's law on the ideal plant: the `--set`s of the runs that pin exact behaviour (the
+/// shipped Table I manifests run their realistic profile with the damped law).
+pub const PAPER_IDEAL: [&str; 2] = ["sim.profile=\"ideal\"", "admittance.law=\"paper\""];
+
+/// [`manifest_copy`] running the paper's law on the ideal plant ([`PAPER_IDEAL`]), for the
+/// commands that take no `--set` (`emulate`).
+pub fn paper_ideal_copy(name: &str, manifest: &str) -> (PathBuf, PathBuf) {
+    let (dir, m) = manifest_copy(name, manifest, "");
+    let text = std::fs::read_to_string(&m).unwrap();
+    let (law, profile) = (text.matches("\nlaw = \"damped\"").count(), text.matches("\nprofile = \"").count());
+    assert_eq!((law, profile), (1, 1), "{manifest}: one law and one profile line");
+    let mut out = String::new();
+    for line in text.lines() {
+        let line = if line.starts_with("law = \"damped\"") {
+            "law = \"paper\"".to_string()
+        } else if line.starts_with("profile = \"") {
+            "profile = \"ideal\"".to_string()
+        } else {
+            line.to_string()
+        };
+        out.push_str(&line);
+        out.push('\n');
+    }
+    std::fs::write(&m, out).unwrap();
+    (dir, m)
+}
+
 /// A copy of a shipped manifest in a scratch folder (the robot's URDF path made absolute), with
 /// `extra` appended: a run may write beside it (calibrated or tuned manifests, state files).
 pub fn manifest_copy(name: &str, manifest: &str, extra: &str) -> (PathBuf, PathBuf) {

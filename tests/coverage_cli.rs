@@ -47,7 +47,10 @@ fn on_the_table_i_runs_the_measured_maps_agree_with_the_truth() {
         for name in runs {
             let dir = &dir;
             s.spawn(move || {
-                let file = record(dir, name, &format!("launch/{name}.toml"), &[]);
+                // The paper's law on the ideal plant, where these bounds were measured (on the
+                // realistic one the estimate carries the elastic joints' deflection: 1.06 mm on
+                // the 6 cm raster).
+                let file = record(dir, name, &format!("launch/{name}.toml"), &PAPER_IDEAL);
                 let out = dir.join(format!("{name}_report"));
                 let v = report(&[&file], &out, &[]);
                 assert_agrees(&v, name);

@@ -353,12 +353,14 @@ fn a_graph_without_the_plant_runs_on_the_devices_clocks() {
 #[test]
 fn robotis_dynamixel_sdk_talks_to_the_emulator_unchanged() {
     let _turn = realtime_turn();
+    // The wire, not the plant: the ideal one, whose servos follow their goals exactly.
+    let (_dir, m) = paper_ideal_copy("dx-sdk", "launch/prototype_raster_3cm.toml");
     for protocol in ["1", "2"] {
         let mut emu = spawn_cabwipe(&[
             "emulate",
             "dynamixel",
             "--manifest",
-            "launch/prototype_raster_3cm.toml",
+            m.to_str().unwrap(),
             "--protocol",
             protocol,
             "--duration",

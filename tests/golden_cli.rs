@@ -17,27 +17,34 @@ use std::path::PathBuf;
 const ROWS: [&str; 5] =
     ["baxter_spiral", "baxter_raster_3cm", "baxter_raster_6cm", "prototype_raster_1p5cm", "prototype_raster_3cm"];
 
-/// The `--set` lines of `scripts/damped/<profile>.sets` (what `scripts/beyond_paper.sh` runs).
-fn damped_sets(profile: &str) -> Vec<String> {
-    let path = root().join(format!("scripts/damped/{profile}.sets"));
-    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    text.lines().map(str::trim).filter(|l| !l.is_empty() && !l.starts_with('#')).map(String::from).collect()
-}
-
-/// (snapshot name, manifest, --set values) for every pinned run.
+/// (snapshot name, manifest, --set values) for every pinned run: each manifest as shipped (its
+/// realistic profile, the damped law), with the paper's law, and the paper's law on the ideal plant.
 fn runs() -> Vec<(String, String, Vec<String>)> {
     let mut out = Vec::new();
+    let paper = "admittance.law=\"paper\"".to_string();
     for row in ROWS {
         let profile = if row.starts_with("prototype") { "prototype" } else { "baxter" };
         let manifest = format!("launch/{row}.toml");
-        let realistic = format!("sim.profile=\"{profile}\"");
-        out.push((format!("{row}.ideal"), manifest.clone(), vec![]));
-        out.push((format!("{row}.{profile}.paper"), manifest.clone(), vec![realistic.clone()]));
-        let mut damped = vec![realistic];
-        damped.extend(damped_sets(profile));
-        out.push((format!("{row}.{profile}.damped"), manifest, damped));
+        out.push((format!("{row}.ideal"), manifest.clone(), vec!["sim.profile=\"ideal\"".into(), paper.clone()]));
+        out.push((format!("{row}.{profile}.paper"), manifest.clone(), vec![paper.clone()]));
+        out.push((format!("{row}.{profile}.damped"), manifest, vec![]));
     }
     out
+}
+
+/// A damped run's `paper_law` (what `sim` prints beside it) is the paper's-law run on the same
+/// plant and seed: every field of that run's summary. Taken out of `got`.
+fn paper_law_is_the_paper_run(name: &str, got: &mut Value, all: &[(String, Value)], out: &mut Vec<String>) {
+    let Some(compare) = got.as_object_mut().and_then(|o| o.remove("paper_law")) else {
+        return out.push(format!("{name}: no paper_law beside the damped law's run"));
+    };
+    let paper = name.replace(".damped", ".paper");
+    let (_, run) = all.iter().find(|(n, _)| *n == paper).expect("every row has its paper run");
+    let mut run = run.clone();
+    for k in ["name", "seed", "paper"] {
+        run.as_object_mut().unwrap().remove(k);
+    }
+    differences(&run, &compare, &format!("{name}.paper_law"), out);
 }
 
 fn golden(name: &str) -> PathBuf {
@@ -95,6 +102,11 @@ fn every_shipped_experiment_matches_its_reviewed_summary() {
         .collect();
     let mut failures = Vec::new();
     for (name, got) in &results {
+        let mut got = got.clone();
+        if name.ends_with(".damped") {
+            paper_law_is_the_paper_run(name, &mut got, &results, &mut failures);
+        }
+        let got = &got;
         let path = golden(name);
         if bless {
             std::fs::create_dir_all(path.parent().unwrap()).unwrap();

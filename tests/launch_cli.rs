@@ -590,7 +590,13 @@ fn rejected_inputs_are_counted_in_the_summary() {
         .replacen("[sensor]\n", "[sensor]\ntorque_range = 0.1\n", 1);
     let m = write(&dir, "m.toml", &text);
     let rec = dir.join("run.mcap");
-    let (v, o) = launch_json(&[m.to_str().unwrap(), "--lockstep", "--record", rec.to_str().unwrap()]);
+    // On the ideal plant with the paper's law, where a few samples in a cycle are rejected (on
+    // the realistic one nearly all are, and a lockstep cycle with none accepted holds the graph).
+    let mut args = vec![m.to_str().unwrap(), "--lockstep", "--record", rec.to_str().unwrap()];
+    for s in &PAPER_IDEAL {
+        args.extend(["--set", s]);
+    }
+    let (v, o) = launch_json(&args);
     assert!(o.status.success(), "{v}");
     let sensor = component(&v, "sensor").clone();
     let rejected = sensor["rejected_inputs"].as_u64().unwrap();

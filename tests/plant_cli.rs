@@ -27,8 +27,9 @@ fn the_realistic_profiles_put_the_five_experiments_in_the_papers_range() {
         ("launch/prototype_raster_3cm.toml", "prototype"),
     ];
     for (m, profile) in runs {
-        let v = sim(m, &[&format!("sim.profile=\"{profile}\"")]);
-        let ideal = sim(m, &[]);
+        let paper = "admittance.law=\"paper\"";
+        let v = sim(m, &[&format!("sim.profile=\"{profile}\""), paper]);
+        let ideal = sim(m, &["sim.profile=\"ideal\"", paper]);
         assert_eq!(v["completed"], true, "{m}: {v}");
         let p = &v["paper"];
         let ratio = |k: &[&str], paper: &str| f(&v, k) / p[paper].as_f64().unwrap();
@@ -74,8 +75,8 @@ fn bad_effect_settings_are_named() {
 
 /// The targets on the realistic plant, all five experiments (seed 1 here; seeds 1–5 in
 /// README and BENCHMARKS.md): the tuned `damped` law (a PI-D normal force, low-passed tilt
-/// torques, curvature feed-forward, a settle before the pattern; `scripts/damped/*.sets` hold
-/// the settings, `scripts/beyond_paper.sh` runs them, and `scripts/targets.py` checks them) — μ_ε ≤ ½ Table I, s_fz ≤ 0.7 N,
+/// torques, curvature feed-forward, a settle before the pattern; the manifests' `[law.damped.*]`
+/// tables hold the settings, `scripts/beyond_paper.sh` runs them, and `scripts/targets.py` checks them) — μ_ε ≤ ½ Table I, s_fz ≤ 0.7 N,
 /// |μ_fz − F_z| ≤ 0.1 N, alignment ≤ 2°, coverage ≥ 98 %; and the paper's law on the same plant
 /// misses them (so the check can fail).
 #[test]

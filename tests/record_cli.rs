@@ -22,6 +22,11 @@ fn recording() -> &'static (PathBuf, Value) {
             file.to_str().unwrap(),
             "--json",
             "--quiet",
+            // The paper's law (a gain change acts on it exactly: see below), on the ideal plant.
+            "--set",
+            PAPER_IDEAL[0],
+            "--set",
+            PAPER_IDEAL[1],
         ]);
         let v = json(&o);
         assert!(o.status.success(), "{v}\n{}", stderr(&o));

@@ -247,7 +247,8 @@ fn values_that_cannot_run_are_refused_by_validate() {
         (set(&spiral, "sim.pad", "points", "100000000"), "sim.pad.points"),
         (set(&spiral, "run.reference", "force_z_std_n", "nan"), "run.reference"),
         (set(&spiral, "robot", "posture", "[1e308, 0, 0, 0, 0, 0, 0]"), "robot.posture"),
-        (set(&spiral, "admittance", "kxy", "nan"), "admittance.kxy"),
+        // (kz: the shipped damped law's table sets its own kxy over this one.)
+        (set(&spiral, "admittance", "kz", "nan"), "admittance.kz"),
         (set(&spiral, "path_tracker", "contact_force", "nan"), "path_tracker.contact_force"),
         (set(&spiral, "launch", "stall_timeout_s", "0"), "launch.stall_timeout_s"),
         (

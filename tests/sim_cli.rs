@@ -12,9 +12,13 @@ fn sim_json(manifest: &str, extra: &[&str]) -> (Value, std::process::Output) {
     (v, o)
 }
 
-/// The acceptance bounds of the control-stages issue, for one Table I experiment.
+/// The paper's law on the ideal plant, as `--set` arguments ([`PAPER_IDEAL`]).
+const IDEAL: [&str; 4] = ["--set", PAPER_IDEAL[0], "--set", PAPER_IDEAL[1]];
+
+/// The acceptance bounds of the control-stages issue (the paper's law on the ideal plant), for
+/// one Table I experiment.
 fn check_table_i_row(manifest: &str, fz_setpoint: f64) {
-    let (v, o) = sim_json(manifest, &[]);
+    let (v, o) = sim_json(manifest, &IDEAL);
     assert!(o.status.success(), "{manifest}: {v}");
     assert_table_i_bounds(&v, manifest, fz_setpoint);
     for key in ["duration_s", "steps"] {
@@ -74,7 +78,7 @@ fn baxter_6cm_with_pad_radius(r: &str, name: &str) -> std::path::PathBuf {
 fn coverage_drops_when_the_pad_is_narrower_than_the_line_spacing() {
     // 4 lines 6 cm apart wiped by a 5 cm pad leave strips between the lines unwiped.
     let p = baxter_6cm_with_pad_radius("0.025", "narrow-pad");
-    let (v, _) = sim_json(p.to_str().unwrap(), &[]);
+    let (v, _) = sim_json(p.to_str().unwrap(), &IDEAL);
     assert_eq!(v["completed"], true, "{v}");
     let cov = f(&v, &["coverage_pct"]);
     assert!(cov > 60.0 && cov < 92.0, "{cov}");
@@ -85,7 +89,7 @@ fn a_pad_too_small_to_align_is_abandoned_safely() {
     // A 2.4 cm pad meets the 34°-tilted first corner on its rim and cannot align: the tracker
     // must give up, retract and stop rather than push on.
     let p = baxter_6cm_with_pad_radius("0.012", "tiny-pad");
-    let (v, o) = sim_json(p.to_str().unwrap(), &[]);
+    let (v, o) = sim_json(p.to_str().unwrap(), &IDEAL);
     assert_eq!(o.status.code(), Some(1), "not completed → exit code 1");
     assert_eq!(v["completed"], false);
     assert_eq!(v["final_phase"], "aborted", "{v}");
@@ -105,7 +109,7 @@ fn a_tight_force_limit_pauses_the_pattern_which_still_completes() {
             &format!("{:?}", root().join("robots/baxter.urdf").display().to_string()),
         );
     let p = write(&scratch("force-limit"), "m.toml", &text);
-    let (v, o) = sim_json(p.to_str().unwrap(), &[]);
+    let (v, o) = sim_json(p.to_str().unwrap(), &IDEAL);
     assert!(o.status.success(), "{v}");
     assert!(f(&v, &["force_limit_pauses"]) > 0.0, "{v}");
     assert!(f(&v, &["coverage_pct"]) >= 95.0, "{v}");
@@ -117,6 +121,16 @@ fn human_output_shows_the_table_i_row_beside_the_paper() {
     let s = stdout(&o);
     assert!(o.status.success());
     assert!(s.contains("paper Table I") && s.contains("2.44") && s.contains("coverage"), "{s}");
+    // As shipped (the damped law on the realistic plant), beside it the paper's law on the same
+    // plant: its row is the paper's-law run's own figures.
+    let row = |s: &str, name: &str| -> Vec<f64> {
+        let line = s.lines().find(|l| l.trim_start().starts_with(name)).unwrap_or_else(|| panic!("{name}: {s}"));
+        line[line.find(name).unwrap() + name.len()..].split_whitespace().map(|x| x.parse().unwrap()).collect()
+    };
+    assert_eq!(row(&s, "this run (damped law)").len(), 5, "{s}");
+    let paper = stdout(&cabwipe(&["sim", "launch/baxter_spiral.toml", "--quiet", "--set", "admittance.law=\"paper\""]));
+    assert_eq!(row(&s, "paper's law"), row(&paper, "this run (paper law)"), "{s}\n{paper}");
+    assert!(!paper.contains("paper's law"), "no comparison when the law is the paper's: {paper}");
 }
 
 fn assert_manifest_error(name: &str, text: &str, must_contain: &[&str]) {

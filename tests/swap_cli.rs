@@ -46,7 +46,10 @@ fn finish(child: Child) -> Value {
 fn twenty_sensor_swaps_during_a_run_keep_every_guarantee() {
     let dir = scratch("twenty-swaps");
     let rec = dir.join("run.mcap");
-    let child = start_launch(&["launch/baxter_raster_3cm.toml", "--lockstep"], &rec);
+    // The paper's law on the ideal plant: the samples as the sensor made them (the shipped
+    // damped law low-passes them at 30 Hz; the realistic plant's F/T drifts).
+    let ideal = ["--set", PAPER_IDEAL[0], "--set", PAPER_IDEAL[1]];
+    let child = start_launch(&[&["launch/baxter_raster_3cm.toml", "--lockstep"][..], &ideal].concat(), &rec);
     let graph = graph_of(child.id());
     let mut noise = BTreeMap::new();
     noise.insert(0u32, 0.35);

@@ -29,7 +29,7 @@ fn objective(v: &Value) -> f64 {
 }
 
 fn sim(m: &Path, seed: &str, sets: &[&str]) -> Value {
-    let mut args = vec!["sim", m.to_str().unwrap(), "--seed", seed, "--json", "--quiet"];
+    let mut args = vec!["sim", m.to_str().unwrap(), "--seed", seed, "--json", "--quiet", "--no-compare"];
     for s in sets {
         args.extend(["--set", s]);
     }

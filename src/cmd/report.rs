@@ -36,7 +36,7 @@ pub fn run(a: &ReportArgs) -> Result<ExitCode> {
     if a.json {
         println!("{}", serde_json::to_string_pretty(&r.json)?);
     } else {
-        crate::cmd::sim::print_table(&r.manifest, r.seed, &r.metrics);
+        crate::cmd::sim::print_table(&r.manifest, r.seed, &r.metrics, None);
         println!();
         let pct = |k: &str| r.json[k].as_f64().map_or("—".to_string(), |v| format!("{v:.1} %"));
         println!(

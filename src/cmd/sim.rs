@@ -28,6 +28,35 @@ pub struct SimArgs {
     /// TOML values: strings in quotes).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     sets: Vec<String>,
+    /// Do not also run the paper's law on the same plant (run when the manifest's law is
+    /// another, to compare like with like).
+    #[arg(long)]
+    no_compare: bool,
+}
+
+/// The same run with the paper's law (`admittance.law = "paper"`: the manifest's `[admittance]`
+/// gains, no law table) on the same plant and seed, for comparison; `None` when the manifest
+/// runs the paper's law already.
+fn paper_law_run(a: &SimArgs, m: &Manifest, seed: u64) -> Result<Option<Metrics>> {
+    if a.no_compare || m.raw.admittance.law == cabwipe_admittance::Law::Paper {
+        return Ok(None);
+    }
+    let mut sets = a.sets.clone();
+    sets.push("admittance.law=\"paper\"".into());
+    // A --set only the run's law takes (its `ki`, say) leaves nothing to compare with.
+    let loaded = cabwipe_config::derived::load_with_sets(&a.manifest, &sets)
+        .and_then(|(m, dir)| Lockstep::new(&m, seed).map(|ls| (ls, dir)).map_err(anyhow::Error::msg));
+    let (mut ls, _derived) = match loaded {
+        Ok(x) => x,
+        Err(e) => {
+            eprintln!("no comparison with the paper's law: with these --set values it cannot run ({e:#})");
+            return Ok(None);
+        }
+    };
+    while !ls.finished() {
+        ls.step();
+    }
+    Ok(Some(ls.summary()))
 }
 
 pub fn run(a: &SimArgs) -> Result<ExitCode> {
@@ -97,6 +126,10 @@ pub fn run(a: &SimArgs) -> Result<ExitCode> {
         w.flush().with_context(|| format!("cannot write {}", a.csv.as_deref().unwrap_or(Path::new("")).display()))?;
     }
     let s = ls.summary();
+    if !a.quiet && !a.no_compare && m.raw.admittance.law != cabwipe_admittance::Law::Paper {
+        eprintln!("{}: the paper's law on the same plant, for comparison (--no-compare skips it)", m.raw.run.name);
+    }
+    let paper_law = paper_law_run(a, &m, seed)?;
     if a.json {
         let mut v = serde_json::to_value(&s)?;
         v["name"] = serde_json::json!(m.raw.run.name);
@@ -104,14 +137,17 @@ pub fn run(a: &SimArgs) -> Result<ExitCode> {
         if let Some(r) = &m.raw.run.reference {
             v["paper"] = serde_json::to_value(r)?;
         }
+        if let Some(p) = &paper_law {
+            v["paper_law"] = serde_json::to_value(p)?;
+        }
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
-        print_table(&m, seed, &s);
+        print_table(&m, seed, &s, paper_law.as_ref());
     }
     Ok(if s.completed { ExitCode::SUCCESS } else { ExitCode::from(1) })
 }
 
-pub fn print_table(m: &Manifest, seed: u64, s: &Metrics) {
+pub fn print_table(m: &Manifest, seed: u64, s: &Metrics, paper_law: Option<&Metrics>) {
     let r = &m.raw;
     let outcome = if s.completed {
         "pattern completed".to_string()
@@ -126,22 +162,36 @@ pub fn print_table(m: &Manifest, seed: u64, s: &Metrics) {
         s.final_phase, s.duration_s, s.steps, r.run.rate_hz, s.contact_duration_s
     );
     println!();
-    println!("  {:<14} {:>8} {:>8} {:>9} {:>8}", "", "μ_ε mm", "s_ε mm", "μ_fz N", "s_fz N");
-    println!(
-        "  {:<14} {:>8.2} {:>8.2} {:>9.2} {:>8.2}   (F_z set-point {:.1} N)",
-        "this run",
-        s.tracking_error_mm.mean,
-        s.tracking_error_mm.std,
-        s.force_z_n.mean,
-        s.force_z_n.std,
-        r.admittance.fz
-    );
+    println!("  {:<22} {:>8} {:>8} {:>9} {:>8} {:>11}", "", "μ_ε mm", "s_ε mm", "μ_fz N", "s_fz N", "alignment °");
+    let row = |name: &str, s: &Metrics| {
+        println!(
+            "  {:<22} {:>8.2} {:>8.2} {:>9.2} {:>8.2} {:>11.2}{}",
+            name,
+            s.tracking_error_mm.mean,
+            s.tracking_error_mm.std,
+            s.force_z_n.mean,
+            s.force_z_n.std,
+            s.alignment_error_deg.mean,
+            if s.completed { "" } else { "   (not completed)" }
+        )
+    };
+    let law = format!("{:?} law", r.admittance.law).to_lowercase();
+    row(&format!("this run ({law})"), s);
+    if let Some(p) = paper_law {
+        row("paper's law", p);
+    }
     if let Some(p) = &r.run.reference {
         println!(
-            "  {:<14} {:>8.2} {:>8.2} {:>9.2} {:>8.2}",
+            "  {:<22} {:>8.2} {:>8.2} {:>9.2} {:>8.2}",
             "paper Table I", p.tracking_error_mean_mm, p.tracking_error_std_mm, p.force_z_mean_n, p.force_z_std_n
         );
     }
+    println!(
+        "  (F_z set-point {:.1} N; plant profile {}{})",
+        r.admittance.fz,
+        format!("{:?}", r.sim.profile).to_lowercase(),
+        if paper_law.is_some() { ", both laws on it with the same seed" } else { "" }
+    );
     println!();
     println!("  simulation truth:");
     println!("    tracking error max     {:>7.2} mm", s.tracking_error_mm.max);

@@ -19,6 +19,9 @@ fn write_derived(
     last: impl FnOnce(&mut toml::Table),
     dir: &Path,
 ) -> Result<PathBuf> {
+    // A law's settings over the manifest, the sets over both (`crate::laws`).
+    crate::sets::apply_sets(&mut table, sets)?;
+    crate::laws::resolve(&mut table).map_err(anyhow::Error::msg)?;
     crate::sets::apply_sets(&mut table, sets)?;
     if let Some(base) = base {
         absolute_paths(&mut table, base);

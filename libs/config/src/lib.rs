@@ -9,6 +9,7 @@ pub mod addr;
 pub mod derived;
 pub mod hardware;
 pub mod hosts;
+pub mod laws;
 pub mod manifest;
 pub mod nodes;
 pub mod plan;

@@ -429,12 +429,27 @@ impl Manifest {
             reason,
         };
         let text = std::fs::read_to_string(path).map_err(|e| err(None, None, format!("cannot read manifest: {e}")))?;
-        let raw: RawManifest = toml::from_str(&text).map_err(|e| {
+        let syntax = |e: toml::de::Error| {
             let line = e.span().map(|s| line_of(&text, s.start));
             let at =
                 line.and_then(|l| text.lines().nth(l - 1)).map(|l| format!(" (in `{}`)", l.trim())).unwrap_or_default();
             err(line, None, format!("{}{at}", e.message().trim()))
-        })?;
+        };
+        let table: toml::Table = toml::from_str(&text).map_err(syntax)?;
+        let raw: RawManifest = if table.contains_key("law") {
+            // The running law's settings laid over the rest (`crate::laws`); what they set is
+            // checked as if written in its section.
+            let mut table = table;
+            let law = crate::laws::running_law(&table).unwrap_or_default();
+            crate::laws::resolve(&mut table).map_err(|why| {
+                err(text.lines().position(|l| l.trim_start().starts_with("[law")).map(|i| i + 1), None, why)
+            })?;
+            toml::Value::Table(table).try_into().map_err(|e: toml::de::Error| {
+                err(None, None, format!("{} (with [law.{law}] applied)", e.message().trim()))
+            })?
+        } else {
+            toml::from_str(&text).map_err(syntax)?
+        };
         crate::validate::validate(path, &text, raw)
     }
 }

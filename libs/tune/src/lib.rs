@@ -196,7 +196,16 @@ pub fn tune(o: &TuneOptions) -> Result<TuneReport> {
         history.len()
     );
     let mut sets = o.sets.clone();
-    sets.extend(params.iter().zip(&tuned).map(|(p, v)| format!("{}={v:?}", p.key)));
+    // Into the running law's table where the manifest keeps one (`[law.damped.admittance]`).
+    let mut table: toml::Table = text.parse().context("the manifest is not TOML")?;
+    cabwipe_config::sets::apply_sets(&mut table, &o.sets)?;
+    let law = cabwipe_config::laws::running_law(&table).map_err(anyhow::Error::msg)?;
+    sets.extend(
+        params
+            .iter()
+            .zip(&tuned)
+            .map(|(p, v)| format!("{}={v:?}", cabwipe_config::laws::key_for(&table, &law, &p.key))),
+    );
     std::fs::write(&out, write_tuned(&text, &sets, &note)?)
         .with_context(|| format!("cannot write {}", out.display()))?;
     let plot = plot_objective(&out, &history, &best_by_evaluation, cost_before)?;

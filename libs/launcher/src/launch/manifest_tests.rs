@@ -92,6 +92,11 @@ fn every_number_of_every_shipped_manifest_refuses_1e308() {
         }
         let mut paths = Vec::new();
         floats(&table, String::new(), &mut paths);
+        // A value the running law's table sets over (`[law.damped.admittance] kxy`) is not the
+        // one that runs: that table's own is tried instead.
+        let law = table.get("admittance").and_then(|a| a.get("law")).and_then(|l| l.as_str()).unwrap_or("paper");
+        let shadowed = |p: &str| format!("law.{law}.{p}").split('.').try_fold(&table, |t, k| t.get(k)).is_some();
+        let paths: Vec<String> = paths.iter().filter(|p| !shadowed(p)).cloned().collect();
         for p in paths {
             for x in [1e308, -1e308] {
                 tried += 1;
