@@ -17,7 +17,8 @@ use std::sync::Mutex;
 /// A tuned parameter: its key and the value it starts from. A non-zero start is searched on
 /// the logarithm of its magnitude (gains span decades; the sign is kept, as the sign conventions
 /// require); a zero start (a term that is off) linearly in units of `scale`, so the search can
-/// turn it on.
+/// turn it on — and below zero it stays off (the other sign is refused by the checks: a cliff
+/// of refused candidates there would make the simplex shrink instead of search).
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize, PartialEq)]
 pub struct Param {
     pub key: String,
@@ -30,7 +31,7 @@ impl Param {
     /// The value at search coordinate `x`.
     pub fn value(&self, x: f64) -> f64 {
         if self.start == 0.0 {
-            self.scale * x
+            self.scale * x.max(0.0) + 0.0 // (+ 0.0: never -0.0)
         } else {
             self.start.signum() * x.exp()
         }
@@ -219,6 +220,6 @@ mod tests {
         let p = Param { key: "admittance.curvature_ff".into(), start: 0.0, scale: 0.2 };
         assert_eq!(p.value(p.x0()), 0.0);
         assert!((p.value(p.x0() + p.step()) - 0.2).abs() < 1e-15);
-        assert!((p.value(-1.5) + 0.3).abs() < 1e-15);
+        assert_eq!(p.value(-1.5), 0.0, "the other side of zero is off, not the other sign");
     }
 }
