@@ -13,8 +13,6 @@ use cabwipe_interfaces::services::{JOINT_COMMAND, JOINT_STATE, RAW_WRENCH};
 use cabwipe_interfaces::{Header, JointState, JointVelocityCommand, RawWrench};
 use cabwipe_launcher::process::{signal, spawn, Planned, SpawnOptions};
 use cabwipe_runtime::{Graph, Input, Output};
-use std::process::Child;
-use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 /// How the arm is moved and sampled.
@@ -47,24 +45,7 @@ pub struct PoseMeasured {
     pub sample: Sample,
 }
 
-struct Running {
-    name: String,
-    child: Child,
-    last_error: Arc<Mutex<String>>,
-}
-
-impl Running {
-    fn died(&mut self) -> Option<String> {
-        match self.child.try_wait() {
-            Ok(Some(st)) => Some(format!(
-                "component `{}` exited ({st}): {}",
-                self.name,
-                self.last_error.lock().map(|e| e.clone()).unwrap_or_default()
-            )),
-            _ => None,
-        }
-    }
-}
+type Running = cabwipe_launcher::process::Started;
 
 /// The graph's share that calibration needs: sim (if the manifest runs one), sensor, actuator
 /// bridge — never restarted (a component that dies ends the calibration, the arm stopped by the
@@ -96,20 +77,7 @@ pub fn measure(
     let commands = Output::<JointVelocityCommand>::open(&node, &graph, JOINT_COMMAND)?;
     let joints = Input::<JointState>::open_polled(&node, &graph, JOINT_STATE)?;
     let wrenches = Input::<RawWrench>::open_polled(&node, &graph, RAW_WRENCH)?;
-    let opts = SpawnOptions {
-        manifest: &m.path,
-        graph: &graph,
-        seed: Some(m.raw.run.seed),
-        lockstep: false,
-        lockstep_peers: Vec::new(),
-        rt_priority: 0,
-        cpus: Vec::new(),
-        record: None,
-        uds_dir: None,
-        observers: 0,
-        payload_bytes: 0,
-        host: None,
-    };
+    let opts = SpawnOptions::alone(&m.path, &graph, m.raw.run.seed);
     let mut running = Vec::new();
     for p in components(m)? {
         let (child, last_error) = spawn(&p, &opts, 0, None)?;

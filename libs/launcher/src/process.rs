@@ -55,6 +55,49 @@ impl SpawnOptions<'_> {
     }
 }
 
+impl<'a> SpawnOptions<'a> {
+    /// For a component started on its own, outside a launch (a replayed stage, a calibration's
+    /// sensor and bridge): real time, no recording, no observers, no scheduling.
+    pub fn alone(manifest: &'a Path, graph: &'a Graph, seed: u64) -> SpawnOptions<'a> {
+        SpawnOptions {
+            manifest,
+            graph,
+            seed: Some(seed),
+            lockstep: false,
+            lockstep_peers: Vec::new(),
+            rt_priority: 0,
+            cpus: Vec::new(),
+            record: None,
+            uds_dir: None,
+            observers: 0,
+            payload_bytes: 0,
+            host: None,
+        }
+    }
+}
+
+/// A component started on its own ([`SpawnOptions::alone`]): its process and the last line it
+/// wrote to stderr.
+pub struct Started {
+    pub name: String,
+    pub child: Child,
+    pub last_error: Arc<Mutex<String>>,
+}
+
+impl Started {
+    /// Why it is gone, if it exited.
+    pub fn died(&mut self) -> Option<String> {
+        match self.child.try_wait() {
+            Ok(Some(st)) => Some(format!(
+                "component `{}` exited ({st}): {}",
+                self.name,
+                self.last_error.lock().map(|e| e.clone()).unwrap_or_default()
+            )),
+            _ => None,
+        }
+    }
+}
+
 pub fn spawn(
     p: &Planned,
     o: &SpawnOptions,

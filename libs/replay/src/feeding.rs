@@ -3,30 +3,10 @@
 
 use super::ports::{Expected, Feed, Sink};
 use anyhow::{bail, Result};
-use std::process::Child;
-use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 /// The replayed stage's process.
-pub(super) struct Replayed {
-    pub name: String,
-    pub child: Child,
-    pub last_error: Arc<Mutex<String>>,
-}
-
-impl Replayed {
-    /// Why it is gone, if it exited.
-    pub fn died(&mut self) -> Option<String> {
-        match self.child.try_wait() {
-            Ok(Some(st)) => Some(format!(
-                "component `{}` exited ({st}): {}",
-                self.name,
-                self.last_error.lock().map(|e| e.clone()).unwrap_or_default()
-            )),
-            _ => None,
-        }
-    }
-}
+pub(super) type Replayed = cabwipe_launcher::process::Started;
 
 /// What could not be fed as recorded.
 #[derive(Debug, Default)]

@@ -176,20 +176,7 @@ fn start_component(
         max_restarts: 0,
         backoff_ms: 0,
     };
-    let opts = SpawnOptions {
-        manifest: &m.path,
-        graph,
-        seed: Some(seed),
-        lockstep: false,
-        lockstep_peers: Vec::new(),
-        rt_priority: 0,
-        cpus: Vec::new(),
-        record: None,
-        uds_dir: None,
-        observers: 0,
-        payload_bytes: 0,
-        host: None,
-    };
+    let opts = SpawnOptions::alone(&m.path, graph, seed);
     let (child, last_error) = spawn(&planned, &opts, 0, None)?;
     let pid = child.id();
     let name = planned.name().to_string();
