@@ -74,6 +74,13 @@ fn a_force_gain_ten_times_too_low_is_tuned_up_and_the_tuned_manifest_runs_better
         assert_eq!(f(row, &["force_z_std_n"]), f(&after_v, &["force_z_n", "std"]), "{row}");
     }
     assert!(after < before, "objective {before} → {after}");
+    // The objective's course and the before/after rows on every plant, as figures.
+    let plots: Vec<&str> = r["plot"].as_array().unwrap().iter().map(|p| p.as_str().unwrap()).collect();
+    for name in ["objective", "tracking", "force_spread"] {
+        let png =
+            plots.iter().find(|p| p.ends_with(&format!("{name}.png"))).unwrap_or_else(|| panic!("{name}: {plots:?}"));
+        assert_eq!(&std::fs::read(png).unwrap()[1..4], b"PNG", "{png}");
+    }
     let text = std::fs::read_to_string(&tuned).unwrap();
     assert!(text.starts_with("# cabwipe tune: admittance.kz tuned for seeds [1]"), "{text}");
     assert!(text.contains("# Baxter, spiral pattern"), "the manifest's comments kept");

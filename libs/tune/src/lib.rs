@@ -86,6 +86,11 @@ fn beside(manifest: &Path, suffix: &str) -> PathBuf {
     manifest.parent().unwrap_or(Path::new(".")).join(format!("{stem}.{suffix}"))
 }
 
+/// Where a figure goes: `<tuned>.<name>.png` and `.svg` (the plots replace the extension).
+fn plot_base(out: &Path, name: &str) -> PathBuf {
+    beside(out, &format!("{name}.png"))
+}
+
 /// The tuning's parameters, its runner and its identity (the state file's first line).
 fn setup(o: &TuneOptions) -> Result<(Vec<Param>, Evaluator, Identity)> {
     let (m, _dir) = cabwipe_config::derived::load_with_sets(&o.manifest, &o.sets)?;
@@ -118,6 +123,62 @@ fn setup(o: &TuneOptions) -> Result<(Vec<Param>, Evaluator, Identity)> {
     Ok((params, eval, id))
 }
 
+/// The check seeds' Table I figures on every plant before and after (one strip per plant and
+/// side, a bar at the median): μ_ε and s_fz, PNG and SVG beside the tuned manifest.
+fn plot_rows(out: &Path, before: &[RunResult], after: &[RunResult]) -> Result<Vec<PathBuf>> {
+    let mut plants: Vec<&str> = Vec::new();
+    for r in before {
+        if !plants.contains(&r.plant.as_str()) {
+            plants.push(&r.plant);
+        }
+    }
+    let mut files = Vec::new();
+    for (suffix, what, figure) in [
+        (
+            "tracking",
+            "mean tracking error μ_ε (mm)",
+            (|r: &RunResult| r.tracking_error_mean_mm) as fn(&RunResult) -> f64,
+        ),
+        ("force_spread", "force spread s_fz (N)", |r: &RunResult| r.force_z_std_n),
+    ] {
+        let mut names = Vec::new();
+        let mut values = Vec::new();
+        for p in &plants {
+            for (side, rows) in [("before", before), ("after", after)] {
+                names.push(format!("{p} {side}"));
+                values.push(rows.iter().filter(|r| r.plant == *p).map(figure).collect::<Vec<f64>>());
+            }
+        }
+        let groups: Vec<cabwipe_plots::Strip> =
+            names.iter().zip(&values).map(|(name, values)| cabwipe_plots::Strip { name, values }).collect();
+        // The strip plot's bar is the median (its legend says so).
+        let marks: Vec<f64> = values
+            .iter()
+            .map(|v| {
+                let mut v = v.clone();
+                v.sort_by(f64::total_cmp);
+                let n = v.len();
+                if n == 0 {
+                    0.0
+                } else {
+                    0.5 * (v[(n - 1) / 2] + v[n / 2])
+                }
+            })
+            .collect();
+        files.extend(
+            cabwipe_plots::strips(
+                &plot_base(out, suffix),
+                &format!("cabwipe tune: {what}, check seeds"),
+                what,
+                &groups,
+                &marks,
+            )
+            .map_err(|e| anyhow::anyhow!("the before/after plot: {e}"))?,
+        );
+    }
+    Ok(files)
+}
+
 /// The objective per candidate and the best so far (PNG and SVG beside the tuned manifest).
 fn plot_objective(out: &Path, history: &[search::Evaluated], best: &[f64], cost_before: f64) -> Result<Vec<PathBuf>> {
     let series: Vec<(f64, f64)> = best.iter().enumerate().map(|(i, c)| ((i + 1) as f64, *c)).collect();
@@ -125,7 +186,7 @@ fn plot_objective(out: &Path, history: &[search::Evaluated], best: &[f64], cost_
     let each: Vec<(f64, f64)> =
         history.iter().enumerate().map(|(i, e)| ((i + 1) as f64, e.cost.min(10.0 * cost_before))).collect();
     cabwipe_plots::lines(
-        &beside(out, "objective"),
+        &plot_base(out, "objective"),
         "cabwipe tune: objective per candidate",
         "candidate",
         "objective",
@@ -208,7 +269,8 @@ pub fn tune(o: &TuneOptions) -> Result<TuneReport> {
     );
     std::fs::write(&out, write_tuned(&text, &sets, &note)?)
         .with_context(|| format!("cannot write {}", out.display()))?;
-    let plot = plot_objective(&out, &history, &best_by_evaluation, cost_before)?;
+    let mut plot = plot_objective(&out, &history, &best_by_evaluation, cost_before)?;
+    plot.extend(plot_rows(&out, &before, &after)?);
     Ok(TuneReport {
         manifest: o.manifest.display().to_string(),
         out: out.display().to_string(),
