@@ -235,6 +235,10 @@ pub struct RawManifest {
     pub hosts: std::collections::BTreeMap<String, crate::hosts::HostParams>,
     #[serde(default)]
     pub gateway: crate::hosts::GatewayParams,
+    /// `[law.<name>.<section>]`: the settings that go with a law (`crate::laws`), laid over the
+    /// sections when the manifest is loaded — so empty in a loaded manifest.
+    #[serde(default)]
+    pub law: toml::Table,
 }
 
 /// A validated manifest.
@@ -435,21 +439,20 @@ impl Manifest {
                 line.and_then(|l| text.lines().nth(l - 1)).map(|l| format!(" (in `{}`)", l.trim())).unwrap_or_default();
             err(line, None, format!("{}{at}", e.message().trim()))
         };
-        let table: toml::Table = toml::from_str(&text).map_err(syntax)?;
-        let raw: RawManifest = if table.contains_key("law") {
+        // Read as written first: what is wrong there is named with its line.
+        let mut raw: RawManifest = toml::from_str(&text).map_err(syntax)?;
+        if !raw.law.is_empty() {
             // The running law's settings laid over the rest (`crate::laws`); what they set is
             // checked as if written in its section.
-            let mut table = table;
+            let mut table: toml::Table = toml::from_str(&text).map_err(syntax)?;
             let law = crate::laws::running_law(&table).unwrap_or_default();
             crate::laws::resolve(&mut table).map_err(|why| {
                 err(text.lines().position(|l| l.trim_start().starts_with("[law")).map(|i| i + 1), None, why)
             })?;
-            toml::Value::Table(table).try_into().map_err(|e: toml::de::Error| {
+            raw = toml::Value::Table(table).try_into().map_err(|e: toml::de::Error| {
                 err(None, None, format!("{} (with [law.{law}] applied)", e.message().trim()))
-            })?
-        } else {
-            toml::from_str(&text).map_err(syntax)?
-        };
+            })?;
+        }
         crate::validate::validate(path, &text, raw)
     }
 }

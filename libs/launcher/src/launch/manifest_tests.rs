@@ -154,3 +154,26 @@ fn limits_across_sections_are_named() {
     let (field, why) = refusal(&[("path_tracker.plane.origin", far)]);
     assert_eq!(field, "path_tracker.plane", "{why}");
 }
+
+/// A mistake in a section of a manifest that keeps a law's settings (`[law.damped.*]`, as every
+/// Table I manifest does) is named with its line, as in one without; one in the law's table
+/// names the law.
+#[test]
+fn a_mistake_beside_a_law_table_keeps_its_line() {
+    let original = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../launch/baxter_spiral.toml");
+    let text = std::fs::read_to_string(&original).unwrap();
+    assert!(text.contains("\n[law.damped.admittance]\n"), "the shipped manifest keeps the damped law's settings");
+    let load_text = |tag: &str, t: String| {
+        let file = original.with_file_name(format!(".mutated-{}-{tag}.toml", std::process::id()));
+        std::fs::write(&file, t).unwrap();
+        let r = Manifest::load(&file);
+        let _ = std::fs::remove_file(&file);
+        r.unwrap_err()
+    };
+    let e = load_text("section", text.replacen("\nkz = -0.03", "\nkzz = -0.03", 1));
+    let line = text.lines().position(|l| l.starts_with("kz = -0.03")).unwrap() + 1;
+    assert_eq!(e.line, Some(line), "{}", e.what());
+    assert!(e.reason.contains("kzz"), "{}", e.what());
+    let e = load_text("law", text.replacen("\nki = -0.02", "\nkii = -0.02", 1));
+    assert!(e.reason.contains("kii") && e.reason.contains("[law.damped]"), "{}", e.what());
+}
