@@ -37,26 +37,23 @@ pub struct SimArgs {
 /// The same run with the paper's law (`admittance.law = "paper"`: the manifest's `[admittance]`
 /// gains, no law table) on the same plant and seed, for comparison; `None` when the manifest
 /// runs the paper's law already.
-fn paper_law_run(a: &SimArgs, m: &Manifest, seed: u64) -> Result<Option<Metrics>> {
+fn paper_law_run(a: &SimArgs, m: &Manifest, seed: u64) -> Option<Metrics> {
     if a.no_compare || m.raw.admittance.law == cabwipe_admittance::Law::Paper {
-        return Ok(None);
+        return None;
+    }
+    if !a.quiet {
+        eprintln!("{}: the paper's law on the same plant, for comparison (--no-compare skips it)", m.raw.run.name);
     }
     let mut sets = a.sets.clone();
     sets.push("admittance.law=\"paper\"".into());
     // A --set only the run's law takes (its `ki`, say) leaves nothing to compare with.
-    let loaded = cabwipe_config::derived::load_with_sets(&a.manifest, &sets)
-        .and_then(|(m, dir)| Lockstep::new(&m, seed).map(|ls| (ls, dir)).map_err(anyhow::Error::msg));
-    let (mut ls, _derived) = match loaded {
-        Ok(x) => x,
+    match cabwipe_lockstep::run_with_sets(&a.manifest, &sets, seed) {
+        Ok(s) => Some(s),
         Err(e) => {
             eprintln!("no comparison with the paper's law: with these --set values it cannot run ({e:#})");
-            return Ok(None);
+            None
         }
-    };
-    while !ls.finished() {
-        ls.step();
     }
-    Ok(Some(ls.summary()))
 }
 
 pub fn run(a: &SimArgs) -> Result<ExitCode> {
@@ -126,10 +123,7 @@ pub fn run(a: &SimArgs) -> Result<ExitCode> {
         w.flush().with_context(|| format!("cannot write {}", a.csv.as_deref().unwrap_or(Path::new("")).display()))?;
     }
     let s = ls.summary();
-    if !a.quiet && !a.no_compare && m.raw.admittance.law != cabwipe_admittance::Law::Paper {
-        eprintln!("{}: the paper's law on the same plant, for comparison (--no-compare skips it)", m.raw.run.name);
-    }
-    let paper_law = paper_law_run(a, &m, seed)?;
+    let paper_law = paper_law_run(a, &m, seed);
     if a.json {
         let mut v = serde_json::to_value(&s)?;
         v["name"] = serde_json::json!(m.raw.run.name);

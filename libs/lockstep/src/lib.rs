@@ -24,6 +24,13 @@ pub struct CycleRecord {
     pub alignment_error_deg: f64,
 }
 
+/// `manifest` with `sets` (`key=value`) run to its end on `seed`: the summary, or why it could
+/// not start (the manifest's checks refused it, or the chain).
+pub fn run_with_sets(manifest: &std::path::Path, sets: &[String], seed: u64) -> anyhow::Result<Metrics> {
+    let (m, _derived) = cabwipe_config::derived::load_with_sets(manifest, sets)?;
+    Ok(Lockstep::new(&m, seed).map_err(anyhow::Error::msg)?.run_to_end())
+}
+
 /// All stages and the plant, wired as the process graph wires them.
 pub struct Lockstep {
     pub plant: Plant,
@@ -154,6 +161,14 @@ impl Lockstep {
             true_normal_force: truth.normal_force,
             alignment_error_deg: align_deg,
         })
+    }
+
+    /// Steps to the end of the run; its summary.
+    pub fn run_to_end(mut self) -> Metrics {
+        while !self.finished() {
+            self.step();
+        }
+        self.summary()
     }
 
     /// The run's summary.

@@ -3,8 +3,7 @@
 
 use crate::objective::{run_cost, Scale};
 use crate::plants::Plant;
-use anyhow::{anyhow, Result};
-use cabwipe_lockstep::Lockstep;
+use anyhow::Result;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
@@ -60,16 +59,10 @@ impl Evaluator {
         sets.extend(values.iter().cloned());
         // A candidate the manifest's checks refuse (a gain of the wrong sign, a cut-off past
         // Nyquist) is a run that could not start: the worst cost, not the end of the search.
-        let loaded = cabwipe_config::derived::load_with_sets(&self.manifest, &sets)
-            .and_then(|(m, dir)| Lockstep::new(&m, seed).map(|ls| (ls, dir)).map_err(|e| anyhow!("{e}")));
-        let (mut ls, _dir) = match loaded {
-            Ok(x) => x,
+        let s = match cabwipe_lockstep::run_with_sets(&self.manifest, &sets, seed) {
+            Ok(s) => s,
             Err(e) => return Ok(RunResult::refused(plant, seed, format!("refused: {e:#}"))),
         };
-        while !ls.finished() {
-            ls.step();
-        }
-        let s = ls.summary();
         let (cost, broken) = run_cost(&s, &self.scale);
         Ok(RunResult {
             plant: plant.name.clone(),
