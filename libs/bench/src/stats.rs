@@ -20,15 +20,7 @@ pub const DRAWS: usize = 20_000;
 pub const MIN_RESOLVED: usize = 3;
 
 /// The median (the mean of the middle two for an even count); NaN for none.
-pub fn median(v: &[f64]) -> f64 {
-    let mut s: Vec<f64> = v.to_vec();
-    s.sort_by(f64::total_cmp);
-    match s.len() {
-        0 => f64::NAN,
-        n if n % 2 == 1 => s[n / 2],
-        n => (s[n / 2 - 1] + s[n / 2]) / 2.0,
-    }
-}
+pub use cabwipe_metrics::median;
 
 /// The smallest and the largest value.
 pub fn spread(v: &[f64]) -> [f64; 2] {

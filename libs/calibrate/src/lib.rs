@@ -68,7 +68,7 @@ pub fn tool(o: &ToolOptions, preflight: Preflight) -> Result<ToolReport> {
     let mut sets = vec!["launch.wakeup=\"wait-set\"".to_string()];
     sets.extend(o.sets.iter().cloned());
     let (m, _derived) = cabwipe_config::derived::load_with_sets(&o.manifest, &sets)?;
-    let out = write::out_path(&o.manifest, o.out.as_deref())?;
+    let out = cabwipe_config::derived::copy_path(&o.manifest, o.out.as_deref(), "calibrated.toml", "calibrated")?;
     let gravity = Vector3::from(m.raw.frame_transform.gravity);
     let plan = poses::plan(&m.chain, &m.raw.tool, &m.raw.robot.q0, &gravity, &o.plan)
         .map_err(|e| anyhow::anyhow!("{}: {e}", o.manifest.display()))?;

@@ -3,29 +3,9 @@
 //! (toml_edit), with a comment at the top that says what was calibrated, when and how well.
 
 use crate::ident::Identified;
-use anyhow::{bail, Context, Result};
-use std::path::{Path, PathBuf};
+use anyhow::{Context, Result};
+use std::path::Path;
 use toml_edit::{value, Array, DocumentMut, Item, Table};
-
-/// Where the calibrated manifest goes: `out`, or `<name>.calibrated.toml` beside the manifest;
-/// in the manifest's folder either way (its paths are relative to it).
-pub fn out_path(manifest: &Path, out: Option<&Path>) -> Result<PathBuf> {
-    let dir = manifest.parent().unwrap_or(Path::new("."));
-    let Some(out) = out else {
-        let stem = manifest.file_stem().and_then(|s| s.to_str()).unwrap_or("manifest");
-        return Ok(dir.join(format!("{stem}.calibrated.toml")));
-    };
-    let canon = |p: &Path| std::fs::canonicalize(if p.as_os_str().is_empty() { Path::new(".") } else { p }).ok();
-    let out_dir = out.parent().unwrap_or(Path::new("."));
-    if canon(out_dir).is_none() || canon(out_dir) != canon(dir) {
-        bail!(
-            "--out {}: write the calibrated manifest into the manifest's folder {} (its paths are relative to it)",
-            out.display(),
-            dir.display()
-        );
-    }
-    Ok(out.to_path_buf())
-}
 
 fn floats(v: &[f64], digits: usize) -> Item {
     let mut a = Array::new();

@@ -71,6 +71,30 @@ pub fn load_with_sets(path: &Path, sets: &[String]) -> Result<(Manifest, Option<
     Ok((m, Some(dir)))
 }
 
+/// `<stem>.<suffix>` beside `path` (a manifest's tuned or calibrated copy, a state file, a figure).
+pub fn beside(path: &Path, suffix: &str) -> PathBuf {
+    let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("manifest");
+    path.parent().unwrap_or(Path::new(".")).join(format!("{stem}.{suffix}"))
+}
+
+/// Where a command writes its copy of `manifest` (`what`: "tuned", "calibrated"): `out`, or
+/// `<stem>.<suffix>` beside it — in the manifest's folder either way, where its relative paths
+/// hold.
+pub fn copy_path(manifest: &Path, out: Option<&Path>, suffix: &str, what: &str) -> Result<PathBuf> {
+    let Some(out) = out else { return Ok(beside(manifest, suffix)) };
+    let dir = manifest.parent().unwrap_or(Path::new("."));
+    let canon = |p: &Path| std::fs::canonicalize(if p.as_os_str().is_empty() { Path::new(".") } else { p }).ok();
+    let out_dir = out.parent().unwrap_or(Path::new("."));
+    if canon(out_dir).is_none() || canon(out_dir) != canon(dir) {
+        bail!(
+            "--out {}: write the {what} manifest into the manifest's folder {} (its paths are relative to it)",
+            out.display(),
+            dir.display()
+        );
+    }
+    Ok(out.to_path_buf())
+}
+
 /// Reads a recording; a file that was not closed cleanly is read as far as it goes, and the user
 /// is told.
 pub fn open(path: &Path) -> Result<Recording> {

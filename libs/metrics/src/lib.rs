@@ -49,6 +49,17 @@ pub struct Stats {
     pub min: f64,
 }
 
+/// The median (the mean of the middle two for an even count); NaN for none.
+pub fn median(v: &[f64]) -> f64 {
+    let mut s: Vec<f64> = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    match s.len() {
+        0 => f64::NAN,
+        n if n % 2 == 1 => s[n / 2],
+        n => (s[n / 2 - 1] + s[n / 2]) / 2.0,
+    }
+}
+
 pub use cabwipe_coverage::grid::{Coverage, Grid};
 
 /// The Table I statistics over the contact (wiping) phase, fed one control cycle at a time by

@@ -13,6 +13,7 @@ pub mod plants;
 pub mod search;
 
 use anyhow::{bail, Context, Result};
+use cabwipe_config::derived::beside;
 use eval::{Evaluator, RunResult};
 use plants::Plant;
 use search::{Identity, Param, Problem};
@@ -78,12 +79,6 @@ fn checked_params(m: &cabwipe_config::manifest::Manifest, asked: &[String]) -> R
             Ok(Param { key: k.clone(), start: v, scale })
         })
         .collect()
-}
-
-/// Beside the manifest: the tuned manifest, its state file and its plot, named after it.
-fn beside(manifest: &Path, suffix: &str) -> PathBuf {
-    let stem = manifest.file_stem().and_then(|s| s.to_str()).unwrap_or("manifest");
-    manifest.parent().unwrap_or(Path::new(".")).join(format!("{stem}.{suffix}"))
 }
 
 /// Where a figure goes: `<tuned>.<name>.png` and `.svg` (the plots replace the extension).
@@ -152,19 +147,7 @@ fn plot_rows(out: &Path, before: &[RunResult], after: &[RunResult]) -> Result<Ve
         let groups: Vec<cabwipe_plots::Strip> =
             names.iter().zip(&values).map(|(name, values)| cabwipe_plots::Strip { name, values }).collect();
         // The strip plot's bar is the median (its legend says so).
-        let marks: Vec<f64> = values
-            .iter()
-            .map(|v| {
-                let mut v = v.clone();
-                v.sort_by(f64::total_cmp);
-                let n = v.len();
-                if n == 0 {
-                    0.0
-                } else {
-                    0.5 * (v[(n - 1) / 2] + v[n / 2])
-                }
-            })
-            .collect();
+        let marks: Vec<f64> = values.iter().map(|v| cabwipe_metrics::median(v)).collect();
         files.extend(
             cabwipe_plots::strips(
                 &plot_base(out, suffix),
@@ -201,17 +184,7 @@ fn plot_objective(out: &Path, history: &[search::Evaluated], best: &[f64], cost_
 
 pub fn tune(o: &TuneOptions) -> Result<TuneReport> {
     let (params, eval, id) = setup(o)?;
-    let out = o.out.clone().unwrap_or_else(|| beside(&o.manifest, "tuned.toml"));
-    let folder = |p: &Path| {
-        let dir = p.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
-        std::fs::canonicalize(dir).ok()
-    };
-    if folder(&out) != folder(&o.manifest) {
-        bail!(
-            "--out {}: write the tuned manifest into the manifest's folder (its paths are relative to it)",
-            out.display()
-        );
-    }
+    let out = cabwipe_config::derived::copy_path(&o.manifest, o.out.as_deref(), "tuned.toml", "tuned")?;
     let state = o.state.clone().unwrap_or_else(|| beside(&o.manifest, "tune-state.jsonl"));
     let bar = if o.quiet { indicatif::ProgressBar::hidden() } else { indicatif::ProgressBar::new_spinner() };
     bar.set_style(
