@@ -101,6 +101,7 @@ fn n(v: &Value, k: &str) -> u64 {
 
 #[test]
 fn the_emulated_baxter_answers_rostopic_and_a_baxter_interface_style_client() {
+    let _turn = realtime_turn();
     let dir = scratch("bx-client");
     let (master, _m) = rosmaster(&dir);
     let m = root().join("launch/baxter_spiral.toml");
@@ -123,7 +124,7 @@ fn the_emulated_baxter_answers_rostopic_and_a_baxter_interface_style_client() {
     BufReader::new(emu.0.stdout.as_mut().unwrap()).read_line(&mut first).unwrap();
     assert_eq!(first.trim(), master);
     // rostopic hz: the joint states at Baxter's 100 Hz.
-    let rate = rostopic_hz(&master, &dir, "/robot/joint_states", 4);
+    let rate = rostopic_hz(&master, &dir, "/robot/joint_states", 5);
     assert!((rate - 100.0).abs() < 2.0, "rostopic hz: {rate} Hz");
     // The client: enable, velocity mode, the timeout's hold, the software stop.
     let o =
@@ -193,6 +194,7 @@ fn on_standin(master: &str, args: &[&str]) -> std::process::Output {
 
 #[test]
 fn the_bridge_drives_a_rospy_stand_in_baxter_as_the_sdk_documents() {
+    let _turn = realtime_turn();
     let dir = scratch("bx-standin");
     let (master, _m) = rosmaster(&dir);
     let (mut s, out) = standin(&master, &dir, 30, &[]);
@@ -303,56 +305,74 @@ fn paper_ratios(v: &Value) -> [f64; 3] {
 /// plant_cli checks of `cabwipe sim`); with the emulated Net F/T box as shipped, equal to the same
 /// graph on the sim arm (the box's 1 kHz records make it differ from `cabwipe sim`), completed,
 /// and no worse than 2× Table I.
+/// One test per row, so that two rows run at once on the two cores (each lockstep run keeps
+/// about one busy).
 #[test]
-fn the_three_baxter_rows_over_tcpros_in_lockstep_equal_the_simulation() {
-    for (row, pattern) in ROWS {
-        let set = format!("path_tracker.pattern={pattern}");
-        let m = baxter_ros1(&format!("bx-ls-{row}"), NO_MISSED_LIMIT);
-        let ms = m.to_str().unwrap();
-        let manifest = root().join(format!("launch/{row}.toml"));
-        // baxter_ros1.toml runs the paper's law (the paper's set-up); the rows, as shipped, the damped one.
-        let paper = "admittance.law=\"paper\"";
-        let sim = json(&cabwipe(&["sim", manifest.to_str().unwrap(), "--json", "--set", PROFILE, "--set", paper]));
-        let base = ["launch", ms, "--lockstep", "--json", "--quiet", "--set", &set, "--set", PROFILE];
-        let over = json(&cabwipe(&[&base[..], &SENSOR_SIM].concat()));
+fn the_baxter_spiral_over_tcpros_in_lockstep_equals_the_simulation() {
+    over_tcpros_in_lockstep_equals_the_simulation(ROWS[0]);
+}
+
+#[test]
+fn the_baxter_raster_3cm_over_tcpros_in_lockstep_equals_the_simulation() {
+    over_tcpros_in_lockstep_equals_the_simulation(ROWS[1]);
+}
+
+#[test]
+fn the_baxter_raster_6cm_over_tcpros_in_lockstep_equals_the_simulation() {
+    over_tcpros_in_lockstep_equals_the_simulation(ROWS[2]);
+}
+
+fn over_tcpros_in_lockstep_equals_the_simulation((row, pattern): (&str, &str)) {
+    let set = format!("path_tracker.pattern={pattern}");
+    let m = baxter_ros1(&format!("bx-ls-{row}"), NO_MISSED_LIMIT);
+    let ms = m.to_str().unwrap();
+    let manifest = root().join(format!("launch/{row}.toml"));
+    // baxter_ros1.toml runs the paper's law (the paper's set-up); the rows, as shipped, the damped one.
+    let paper = "admittance.law=\"paper\"";
+    let sim = json(&cabwipe(&["sim", manifest.to_str().unwrap(), "--json", "--set", PROFILE, "--set", paper]));
+    let base = ["launch", ms, "--lockstep", "--json", "--quiet", "--set", &set, "--set", PROFILE];
+    let over = json(&cabwipe(&[&base[..], &SENSOR_SIM].concat()));
+    for k in FIELDS {
+        assert_eq!(over[k], sim[k], "{row}: {k} over the emulated Baxter vs cabwipe sim");
+    }
+    for (what, r) in ["μ_ε", "s_ε", "s_fz"].iter().zip(paper_ratios(&over)) {
+        assert!((0.5..=2.0).contains(&r), "{row}: {what} is {r:.2}× the paper's: {over}");
+    }
+    assert!(n(device(&over, "actuator_bridge"), "commands") > 3000, "{row}: {over}");
+    if row == "baxter_spiral" {
+        // The sensor over a ROS wrench topic too (the plant's, stamped in its time, with the
+        // simulated sensor's noise stream): still `cabwipe sim`.
+        let topic = json(&cabwipe(
+            &[
+                &base[..],
+                &["--set", "sensor.backend=\"ros1_wrench\"", "--set", "sensor.netft.emulate=false"],
+                &["--set", "sensor.ros1_wrench.emulate=true"],
+            ]
+            .concat(),
+        ));
         for k in FIELDS {
-            assert_eq!(over[k], sim[k], "{row}: {k} over the emulated Baxter vs cabwipe sim");
+            assert_eq!(topic[k], sim[k], "{row}: {k}, Baxter and the wrench over ROS 1 vs cabwipe sim");
         }
-        for (what, r) in ["μ_ε", "s_ε", "s_fz"].iter().zip(paper_ratios(&over)) {
-            assert!((0.5..=2.0).contains(&r), "{row}: {what} is {r:.2}× the paper's: {over}");
-        }
-        assert!(n(device(&over, "actuator_bridge"), "commands") > 3000, "{row}: {over}");
-        if row == "baxter_spiral" {
-            // The sensor over a ROS wrench topic too (the plant's, stamped in its time, with the
-            // simulated sensor's noise stream): still `cabwipe sim`.
-            let topic = json(&cabwipe(
-                &[
-                    &base[..],
-                    &["--set", "sensor.backend=\"ros1_wrench\"", "--set", "sensor.netft.emulate=false"],
-                    &["--set", "sensor.ros1_wrench.emulate=true"],
-                ]
-                .concat(),
-            ));
-            for k in FIELDS {
-                assert_eq!(topic[k], sim[k], "{row}: {k}, Baxter and the wrench over ROS 1 vs cabwipe sim");
-            }
-            assert_eq!(n(device(&topic, "sensor"), "stale_ticks"), 0, "{topic}");
-        }
-        let shipped = json(&cabwipe(&base));
-        assert_eq!(shipped["completed"], true, "{row}: {shipped}");
-        assert!((f(&shipped, &["force_z_n", "mean"]) + 10.0).abs() <= 0.3, "{row}: {shipped}");
-        for (what, r) in ["μ_ε", "s_ε", "s_fz"].iter().zip(paper_ratios(&shipped)) {
-            assert!(r <= 2.0, "{row} (Baxter + Net F/T): {what} is {r:.2}× the paper's: {shipped}");
-        }
-        let sim_arm = json(&cabwipe(&[&base[..], &["--set", "actuator_bridge.backend=\"sim\""]].concat()));
-        for k in FIELDS {
-            assert_eq!(shipped[k], sim_arm[k], "{row}: {k}, Baxter vs the sim arm (both on the emulated box)");
-        }
+        assert_eq!(n(device(&topic, "sensor"), "stale_ticks"), 0, "{topic}");
+    }
+    let shipped = json(&cabwipe(&base));
+    assert_eq!(shipped["completed"], true, "{row}: {shipped}");
+    assert!((f(&shipped, &["force_z_n", "mean"]) + 10.0).abs() <= 0.3, "{row}: {shipped}");
+    for (what, r) in ["μ_ε", "s_ε", "s_fz"].iter().zip(paper_ratios(&shipped)) {
+        assert!(r <= 2.0, "{row} (Baxter + Net F/T): {what} is {r:.2}× the paper's: {shipped}");
+    }
+    let sim_arm = json(&cabwipe(&[&base[..], &["--set", "actuator_bridge.backend=\"sim\""]].concat()));
+    for k in FIELDS {
+        assert_eq!(shipped[k], sim_arm[k], "{row}: {k}, Baxter vs the sim arm (both on the emulated box)");
     }
 }
 
-/// 10 s of the shipped set-up in real time: wiping, every tick with its own joint state, the
-/// emulated box's records all received.
+/// 10 s of the shipped set-up in real time: wiping, nearly every tick with its own joint state,
+/// the emulated box's records all received. A tick is stale when its joint state is more than
+/// half a period (5 ms) late; CI's virtual cores, which lose time to the hypervisor, gave 1.9 %
+/// of such ticks and 893 commands in 10 s (while a lockstep test shared them: no longer), this
+/// VM 0.2–0.8 % and 936–954 (also with one core kept busy by another program). The bounds leave room for that machine and fail a bridge that reads no state
+/// of its own tick (every tick stale) or commands at a fraction of the rate.
 #[test]
 fn the_shipped_set_up_wipes_in_real_time() {
     let _turn = realtime_turn();
@@ -360,8 +380,8 @@ fn the_shipped_set_up_wipes_in_real_time() {
     let v = json(&cabwipe(&["launch", m.to_str().unwrap(), "--duration", "10", "--json", "--quiet", "--set", PROFILE]));
     assert_wiping(&v, "Baxter + Net F/T, real time", -10.0);
     let b = device(&v, "actuator_bridge");
-    assert!(n(b, "stale_ticks") * 100 <= n(b, "joint_states"), "{b}");
-    assert!(n(b, "commands") > 900, "{b}");
+    assert!(n(b, "stale_ticks") * 20 <= n(b, "joint_states"), "at most 5 % stale: {b}");
+    assert!(n(b, "commands") > 700, "at least 70 % of 100 Hz × 10 s: {b}");
     assert_eq!(device(&v, "sensor")["lost"], 0);
 }
 
@@ -516,11 +536,12 @@ fn a_wrench_topic_is_read_from_rostopic_pub_and_the_emulated_one_by_rostopic() {
     // The other side: the plant's emulated topic on this master, read by rostopic.
     let m = baxter_ros1("bx-wrench-emu", NO_MISSED_LIMIT);
     let b = format!("actuator_bridge.baxter.master_uri=\"{master}\"");
+    // Long enough for three rospy start-ups on a slow machine; stopped by SIGINT once measured.
     let child = spawn_cabwipe(&[
         "launch",
         m.to_str().unwrap(),
         "--duration",
-        "8",
+        "60",
         "--json",
         "--quiet",
         "--set",
@@ -538,10 +559,11 @@ fn a_wrench_topic_is_read_from_rostopic_pub_and_the_emulated_one_by_rostopic() {
     assert!(echo.contains("frame_id: \"ft_sensor\"") && echo.contains("force:"), "{echo}");
     let o = rostopic(&master, &dir, &["type", "/netft_data"]).output().unwrap();
     assert_eq!(String::from_utf8_lossy(&o.stdout).trim(), "geometry_msgs/WrenchStamped");
-    let rate = rostopic_hz(&master, &dir, "/netft_data", 3);
+    let rate = rostopic_hz(&master, &dir, "/netft_data", 5);
     assert!((rate - 100.0).abs() < 5.0, "{rate} Hz");
+    kill_int(child.id());
     let v = json(&child.wait_with_output().unwrap());
-    assert_eq!(v["end"], "duration reached", "{v}");
+    assert_eq!(v["end"], "interrupted", "it ran on until stopped: {v}");
     assert_eq!(n(device(&v, "sensor"), "wrong_frame"), 0);
 }
 
@@ -565,6 +587,7 @@ fn rostopic_hz(master: &str, dir: &Path, topic: &str, seconds: u32) -> f64 {
 /// rostopic lists the robot's topics on it, and their types, and measures the joint states.
 #[test]
 fn cabwipes_own_master_serves_rostopic() {
+    let _turn = realtime_turn();
     let dir = scratch("bx-own-master");
     let m = root().join("launch/baxter_spiral.toml");
     let mut emu = Guard(
@@ -590,6 +613,6 @@ fn cabwipes_own_master_serves_rostopic() {
     ] {
         assert!(list.contains(&format!("{topic} [{ty}]")), "{topic} [{ty}] in:\n{list}");
     }
-    let rate = rostopic_hz(&master, &dir, "/robot/joint_states", 4);
+    let rate = rostopic_hz(&master, &dir, "/robot/joint_states", 5);
     assert!((rate - 100.0).abs() < 2.0, "{rate} Hz");
 }

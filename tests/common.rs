@@ -12,26 +12,66 @@ pub fn root() -> PathBuf {
 
 /// The real-time tests take turns, within a test binary and across binaries and `cargo test`
 /// runs on the machine: several real-time graphs (and emulators) at once on a two-core machine
-/// starve each other's loops. A mutex orders the threads of one binary; an exclusive lock on one
-/// file in the temporary folder (released by the kernel when the holder exits, even killed)
-/// orders the processes. Hold the guard for the whole test.
+/// starve each other's loops. A real-time test holds the turn alone; the calls that keep both
+/// cores busy without a clock of their own (a `--lockstep` launch, `sim`, `tune`: see
+/// [`cabwipe`]) share a turn with each other, never with a real-time test. A reader–writer lock
+/// orders the threads of one binary; a lock on one file in the temporary folder (released by the
+/// kernel when the holder exits, even killed) orders the processes. Hold the guard for the whole
+/// test. A thread that a real-time test starts must not call `cabwipe` with a lockstep launch
+/// (it would wait for its own test's turn).
 pub struct RealtimeTurn {
-    _file: std::fs::File,
-    _thread: std::sync::MutexGuard<'static, ()>,
+    file: std::fs::File,
+    thread: TurnGuard,
 }
 
-pub fn realtime_turn() -> RealtimeTurn {
-    static REALTIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
-    let thread = REALTIME.lock().unwrap_or_else(|e| e.into_inner());
+enum TurnGuard {
+    Alone(std::sync::RwLockWriteGuard<'static, ()>),
+    Shared(std::sync::RwLockReadGuard<'static, ()>),
+}
+
+static TURNS: std::sync::RwLock<()> = std::sync::RwLock::new(());
+
+thread_local! {
+    /// This thread holds the real-time turn (its own busy calls need no other).
+    static ALONE: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+fn turn_file() -> std::fs::File {
     let path = std::env::temp_dir().join("cabwipe-tests-realtime.lock");
-    let file = std::fs::OpenOptions::new()
+    std::fs::OpenOptions::new()
         .create(true)
         .truncate(false)
         .write(true)
         .open(&path)
-        .unwrap_or_else(|e| panic!("cannot open the real-time tests' lock {}: {e}", path.display()));
-    file.lock().unwrap_or_else(|e| panic!("cannot take the real-time tests' lock {}: {e}", path.display()));
-    RealtimeTurn { _file: file, _thread: thread }
+        .unwrap_or_else(|e| panic!("cannot open the real-time tests' lock {}: {e}", path.display()))
+}
+
+pub fn realtime_turn() -> RealtimeTurn {
+    let thread = TURNS.write().unwrap_or_else(|e| e.into_inner());
+    let file = turn_file();
+    file.lock().unwrap_or_else(|e| panic!("cannot take the real-time tests' lock: {e}"));
+    ALONE.with(|a| a.set(true));
+    RealtimeTurn { file, thread: TurnGuard::Alone(thread) }
+}
+
+/// A turn shared with other busy calls, none while a real-time test runs; `None` on the thread
+/// of a real-time test (it holds the machine already).
+pub fn busy_turn() -> Option<RealtimeTurn> {
+    if ALONE.with(|a| a.get()) {
+        return None;
+    }
+    let thread = TURNS.read().unwrap_or_else(|e| e.into_inner());
+    let file = turn_file();
+    file.lock_shared().unwrap_or_else(|e| panic!("cannot share the real-time tests' lock: {e}"));
+    Some(RealtimeTurn { file, thread: TurnGuard::Shared(thread) })
+}
+
+impl Drop for RealtimeTurn {
+    fn drop(&mut self) {
+        if matches!(self.thread, TurnGuard::Alone(_)) {
+            ALONE.with(|a| a.set(false));
+        }
+    }
 }
 
 /// Appended to a real-time `launch` whose test is not about missed cycles: the launcher's limit
@@ -41,7 +81,11 @@ pub fn realtime_turn() -> RealtimeTurn {
 /// the limit itself is tested by `reliability_cli`.
 pub const NO_MISSED_LIMIT: [&str; 2] = ["--set", "launch.max_missed_pct=100"];
 
+/// Runs the built `cabwipe` with `args` to its end. A call that keeps the cores busy without a
+/// clock (a `--lockstep` launch, `sim`, `tune`) waits while a real-time test runs ([`busy_turn`]).
 pub fn cabwipe(args: &[&str]) -> Output {
+    let busy = args.contains(&"--lockstep") || matches!(args.first(), Some(&("sim" | "tune")));
+    let _turn = if busy { busy_turn() } else { None };
     Command::new(env!("CARGO_BIN_EXE_cabwipe")).args(args).current_dir(root()).output().expect("run cabwipe")
 }
 
