@@ -14,7 +14,11 @@ fn record(dir: &Path, name: &str, manifest: &str, sets: &[&str]) -> PathBuf {
         args.extend(["--set", s]);
     }
     let o = cabwipe(&args);
-    assert!(file.is_file(), "{name}: {}\n{}", stdout(&o), stderr(&o));
+    let v: Value = serde_json::from_str(&stdout(&o)).unwrap_or(Value::Null);
+    // Done, abandoned at an obstacle, or cut short on purpose: not a failed graph.
+    let ended =
+        ["pattern done", "run abandoned", "max_duration_s of simulated time reached"].iter().any(|e| v["end"] == *e);
+    assert!(file.is_file() && ended, "{name}: {}\n{}", stdout(&o), stderr(&o));
     file
 }
 

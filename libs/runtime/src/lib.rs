@@ -43,7 +43,7 @@ pub use bytes::{frame, frame_seq, BytesInput, BytesOutput};
 pub use control::{answer, control_call, ControlRequest, ControlServer};
 pub use fd::{DatagramSocket, FdWake, PeriodicTimer};
 pub use inbox::{Doorbell, Inbox, MAX_INPUTS};
-pub use ports::{Input, Output};
+pub use ports::{listeners, Input, Output};
 
 /// The iceoryx2 service flavour used everywhere: inter-process.
 pub type Svc = ipc::Service;

@@ -197,7 +197,7 @@ pub fn launch(a: &LaunchOptions, preflight: Preflight) -> Result<ExitCode> {
     let opts = spawn_options(a, &m, &planned, &graph, uds.as_ref());
     let gm = GraphMetrics::new(&m, graph_has_sim)?;
     let mut live = start_live(a, &m, &graph, uds.is_some())?;
-    start_all(&planned, &opts, &graph, a.lockstep, a.record.is_some(), &mut procs)?;
+    start_all(&planned, &opts, &graph, &node, a.lockstep, a.record.is_some(), &mut procs)?;
     let mut observers = spawn_observers(a.observers, a.payload_bytes, &graph, opts.uds_dir.as_deref())?;
 
     let ends = run::Ends { manifest: &m, args: a, opts: &opts, graph: &graph, start };

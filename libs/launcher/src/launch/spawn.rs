@@ -6,12 +6,13 @@ use super::*;
 /// Starts the graph in order: the recorder first (it must be subscribed before anything is
 /// published), then everything but the plant, then the plant once the others are listening. In
 /// lockstep the plant comes first instead: it publishes nothing until every peer has said that its
-/// ports are open, and it must be there to hear them. `procs` holds what was started, also on an
-/// error (so that it is stopped).
+/// ports are open, and it must be listening to hear them (the word is sent once and not kept for
+/// a late reader). `procs` holds what was started, also on an error (so that it is stopped).
 pub(super) fn start_all(
     planned: &[Planned],
     opts: &SpawnOptions,
     graph: &Graph,
+    node: &cabwipe_runtime::GraphNode,
     lockstep: bool,
     record: bool,
     procs: &mut Vec<Proc>,
@@ -20,6 +21,7 @@ pub(super) fn start_all(
     if let Some(p) = sim_plan.filter(|_| lockstep) {
         procs.push(Proc::start(p, opts)?);
         wait_for_nodes(graph, procs, Duration::from_secs(10))?;
+        wait_for_plant_listening(graph, node, procs, Duration::from_secs(10))?;
     }
     if record {
         let rec = Planned {
@@ -38,6 +40,34 @@ pub(super) fn start_all(
     wait_for_nodes(graph, procs, Duration::from_secs(10))?;
     if let Some(p) = sim_plan.filter(|_| !lockstep) {
         procs.push(Proc::start(p, opts)?);
+    }
+    Ok(())
+}
+
+/// Lockstep: waits until the plant sleeps on the peers' words ([`LOCKSTEP_SKIP`]'s wake-up has a
+/// listener), or it died, or the timeout. Its node alone says too little: on a loaded machine the
+/// plant may still be building its model and emulators when the first peer says it is ready —
+/// a word lost then left the plant waiting for it until the stall timeout ended the run.
+fn wait_for_plant_listening(
+    graph: &Graph,
+    node: &cabwipe_runtime::GraphNode,
+    procs: &mut [Proc],
+    timeout: Duration,
+) -> Result<()> {
+    let t0 = Instant::now();
+    while cabwipe_runtime::listeners(node, graph, LOCKSTEP_SKIP)? == 0 {
+        for p in procs.iter_mut() {
+            if let Some(status) = p.child.as_mut().and_then(|c| c.try_wait().ok().flatten()) {
+                std::thread::sleep(Duration::from_millis(50));
+                let err = p.last_error.lock().map(|e| e.clone()).unwrap_or_default();
+                let err = if err.is_empty() { "no message" } else { &err };
+                bail!("component `{}` exited while starting ({status}): {err}", p.plan.name());
+            }
+        }
+        if t0.elapsed() > timeout {
+            bail!("the plant did not listen for its peers within {timeout:?} (lockstep)");
+        }
+        std::thread::sleep(Duration::from_millis(5));
     }
     Ok(())
 }
