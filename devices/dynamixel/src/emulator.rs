@@ -13,12 +13,13 @@ use crate::{inst, p1, p2, PacketError};
 /// Faults the emulator injects.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Faults {
-    /// This servo stops answering (and acting) `silent_after_s` after the start.
+    /// This servo stops answering (and acting) `silent_after_s` after the start (the bus's clock's
+    /// zero: the plant's time in lockstep, the first bytes on the line in real time).
     pub silent_id: Option<u8>,
     pub silent_after_s: f64,
     /// Every n-th status packet goes out with a wrong checksum (0: none).
     pub corrupt_every: u32,
-    /// This servo overloads `overload_after_s` after the start.
+    /// This servo overloads `overload_after_s` after the start (as above).
     pub overload_id: Option<u8>,
     pub overload_after_s: f64,
     /// The servos listen at this rate instead of the line's configured one.

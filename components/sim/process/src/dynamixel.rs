@@ -31,7 +31,10 @@ pub struct DxlHost {
     bus: Bus,
     joints: Vec<Joint>,
     link: PathBuf,
-    t0: Instant,
+    /// In real time, the bus's clock starts at the first bytes on the line (the faults' and the
+    /// watchdogs' times count from there, not from the plant's start, which on a loaded machine
+    /// may come seconds before the bridge's first packet).
+    t0: Option<Instant>,
     lockstep: bool,
 }
 
@@ -73,7 +76,7 @@ impl DxlHost {
             }
             None => PathBuf::new(),
         };
-        Ok(DxlHost { pty, bus: Bus::new(d.protocol, servos, faults), joints, link, t0: Instant::now(), lockstep })
+        Ok(DxlHost { pty, bus: Bus::new(d.protocol, servos, faults), joints, link, t0: None, lockstep })
     }
 
     pub fn path(&self) -> &std::path::Path {
@@ -88,7 +91,7 @@ impl DxlHost {
         if self.lockstep {
             plant.time_ns() as f64 * 1e-9
         } else {
-            self.t0.elapsed().as_secs_f64()
+            self.t0.map_or(0.0, |t| t.elapsed().as_secs_f64())
         }
     }
 
@@ -110,6 +113,7 @@ impl DxlHost {
 
     /// The line has bytes: answer them with the plant as it is now.
     pub fn serve(&mut self, plant: &mut Plant) -> Result<()> {
+        self.t0.get_or_insert_with(Instant::now);
         self.sense(plant);
         let now = self.now_s(plant);
         self.bus.serve(&self.pty, now).context("dynamixel emulator: the pseudo-terminal")?;
