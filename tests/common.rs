@@ -19,7 +19,7 @@ pub fn root() -> PathBuf {
 /// kernel when the holder exits, even killed) orders the processes. Hold the guard for the whole
 /// test. A thread that a real-time test starts must not call `cabwipe` with a lockstep launch
 /// (it would wait for its own test's turn).
-pub struct RealtimeTurn {
+pub struct Turn {
     file: std::fs::File,
     thread: TurnGuard,
 }
@@ -46,27 +46,27 @@ fn turn_file() -> std::fs::File {
         .unwrap_or_else(|e| panic!("cannot open the real-time tests' lock {}: {e}", path.display()))
 }
 
-pub fn realtime_turn() -> RealtimeTurn {
+pub fn realtime_turn() -> Turn {
     let thread = TURNS.write().unwrap_or_else(|e| e.into_inner());
     let file = turn_file();
     file.lock().unwrap_or_else(|e| panic!("cannot take the real-time tests' lock: {e}"));
     ALONE.with(|a| a.set(true));
-    RealtimeTurn { file, thread: TurnGuard::Alone(thread) }
+    Turn { file, thread: TurnGuard::Alone(thread) }
 }
 
 /// A turn shared with other busy calls, none while a real-time test runs; `None` on the thread
 /// of a real-time test (it holds the machine already).
-pub fn busy_turn() -> Option<RealtimeTurn> {
+pub fn busy_turn() -> Option<Turn> {
     if ALONE.with(|a| a.get()) {
         return None;
     }
     let thread = TURNS.read().unwrap_or_else(|e| e.into_inner());
     let file = turn_file();
     file.lock_shared().unwrap_or_else(|e| panic!("cannot share the real-time tests' lock: {e}"));
-    Some(RealtimeTurn { file, thread: TurnGuard::Shared(thread) })
+    Some(Turn { file, thread: TurnGuard::Shared(thread) })
 }
 
-impl Drop for RealtimeTurn {
+impl Drop for Turn {
     fn drop(&mut self) {
         if matches!(self.thread, TurnGuard::Alone(_)) {
             ALONE.with(|a| a.set(false));

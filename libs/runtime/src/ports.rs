@@ -41,12 +41,14 @@ fn event_service(
         .map_err(|e| RuntimeError::service(&format!("{service}/event"), "", e))
 }
 
-/// Processes that sleep on `service`'s wake-up now (an [`Input`] opened with a listener; polled
-/// inputs have none): a sender knows from it that a reader is listening, where the service keeps
-/// no history for late readers.
-pub fn listeners(node: &Node<Svc>, graph: &Graph, service: &str) -> Result<usize, RuntimeError> {
+/// A count of the processes that sleep on `service`'s wake-up, read live on each call (an
+/// [`Input`] opened with a listener; polled inputs have none): a sender knows from it that a
+/// reader is listening, where the service keeps no history for late readers. The service is
+/// opened once, here.
+pub fn listeners(node: &Node<Svc>, graph: &Graph, service: &str) -> Result<impl Fn() -> usize, RuntimeError> {
     use iceoryx2::service::port_factory::PortFactory;
-    Ok(event_service(node, graph, service)?.dynamic_config().number_of_listeners())
+    let events = event_service(node, graph, service)?;
+    Ok(move || events.dynamic_config().number_of_listeners())
 }
 
 fn pubsub<T: Debug + ZeroCopySend + Copy + 'static>(

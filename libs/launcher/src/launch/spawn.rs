@@ -55,14 +55,10 @@ fn wait_for_plant_listening(
     timeout: Duration,
 ) -> Result<()> {
     let t0 = Instant::now();
-    while cabwipe_runtime::listeners(node, graph, LOCKSTEP_SKIP)? == 0 {
-        for p in procs.iter_mut() {
-            if let Some(status) = p.child.as_mut().and_then(|c| c.try_wait().ok().flatten()) {
-                std::thread::sleep(Duration::from_millis(50));
-                let err = p.last_error.lock().map(|e| e.clone()).unwrap_or_default();
-                let err = if err.is_empty() { "no message" } else { &err };
-                bail!("component `{}` exited while starting ({status}): {err}", p.plan.name());
-            }
+    let listeners = cabwipe_runtime::listeners(node, graph, LOCKSTEP_SKIP)?;
+    while listeners() == 0 {
+        if let Some(why) = procs.iter_mut().find_map(exited_while_starting) {
+            bail!(why);
         }
         if t0.elapsed() > timeout {
             bail!("the plant did not listen for its peers within {timeout:?} (lockstep)");
@@ -85,17 +81,9 @@ pub(super) fn wait_for_nodes(graph: &Graph, procs: &mut [Proc], timeout: Duratio
         }
         // A component that is not restarted (the recorder) and exits while starting: its own
         // last words say why. The others are restarted by the supervisor once it runs.
-        for p in procs.iter_mut().filter(|p| p.plan.restart == Restart::Never) {
-            if let Some(status) = p.child.as_mut().and_then(|c| c.try_wait().ok().flatten()) {
-                // Give its stderr reader a moment to take the last line.
-                std::thread::sleep(Duration::from_millis(50));
-                let err = p.last_error.lock().map(|e| e.clone()).unwrap_or_default();
-                bail!(
-                    "component `{}` exited while starting ({status}): {}",
-                    p.plan.name(),
-                    if err.is_empty() { "no message" } else { &err }
-                );
-            }
+        if let Some(why) = procs.iter_mut().filter(|p| p.plan.restart == Restart::Never).find_map(exited_while_starting)
+        {
+            bail!(why);
         }
         if t0.elapsed() > timeout {
             // Each with its last words, if it said any (a device it could not set up).
@@ -111,6 +99,17 @@ pub(super) fn wait_for_nodes(graph: &Graph, procs: &mut [Proc], timeout: Duratio
         }
         std::thread::sleep(Duration::from_millis(10));
     }
+}
+
+/// Why `p` is gone, if it exited while the graph was starting: its status and its own last
+/// words.
+fn exited_while_starting(p: &mut Proc) -> Option<String> {
+    let status = p.child.as_mut().and_then(|c| c.try_wait().ok().flatten())?;
+    // Give its stderr reader a moment to take the last line.
+    std::thread::sleep(Duration::from_millis(50));
+    let err = p.last_error.lock().map(|e| e.clone()).unwrap_or_default();
+    let err = if err.is_empty() { "no message" } else { &err };
+    Some(format!("component `{}` exited while starting ({status}): {err}", p.plan.name()))
 }
 
 /// Orderly stop: the actuator bridge first (it commands zero velocity as it exits), then the
