@@ -51,5 +51,13 @@ pub const ROS1_WRENCH_CLIENT_COUNTERS: [&str; 4] = ["messages", "stale_ticks", "
 /// robot states published, commands taken, commands ignored, command timeouts (velocity mode left),
 /// position-mode commands taken (a client's hold), and 1 if the limb ended in velocity mode with a
 /// non-zero velocity (the arm left moving: never, for a bridge that exits or dies).
+/// [`crate::ComponentStats::device`] of the actuator bridge's `ros2` backend: joint states received,
+/// commands published (the lockstep notice's number), ticks with no new joint state.
+pub const ROS2_CLIENT_COUNTERS: [&str; 3] = ["joint_states", "commands", "stale_ticks"];
+/// [`crate::ComponentStats::device`] of the sim plant serving an emulated ros2_control arm: joint
+/// states published, commands taken, commands refused (wrong size, not finite), and 1 if the
+/// forward controller ended holding a non-zero command (the arm left moving: never, for a bridge
+/// that exits or dies, thanks to its zero-velocity guard).
+pub const ROS2_EMULATOR_COUNTERS: [&str; 4] = ["joint_states", "commands", "refused", "ended_moving"];
 pub const BAXTER_EMULATOR_COUNTERS: [&str; 7] =
     ["joint_states", "states", "commands", "ignored", "timeouts", "position_commands", "ended_moving"];

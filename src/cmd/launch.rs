@@ -116,5 +116,10 @@ pub fn preflight(m: &Manifest, here: Here) -> Result<()> {
         cabwipe_actuator_bridge_process::baxter::preflight(b, &names)
             .map_err(|e| anyhow::anyhow!("actuator_bridge (baxter): {e:#}"))?;
     }
+    if let Some(r) = bridge.ros2.as_ref().filter(|r| bridge.backend == "ros2" && !r.emulate && here.bridge) {
+        let names: Vec<String> = m.chain.joint_names().map(String::from).collect();
+        cabwipe_actuator_bridge_process::ros2::preflight(r, &names)
+            .map_err(|e| anyhow::anyhow!("actuator_bridge (ros2): {e:#}"))?;
+    }
     Ok(())
 }

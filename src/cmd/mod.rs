@@ -9,6 +9,7 @@ pub mod launch;
 pub mod live;
 pub mod replay;
 pub mod report;
+mod ros2_guard;
 pub mod sdk;
 pub mod sim;
 pub mod swap;
@@ -68,6 +69,9 @@ enum Command {
     /// A passive observer of every service of a launched graph (`launch --observers N`).
     #[command(hide = true)]
     Observe(crate::observe::ObserveArgs),
+    /// The ros2 bridge's zero-velocity guard (started by the bridge).
+    #[command(name = "ros2-guard", hide = true)]
+    Ros2Guard(ros2_guard::GuardArgs),
 }
 
 /// Parses the command line and runs the command.
@@ -90,6 +94,7 @@ pub fn main() -> ExitCode {
         Command::Emulate(a) => emulate::run(&a),
         Command::Observe(a) => crate::observe::run(&a),
         Command::Sdk(a) => sdk::run(&a),
+        Command::Ros2Guard(a) => ros2_guard::run(&a),
     };
     match result {
         Ok(code) => code,

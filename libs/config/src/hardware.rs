@@ -68,6 +68,13 @@ impl Cell {
                 }
                 _ => Source::Real("the Baxter on the ROS master of ROS_MASTER_URI".into()),
             },
+            "ros2" => match &b.ros2 {
+                Some(r) if r.emulate => Source::Emulated("actuator_bridge.ros2"),
+                Some(r) => {
+                    Source::Real(format!("the ros2_control arm on DDS domain {} ({})", r.domain_id, r.command_topic))
+                }
+                None => Source::Real("a ros2_control arm".into()),
+            },
             _ => Source::Sim,
         };
         let s = &raw.sensor;
@@ -121,6 +128,8 @@ pub struct Emulated {
     pub ur_arm: bool,
     /// A Baxter on a ROS master (backend `baxter`, `[actuator_bridge.baxter] emulate`).
     pub baxter: bool,
+    /// A ros2_control arm on DDS (backend `ros2`, `[actuator_bridge.ros2] emulate`).
+    pub ros2: bool,
     /// A UR controller the sensor reads: its own `emulate`, or the bridge's emulated controller
     /// when the `ur_rtde` sensor names no address of its own.
     pub ur_sensor: bool,
@@ -136,6 +145,7 @@ impl Emulated {
             ur_arm: raw.actuator_bridge.backend == "ur_rtde" && bridge.is_some_and(|b| b.emulate),
             baxter: raw.actuator_bridge.backend == "baxter"
                 && raw.actuator_bridge.baxter.as_ref().is_some_and(|b| b.emulate),
+            ros2: raw.actuator_bridge.backend == "ros2" && raw.actuator_bridge.ros2.as_ref().is_some_and(|b| b.emulate),
             ur_sensor: wrist.is_some_and(|s| s.emulate)
                 || (raw.sensor.backend == "ur_rtde"
                     && wrist.is_none_or(|s| s.address.is_empty())
@@ -186,8 +196,8 @@ fn without_plant(raw: &RawManifest, cell: &Cell) -> Result<(), Refusal> {
                 "actuator_bridge",
                 "backend",
                 format!(
-                    "`{}` drives the sim plant's joints, and {OFF}: set backend = \"dynamixel\", \"ur_rtde\" or \
-                     \"baxter\" with its table (README, \"Connecting hardware\"), or enable the plant",
+                    "`{}` drives the sim plant's joints, and {OFF}: set backend = \"dynamixel\", \"ur_rtde\" \
+                     \"baxter\" or \"ros2\" with its table (README, \"Connecting hardware\"), or enable the plant",
                     raw.actuator_bridge.backend
                 ),
             ))
@@ -197,6 +207,8 @@ fn without_plant(raw: &RawManifest, cell: &Cell) -> Result<(), Refusal> {
                 "port"
             } else if section.ends_with("baxter") || section.ends_with("ros1_wrench") {
                 "master_uri"
+            } else if section.ends_with("ros2") {
+                "domain_id"
             } else {
                 "address"
             };
@@ -236,6 +248,7 @@ fn without_plant(raw: &RawManifest, cell: &Cell) -> Result<(), Refusal> {
     let arm_pace = match b.backend.as_str() {
         "dynamixel" => b.dynamixel.as_ref().map(|d| ("actuator_bridge.dynamixel", d.pace.as_str())),
         "baxter" => b.baxter.as_ref().map(|x| ("actuator_bridge.baxter", x.pace.as_str())),
+        "ros2" => b.ros2.as_ref().map(|x| ("actuator_bridge.ros2", x.pace.as_str())),
         _ => b.ur_rtde.as_ref().map(|u| ("actuator_bridge.ur_rtde", u.pace.as_str())),
     };
     let s = &raw.sensor;

@@ -388,6 +388,12 @@ impl Manifest {
             {
                 Some(SIM_JOINT_STATE)
             }
+            ActuatorBridge
+                if r.actuator_bridge.backend == "ros2"
+                    && r.actuator_bridge.ros2.as_ref().is_some_and(|d| d.pace == "device") =>
+            {
+                Some(SIM_JOINT_STATE)
+            }
             _ => None,
         }
     }

@@ -122,7 +122,7 @@ pub fn plan(m: &Manifest) -> Result<Vec<Planned>> {
         // stop, a lost connection, a disabled robot) is not restarted unless the manifest asks:
         // a restart would enable the robot and start motion again by itself.
         let ur_arm = stage == Component::ActuatorBridge
-            && matches!(m.raw.actuator_bridge.backend.as_str(), "ur_rtde" | "baxter");
+            && matches!(m.raw.actuator_bridge.backend.as_str(), "ur_rtde" | "baxter" | "ros2");
         let restart = if stage == Component::Sim {
             Restart::Never
         } else if ur_arm {

@@ -224,6 +224,10 @@ fn check_arm(raw: &RawManifest, chain: &Chain, e: &At) -> Result<(), ManifestErr
             }
         }
     }
+    if let Some(r) = &raw.actuator_bridge.ros2 {
+        let names: Vec<String> = chain.joint_names().map(String::from).collect();
+        e.check("actuator_bridge", r.validate(&names))?;
+    }
     Ok(())
 }
 

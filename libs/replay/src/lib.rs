@@ -316,6 +316,7 @@ fn refuse_devices(stage: Component, m: &crate::manifest::Manifest, file: &std::p
         Component::Sensor if r.sensor.backend == "ur_rtde" => Some("read a UR wrist sensor"),
         Component::ActuatorBridge if r.actuator_bridge.backend == "ur_rtde" => Some("drove a UR arm"),
         Component::ActuatorBridge if r.actuator_bridge.backend == "baxter" => Some("drove a Baxter"),
+        Component::ActuatorBridge if r.actuator_bridge.backend == "ros2" => Some("drove a ROS 2 arm"),
         Component::Sensor if r.sensor.backend == "ros1_wrench" => Some("read a ROS wrench topic"),
         _ => None,
     };

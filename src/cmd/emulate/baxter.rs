@@ -11,7 +11,7 @@ use crate::manifest::Manifest;
 use anyhow::{bail, Result};
 use cabwipe_interfaces::BAXTER_EMULATOR_COUNTERS;
 use cabwipe_sim::Plant;
-use cabwipe_sim_process::baxter::BaxterHost;
+use cabwipe_sim_process::topic_arm::ArmHost;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
@@ -69,11 +69,11 @@ pub fn run(a: &BaxterArgs) -> Result<ExitCode> {
     let master = cabwipe_ros1::master_uri_or_env(a.master.as_deref().unwrap_or("")).unwrap_or_default();
     let c = crate::component::plant_config(&m, r.run.seed);
     let c = cabwipe_sim_process::PlantConfig { sim: &sim, ..c };
-    let mut host = BaxterHost::on_master(&c, &master, &a.side, false)?;
-    println!("{}", host.master_uri);
+    let mut host = cabwipe_sim_process::baxter::host_on_master(&c, &master, &a.side)?;
+    println!("{}", host.ros_master().unwrap_or_default());
     let mut plant =
         Plant::new(m.chain.clone(), &r.tool, &sim, &r.robot.q0).map_err(anyhow::Error::msg)?.seeded(r.run.seed);
-    BaxterHost::take_over(&mut plant);
+    ArmHost::take_over(&mut plant);
     eprintln!("emulate baxter: Ctrl-C to stop");
     super::stop_on_signals();
     let t0 = Instant::now();

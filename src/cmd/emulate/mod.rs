@@ -2,11 +2,12 @@
 //! or a client without the device: `netft` (a Net F/T box on UDP/HTTP), `dynamixel` (a servo
 //! bus on a pseudo-terminal, the sim plant's joints behind it), `ur` (a Universal Robots
 //! controller: RTDE, secondary interface, dashboard), `baxter` (a Rethink Baxter on a ROS 1
-//! graph).
+//! graph), `ros2` (a ros2_control arm on DDS).
 
 mod baxter;
 mod dynamixel;
 mod netft;
+mod ros2;
 mod ur;
 
 use anyhow::Result;
@@ -33,6 +34,9 @@ enum Device {
     /// velocity and position commands with the command timeout) whose limb is the manifest's
     /// arm; prints the master's URI on its first line.
     Baxter(baxter::BaxterArgs),
+    /// A ros2_control arm on DDS (a joint_state_broadcaster and a forward velocity controller
+    /// that holds its last command) whose joints are the manifest's arm.
+    Ros2(ros2::Ros2Args),
 }
 
 pub fn run(a: &EmulateArgs) -> Result<ExitCode> {
@@ -41,6 +45,7 @@ pub fn run(a: &EmulateArgs) -> Result<ExitCode> {
         Device::Dynamixel(a) => dynamixel::run(a),
         Device::Ur(a) => ur::run(a),
         Device::Baxter(a) => baxter::run(a),
+        Device::Ros2(a) => ros2::run(a),
     }
 }
 

@@ -13,12 +13,14 @@
 
 pub mod baxter;
 pub mod dynamixel;
+pub mod ros2;
 pub mod ur;
 
 pub use baxter::BaxterParams;
 use cabwipe_interfaces::{Header, JointState, JointVelocityCommand, COMMAND_WATCHDOG_STOP, MAX_JOINTS};
 use cabwipe_kinematics::JointLimits;
 pub use dynamixel::DynamixelParams;
+pub use ros2::Ros2Params;
 use serde::Deserialize;
 pub use ur::UrParams;
 
@@ -29,7 +31,8 @@ pub struct ActuatorParams {
     /// Robot backend: `sim` (the sim plant's joints over the graph), `dynamixel` (a
     /// Dynamixel bus, `[actuator_bridge.dynamixel]`), `ur_rtde` (a Universal Robots arm,
     /// `[actuator_bridge.ur_rtde]`) or `baxter` (a Rethink Baxter over ROS 1,
-    /// `[actuator_bridge.baxter]`).
+    /// `[actuator_bridge.baxter]`) or `ros2` (any ros2_control arm over DDS,
+    /// `[actuator_bridge.ros2]`).
     #[serde(default = "default_backend")]
     pub backend: String,
     /// Robot cycles without a fresh command before the watchdog stops the arm.
@@ -41,6 +44,8 @@ pub struct ActuatorParams {
     pub ur_rtde: Option<UrParams>,
     #[serde(default)]
     pub baxter: Option<BaxterParams>,
+    #[serde(default)]
+    pub ros2: Option<Ros2Params>,
 }
 
 fn default_backend() -> String {
@@ -50,7 +55,7 @@ fn default_watchdog() -> u32 {
     3
 }
 
-pub const BACKENDS: &[&str] = &["sim", "dynamixel", "ur_rtde", "baxter"];
+pub const BACKENDS: &[&str] = &["sim", "dynamixel", "ur_rtde", "baxter", "ros2"];
 
 impl Default for ActuatorParams {
     fn default() -> Self {
@@ -60,6 +65,7 @@ impl Default for ActuatorParams {
             dynamixel: None,
             ur_rtde: None,
             baxter: None,
+            ros2: None,
         }
     }
 }
@@ -84,6 +90,9 @@ impl ActuatorParams {
         }
         if self.backend == "baxter" && self.baxter.is_none() {
             return Err(("baxter", "the baxter backend needs an [actuator_bridge.baxter] table".into()));
+        }
+        if self.backend == "ros2" && self.ros2.is_none() {
+            return Err(("ros2", "the ros2 backend needs an [actuator_bridge.ros2] table".into()));
         }
         Ok(())
     }

@@ -6,6 +6,7 @@
 
 pub mod baxter;
 pub mod dynamixel;
+pub mod ros2;
 pub mod ur;
 
 use anyhow::Result;
@@ -69,6 +70,11 @@ pub fn run(k: &mut Ctx, ab: &ActuatorParams, chain: &Chain) -> Result<()> {
     if let Some(p) = ab.baxter.as_ref().filter(|_| ab.backend == "baxter") {
         let names = chain.joint_names().map(String::from).collect();
         let mut arm = baxter::BaxterArm::open(p, names, k.rate, graph, notice)?;
+        return drive(k, ab, chain, &mut arm, p.pace == "device");
+    }
+    if let Some(p) = ab.ros2.as_ref().filter(|_| ab.backend == "ros2") {
+        let names = chain.joint_names().map(String::from).collect();
+        let mut arm = ros2::Ros2Arm::open(p, names, k.rate, graph, notice)?;
         return drive(k, ab, chain, &mut arm, p.pace == "device");
     }
     drive(k, ab, chain, &mut SimRobot { out: notice }, false)

@@ -7,10 +7,11 @@ pub mod baxter;
 pub mod dynamixel;
 pub mod netft;
 pub mod ros1_wrench;
+pub mod ros2;
+pub mod topic_arm;
 pub mod ur;
 
 use anyhow::{bail, Result};
-use baxter::BaxterHost;
 use cabwipe_actuator_bridge::ActuatorParams;
 use cabwipe_interfaces::services::*;
 use cabwipe_interfaces::*;
@@ -28,6 +29,7 @@ use netft::NetFtHost;
 use std::cell::RefCell;
 use std::collections::BTreeSet;
 use std::time::Duration;
+use topic_arm::ArmHost;
 use ur::UrHost;
 
 /// The plant's outputs, and what one sample publishes.
@@ -42,8 +44,9 @@ struct Outputs {
     /// The emulated UR controller, when the bridge or the sensor talks to one: the joints
     /// follow its program when the bridge drives it.
     ur: RefCell<Option<UrHost>>,
-    /// The emulated Baxter, when the bridge drives one: the joints follow its limb.
-    baxter: RefCell<Option<BaxterHost>>,
+    /// The emulated arm on a topic graph (a Baxter, a ros2_control arm), when the bridge drives
+    /// one: the joints follow its controller.
+    arm: RefCell<Option<ArmHost>>,
     /// The emulated ROS 1 wrench topic, when the sensor reads one.
     wrench_topic: RefCell<Option<ros1_wrench::WrenchHost>>,
     js: Out<JointState>,
@@ -58,7 +61,7 @@ impl Outputs {
             d.on_sample(plant);
         }
         let mut js = plant.joint_state();
-        if let Some(b) = self.baxter.borrow_mut().as_mut() {
+        if let Some(b) = self.arm.borrow_mut().as_mut() {
             // Its joint states go out before the graph's tick that the bridge reads them at.
             b.on_sample(plant, &js);
         }
@@ -139,22 +142,25 @@ pub fn run(k: &mut Ctx, c: &PlantConfig) -> Result<()> {
         Some(drives) => Some(UrHost::start(c, graph, drives, a.lockstep)?),
         None => None,
     };
-    let baxter = BaxterHost::start(c, Some(graph), a.lockstep)?;
-    let wrench_topic = ros1_wrench::WrenchHost::start(c, graph, baxter.as_ref().map(|b| b.master_uri.as_str()))?;
+    let arm = match baxter::start(c, Some(graph), a.lockstep)? {
+        Some(b) => Some(b),
+        None => ros2::start(c, a.lockstep)?,
+    };
+    let wrench_topic = ros1_wrench::WrenchHost::start(c, graph, arm.as_ref().and_then(ArmHost::ros_master))?;
     let out = Outputs {
         dof: c.chain.dof(),
         netft: RefCell::new(NetFtHost::start(c.sensor, c.rate_hz, seed, a.lockstep)?),
         dxl: RefCell::new(DxlHost::start(c.bridge, c.chain.dof(), graph, a.lockstep)?),
         ur: RefCell::new(ur),
-        baxter: RefCell::new(baxter),
+        arm: RefCell::new(arm),
         wrench_topic: RefCell::new(wrench_topic),
         js: Out::open(ports, SIM_JOINT_STATE)?,
         wrench: Out::open(ports, SIM_TRUE_WRENCH)?,
         truth: Out::open(ports, SIM_TRUTH)?,
     };
     let mut plant = Plant::new(c.chain.clone(), c.tool, c.sim, c.q0).map_err(anyhow::Error::msg)?.seeded(seed);
-    if out.baxter.borrow().is_some() {
-        BaxterHost::take_over(&mut plant);
+    if out.arm.borrow().is_some() {
+        ArmHost::take_over(&mut plant);
     }
     let period_ns = (1e9 / c.rate_hz).round() as u64;
     // Sample 0 at t = one period (then the lockstep loop and the real-time loop agree).
@@ -178,7 +184,7 @@ pub fn run(k: &mut Ctx, c: &PlantConfig) -> Result<()> {
     if let Some(h) = out.wrench_topic.take() {
         h.finish();
     }
-    if let Some(mut h) = out.baxter.take() {
+    if let Some(mut h) = out.arm.take() {
         h.wind_down(&mut plant, period_ns);
         let counters = h.finish();
         // One account per process: an emulated Net F/T box beside it keeps its own.
@@ -195,7 +201,7 @@ impl Outputs {
     fn apply(&self, plant: &mut Plant, c: &JointVelocityCommand) {
         let follows = self.dxl.borrow().is_some()
             || self.ur.borrow().as_ref().is_some_and(UrHost::drives)
-            || self.baxter.borrow().is_some();
+            || self.arm.borrow().is_some();
         if !follows {
             plant.set_command(&c.velocity[..(c.count as usize).min(self.dof)]);
         }
@@ -226,25 +232,25 @@ impl Outputs {
         }
     }
 
-    /// The emulated Baxter's word that a command arrived (real time).
-    fn baxter_wake(&self) -> Result<Option<cabwipe_runtime::FdWake>> {
-        Ok(match self.baxter.borrow().as_ref() {
+    /// The emulated arm's word that a command arrived (real time).
+    fn arm_wake(&self) -> Result<Option<cabwipe_runtime::FdWake>> {
+        Ok(match self.arm.borrow().as_ref() {
             Some(b) => Some(cabwipe_runtime::FdWake::of(b.command_wake())?),
             None => None,
         })
     }
 
-    /// Lockstep: a notice of the Baxter bridge — its `seq`-th command is on its way; the limb's
-    /// cycle runs once it has arrived.
-    fn settle_baxter(&self, plant: &mut Plant, c: &JointVelocityCommand) {
-        if let Some(b) = self.baxter.borrow_mut().as_mut() {
+    /// Lockstep: a notice of the bridge of an emulated arm — its `seq`-th command is on its
+    /// way; the controller's cycle runs once it has arrived.
+    fn settle_arm(&self, plant: &mut Plant, c: &JointVelocityCommand) {
+        if let Some(b) = self.arm.borrow_mut().as_mut() {
             b.settle(plant, c.header.seq);
         }
     }
 
-    /// Real time: a command arrived at the emulated Baxter; the limb's cycle runs now.
-    fn serve_baxter(&self, plant: &mut Plant) {
-        if let Some(b) = self.baxter.borrow_mut().as_mut() {
+    /// Real time: a command arrived at the emulated arm; its controller's cycle runs now.
+    fn serve_arm(&self, plant: &mut Plant) {
+        if let Some(b) = self.arm.borrow_mut().as_mut() {
             b.on_inputs(plant);
         }
     }
@@ -301,7 +307,7 @@ fn lockstep(
                 cmd_in.drain(|c| {
                     out.apply(plant, &c);
                     out.settle_ur(plant, &c);
-                    out.settle_baxter(plant, &c);
+                    out.settle_arm(plant, &c);
                     let got = sample.is_some_and(|s| answers(&c, s));
                     warm |= got;
                     advance |= got;
@@ -365,8 +371,8 @@ fn realtime(
         Some(u) => Some(cabwipe_runtime::attach(&ws, &cabwipe_runtime::Wakeup::Fd(u), None)?),
         None => None,
     };
-    let baxter = out.baxter_wake()?;
-    let baxter_guard = match &baxter {
+    let arm = out.arm_wake()?;
+    let arm_guard = match &arm {
         Some(b) => Some(cabwipe_runtime::attach(&ws, &cabwipe_runtime::Wakeup::Fd(b), None)?),
         None => None,
     };
@@ -401,10 +407,10 @@ fn realtime(
                 catch_up(plant, k, tick_wall);
                 out.serve_ur(plant);
             }
-            if baxter_guard.as_ref().is_some_and(|g| id.has_event_from(g)) {
-                // Up to now with the old velocities, then the limb's cycle with the new command.
+            if arm_guard.as_ref().is_some_and(|g| id.has_event_from(g)) {
+                // Up to now with the old velocities, then the controller's cycle with the new command.
                 catch_up(plant, k, tick_wall);
-                out.serve_baxter(plant);
+                out.serve_arm(plant);
             }
             if id.has_event_from(&cmd_guard) {
                 on_command(plant, &mut answered, &mut warm, k, sample, tick_wall)?;

@@ -252,6 +252,8 @@ impl Accounts {
             Component::Sim if m.emulated().ur() => &UR_EMULATOR_COUNTERS,
             Component::Sim if m.emulated().baxter => &BAXTER_EMULATOR_COUNTERS,
             Component::ActuatorBridge if m.raw.actuator_bridge.backend == "baxter" => &BAXTER_CLIENT_COUNTERS,
+            Component::Sim if m.emulated().ros2 => &ROS2_EMULATOR_COUNTERS,
+            Component::ActuatorBridge if m.raw.actuator_bridge.backend == "ros2" => &ROS2_CLIENT_COUNTERS,
             Component::Sensor if m.raw.sensor.backend == "ur_rtde" => &UR_CLIENT_COUNTERS,
             Component::ActuatorBridge if m.raw.actuator_bridge.backend == "ur_rtde" => &UR_CLIENT_COUNTERS,
             Component::Sim if dxl.is_some_and(|d| d.emulate) => &DYNAMIXEL_EMULATOR_COUNTERS,
