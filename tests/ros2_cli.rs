@@ -133,8 +133,10 @@ fn two_graphs_on_two_domains_over_dds_in_lockstep_each_equal_the_simulation() {
     let runs: Vec<Child> = [11, 12]
         .iter()
         .map(|d| {
-            let set = format!("actuator_bridge.ros2.domain_id={d}");
-            let mut c = ns.cabwipe(&["launch", &example(), "--lockstep", "--json", "--quiet", "--set", &set]);
+            let (arm, ft) =
+                (format!("actuator_bridge.ros2.domain_id={d}"), format!("sensor.ros2_wrench.domain_id={d}"));
+            let mut c =
+                ns.cabwipe(&["launch", &example(), "--lockstep", "--json", "--quiet", "--set", &arm, "--set", &ft]);
             c.stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap()
         })
         .collect();
@@ -151,6 +153,8 @@ fn two_graphs_on_two_domains_over_dds_in_lockstep_each_equal_the_simulation() {
         assert_eq!(n(e, "refused"), 0, "{e}");
         assert_eq!(n(e, "ended_moving"), 0, "{e}");
         assert_eq!(n(b, "stale_ticks"), 0, "{b}");
+        let s = device(&v, "sensor");
+        assert!(n(s, "messages") >= steps && n(s, "wrong_frame") == 0 && n(s, "stale_ticks") == 0, "{s}");
     }
 }
 
@@ -206,6 +210,8 @@ fn on_peer(ns: &Loopback, extra: &[&str]) -> Output {
         "actuator_bridge.ros2.pace=\"device\"",
         "--set",
         "actuator_bridge.ros2.timeout_s=3.0",
+        "--set",
+        "sensor.ros2_wrench.domain_id=31",
         "--set",
         "launch.allow_mixed_sim=true",
         "--set",
@@ -296,6 +302,42 @@ fn bad_set_ups_are_one_named_error_at_start() {
     assert!(stderr(&o).contains("no joint states on /joint_states (DDS domain 31"), "{}", stderr(&o));
 }
 
+/// The sensor reads a Cyclone DDS broadcaster (the arm emulated): every message a sample of the
+/// manifest's frame; a broadcaster of another frame is refused at start, by name.
+#[test]
+fn the_sensor_reads_a_cyclonedds_broadcaster_and_refuses_another_frame() {
+    let ns = Loopback::new();
+    let dir = scratch("r2-ft");
+    let out = dir.join("ft.json");
+    let run = |frame: &str| {
+        let _peer =
+            ns.peer(&["wrench", "0", "/force_torque_sensor_broadcaster/wrench", frame, "30", out.to_str().unwrap()]);
+        output(ns.cabwipe(&[
+            "launch",
+            &example(),
+            "--json",
+            "--quiet",
+            "--duration",
+            "2",
+            "--set",
+            "sensor.ros2_wrench.emulate=false",
+            "--set",
+            "launch.max_missed_pct=100.0",
+        ]))
+    };
+    let o = run("ft_sensor");
+    let v = json(&o);
+    assert_eq!(v["end"], "duration reached", "{v}\n{}", stderr(&o));
+    let s = device(&v, "sensor");
+    assert!(n(s, "messages") > 100 && n(s, "wrong_frame") == 0 && n(s, "undecodable") == 0, "{s}");
+    let o = run("tool0");
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    for p in ["sensor (ros2_wrench)", "frame `tool0`, not `ft_sensor`"] {
+        assert!(e.contains(p), "`{p}` in: {e}");
+    }
+}
+
 /// Killed mid-run, the bridge leaves the arm commanded to zero by its guard: the emulated
 /// controller (which, as ros2_controllers' does, holds its last command for ever) ends holding
 /// zero.
@@ -303,7 +345,7 @@ fn bad_set_ups_are_one_named_error_at_start() {
 fn a_killed_bridge_leaves_the_arm_commanded_to_zero() {
     let _turn = realtime_turn();
     let ns = Loopback::new();
-    let mut c = ns.cabwipe(&["launch", &example(), "--json", "--quiet", "--set", "actuator_bridge.ros2.domain_id=41"]);
+    let mut c = ns.cabwipe(&["launch", &example(), "--json", "--quiet"]);
     let child = c.stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap();
     std::thread::sleep(Duration::from_secs(4));
     kill9(wait_for_child(child.id(), "component actuator_bridge"));
@@ -320,9 +362,17 @@ fn a_killed_bridge_leaves_the_arm_commanded_to_zero() {
 fn the_ur5_example_wipes_in_real_time_over_dds() {
     let _turn = realtime_turn();
     let ns = Loopback::new();
-    let o =
-        output(ns.cabwipe(&["launch", &example(), "--json", "--quiet", "--set", "actuator_bridge.ros2.domain_id=51"]));
+    let dir = scratch("r2-rt");
+    let out = dir.join("echo.json");
+    let echo = ns.peer(&["echo", "0", "/force_torque_sensor_broadcaster/wrench", "60", out.to_str().unwrap()]);
+    let o = output(ns.cabwipe(&["launch", &example(), "--json", "--quiet"]));
     let v = json(&o);
+    // The emulated broadcaster, as a ROS 2 tool reads it: in the sensor's frame, pressing.
+    let log = echo.log(true, &out);
+    let msgs = log["messages"].as_array().unwrap();
+    assert!(msgs.len() as u64 >= n(device(&v, "sensor"), "messages") / 2, "{} wrenches read", msgs.len());
+    assert!(msgs.iter().all(|m| m["frame_id"] == "ft_sensor"), "{}", msgs[0]);
+    assert!(msgs.iter().any(|m| m["force"][2].as_f64().unwrap() < -8.0), "no pressing force read");
     let sim = json(&cabwipe(&["sim", &example(), "--json", "--no-compare"]));
     assert_eq!(v["completed"], true, "{v}");
     // Real time: within 25 % of the simulation's (lockstep) figures.

@@ -44,7 +44,7 @@ pub const UR_EMULATOR_COUNTERS: [&str; 8] = [
 /// [`crate::ComponentStats::device`] of the bridge's `baxter` backend: joint states received, commands
 /// published, ticks with no new joint state, robot states received.
 pub const BAXTER_CLIENT_COUNTERS: [&str; 4] = ["joint_states", "commands", "stale_ticks", "robot_states"];
-/// [`crate::ComponentStats::device`] of the sensor's `ros1_wrench` backend: messages received, ticks with
+/// [`crate::ComponentStats::device`] of the sensor's `ros1_wrench` and `ros2_wrench` backends: messages received, ticks with
 /// no new message, messages of another `frame_id` (rejected), messages that did not read.
 pub const ROS1_WRENCH_CLIENT_COUNTERS: [&str; 4] = ["messages", "stale_ticks", "wrong_frame", "undecodable"];
 /// [`crate::ComponentStats::device`] of the sim plant serving an emulated Baxter: joint states and

@@ -102,6 +102,12 @@ pub fn preflight(m: &Manifest, here: Here) -> Result<()> {
         cabwipe_sensor_process::ros1_wrench::preflight(r)
             .map_err(|e| anyhow::anyhow!("sensor (ros1_wrench): {e:#}"))?;
     }
+    if let Some(r) =
+        sensor.ros2_wrench.as_ref().filter(|r| sensor.backend == "ros2_wrench" && !r.emulate && here.sensor)
+    {
+        cabwipe_sensor_process::ros2_wrench::preflight(r)
+            .map_err(|e| anyhow::anyhow!("sensor (ros2_wrench): {e:#}"))?;
+    }
     let bridge = &m.raw.actuator_bridge;
     if let Some(d) = bridge.dynamixel.as_ref().filter(|d| bridge.backend == "dynamixel" && !d.emulate && here.bridge) {
         cabwipe_actuator_bridge_process::dynamixel::preflight(d, &m.chain)

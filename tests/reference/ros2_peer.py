@@ -13,6 +13,8 @@ usage:
   ros2_peer.py client DOMAIN CONTROLLER_JOINTS_JSON SECONDS OUT.json JOINT VELOCITY
       drives an arm (cabwipe's emulator): reads /joint_states, sends one command of the wrong
       size, then VELOCITY on JOINT (others 0) for 1 s at 50 Hz, then zero; logs the joints.
+  ros2_peer.py wrench DOMAIN TOPIC FRAME SECONDS OUT.json
+      a force_torque_sensor_broadcaster: WrenchStamped in FRAME at 200 Hz, force (0, 0, -10) N.
   ros2_peer.py echo DOMAIN TOPIC SECONDS OUT.json
       reads a topic's JointState or WrenchStamped (by the topic's name) and logs them.
 Prints "ready" once its entities exist."""
@@ -186,6 +188,21 @@ def client(domain, joints, seconds, out, joint, velocity):
     json.dump(log, open(out, "w"))
 
 
+def wrench(domain, topic, frame, seconds, out):
+    dp = DomainParticipant(domain)
+    w = endpoint(dp, DataWriter, topic, WrenchStamped)
+    print("ready", flush=True)
+    t0 = time.time()
+    n = 0
+    while not STOP["now"] and time.time() - t0 < seconds:
+        now = time.time()
+        stamp = Time(int(now), int((now % 1) * 1e9))
+        w.write(WrenchStamped(Header(stamp, frame), Wrench(Vector3(0.0, 0.0, -10.0), Vector3(0.0, 0.0, 0.0))))
+        n += 1
+        time.sleep(0.005)
+    json.dump({"published": n}, open(out, "w"))
+
+
 def echo(domain, topic, seconds, out):
     dp = DomainParticipant(domain)
     ty = WrenchStamped if topic.endswith("wrench") else JointState
@@ -211,6 +228,8 @@ if mode == "arm":
     arm(domain, json.loads(sys.argv[3]), json.loads(sys.argv[4]), float(sys.argv[5]), sys.argv[6], sys.argv[7:])
 elif mode == "client":
     client(domain, json.loads(sys.argv[3]), float(sys.argv[4]), sys.argv[5], sys.argv[6], float(sys.argv[7]))
+elif mode == "wrench":
+    wrench(domain, sys.argv[3], sys.argv[4], float(sys.argv[5]), sys.argv[6])
 elif mode == "echo":
     echo(domain, sys.argv[3], float(sys.argv[4]), sys.argv[5])
 else:

@@ -6,6 +6,7 @@ use crate::msgs::RosMessage;
 use ros2_client::qos::{Durability, History, WhenFull};
 use ros2_client::{Context, MessageTypeName, Name, Node, NodeName, NodeOptions, QosProfile};
 use std::net::{IpAddr, Ipv4Addr};
+use std::time::Duration;
 
 /// What went wrong on a ROS 2 link, said for a person.
 #[derive(Debug, thiserror::Error)]
@@ -151,5 +152,42 @@ pub fn drain<M: RosMessage>(s: &Subscription<M>) -> Result<Vec<M>, String> {
             Ok(None) => return Ok(out),
             Err(e) => return Err(format!("{e:?}")),
         }
+    }
+}
+
+/// A subscription with a poll to sleep on until a sample arrives, and a descriptor that is
+/// readable while one waits (the poll's epoll descriptor, for a caller's own wait set).
+pub struct Stream<M: RosMessage> {
+    sub: Subscription<M>,
+    poll: rustdds::mio1::Poll,
+    events: rustdds::mio1::Events,
+}
+
+impl<M: RosMessage> Stream<M> {
+    pub fn open(p: &mut Participant, topic: &str, qos: Qos) -> Result<Stream<M>, Ros2Error> {
+        let mut sub = p.subscription::<M>(topic, qos)?;
+        let poll = rustdds::mio1::Poll::new().map_err(|e| Ros2Error::Setup(format!("a poll for {topic}: {e}")))?;
+        poll.registry()
+            .register(&mut sub, rustdds::mio1::Token(0), rustdds::mio1::Interest::READABLE)
+            .map_err(|e| Ros2Error::Setup(format!("a poll for {topic}: {e}")))?;
+        Ok(Stream { sub, poll, events: rustdds::mio1::Events::with_capacity(4) })
+    }
+
+    /// The samples that arrived; if none, waits up to `wait` for one. A sample that does not
+    /// decode ends the batch with its error text.
+    pub fn take(&mut self, wait: Duration) -> Result<Vec<M>, String> {
+        // Consumes the poll's readiness, so that its descriptor sleeps until the next sample.
+        let _ = self.poll.poll(&mut self.events, Some(Duration::ZERO));
+        let got = drain(&self.sub)?;
+        if !got.is_empty() || wait.is_zero() {
+            return Ok(got);
+        }
+        let _ = self.poll.poll(&mut self.events, Some(wait));
+        drain(&self.sub)
+    }
+
+    /// Readable while samples may be waiting ([`Stream::take`] clears it).
+    pub fn fd(&self) -> &impl std::os::fd::AsRawFd {
+        &self.poll
     }
 }

@@ -105,6 +105,14 @@ impl Cell {
                     Source::Real(format!("the wrench topic {} on the ROS master {master}", own.topic))
                 }
             }
+            "ros2_wrench" => {
+                let own = s.ros2_wrench.clone().unwrap_or_default();
+                if own.emulate {
+                    Source::Emulated("sensor.ros2_wrench")
+                } else {
+                    Source::Real(format!("the wrench topic {} on DDS domain {}", own.topic, own.domain_id))
+                }
+            }
             _ => Source::Sim,
         };
         Cell { arm, sensor }
@@ -174,7 +182,7 @@ pub fn check(raw: &RawManifest) -> Result<(), Refusal> {
             format!(
                 "the actuator bridge drives real hardware ({}) but the forces would come from {}: the real arm \
                  would be force-controlled on contact it cannot feel. Give the sensor its real backend \
-                 ([sensor] backend = \"netft\" with [sensor.netft] address, \"ur_rtde\" or \"ros1_wrench\"), or, for a dry run \
+                 ([sensor] backend = \"netft\" with [sensor.netft] address, \"ur_rtde\", \"ros1_wrench\" or \"ros2_wrench\"), or, for a dry run \
                  with the arm in the air, set [launch] allow_mixed_sim = true",
                 cell.arm.describe(),
                 cell.sensor.describe()
@@ -228,14 +236,20 @@ fn without_plant(raw: &RawManifest, cell: &Cell) -> Result<(), Refusal> {
                 format!(
                     "`{}` reads {} on the sim plant's clock, and {OFF}: a graph without the plant needs a real \
                      sensor backend ([sensor] backend = \"netft\" with [sensor.netft] address and pace = \"device\", \
-                     \"ur_rtde\", or \"ros1_wrench\" with [sensor.ros1_wrench] pace = \"device\")",
+                     \"ur_rtde\", or \"ros1_wrench\" / \"ros2_wrench\" with its table's pace = \"device\")",
                     raw.sensor.backend,
                     if cell.sensor == Source::Replay { "a recording" } else { "the simulated sensor" }
                 ),
             ))
         }
         Source::Emulated(section) => {
-            let key = if section.ends_with("ros1_wrench") { "master_uri" } else { "address" };
+            let key = if section.ends_with("ros1_wrench") {
+                "master_uri"
+            } else if section.ends_with("ros2_wrench") {
+                "domain_id"
+            } else {
+                "address"
+            };
             return Err((
                 section,
                 "emulate",
@@ -255,6 +269,7 @@ fn without_plant(raw: &RawManifest, cell: &Cell) -> Result<(), Refusal> {
     let sensor_pace = match s.backend.as_str() {
         "netft" => s.netft.as_ref().map(|n| ("sensor.netft", n.pace.as_str())),
         "ros1_wrench" => Some(("sensor.ros1_wrench", s.ros1_wrench.as_ref().map_or("graph", |r| r.pace.as_str()))),
+        "ros2_wrench" => Some(("sensor.ros2_wrench", s.ros2_wrench.as_ref().map_or("graph", |r| r.pace.as_str()))),
         _ => Some(("sensor.ur_rtde", s.ur_rtde.as_ref().map_or("graph", |u| u.pace.as_str()))),
     };
     for (section, pace) in [arm_pace, sensor_pace].into_iter().flatten() {

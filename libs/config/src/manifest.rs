@@ -370,6 +370,12 @@ impl Manifest {
             {
                 Some(SIM_TRUE_WRENCH)
             }
+            Sensor
+                if r.sensor.backend == "ros2_wrench"
+                    && r.sensor.ros2_wrench.as_ref().is_some_and(|n| n.pace == "device") =>
+            {
+                Some(SIM_TRUE_WRENCH)
+            }
             ActuatorBridge
                 if r.actuator_bridge.backend == "dynamixel"
                     && r.actuator_bridge.dynamixel.as_ref().is_some_and(|d| d.pace == "device") =>

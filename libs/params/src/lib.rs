@@ -40,6 +40,24 @@ pub fn finite(name: &'static str, v: &[f64]) -> Check {
     }
 }
 
+/// An absolute ROS 2 topic name as rcl accepts one (`/a/b`: letters, digits and `_`, no empty,
+/// doubled or digit-led part, no `__`); `what` names an example for the message.
+pub fn ros2_topic(name: &'static str, t: &str, what: &str) -> Check {
+    let ok = t.starts_with('/')
+        && !t.ends_with('/')
+        && !t.contains("__")
+        && t[1..].split('/').all(|p| {
+            !p.is_empty()
+                && !p.starts_with(|c: char| c.is_ascii_digit())
+                && p.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
+        });
+    if ok {
+        Ok(())
+    } else {
+        Err((name, format!("`{t}`: an absolute ROS 2 topic name such as {what} (letters, digits, _)")))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -59,5 +77,15 @@ mod tests {
         );
         assert!(within("c", f64::NAN, 1.0, 10.0, "").is_err() && within("c", 1e308, 1.0, 10.0, "").is_err());
         assert_eq!(finite("d", &[1.0, f64::INFINITY]).unwrap_err().0, "d");
+    }
+
+    #[test]
+    fn ros2_topics_as_rcl_takes_them() {
+        for ok in ["/joint_states", "/forward_velocity_controller/commands", "/a_1/b"] {
+            assert_eq!(super::ros2_topic("t", ok, "/x"), Ok(()), "{ok}");
+        }
+        for bad in ["joint_states", "/a/", "//a", "/a__b", "/1a", "/a b", "/"] {
+            assert!(super::ros2_topic("t", bad, "/x").is_err(), "{bad}");
+        }
     }
 }

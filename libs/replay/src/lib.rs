@@ -318,6 +318,7 @@ fn refuse_devices(stage: Component, m: &crate::manifest::Manifest, file: &std::p
         Component::ActuatorBridge if r.actuator_bridge.backend == "baxter" => Some("drove a Baxter"),
         Component::ActuatorBridge if r.actuator_bridge.backend == "ros2" => Some("drove a ROS 2 arm"),
         Component::Sensor if r.sensor.backend == "ros1_wrench" => Some("read a ROS wrench topic"),
+        Component::Sensor if r.sensor.backend == "ros2_wrench" => Some("read a ROS 2 wrench topic"),
         _ => None,
     };
     if let Some(what) = device {

@@ -18,12 +18,11 @@ use cabwipe_actuator_bridge::Ros2Params;
 use cabwipe_interfaces::{JointState, JointVelocityCommand, DEVICE_COUNTERS, MAX_JOINTS};
 use cabwipe_node::transport::Out;
 use cabwipe_ros2::arm::{joints_of, positions};
-use cabwipe_ros2::dds::{drain, Publisher, Subscription};
+use cabwipe_ros2::dds::{Publisher, Stream};
 use cabwipe_ros2::guard::{Guard, GuardConfig};
 use cabwipe_ros2::msgs::{Float64MultiArray, JointState as RosJointState, RosMessage};
 use cabwipe_ros2::{Participant, Qos, Range};
 use cabwipe_runtime::{monotonic_ns, Graph};
-use rustdds::mio1::{Events, Interest, Poll, Token};
 use std::time::{Duration, Instant};
 
 /// The DDS settings of the manifest's table.
@@ -33,36 +32,14 @@ fn link(p: &Ros2Params) -> Result<(Range, Qos)> {
     Ok((range, qos))
 }
 
-/// The joint-state subscription, with a poll to sleep on until a sample arrives.
-struct States {
-    sub: Subscription<RosJointState>,
-    poll: Poll,
-    events: Events,
-}
-
-impl States {
-    fn open(p: &mut Participant, topic: &str, qos: Qos) -> Result<States> {
-        let mut sub = p.subscription::<RosJointState>(topic, qos)?;
-        let poll = Poll::new()?;
-        poll.registry().register(&mut sub, Token(0), Interest::READABLE)?;
-        Ok(States { sub, poll, events: Events::with_capacity(4) })
-    }
-
-    /// The samples that arrived; if none, waits up to `wait` for one.
-    fn take(&mut self, wait: Duration) -> Result<Vec<RosJointState>> {
-        let got = drain(&self.sub).map_err(|e| anyhow!("a joint state that does not decode: {e}"))?;
-        if !got.is_empty() || wait.is_zero() {
-            return Ok(got);
-        }
-        let _ = self.poll.poll(&mut self.events, Some(wait));
-        drain(&self.sub).map_err(|e| anyhow!("a joint state that does not decode: {e}"))
-    }
+fn undecodable(e: String) -> anyhow::Error {
+    anyhow!("a joint state that does not decode: {e}")
 }
 
 /// What the start finds: the participant, the joint states, the first of them read.
 struct Connected {
     p: Participant,
-    js: States,
+    js: Stream<RosJointState>,
     first: RosJointState,
     q: Vec<f64>,
     qd: Vec<f64>,
@@ -73,10 +50,10 @@ fn connect(p: &Ros2Params, names: &[String]) -> Result<Connected> {
     let (range, qos) = link(p)?;
     let timeout = Duration::from_secs_f64(p.timeout_s);
     let mut part = Participant::new("cabwipe_actuator_bridge", p.domain_id, range)?;
-    let mut js = States::open(&mut part, &p.joint_states_topic, qos)?;
+    let mut js = Stream::open(&mut part, &p.joint_states_topic, qos)?;
     let t0 = Instant::now();
     let first = loop {
-        if let Some(m) = js.take(Duration::from_millis(50))?.pop() {
+        if let Some(m) = js.take(Duration::from_millis(50)).map_err(undecodable)?.pop() {
             break m;
         }
         if t0.elapsed() > timeout {
@@ -152,7 +129,7 @@ pub struct Ros2Arm {
     /// For each of the controller's joints, its index in the chain.
     ctl_from: Vec<usize>,
     cmd: Publisher<Float64MultiArray>,
-    js: States,
+    js: Stream<RosJointState>,
     guard: Option<Guard>,
     notice: Out<JointVelocityCommand>,
     /// How long a tick waits for the joint state of its own time (emulated: stamped in plant time).
@@ -220,7 +197,7 @@ impl Ros2Arm {
     /// tick at `t_s` (the plant stamps them with its time).
     fn newest(&mut self, t_s: f64) -> Result<()> {
         let mut got = false;
-        for m in self.js.take(Duration::ZERO)? {
+        for m in self.js.take(Duration::ZERO).map_err(undecodable)? {
             self.take(&m)?;
             got = true;
         }
@@ -231,7 +208,7 @@ impl Ros2Arm {
                 if left.is_zero() {
                     break;
                 }
-                for m in self.js.take(left)? {
+                for m in self.js.take(left).map_err(undecodable)? {
                     self.take(&m)?;
                     got = true;
                 }

@@ -13,10 +13,12 @@
 pub mod lowpass;
 pub mod netft;
 pub mod ros1_wrench;
+pub mod ros2_wrench;
 pub mod ur;
 pub use lowpass::LowPass;
 pub use netft::NetFtParams;
 pub use ros1_wrench::Ros1WrenchParams;
+pub use ros2_wrench::Ros2WrenchParams;
 pub use ur::UrSensorParams;
 
 use cabwipe_interfaces::{Header, RawWrench};
@@ -30,7 +32,8 @@ use serde::Deserialize;
 #[serde(deny_unknown_fields)]
 pub struct SensorParams {
     /// Acquisition backend: `sim`, `replay`, `netft` (`[sensor.netft]`), `ur_rtde` (the UR
-    /// e-Series wrist sensor) or `ros1_wrench` (a WrenchStamped topic, `[sensor.ros1_wrench]`).
+    /// e-Series wrist sensor), `ros1_wrench` (a WrenchStamped topic, `[sensor.ros1_wrench]`) or
+    /// `ros2_wrench` (a WrenchStamped topic over DDS, `[sensor.ros2_wrench]`).
     #[serde(default = "default_backend")]
     pub backend: String,
     /// `replay` backend: the recording (MCAP, relative to the manifest) whose `/wrench/raw`
@@ -65,6 +68,9 @@ pub struct SensorParams {
     /// The `ros1_wrench` backend's topic (a WrenchStamped stream on a ROS 1 master).
     #[serde(default)]
     pub ros1_wrench: Option<Ros1WrenchParams>,
+    /// The `ros2_wrench` backend's topic (a WrenchStamped stream over DDS).
+    #[serde(default)]
+    pub ros2_wrench: Option<Ros2WrenchParams>,
 }
 
 fn default_backend() -> String {
@@ -89,7 +95,7 @@ pub const MAX_FORCE: f64 = 1e5;
 pub const MAX_TORQUE: f64 = 1e4;
 
 /// Known backends.
-pub const BACKENDS: &[&str] = &["sim", "replay", "netft", "ur_rtde", "ros1_wrench"];
+pub const BACKENDS: &[&str] = &["sim", "replay", "netft", "ur_rtde", "ros1_wrench", "ros2_wrench"];
 
 impl SensorParams {
     pub fn validate(&self) -> Result<(), (&'static str, String)> {
@@ -103,6 +109,9 @@ impl SensorParams {
             u.validate()?;
         }
         if let Some(r) = &self.ros1_wrench {
+            r.validate()?;
+        }
+        if let Some(r) = &self.ros2_wrench {
             r.validate()?;
         }
         if self.backend == "replay" && self.replay_file.is_none() {
@@ -337,6 +346,7 @@ mod tests {
             netft: None,
             ur_rtde: None,
             ros1_wrench: None,
+            ros2_wrench: None,
         }
     }
 

@@ -1,13 +1,16 @@
 //! `cabwipe component sensor`: the sensor stage as a process, with its backends — the simulated
 //! sensor (`sim`: the plant's true wrench with bias and noise), a recorded stream (`replay`), a
-//! Net F/T box over RDT ([`netft`]), the UR e-Series wrist sensor over RTDE ([`ur`]) and a ROS 1
-//! WrenchStamped topic ([`ros1_wrench`]). Every
+//! Net F/T box over RDT ([`netft`]), the UR e-Series wrist sensor over RTDE ([`ur`]) and a
+//! WrenchStamped topic on ROS 1 ([`ros1_wrench`]) or ROS 2 over DDS ([`ros2_wrench`]), those two
+//! through one loop ([`wrench_topic`]). Every
 //! backend's samples go through the stage's `SampleFilter` (NaN, range and staleness checks,
 //! numbering, low-pass).
 
 pub mod netft;
 pub mod ros1_wrench;
+pub mod ros2_wrench;
 pub mod ur;
+pub mod wrench_topic;
 
 use anyhow::{bail, Result};
 use cabwipe_interfaces::services::{RAW_WRENCH, SIM_TRUE_WRENCH};
@@ -41,6 +44,7 @@ pub fn run(k: &mut Ctx, c: &SensorConfig) -> Result<()> {
         "netft" => netft::run(k, c.sensor),
         "ur_rtde" => ur::run(k, c),
         "ros1_wrench" => ros1_wrench::run(k, c),
+        "ros2_wrench" => ros2_wrench::run(k, c),
         "replay" => replay(k, c),
         _ => sim(k, c),
     }

@@ -8,6 +8,7 @@ pub mod dynamixel;
 pub mod netft;
 pub mod ros1_wrench;
 pub mod ros2;
+pub mod ros2_wrench;
 pub mod topic_arm;
 pub mod ur;
 
@@ -49,6 +50,8 @@ struct Outputs {
     arm: RefCell<Option<ArmHost>>,
     /// The emulated ROS 1 wrench topic, when the sensor reads one.
     wrench_topic: RefCell<Option<ros1_wrench::WrenchHost>>,
+    /// The emulated ROS 2 force_torque_sensor_broadcaster, when the sensor reads one.
+    broadcaster: RefCell<Option<ros2_wrench::WrenchHost>>,
     js: Out<JointState>,
     wrench: Out<RawWrench>,
     truth: Out<SimTruth>,
@@ -87,6 +90,9 @@ impl Outputs {
             h.on_sample(&w.wrench, w.header.source_stamp_ns as f64 * 1e-9);
         }
         if let Some(h) = self.wrench_topic.borrow_mut().as_mut() {
+            h.on_sample(&w.wrench, w.header.source_stamp_ns);
+        }
+        if let Some(h) = self.broadcaster.borrow_mut().as_mut() {
             h.on_sample(&w.wrench, w.header.source_stamp_ns);
         }
         if let Some(u) = self.ur.borrow_mut().as_mut() {
@@ -154,6 +160,7 @@ pub fn run(k: &mut Ctx, c: &PlantConfig) -> Result<()> {
         ur: RefCell::new(ur),
         arm: RefCell::new(arm),
         wrench_topic: RefCell::new(wrench_topic),
+        broadcaster: RefCell::new(ros2_wrench::WrenchHost::start(c)?),
         js: Out::open(ports, SIM_JOINT_STATE)?,
         wrench: Out::open(ports, SIM_TRUE_WRENCH)?,
         truth: Out::open(ports, SIM_TRUTH)?,

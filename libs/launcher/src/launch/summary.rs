@@ -240,7 +240,9 @@ impl Accounts {
         let netft = m.raw.sensor.netft.as_ref();
         let dxl = m.raw.actuator_bridge.dynamixel.as_ref();
         let names: &[&'static str] = match stage {
-            Component::Sensor if m.raw.sensor.backend == "ros1_wrench" => &ROS1_WRENCH_CLIENT_COUNTERS,
+            Component::Sensor if matches!(m.raw.sensor.backend.as_str(), "ros1_wrench" | "ros2_wrench") => {
+                &ROS1_WRENCH_CLIENT_COUNTERS
+            }
             Component::Sensor
                 if netft.is_some()
                     && (m.raw.sensor.backend == "netft"
