@@ -120,41 +120,42 @@ const FIELDS: [&str; 9] = [
     "max_joint_velocity_ratio",
 ];
 
-/// Two graphs on two domains of one namespace at once, each through its emulated arm over
-/// DDS: each equals `cabwipe sim` field by field, and each emulator took exactly its own
-/// bridge's commands (a graph that saw the other's would have taken twice as many, or refused
-/// them).
+/// The UR5 and the Panda examples, two graphs on two domains of one namespace at once (the
+/// same topic names), each through its emulated arm and broadcaster over DDS: each equals
+/// `cabwipe sim` field by field, and each emulator took only its own bridge's commands (one
+/// that saw the other graph's would have refused their size, or taken more than its bridge sent).
 #[test]
 fn two_graphs_on_two_domains_over_dds_in_lockstep_each_equal_the_simulation() {
-    let sim = json(&cabwipe(&["sim", &example(), "--json", "--no-compare"]));
-    assert_eq!(sim["completed"], true, "{sim}");
+    let examples = [(example(), 11), (root().join("launch/examples/panda_ros2.toml").display().to_string(), 12)];
+    let sims: Vec<Value> =
+        examples.iter().map(|(m, _)| json(&cabwipe(&["sim", m, "--json", "--no-compare"]))).collect();
     let ns = Loopback::new();
     let _turn = busy_turn();
-    let runs: Vec<Child> = [11, 12]
+    let runs: Vec<Child> = examples
         .iter()
-        .map(|d| {
+        .map(|(m, d)| {
             let (arm, ft) =
                 (format!("actuator_bridge.ros2.domain_id={d}"), format!("sensor.ros2_wrench.domain_id={d}"));
-            let mut c =
-                ns.cabwipe(&["launch", &example(), "--lockstep", "--json", "--quiet", "--set", &arm, "--set", &ft]);
+            let mut c = ns.cabwipe(&["launch", m, "--lockstep", "--json", "--quiet", "--set", &arm, "--set", &ft]);
             c.stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap()
         })
         .collect();
-    for r in runs {
+    for ((r, sim), (m, _)) in runs.into_iter().zip(&sims).zip(&examples) {
+        assert_eq!(sim["completed"], true, "{m}: {sim}");
         let v = json(&r.wait_with_output().unwrap());
         for k in FIELDS {
-            assert_eq!(v[k], sim[k], "{k}: lockstep over DDS {} against sim {}", v[k], sim[k]);
+            assert_eq!(v[k], sim[k], "{m}: {k}: lockstep over DDS {} against sim {}", v[k], sim[k]);
         }
         let (e, b) = (device(&v, "sim"), device(&v, "actuator_bridge"));
         let steps = sim["steps"].as_u64().unwrap();
         // The plant waited for each command it was told of; the bridge's last zero (sent as the
         // graph stops) may come after the plant has gone.
-        assert!(n(e, "commands") >= steps && n(e, "commands") <= n(b, "commands"), "emulator {e}, bridge {b}");
-        assert_eq!(n(e, "refused"), 0, "{e}");
-        assert_eq!(n(e, "ended_moving"), 0, "{e}");
-        assert_eq!(n(b, "stale_ticks"), 0, "{b}");
+        assert!(n(e, "commands") >= steps && n(e, "commands") <= n(b, "commands"), "{m}: emulator {e}, bridge {b}");
+        assert_eq!(n(e, "refused"), 0, "{m}: {e}");
+        assert_eq!(n(e, "ended_moving"), 0, "{m}: {e}");
+        assert_eq!(n(b, "stale_ticks"), 0, "{m}: {b}");
         let s = device(&v, "sensor");
-        assert!(n(s, "messages") >= steps && n(s, "wrong_frame") == 0 && n(s, "stale_ticks") == 0, "{s}");
+        assert!(n(s, "messages") >= steps && n(s, "wrong_frame") == 0 && n(s, "stale_ticks") == 0, "{m}: {s}");
     }
 }
 
