@@ -339,6 +339,53 @@ fn the_sensor_reads_a_cyclonedds_broadcaster_and_refuses_another_frame() {
     }
 }
 
+/// `--ros2 N`: the run's standard views on DDS, as a ROS 2 tool reads them — every joint state
+/// Cyclone DDS decoded is one the bridge published (as recorded, to the bit), and the contact
+/// wrench comes in the contact frame S.
+#[test]
+fn the_views_on_dds_are_the_recordings_messages() {
+    let ns = Loopback::new();
+    let dir = scratch("r2-views");
+    let (js_out, w_out, rec) = (dir.join("js.json"), dir.join("w.json"), dir.join("run.mcap"));
+    let js = ns.peer(&["echo", "61", "/joint_states", "60", js_out.to_str().unwrap()]);
+    let w = ns.peer(&["echo", "61", "/viz/wrench_s", "60", w_out.to_str().unwrap()]);
+    let o = output(ns.cabwipe(&[
+        "launch",
+        &example(),
+        "--json",
+        "--quiet",
+        "--duration",
+        "4",
+        "--ros2",
+        "61",
+        "--record",
+        rec.to_str().unwrap(),
+        "--set",
+        "launch.max_missed_pct=100.0",
+    ]));
+    let v = json(&o);
+    assert_eq!(v["end"], "duration reached", "{v}\n{}", stderr(&o));
+    let (js, w) = (js.log(true, &js_out), w.log(true, &w_out));
+    let r = cabwipe_recording::Recording::open(&rec).unwrap();
+    let recorded: Vec<Vec<f64>> = r
+        .topic::<cabwipe_interfaces::JointState>("/joint/state")
+        .unwrap()
+        .iter()
+        .map(|s| s.msg.position[..6].to_vec())
+        .collect();
+    let msgs = js["messages"].as_array().unwrap();
+    assert!(msgs.len() > 100, "{} joint states over DDS in 4 s", msgs.len());
+    for m in msgs {
+        let names: Vec<&str> = m["name"].as_array().unwrap().iter().map(|s| s.as_str().unwrap()).collect();
+        assert_eq!(names, UR5_JOINTS, "the chain's joints, in order");
+        let q: Vec<f64> = m["position"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+        assert!(recorded.contains(&q), "a joint state over DDS that the bridge never published: {q:?}");
+    }
+    let wrenches = w["messages"].as_array().unwrap();
+    assert!(wrenches.len() > 100, "{} contact wrenches over DDS", wrenches.len());
+    assert!(wrenches.iter().all(|m| m["frame_id"] == "S"), "{}", wrenches[0]);
+}
+
 /// Killed mid-run, the bridge leaves the arm commanded to zero by its guard: the emulated
 /// controller (which, as ros2_controllers' does, holds its last command for ever) ends holding
 /// zero.

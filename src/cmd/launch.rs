@@ -45,6 +45,11 @@ pub struct LaunchArgs {
     /// Another address opens the run and its gains to that network (no authentication).
     #[arg(long, value_name = "HOST:PORT", num_args = 0..=1, default_missing_value = cabwipe_config::addr::DEFAULT_ADDR, conflicts_with = "unix_sockets")]
     live: Option<String>,
+    /// Offer the run's standard ROS 2 views (/joint_states, /tf, /viz/*, /robot_description) on
+    /// this DDS domain, discovery on this machine unless `[launch] ros2` says `subnet` — for
+    /// `ros2 topic echo`, RViz and Foxglove's ROS 2 connection on a stock ROS 2 install.
+    #[arg(long, value_name = "DOMAIN", conflicts_with = "unix_sockets")]
+    ros2: Option<u16>,
     /// Start only this host's share of the manifest's `[hosts]` graph, and its gateway to the
     /// other hosts over zenoh (run the same manifest with `--host` on each machine).
     #[arg(long, value_name = "NAME")]
@@ -77,6 +82,7 @@ impl LaunchArgs {
             observers: self.observers,
             payload_bytes: self.payload_bytes,
             live: self.live.clone(),
+            ros2: self.ros2,
             host: self.host.clone(),
             sets: self.sets.clone(),
             yes: self.yes,

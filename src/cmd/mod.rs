@@ -10,6 +10,7 @@ pub mod live;
 pub mod replay;
 pub mod report;
 mod ros2_guard;
+mod ros2_views;
 pub mod sdk;
 pub mod sim;
 pub mod swap;
@@ -69,6 +70,10 @@ enum Command {
     /// A passive observer of every service of a launched graph (`launch --observers N`).
     #[command(hide = true)]
     Observe(crate::observe::ObserveArgs),
+    /// Offer a running launch's standard ROS 2 views (/joint_states, /tf, /viz/*,
+    /// /robot_description) on DDS, for ros2 topic, RViz and Foxglove on a stock ROS 2 install.
+    #[command(name = "ros2-views")]
+    Ros2Views(ros2_views::Ros2ViewsArgs),
     /// The ros2 bridge's zero-velocity guard (started by the bridge).
     #[command(name = "ros2-guard", hide = true)]
     Ros2Guard(ros2_guard::GuardArgs),
@@ -95,6 +100,7 @@ pub fn main() -> ExitCode {
         Command::Observe(a) => crate::observe::run(&a),
         Command::Sdk(a) => sdk::run(&a),
         Command::Ros2Guard(a) => ros2_guard::run(&a),
+        Command::Ros2Views(a) => ros2_views::run(&a),
     };
     match result {
         Ok(code) => code,

@@ -205,7 +205,7 @@ def wrench(domain, topic, frame, seconds, out):
 
 def echo(domain, topic, seconds, out):
     dp = DomainParticipant(domain)
-    ty = WrenchStamped if topic.endswith("wrench") else JointState
+    ty = WrenchStamped if "wrench" in topic else JointState
     r = endpoint(dp, DataReader, topic, ty)
     print("ready", flush=True)
     got = []

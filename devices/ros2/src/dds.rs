@@ -29,6 +29,13 @@ pub enum Range {
 }
 
 impl Range {
+    pub fn name(self) -> &'static str {
+        match self {
+            Range::Localhost => "localhost",
+            Range::Subnet => "subnet",
+        }
+    }
+
     pub fn parse(s: &str) -> Option<Range> {
         match s {
             "localhost" => Some(Range::Localhost),
@@ -46,6 +53,9 @@ pub enum Qos {
     Default,
     /// `rclcpp::SensorDataQoS`: best effort, keep the last 5.
     SensorData,
+    /// `QoS(1).transient_local()`, as robot_state_publisher's `/robot_description`: a late
+    /// reader gets the last message.
+    Latched,
 }
 
 impl Qos {
@@ -53,15 +63,29 @@ impl Qos {
         match s {
             "default" => Some(Qos::Default),
             "sensor_data" => Some(Qos::SensorData),
+            "latched" => Some(Qos::Latched),
             _ => None,
         }
     }
 
-    fn profile(self) -> QosProfile {
+    /// The profile's name, as [`Qos::parse`] takes it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Qos::Default => "default",
+            Qos::SensorData => "sensor_data",
+            Qos::Latched => "latched",
+        }
+    }
+
+    pub(crate) fn profile(self) -> QosProfile {
         let volatile = QosProfile::subscription_default().durability(Durability::Volatile);
         match self {
             Qos::Default => volatile.reliability_reliable(WhenFull::DEFAULT).history(History::KeepLast { depth: 10 }),
             Qos::SensorData => volatile.reliability_best_effort().history(History::KeepLast { depth: 5 }),
+            Qos::Latched => volatile
+                .durability(Durability::TransientLocal)
+                .reliability_reliable(WhenFull::DEFAULT)
+                .history(History::KeepLast { depth: 1 }),
         }
     }
 }
@@ -130,6 +154,11 @@ impl Participant {
             .filter(|w| w.publication_topic_data.topic_name == dds)
             .map(|w| w.publication_topic_data.type_name.clone())
             .collect()
+    }
+
+    /// The RustDDS participant under the ROS 2 context.
+    pub(crate) fn dds(&self) -> rustdds::DomainParticipant {
+        self.ctx.domain_participant()
     }
 
     pub fn domain_id(&self) -> u16 {

@@ -35,18 +35,10 @@ pub struct GuardConfig {
 impl GuardConfig {
     /// The guard's arguments after [`COMMAND`].
     pub fn args(&self) -> Vec<String> {
-        let range = match self.range {
-            Range::Localhost => "localhost",
-            Range::Subnet => "subnet",
-        };
-        let qos = match self.qos {
-            Qos::Default => "default",
-            Qos::SensorData => "sensor_data",
-        };
         [
             ("--domain", self.domain_id.to_string()),
-            ("--range", range.into()),
-            ("--qos", qos.into()),
+            ("--range", self.range.name().into()),
+            ("--qos", self.qos.name().into()),
             ("--topic", self.topic.clone()),
             ("--joints", self.joints.to_string()),
             ("--timeout-s", self.timeout.as_secs_f64().to_string()),

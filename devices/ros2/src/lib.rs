@@ -9,6 +9,7 @@
 //! - [`arm`]: what a ros2_control arm is on the graph (a joint_state_broadcaster and a
 //!   forward_command_controller of the `velocity` interface), as a pure model;
 //! - [`emulator`]: that model as an arm on DDS, with the caller's joints behind it;
+//! - [`raw`]: writers of messages already in CDR (the recording's standard views);
 //! - [`guard`]: the bridge's zero-velocity guard, a process of its own that commands zero when
 //!   the bridge is gone (a forward_command_controller holds its last command for ever).
 //!
@@ -22,5 +23,6 @@ pub mod dds;
 pub mod emulator;
 pub mod guard;
 pub mod msgs;
+pub mod raw;
 
 pub use dds::{Participant, Qos, Range, Ros2Error};

@@ -165,10 +165,28 @@ pub struct LaunchParams {
     /// to the network.
     #[serde(default)]
     pub live: Option<String>,
+    /// Offer the standard ROS 2 views on DDS (`cabwipe launch --ros2 N`, which overrides the
+    /// domain): `{ domain_id = N, discovery = "localhost" | "subnet" }`.
+    #[serde(default)]
+    pub ros2: Option<Ros2Views>,
     /// Allow a real actuator bridge with a simulated, recorded or emulated F/T sensor: a dry run
     /// with the arm in the air (`crate::hardware`). Off: such a graph is refused.
     #[serde(default)]
     pub allow_mixed_sim: bool,
+}
+
+/// `[launch] ros2`: where the views go on DDS.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Ros2Views {
+    #[serde(default)]
+    pub domain_id: u16,
+    #[serde(default = "default_discovery")]
+    pub discovery: String,
+}
+
+fn default_discovery() -> String {
+    "localhost".into()
 }
 
 fn default_restart() -> Restart {
@@ -206,6 +224,7 @@ impl Default for LaunchParams {
             wakeup: None,
             spin_us: 0.0,
             live: None,
+            ros2: None,
             allow_mixed_sim: false,
         }
     }

@@ -80,6 +80,14 @@ fn check_sections(raw: &RawManifest, e: &At) -> Result<(), ManifestError> {
     e.check("launch", within("max_missed_pct", l.max_missed_pct, 0.0, 100.0, "%"))?;
     e.check("launch", within("missed_window_s", l.missed_window_s, 0.1, 3600.0, "s"))?;
     e.check("launch", within("spin_us", l.spin_us, 0.0, 10_000.0, "µs"))?;
+    if let Some(r) = &l.ros2 {
+        if r.domain_id > 232 {
+            return Err(e.at("launch", "ros2", format!("domain_id {}: ROS 2 domains are 0–232", r.domain_id)));
+        }
+        if !matches!(r.discovery.as_str(), "localhost" | "subnet") {
+            return Err(e.at("launch", "ros2", format!("discovery `{}`: \"localhost\" or \"subnet\"", r.discovery)));
+        }
+    }
     if let Some(a) = &l.live {
         crate::addr::parse_addr(a).map_err(|err| e.at("launch", "live", format!("{err:#}")))?;
     }

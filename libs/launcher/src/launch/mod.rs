@@ -64,6 +64,8 @@ pub struct LaunchOptions {
     pub payload_bytes: usize,
     /// Serve the run to Foxglove on this address (the live view; overrides `[launch] live`).
     pub live: Option<String>,
+    /// Offer the standard ROS 2 views on this DDS domain (overrides `[launch] ros2`'s).
+    pub ros2: Option<u16>,
     /// Start only this host's share of a `[hosts]` graph, with its gateway (`crate::hosts`).
     pub host: Option<String>,
     /// `--set key=value` overrides of the manifest for this run.
@@ -197,6 +199,7 @@ pub fn launch(a: &LaunchOptions, preflight: Preflight) -> Result<ExitCode> {
     let opts = spawn_options(a, &m, &planned, &graph, uds.as_ref());
     let gm = GraphMetrics::new(&m, graph_has_sim)?;
     let mut live = start_live(a, &m, &graph, uds.is_some())?;
+    let mut ros2_views = start_ros2_views(a, &m, &graph, uds.is_some())?;
     start_all(&planned, &opts, &graph, &node, a.lockstep, a.record.is_some(), &mut procs)?;
     let mut observers = spawn_observers(a.observers, a.payload_bytes, &graph, opts.uds_dir.as_deref())?;
 
@@ -219,6 +222,7 @@ pub fn launch(a: &LaunchOptions, preflight: Preflight) -> Result<ExitCode> {
     r.swaps.finish();
     let stopped_cleanly = stop_all(&mut procs);
     stop_extras(live.as_mut(), &mut observers);
+    stop_extras(ros2_views.as_mut(), &mut []);
     // The components' last accounts, sent as they stopped.
     let _ = stats_in.drain(|s| {
         r.accounts.insert(s);
@@ -285,6 +289,21 @@ fn start_live(a: &LaunchOptions, m: &Manifest, graph: &Graph, unix_sockets: bool
     })
 }
 
+/// The ROS 2 views on DDS (`--ros2 N`, or `[launch] ros2`), a child of its own beside the graph.
+fn start_ros2_views(a: &LaunchOptions, m: &Manifest, graph: &Graph, unix_sockets: bool) -> Result<Option<Child>> {
+    let table = m.raw.launch.ros2.clone();
+    let domain = a.ros2.or(table.as_ref().map(|t| t.domain_id));
+    let Some(domain) = domain else { return Ok(None) };
+    if unix_sockets {
+        bail!("--ros2 watches the graph over iceoryx2: not with --unix-sockets");
+    }
+    let discovery = table.map_or_else(|| "localhost".to_string(), |t| t.discovery);
+    let args = ["ros2-views", "--domain", &domain.to_string(), "--discovery", &discovery];
+    let (child, line) = spawn::start_extra(&args, &m.path, graph, "ros2 views: ", "the ROS 2 views")?;
+    eprintln!("ros2 views: {line}");
+    Ok(Some(child))
+}
+
 /// This launch in the registry, for `cabwipe swap` and `cabwipe live` to find, while it runs.
 fn announce(m: &Manifest, graph: &Graph) -> Result<crate::registry::Announcement> {
     crate::registry::Announcement::new(&crate::registry::Announced {
@@ -325,11 +344,12 @@ fn check_options(a: &LaunchOptions, m: &Manifest) -> Result<()> {
     Ok(())
 }
 
-/// The live view and the observers, after the graph: they are not in the data path.
+/// The live view (or the ROS 2 views) and the observers, after the graph: they are not in the
+/// data path.
 fn stop_extras(live: Option<&mut Child>, observers: &mut [Child]) {
     if let Some(c) = live {
         if let Ok(Some(status)) = c.try_wait() {
-            eprintln!("warning: the live view stopped during the run ({status}); the run went on without it");
+            eprintln!("warning: a view of the run stopped during it ({status}); the run went on without it");
         } else {
             crate::process::signal(c.id(), libc::SIGTERM);
             let _ = c.wait();

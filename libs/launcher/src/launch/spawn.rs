@@ -160,19 +160,33 @@ pub(super) fn stop_one(p: &mut Proc, grace: Duration) -> bool {
 /// data path, and its death changes nothing for the robot). Returns once it listens, with the
 /// address it serves; a view that cannot listen (address in use) fails the launch by name.
 pub(super) fn start_live(addr: &str, manifest: &std::path::Path, graph: &Graph) -> Result<(Child, String)> {
+    let (child, line) = start_extra(&["live", "--addr", addr], manifest, graph, "live view: ", "the live view")?;
+    Ok((child, line.split_whitespace().next().unwrap_or(&line).to_string()))
+}
+
+/// `cabwipe <args> --manifest M` beside the graph (the live view, the ROS 2 views), once it has
+/// printed its line starting with `ready` (returned without it); `what` names it in errors.
+pub(super) fn start_extra(
+    args: &[&str],
+    manifest: &std::path::Path,
+    graph: &Graph,
+    ready: &str,
+    what: &str,
+) -> Result<(Child, String)> {
     use std::io::BufRead;
     let mut c = std::process::Command::new(std::env::current_exe()?);
-    c.args(["live", "--addr", addr, "--manifest"]).arg(manifest);
+    c.args(args).arg("--manifest").arg(manifest);
     crate::process::graph_env(&mut c, graph);
     crate::process::die_with_parent(&mut c);
     c.stdin(std::process::Stdio::null()).stdout(std::process::Stdio::null()).stderr(std::process::Stdio::piped());
-    let mut child = c.spawn().map_err(|e| anyhow::anyhow!("cannot start the live view: {e}"))?;
-    let err = child.stderr.take().ok_or_else(|| anyhow::anyhow!("the live view has no stderr"))?;
+    let mut child = c.spawn().map_err(|e| anyhow::anyhow!("cannot start {what}: {e}"))?;
+    let err = child.stderr.take().ok_or_else(|| anyhow::anyhow!("{what} has no stderr"))?;
     let (tx, rx) = std::sync::mpsc::channel::<String>();
+    let tag = args[0].to_string();
     std::thread::spawn(move || {
         for line in std::io::BufReader::new(err).lines().map_while(|l| l.ok()) {
             if std::env::var_os("CABWIPE_VERBOSE").is_some() {
-                eprintln!("[live] {line}");
+                eprintln!("[{tag}] {line}");
             }
             let _ = tx.send(line);
         }
@@ -182,8 +196,8 @@ pub(super) fn start_live(addr: &str, manifest: &std::path::Path, graph: &Graph) 
     while t0.elapsed() < Duration::from_secs(10) {
         match rx.recv_timeout(Duration::from_millis(50)) {
             Ok(line) => {
-                if let Some(url) = line.strip_prefix("live view: ") {
-                    return Ok((child, url.split_whitespace().next().unwrap_or(url).to_string()));
+                if let Some(rest) = line.strip_prefix(ready) {
+                    return Ok((child, rest.to_string()));
                 }
                 if line.starts_with("warning:") {
                     eprintln!("{line}");
@@ -197,5 +211,5 @@ pub(super) fn start_live(addr: &str, manifest: &std::path::Path, graph: &Graph) 
     let _ = child.kill();
     let _ = child.wait();
     let why = last.strip_prefix("error: ").unwrap_or(&last);
-    bail!("the live view did not start: {}", if why.is_empty() { "no message" } else { why })
+    bail!("{what} did not start: {}", if why.is_empty() { "no message" } else { why })
 }
