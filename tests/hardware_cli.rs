@@ -10,7 +10,10 @@ use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-const HARDWARE: [&str; 4] = ["prototype_dynamixel_onrobot", "ur5e_wrist_sensor", "ur5_netft", "baxter_netft"];
+/// `ur5_ros2` is launched against its emulator by `tests/ros2_cli.rs` (inside a loopback-only
+/// network namespace, as every DDS test).
+const HARDWARE: [&str; 5] =
+    ["prototype_dynamixel_onrobot", "ur5e_wrist_sensor", "ur5_netft", "baxter_netft", "ur5_ros2"];
 
 /// A loopback copy of a hardware manifest, written to `dir`: its URDF path absolute, the
 /// missed-cycle limit relaxed (these tests check the wiring, not this machine's timing), and each

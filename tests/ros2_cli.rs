@@ -386,6 +386,44 @@ fn the_views_on_dds_are_the_recordings_messages() {
     assert!(wrenches.iter().all(|m| m["frame_id"] == "S"), "{}", wrenches[0]);
 }
 
+/// The shipped all-hardware ROS 2 cell (`launch/hardware/ur5_ros2.toml`), never launched as
+/// shipped: a copy with discovery on this machine and a domain of the test's own runs against
+/// `cabwipe emulate ros2` (the arm and its broadcaster, as ur_robot_driver serves both) with no
+/// sim plant in the graph, on the devices' own clocks.
+#[test]
+fn the_ros2_hardware_cell_runs_against_the_emulated_driver() {
+    let _turn = realtime_turn();
+    let ns = Loopback::new();
+    let dir = scratch("r2-hw");
+    let text = std::fs::read_to_string(root().join("launch/hardware/ur5_ros2.toml")).unwrap();
+    let mut t: toml::Table = toml::from_str(&text).unwrap();
+    let urdf = root().join("launch/hardware").join(t["robot"]["urdf"].as_str().unwrap());
+    t["robot"]["urdf"] = toml::Value::String(urdf.display().to_string());
+    t["launch"].as_table_mut().unwrap().insert("max_missed_pct".into(), 100.0.into());
+    for (section, backend) in [("actuator_bridge", "ros2"), ("sensor", "ros2_wrench")] {
+        let table = t[section][backend].as_table_mut().unwrap();
+        for (k, v) in [("discovery", toml::Value::String("localhost".into())), ("domain_id", 71.into())] {
+            assert!(table.contains_key(k), "`{k}` is not in the shipped manifest");
+            table.insert(k.into(), v);
+        }
+    }
+    let m = write(&dir, "m.toml", &toml::to_string(&t).unwrap());
+    let mut emu = ns.cabwipe(&["emulate", "ros2", "--manifest", m.to_str().unwrap(), "--duration", "20", "--json"]);
+    let emu = emu.stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap();
+    let o = output(ns.cabwipe(&["launch", m.to_str().unwrap(), "--yes", "--duration", "3", "--json", "--quiet"]));
+    kill_int(emu.id());
+    let c = json(&emu.wait_with_output().unwrap());
+    let v = json(&o);
+    assert_eq!(v["end"], "duration reached", "{v}\n{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(e.contains("about to drive REAL hardware") && e.contains("the ros2_control arm on DDS domain 71"), "{e}");
+    assert!(v["components"].as_array().unwrap().iter().all(|c| c["name"] != "sim"), "no sim plant in the graph");
+    let b = device(&v, "actuator_bridge");
+    assert!(n(b, "commands") >= 250 && n(b, "joint_states") >= 250, "{b}");
+    assert!(n(device(&v, "sensor"), "messages") >= 250, "{v}");
+    assert!(n(&c, "commands") >= 250 && n(&c, "refused") == 0 && n(&c, "ended_moving") == 0, "{c}");
+}
+
 /// Killed mid-run, the bridge leaves the arm commanded to zero by its guard: the emulated
 /// controller (which, as ros2_controllers' does, holds its last command for ever) ends holding
 /// zero.
@@ -405,29 +443,36 @@ fn a_killed_bridge_leaves_the_arm_commanded_to_zero() {
     assert_eq!(n(e, "ended_moving"), 0, "the guard's zero: {e}\n{}", stderr(&o));
 }
 
-/// The example as shipped, in real time over DDS: it wipes, and nothing is left moving.
+/// The UR5 and Panda examples as shipped, in real time over DDS: each wipes near its lockstep
+/// figures (`cabwipe sim`), and nothing is left moving; the emulated broadcaster reads
+/// in the sensor's frame from Cyclone DDS.
 #[test]
-fn the_ur5_example_wipes_in_real_time_over_dds() {
+fn the_examples_wipe_in_real_time_over_dds() {
     let _turn = realtime_turn();
     let ns = Loopback::new();
     let dir = scratch("r2-rt");
     let out = dir.join("echo.json");
-    let echo = ns.peer(&["echo", "0", "/force_torque_sensor_broadcaster/wrench", "60", out.to_str().unwrap()]);
-    let o = output(ns.cabwipe(&["launch", &example(), "--json", "--quiet"]));
-    let v = json(&o);
-    // The emulated broadcaster, as a ROS 2 tool reads it: in the sensor's frame, pressing.
-    let log = echo.log(true, &out);
-    let msgs = log["messages"].as_array().unwrap();
-    assert!(msgs.len() as u64 >= n(device(&v, "sensor"), "messages") / 2, "{} wrenches read", msgs.len());
-    assert!(msgs.iter().all(|m| m["frame_id"] == "ft_sensor"), "{}", msgs[0]);
-    assert!(msgs.iter().any(|m| m["force"][2].as_f64().unwrap() < -8.0), "no pressing force read");
-    let sim = json(&cabwipe(&["sim", &example(), "--json", "--no-compare"]));
-    assert_eq!(v["completed"], true, "{v}");
-    // Real time: within 25 % of the simulation's (lockstep) figures.
-    for k in ["tracking_error_mm", "alignment_error_deg"] {
-        let (rt, s) = (f(&v, &[k, "mean"]), f(&sim, &[k, "mean"]));
-        assert!((rt - s).abs() <= 0.25 * s, "{k}: real time {rt} against sim {s}");
+    for m in [example(), root().join("launch/examples/panda_ros2.toml").display().to_string()] {
+        let echo = ns.peer(&["echo", "0", "/force_torque_sensor_broadcaster/wrench", "90", out.to_str().unwrap()]);
+        let o = output(ns.cabwipe(&["launch", &m, "--json", "--quiet"]));
+        let v = json(&o);
+        // The emulated broadcaster, as a ROS 2 tool reads it: in the sensor's frame, pressing.
+        let log = echo.log(true, &out);
+        let msgs = log["messages"].as_array().unwrap();
+        assert!(msgs.len() as u64 >= n(device(&v, "sensor"), "messages") / 2, "{m}: {} wrenches read", msgs.len());
+        assert!(msgs.iter().all(|w| w["frame_id"] == "ft_sensor"), "{m}: {}", msgs[0]);
+        assert!(msgs.iter().any(|w| w["force"][2].as_f64().unwrap() < -8.0), "{m}: no pressing force read");
+        let sim = json(&cabwipe(&["sim", &m, "--json", "--no-compare"]));
+        assert_eq!(v["completed"], true, "{m}: {v}");
+        // The tool's alignment is the figure a real-time hop's latency moves: the commands act
+        // from their arrival over DDS, not at the sample as in lockstep (measured here 11–30 %
+        // above lockstep, with one core kept busy; the sim backends in real time: within 1 %).
+        for (k, within) in [("tracking_error_mm", 0.25), ("alignment_error_deg", 0.5)] {
+            let (rt, s) = (f(&v, &[k, "mean"]), f(&sim, &[k, "mean"]));
+            eprintln!("{m}: {k} real time {rt:.4}, lockstep {s:.4}");
+            assert!((rt - s).abs() <= within * s, "{m}: {k}: real time {rt} against sim {s}");
+        }
+        assert!((f(&v, &["force_z_n", "mean"]) - f(&sim, &["force_z_n", "mean"])).abs() < 0.2, "{m}: {v}");
+        assert_eq!(n(device(&v, "sim"), "ended_moving"), 0, "{m}: {v}");
     }
-    assert!((f(&v, &["force_z_n", "mean"]) - f(&sim, &["force_z_n", "mean"])).abs() < 0.2, "{v}");
-    assert_eq!(n(device(&v, "sim"), "ended_moving"), 0, "{v}");
 }

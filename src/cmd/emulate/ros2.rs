@@ -5,7 +5,10 @@
 //! ([`cabwipe_ros2::emulator`]): it holds the last command, as the real one does — so that
 //! ROS 2 tools and cabwipe's own bridge can be tried without an arm. The topics, the discovery
 //! range and the QoS are the manifest's `[actuator_bridge.ros2]` (its defaults if the manifest
-//! has none); a command acts from the next update.
+//! has none); a command acts from the next update. With `[sensor] backend = "ros2_wrench"` it
+//! is also the arm's force_torque_sensor_broadcaster (the plant's wrench at F with the `[sensor]`
+//! bias and noise, on the sensor table's topic and frame, on the same domain), as
+//! ur_robot_driver serves both.
 
 use crate::manifest::Manifest;
 use anyhow::{bail, Result};
@@ -56,6 +59,17 @@ pub fn run(a: &Ros2Args) -> Result<ExitCode> {
     let c = crate::component::plant_config(&m, r.run.seed);
     let c = cabwipe_sim_process::PlantConfig { sim: &sim, ..c };
     let mut host = cabwipe_sim_process::ros2::host(&c, &p, domain, false)?;
+    // The broadcaster, from the sensor's table as if it said `emulate`, on the arm's domain.
+    let mut sensor = r.sensor.clone();
+    if let Some(w) = sensor.ros2_wrench.as_mut().filter(|_| sensor.backend == "ros2_wrench") {
+        w.emulate = true;
+        w.domain_id = domain;
+    }
+    let mut ft = cabwipe_sim_process::ros2_wrench::WrenchHost::start(&cabwipe_sim_process::PlantConfig {
+        sensor: &sensor,
+        ..c
+    })?
+    .map(|h| h.without_waiting());
     let mut plant =
         Plant::new(m.chain.clone(), &r.tool, &sim, &r.robot.q0).map_err(anyhow::Error::msg)?.seeded(r.run.seed);
     ArmHost::take_over(&mut plant);
@@ -68,6 +82,10 @@ pub fn run(a: &Ros2Args) -> Result<ExitCode> {
         plant.advance_to(k * period_ns);
         let js = plant.joint_state();
         host.on_sample(&mut plant, &js);
+        if let Some(f) = ft.as_mut() {
+            let w = plant.true_wrench();
+            f.on_sample(&w.wrench, w.header.source_stamp_ns);
+        }
         k += 1;
         let due = t0 + Duration::from_nanos(k * period_ns);
         std::thread::sleep(due.saturating_duration_since(Instant::now()));

@@ -50,6 +50,13 @@ impl WrenchHost {
         }))
     }
 
+    /// Publishes from the first sample on without waiting for a reader (a broadcaster of its
+    /// own, `cabwipe emulate ros2`: whoever comes late misses what went before, as on a robot).
+    pub fn without_waiting(mut self) -> WrenchHost {
+        self.matched = true;
+        self
+    }
+
     /// Each plant sample: the wrench at F (the plant's truth) as the sensor measures it.
     pub fn on_sample(&mut self, wrench_f: &[f64; 6], t_ns: u64) {
         if !self.matched {
