@@ -25,18 +25,25 @@ pub struct LiveArgs {
 
 pub fn run(a: &LiveArgs) -> Result<ExitCode> {
     cabwipe_config::addr::parse_addr(&a.addr)?;
-    let (manifest, graph) = match &a.manifest {
-        Some(m) => (m.clone(), Graph::from_env()?),
+    let (m, graph) = watched(a.manifest.as_deref(), a.graph.as_deref())?;
+    serve(&m, &graph, &a.addr)?;
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The launch a view watches and its manifest: the one that started it (`manifest`, the graph
+/// from the environment), else the running launch named `graph` (or the only one).
+pub(crate) fn watched(manifest: Option<&std::path::Path>, graph: Option<&str>) -> Result<(Manifest, Graph)> {
+    let (manifest, graph) = match manifest {
+        Some(m) => (m.to_path_buf(), Graph::from_env()?),
         None => {
             let launches = running()?;
-            let l = crate::registry::find_launch(&launches, a.graph.as_deref())?;
+            let l = crate::registry::find_launch(&launches, graph)?;
             let g = Graph::new(&l.graph)?.with_lossless(l.lossless).with_extra_readers(l.extra_readers);
             (PathBuf::from(&l.manifest), g)
         }
     };
     let m = Manifest::load(&manifest).with_context(|| format!("the launch's manifest {}", manifest.display()))?;
-    serve(&m, &graph, &a.addr)?;
-    Ok(ExitCode::SUCCESS)
+    Ok((m, graph))
 }
 
 /// The live view of the graph, until it is told to stop.

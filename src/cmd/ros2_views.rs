@@ -2,10 +2,7 @@
 //! launch's standard ROS 2 views on DDS (`cabwipe_ros2_views`). `cabwipe launch --ros2 N` starts
 //! the same with the graph.
 
-use crate::manifest::Manifest;
-use crate::registry::running;
-use anyhow::{anyhow, bail, Context, Result};
-use cabwipe_runtime::Graph;
+use anyhow::{anyhow, bail, Result};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -32,16 +29,7 @@ pub fn run(a: &Ros2ViewsArgs) -> Result<ExitCode> {
     }
     let range = cabwipe_ros2::Range::parse(&a.discovery)
         .ok_or_else(|| anyhow!("--discovery {}: localhost or subnet", a.discovery))?;
-    let (manifest, graph) = match &a.manifest {
-        Some(m) => (m.clone(), Graph::from_env()?),
-        None => {
-            let launches = running()?;
-            let l = crate::registry::find_launch(&launches, a.graph.as_deref())?;
-            let g = Graph::new(&l.graph)?.with_lossless(l.lossless).with_extra_readers(l.extra_readers);
-            (PathBuf::from(&l.manifest), g)
-        }
-    };
-    let m = Manifest::load(&manifest).with_context(|| format!("the launch's manifest {}", manifest.display()))?;
+    let (m, graph) = super::live::watched(a.manifest.as_deref(), a.graph.as_deref())?;
     let node = graph.node("ros2_views")?;
     let c = cabwipe_ros2_views::Ros2ViewsConfig {
         taps: crate::component::taps_config(&m, m.urdf_text()?),

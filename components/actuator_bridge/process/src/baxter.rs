@@ -14,16 +14,17 @@
 //! baxter_interface's `exit_control_mode`); should the bridge die instead, the robot's own
 //! command timeout leaves velocity mode and holds the arm.
 
+use crate::topic::{tick_state, TickWait};
 use crate::Robot;
 use anyhow::{anyhow, bail, Result};
 use cabwipe_actuator_bridge::BaxterParams;
 use cabwipe_baxter::limb::{self, Topics};
 use cabwipe_baxter::msgs::{AssemblyState, JointCommand};
-use cabwipe_interfaces::{JointState, JointVelocityCommand, DEVICE_COUNTERS, MAX_JOINTS};
+use cabwipe_interfaces::{JointState, JointVelocityCommand, DEVICE_COUNTERS};
 use cabwipe_node::transport::Out;
 use cabwipe_ros1::msgs::{Bool, Float64, JointState as RosJointState, UInt16};
 use cabwipe_ros1::{Node, Publisher, Subscriber};
-use cabwipe_runtime::{monotonic_ns, Graph};
+use cabwipe_runtime::Graph;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -86,16 +87,13 @@ pub struct BaxterArm {
     master_lost: Arc<AtomicBool>,
     watch_done: Arc<AtomicBool>,
     notice: Out<JointVelocityCommand>,
-    /// How long a tick waits for the joint state of its own time (emulated: stamped in plant time).
-    wait_for_tick: Option<Duration>,
+    tick: TickWait,
     period_s: f64,
-    stall: Duration,
     q: Vec<f64>,
     qd: Vec<f64>,
     stamp_s: f64,
-    last_at: Instant,
     /// [`cabwipe_interfaces::BAXTER_CLIENT_COUNTERS`]: joint states, commands published (the
-    /// lockstep notice's number), stale ticks, robot states.
+    /// lockstep notice's number), stale ticks (kept by `tick`), robot states.
     counters: [u64; 4],
 }
 
@@ -217,17 +215,11 @@ impl BaxterArm {
             master_lost,
             watch_done,
             notice,
-            wait_for_tick: match (p.emulate, graph.lossless()) {
-                (_, true) => Some(Duration::from_secs_f64(p.stall_ms * 1e-3).max(Duration::from_secs(1))),
-                (true, false) => Some(Duration::from_secs_f64(0.5 / rate)),
-                (false, false) => None,
-            },
+            tick: TickWait::new(p.emulate, graph.lossless(), p.stall_ms, rate),
             period_s: 1.0 / rate,
-            stall: Duration::from_secs_f64(p.stall_ms * 1e-3),
             q,
             qd,
             stamp_s: first.header.stamp.ns() as f64 * 1e-9,
-            last_at: Instant::now(),
             counters: [1, 0, 0, 0],
         })
     }
@@ -240,11 +232,8 @@ impl BaxterArm {
             self.take(m)?;
             got = true;
         }
-        // The emulator stamps its joint states with the plant's time, the tick's: wait for the
-        // tick's own (in real time up to half a period: it left the plant just before the tick).
-        if let Some(wait) = self.wait_for_tick {
-            let deadline = Instant::now() + wait;
-            while self.stamp_s < t_s - 0.5 * self.period_s {
+        if let Some(deadline) = self.tick.deadline() {
+            while !self.tick.current(self.stamp_s, t_s) {
                 match self.js.recv_timeout(deadline.saturating_duration_since(Instant::now())) {
                     Some(m) => {
                         self.take(m)?;
@@ -253,21 +242,9 @@ impl BaxterArm {
                     None => break,
                 }
             }
-            got &= self.stamp_s >= t_s - 0.5 * self.period_s;
+            got &= self.tick.current(self.stamp_s, t_s);
         }
-        if got {
-            self.last_at = Instant::now();
-        } else {
-            self.counters[2] += 1;
-            if self.last_at.elapsed() > self.stall {
-                bail!(
-                    "the robot's joint states stalled: none for {:.0} ms (stall_ms = {:.0})",
-                    self.last_at.elapsed().as_secs_f64() * 1e3,
-                    self.stall.as_secs_f64() * 1e3
-                );
-            }
-        }
-        Ok(())
+        self.tick.settle(got, "the robot's joint states")
     }
 
     fn take(&mut self, m: Result<RosJointState, cabwipe_ros1::wire::WireError>) -> Result<()> {
@@ -333,12 +310,7 @@ impl Robot for BaxterArm {
     fn read(&mut self, tick: &JointState) -> Result<JointState> {
         self.newest(tick.header.source_stamp_ns as f64 * 1e-9)?;
         self.check()?;
-        let n = self.names.len().min(MAX_JOINTS);
-        let mut js =
-            JointState { header: tick.header, stamp_ns: monotonic_ns(), count: n as u32, ..Default::default() };
-        js.position[..n].copy_from_slice(&self.q[..n]);
-        js.velocity[..n].copy_from_slice(&self.qd[..n]);
-        Ok(js)
+        Ok(tick_state(tick, &self.q, &self.qd))
     }
 
     fn send(&mut self, c: &JointVelocityCommand) -> Result<()> {
@@ -375,6 +347,7 @@ impl Robot for BaxterArm {
     fn counters(&self) -> Option<[u64; DEVICE_COUNTERS]> {
         let mut c = [0; DEVICE_COUNTERS];
         c[..4].copy_from_slice(&self.counters);
+        c[2] = self.tick.stale;
         Some(c)
     }
 }

@@ -7,6 +7,7 @@
 pub mod baxter;
 pub mod dynamixel;
 pub mod ros2;
+pub mod topic;
 pub mod ur;
 
 use anyhow::Result;

@@ -12,17 +12,18 @@
 //! timeout and would hold the last command for ever — and, should the bridge die instead, the
 //! guard commands zero when the bridge's end of its pipe closes.
 
+use crate::topic::{tick_state, TickWait};
 use crate::Robot;
 use anyhow::{anyhow, bail, Result};
 use cabwipe_actuator_bridge::Ros2Params;
-use cabwipe_interfaces::{JointState, JointVelocityCommand, DEVICE_COUNTERS, MAX_JOINTS};
+use cabwipe_interfaces::{JointState, JointVelocityCommand, DEVICE_COUNTERS};
 use cabwipe_node::transport::Out;
 use cabwipe_ros2::arm::{joints_of, positions};
 use cabwipe_ros2::dds::{Publisher, Stream};
 use cabwipe_ros2::guard::{Guard, GuardConfig};
 use cabwipe_ros2::msgs::{Float64MultiArray, JointState as RosJointState, RosMessage};
 use cabwipe_ros2::{Participant, Qos, Range};
-use cabwipe_runtime::{monotonic_ns, Graph};
+use cabwipe_runtime::Graph;
 use std::time::{Duration, Instant};
 
 /// The DDS settings of the manifest's table.
@@ -132,17 +133,14 @@ pub struct Ros2Arm {
     js: Stream<RosJointState>,
     guard: Option<Guard>,
     notice: Out<JointVelocityCommand>,
-    /// How long a tick waits for the joint state of its own time (emulated: stamped in plant time).
-    wait_for_tick: Option<Duration>,
+    tick: TickWait,
     period_s: f64,
-    stall: Duration,
     q: Vec<f64>,
     qd: Vec<f64>,
     stamp_s: f64,
-    last_at: Instant,
-    /// [`cabwipe_interfaces::ROS2_CLIENT_COUNTERS`]: joint states, commands published (the
-    /// lockstep notice's number), stale ticks.
-    counters: [u64; 3],
+    /// [`cabwipe_interfaces::ROS2_CLIENT_COUNTERS`] but the stale ticks (`tick`'s): joint
+    /// states, commands published (the lockstep notice's number).
+    counters: [u64; 2],
 }
 
 impl Ros2Arm {
@@ -176,20 +174,14 @@ impl Ros2Arm {
             cmd,
             guard: Some(guard),
             notice,
-            wait_for_tick: match (p.emulate, graph.lossless()) {
-                (_, true) => Some(Duration::from_secs_f64(p.stall_ms * 1e-3).max(Duration::from_secs(1))),
-                (true, false) => Some(Duration::from_secs_f64(0.5 / rate)),
-                (false, false) => None,
-            },
+            tick: TickWait::new(p.emulate, graph.lossless(), p.stall_ms, rate),
             period_s: 1.0 / rate,
-            stall: Duration::from_secs_f64(p.stall_ms * 1e-3),
             stamp_s: c.first.header.stamp.ns() as f64 * 1e-9,
             q: c.q,
             qd: c.qd,
             js: c.js,
             _p: c.p,
-            last_at: Instant::now(),
-            counters: [1, 0, 0],
+            counters: [1, 0],
         })
     }
 
@@ -201,9 +193,8 @@ impl Ros2Arm {
             self.take(&m)?;
             got = true;
         }
-        if let Some(wait) = self.wait_for_tick {
-            let deadline = Instant::now() + wait;
-            while self.stamp_s < t_s - 0.5 * self.period_s {
+        if let Some(deadline) = self.tick.deadline() {
+            while !self.tick.current(self.stamp_s, t_s) {
                 let left = deadline.saturating_duration_since(Instant::now());
                 if left.is_zero() {
                     break;
@@ -213,21 +204,9 @@ impl Ros2Arm {
                     got = true;
                 }
             }
-            got &= self.stamp_s >= t_s - 0.5 * self.period_s;
+            got &= self.tick.current(self.stamp_s, t_s);
         }
-        if got {
-            self.last_at = Instant::now();
-        } else {
-            self.counters[2] += 1;
-            if self.last_at.elapsed() > self.stall {
-                bail!(
-                    "the arm's joint states stalled: none for {:.0} ms (stall_ms = {:.0})",
-                    self.last_at.elapsed().as_secs_f64() * 1e3,
-                    self.stall.as_secs_f64() * 1e3
-                );
-            }
-        }
-        Ok(())
+        self.tick.settle(got, "the arm's joint states")
     }
 
     fn take(&mut self, m: &RosJointState) -> Result<()> {
@@ -252,12 +231,7 @@ impl Ros2Arm {
 impl Robot for Ros2Arm {
     fn read(&mut self, tick: &JointState) -> Result<JointState> {
         self.newest(tick.header.source_stamp_ns as f64 * 1e-9)?;
-        let n = self.names.len().min(MAX_JOINTS);
-        let mut js =
-            JointState { header: tick.header, stamp_ns: monotonic_ns(), count: n as u32, ..Default::default() };
-        js.position[..n].copy_from_slice(&self.q[..n]);
-        js.velocity[..n].copy_from_slice(&self.qd[..n]);
-        Ok(js)
+        Ok(tick_state(tick, &self.q, &self.qd))
     }
 
     fn send(&mut self, c: &JointVelocityCommand) -> Result<()> {
@@ -285,7 +259,7 @@ impl Robot for Ros2Arm {
 
     fn counters(&self) -> Option<[u64; DEVICE_COUNTERS]> {
         let mut c = [0; DEVICE_COUNTERS];
-        c[..3].copy_from_slice(&self.counters);
+        c[..3].copy_from_slice(&[self.counters[0], self.counters[1], self.tick.stale]);
         Some(c)
     }
 }
