@@ -35,7 +35,9 @@ fn readme_commands() -> Vec<(Vec<String>, Vec<String>, String)> {
             let words: Vec<String> = cmd
                 .split_whitespace()
                 .take_while(|w| {
-                    w.chars().all(|c| c.is_ascii_lowercase() || c == '-' || c == '_') && !w.starts_with('-')
+                    // Subcommands are lower-case words, with digits (`ros2`, `ros2-views`).
+                    w.chars().all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '-' || c == '_')
+                        && !w.starts_with('-')
                 })
                 .map(String::from)
                 .collect();
