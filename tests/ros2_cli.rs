@@ -164,6 +164,8 @@ fn two_graphs_on_two_domains_over_dds_in_lockstep_each_equal_the_simulation() {
 /// by the time it was commanded, and no other; a command of the wrong size is refused.
 #[test]
 fn a_cyclonedds_client_drives_the_emulated_arm() {
+    // A real-time graph: not beside the real-time tests that measure (alignment, rates).
+    let _turn = realtime_turn();
     let ns = Loopback::new();
     let dir = scratch("r2-client");
     let out = dir.join("client.json");
@@ -277,6 +279,8 @@ fn the_bridge_drives_a_cyclonedds_stand_in_arm_in_the_controllers_joint_order() 
 /// are each one named error at start, with exit 2.
 #[test]
 fn bad_set_ups_are_one_named_error_at_start() {
+    // A real-time graph: not beside the real-time tests that measure (alignment, rates).
+    let _turn = realtime_turn();
     let ns = Loopback::new();
     let dir = scratch("r2-bad");
     for (flags, parts) in [
@@ -307,6 +311,8 @@ fn bad_set_ups_are_one_named_error_at_start() {
 /// manifest's frame; a broadcaster of another frame is refused at start, by name.
 #[test]
 fn the_sensor_reads_a_cyclonedds_broadcaster_and_refuses_another_frame() {
+    // A real-time graph: not beside the real-time tests that measure (alignment, rates).
+    let _turn = realtime_turn();
     let ns = Loopback::new();
     let dir = scratch("r2-ft");
     let out = dir.join("ft.json");
@@ -344,6 +350,8 @@ fn the_sensor_reads_a_cyclonedds_broadcaster_and_refuses_another_frame() {
 /// wrench comes in the contact frame S.
 #[test]
 fn the_views_on_dds_are_the_recordings_messages() {
+    // A real-time graph: not beside the real-time tests that measure (alignment, rates).
+    let _turn = realtime_turn();
     let ns = Loopback::new();
     let dir = scratch("r2-views");
     let (js_out, w_out, rec) = (dir.join("js.json"), dir.join("w.json"), dir.join("run.mcap"));
