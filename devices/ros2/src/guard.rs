@@ -50,7 +50,7 @@ impl GuardConfig {
 }
 
 /// The guard's process: ready once matched, then zero when `stdin` closes.
-pub fn run(c: &GuardConfig, stdin: impl Read, mut stdout: impl Write) -> Result<(), Ros2Error> {
+pub fn run(c: &GuardConfig, mut stdin: impl Read, mut stdout: impl Write) -> Result<(), Ros2Error> {
     let mut p = Participant::new("cabwipe_zero_guard", c.domain_id, c.range)?;
     let publisher = p.publisher::<Float64MultiArray>(&c.topic, c.qos)?;
     let t0 = Instant::now();
@@ -69,7 +69,7 @@ pub fn run(c: &GuardConfig, stdin: impl Read, mut stdout: impl Write) -> Result<
     let _ = writeln!(stdout, "{READY}");
     let _ = stdout.flush();
     // Blocks until the bridge's end of the pipe closes.
-    let _ = std::io::copy(&mut BufReader::new(stdin).take(u64::MAX), &mut std::io::sink());
+    let _ = std::io::copy(&mut stdin, &mut std::io::sink());
     for _ in 0..ZEROS {
         let _ = publisher.publish(Float64MultiArray::of(vec![0.0; c.joints]));
         std::thread::sleep(Duration::from_millis(10));

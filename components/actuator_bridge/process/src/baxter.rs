@@ -14,7 +14,7 @@
 //! baxter_interface's `exit_control_mode`); should the bridge die instead, the robot's own
 //! command timeout leaves velocity mode and holds the arm.
 
-use crate::topic::{tick_state, TickWait};
+use crate::topic::{notice, tick_state, TickWait};
 use crate::Robot;
 use anyhow::{anyhow, bail, Result};
 use cabwipe_actuator_bridge::BaxterParams;
@@ -316,10 +316,7 @@ impl Robot for BaxterArm {
     fn send(&mut self, c: &JointVelocityCommand) -> Result<()> {
         let n = self.names.len();
         self.publish(JointCommand::VELOCITY_MODE, &c.velocity[..n]);
-        // The command's number is the notice's: in lockstep the plant waits for it to arrive.
-        let mut notice = *c;
-        notice.header.seq = self.counters[1];
-        self.notice.send(notice)
+        self.notice.send(notice(c, self.counters[1]))
     }
 
     fn stop(&mut self, zero: &JointVelocityCommand) -> Result<()> {

@@ -12,7 +12,7 @@
 //! timeout and would hold the last command for ever — and, should the bridge die instead, the
 //! guard commands zero when the bridge's end of its pipe closes.
 
-use crate::topic::{tick_state, TickWait};
+use crate::topic::{notice, tick_state, TickWait};
 use crate::Robot;
 use anyhow::{anyhow, bail, Result};
 use cabwipe_actuator_bridge::Ros2Params;
@@ -237,10 +237,7 @@ impl Robot for Ros2Arm {
     fn send(&mut self, c: &JointVelocityCommand) -> Result<()> {
         let n = self.names.len();
         self.publish(&c.velocity[..n])?;
-        // The command's number is the notice's: in lockstep the plant waits for it to arrive.
-        let mut notice = *c;
-        notice.header.seq = self.counters[1];
-        self.notice.send(notice)
+        self.notice.send(notice(c, self.counters[1]))
     }
 
     fn stop(&mut self, zero: &JointVelocityCommand) -> Result<()> {

@@ -4,7 +4,7 @@
 //! tick publishes.
 
 use anyhow::{bail, Result};
-use cabwipe_interfaces::{JointState, MAX_JOINTS};
+use cabwipe_interfaces::{JointState, JointVelocityCommand, MAX_JOINTS};
 use cabwipe_runtime::monotonic_ns;
 use std::time::{Duration, Instant};
 
@@ -62,6 +62,14 @@ impl TickWait {
         }
         Ok(())
     }
+}
+
+/// The lockstep notice of a command sent over the topic graph: the command, numbered as the
+/// `published`-th the bridge sent (the plant waits until that many have arrived).
+pub fn notice(c: &JointVelocityCommand, published: u64) -> JointVelocityCommand {
+    let mut n = *c;
+    n.header.seq = published;
+    n
 }
 
 /// The joint state a tick publishes: the tick's lineage, the arm's joints `q`, `qd`.
