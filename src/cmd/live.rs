@@ -10,7 +10,8 @@ use std::process::ExitCode;
 
 #[derive(clap::Args)]
 pub struct LiveArgs {
-    /// The launch to watch (see `cabwipe swap --list`); needed only when several run.
+    /// The launch to watch: its run's name (`[run] name`) or its graph id (`cabwipe swap --list`
+    /// lists both); needed only when several run.
     #[arg(long)]
     graph: Option<String>,
     /// Where to listen. The default reaches this machine only; another address lets anyone on

@@ -20,7 +20,8 @@ pub struct SwapArgs {
     /// `--set sensor.replay_file=run.mcap`).
     #[arg(long)]
     backend: Option<String>,
-    /// The launch's graph (see `cabwipe swap --list`); needed only when several run.
+    /// The launch: its run's name (`[run] name`) or its graph id (`cabwipe swap --list` lists
+    /// both); needed only when several run.
     #[arg(long)]
     graph: Option<String>,
     /// Seconds the replacement may take to start publishing.

@@ -123,19 +123,38 @@ pub fn running() -> Result<Vec<Announced>> {
     Ok(out)
 }
 
-/// The running launch named by `graph`, or the only one.
+/// The running launch named by `graph` — its graph id, or its run's name (`[run] name`) when
+/// one launch runs under that name — or the only one.
 pub fn find_launch<'a>(launches: &'a [Announced], graph: Option<&str>) -> Result<&'a Announced> {
+    let listed =
+        |v: &[&Announced]| v.iter().map(|l| format!("{} ({})", l.name, l.graph)).collect::<Vec<_>>().join(", ");
+    let all: Vec<&Announced> = launches.iter().collect();
     Ok(match graph {
         Some(g) => {
-            launches.iter().find(|l| l.graph == g).with_context(|| format!("--graph {g}: no such launch is running"))?
+            if let Some(l) = launches.iter().find(|l| l.graph == g) {
+                return Ok(l);
+            }
+            let named: Vec<&Announced> = launches.iter().filter(|l| l.name == g).collect();
+            match named.as_slice() {
+                [one] => one,
+                [] if launches.is_empty() => {
+                    bail!("--graph {g}: no such launch is running (no `cabwipe launch` runs for this user)")
+                }
+                [] => bail!("--graph {g}: no such launch is running (by run name or id; running: {})", listed(&all)),
+                many => bail!(
+                    "--graph {g}: {} running launches have that name; choose one by its id ({})",
+                    many.len(),
+                    listed(many)
+                ),
+            }
         }
         None => match launches {
             [one] => one,
             [] => bail!("no `cabwipe launch` is running (for this user)"),
             many => bail!(
-                "{} launches are running; choose one with --graph ({})",
+                "{} launches are running; choose one with --graph NAME or --graph ID ({})",
                 many.len(),
-                many.iter().map(|l| l.graph.as_str()).collect::<Vec<_>>().join(", ")
+                listed(&all)
             ),
         },
     })
@@ -158,4 +177,41 @@ pub fn request(graph: &str, component: &str, backend: &str, sets: &[String], tim
     };
     let graph = cabwipe_runtime::Graph::new(graph)?;
     Ok(cabwipe_runtime::control_call(&graph, req, Duration::from_secs_f64(timeout + 10.0))?)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn launch(graph: &str, name: &str) -> Announced {
+        Announced {
+            graph: graph.into(),
+            pid: 1,
+            manifest: format!("{name}.toml"),
+            name: name.into(),
+            lossless: false,
+            extra_readers: 0,
+        }
+    }
+
+    #[test]
+    fn a_launch_is_found_by_its_id_or_its_runs_name() {
+        let v = [launch("cw1_", "baxter_spiral"), launch("cw2_", "prototype_raster_3cm")];
+        assert_eq!(find_launch(&v, Some("cw2_")).unwrap().graph, "cw2_");
+        assert_eq!(find_launch(&v, Some("baxter_spiral")).unwrap().graph, "cw1_");
+        let e = find_launch(&v, Some("nope")).unwrap_err().to_string();
+        assert!(e.contains("baxter_spiral (cw1_)") && e.contains("prototype_raster_3cm (cw2_)"), "{e}");
+        let e = find_launch(&v, None).unwrap_err().to_string();
+        assert!(e.contains("2 launches") && e.contains("baxter_spiral (cw1_)"), "{e}");
+        assert!(find_launch(&[], Some("baxter_spiral")).unwrap_err().to_string().contains("no such launch"));
+    }
+
+    #[test]
+    fn a_name_two_launches_share_is_refused_and_ids_still_choose() {
+        let v = [launch("cw1_", "baxter_spiral"), launch("cw2_", "baxter_spiral")];
+        let e = find_launch(&v, Some("baxter_spiral")).unwrap_err().to_string();
+        assert!(e.contains("2 running launches have that name") && e.contains("(cw1_)") && e.contains("(cw2_)"), "{e}");
+        assert_eq!(find_launch(&v, Some("cw2_")).unwrap().graph, "cw2_");
+        assert_eq!(find_launch(&v[..1], None).unwrap().graph, "cw1_");
+    }
 }
