@@ -92,3 +92,65 @@ fn every_command_and_flag_the_readme_shows_is_accepted() {
     }
     assert!(wrong.is_empty(), "README commands the CLI does not accept:\n{}", wrong.join("\n"));
 }
+
+/// The README's table of the built-in components' ports: (component, input port, output port,
+/// service, type), one row per port.
+fn readme_ports() -> Vec<(String, String, String, String, String)> {
+    let text = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let start = text.find("| component | input port ← service |").expect("the README's ports table");
+    let cells = |l: &str| l.trim().trim_matches('|').split('|').map(|c| c.trim().replace('`', "")).collect::<Vec<_>>();
+    let mut rows = Vec::new();
+    for line in text[start..].lines().skip(2).take_while(|l| l.starts_with('|')) {
+        let c = cells(line);
+        assert_eq!(c.len(), 4, "ports table row `{line}`");
+        let (input, output) = (c[1].split_once(" ← "), c[2].split_once(" → "));
+        let (port, service, dir) = match (input, output) {
+            (Some((p, s)), None) => (p.to_string(), s.to_string(), "in"),
+            (None, Some((p, s))) => (p.to_string(), s.to_string(), "out"),
+            _ => panic!("ports table row `{line}`: one of input or output"),
+        };
+        rows.push((c[0].clone(), dir.to_string(), port, service, c[3].clone()));
+    }
+    rows
+}
+
+/// The ports table lists exactly what `cabwipe graph --json` says the graph has, and every
+/// output it names is accepted as a node's input by the manifest's wiring check.
+#[test]
+fn the_readme_ports_table_is_the_graphs_and_each_output_can_be_wired() {
+    let o = cabwipe(&["graph", "--json", "launch/baxter_spiral.toml"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let mut graph = Vec::new();
+    for c in v["components"].as_array().unwrap() {
+        let name = c["name"].as_str().unwrap().to_string();
+        for (dir, key) in [("in", "inputs"), ("out", "outputs")] {
+            for p in c[key].as_array().unwrap() {
+                let port = p["port"].as_str().unwrap();
+                let port = if dir == "out" { format!("{name}.{port}") } else { port.to_string() };
+                let (s, t) = (p["service"].as_str().unwrap(), p["type"].as_str().unwrap());
+                graph.push((name.clone(), dir.to_string(), port, s.to_string(), t.to_string()));
+            }
+        }
+    }
+    let table = readme_ports();
+    assert_eq!(table, graph, "README's ports table against `cabwipe graph --json launch/baxter_spiral.toml`");
+    // Each output reference, wired into a node of the example manifest, validates; a misspelt one does not.
+    let dir = scratch("readme_ports");
+    let text = std::fs::read_to_string(root().join("launch/baxter_spiral.toml")).unwrap();
+    let urdf = format!("urdf = {:?}", root().join("robots/baxter.urdf").display().to_string());
+    let text = text.replace("urdf = \"../robots/baxter.urdf\"", &urdf);
+    let outputs: Vec<_> = table.iter().filter(|r| r.1 == "out").collect();
+    assert!(outputs.len() >= 10, "{outputs:?}");
+    for (i, r) in outputs.iter().enumerate() {
+        for (reference, ok) in [(r.2.clone(), true), (format!("{}x", r.2), false)] {
+            let node = format!(
+                "\n[[launch.node]]\nname = \"probe\"\ncommand = [\"sh\", \"-c\", \"sleep 1\"]\ninputs = {{ x = \"{reference}\" }}\noutputs = {{ y = \"{}\" }}\n",
+                r.4
+            );
+            let m = write(&dir, &format!("m{i}_{ok}.toml"), &format!("{text}{node}"));
+            let o = cabwipe(&["validate", m.to_str().unwrap()]);
+            assert_eq!(o.status.success(), ok, "a node wired from `{reference}`: {}", stderr(&o));
+        }
+    }
+}

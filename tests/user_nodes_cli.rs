@@ -70,7 +70,16 @@ fn cabwipe_graph_draws_the_user_node_in_the_chain() {
     assert!(!dot.contains("\"sensor\" -> \"frame_transform\""), "the sensor no longer feeds frame_transform: {dot}");
     let v = json(&cabwipe(&["graph", "--json", "launch/examples/baxter_spiral_lowpass_py.toml"]));
     let ft = v["components"].as_array().unwrap().iter().find(|c| c["name"] == "frame_transform").unwrap();
-    assert!(ft["inputs"].as_array().unwrap().iter().any(|i| i["service"] == "node/lowpass/wrench"), "{ft}");
+    assert!(
+        ft["inputs"].as_array().unwrap().iter().any(|i| i["service"] == "node/lowpass/wrench" && i["port"] == "wrench"),
+        "{ft}"
+    );
+    // The text names the ports a manifest wires by: the node's output as `lowpass.wrench`, and the
+    // stage's remapped input `wrench` reading it.
+    let o = cabwipe(&["graph", "launch/examples/baxter_spiral_lowpass_py.toml"]);
+    let text = stdout(&o);
+    let line = |start: &str, has: &str| text.lines().any(|l| l.trim_start().starts_with(start) && l.contains(has));
+    assert!(line("out lowpass.wrench", "node/lowpass/wrench") && line("in  wrench", "node/lowpass/wrench"), "{text}");
 }
 
 /// The manifest with `extra` appended (a node's table and the remap).

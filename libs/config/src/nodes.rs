@@ -444,13 +444,36 @@ pub type Services = Vec<(String, String)>;
 
 /// (service, type) of the inputs and of the outputs of a planned process, as wired.
 pub fn ports(m: &crate::manifest::Manifest, p: &crate::plan::Planned) -> (Services, Services) {
-    let pair = |v: &[NodePort]| v.iter().map(|p| (p.service.clone(), p.ty.clone())).collect::<Vec<_>>();
+    let pairs = |v: Vec<Port>| v.into_iter().map(|p| (p.service, p.ty)).collect();
+    let (ins, outs) = named_ports(m, p);
+    (pairs(ins), pairs(outs))
+}
+
+/// A planned process's port as wired: its name (an output is wired from as `<producer>.<name>`,
+/// a stage's input remapped by `[launch.components.<stage>] inputs = { <name> = … }`), the service
+/// it reads or writes, and the message type.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Port {
+    pub name: String,
+    pub service: String,
+    pub ty: String,
+}
+
+/// The inputs and the outputs of a planned process, named, as wired.
+pub fn named_ports(m: &crate::manifest::Manifest, p: &crate::plan::Planned) -> (Vec<Port>, Vec<Port>) {
+    let port = |name: &str, service: String, ty: &str| Port { name: name.to_string(), service, ty: ty.to_string() };
+    let node = |v: &[NodePort]| v.iter().map(|p| port(&p.name, p.service.clone(), &p.ty)).collect();
+    let edges = EDGES.iter();
     match (p.stage(), p.user()) {
         (Some(s), _) => (
-            s.inputs().iter().map(|(sv, t)| (m.input_service(s, sv), t.to_string())).collect(),
-            s.outputs().iter().map(|(sv, t)| (sv.to_string(), t.to_string())).collect(),
+            edges
+                .clone()
+                .filter(|e| e.consumers.contains(&s))
+                .map(|e| port(e.port, m.input_service(s, e.service), e.ty))
+                .collect(),
+            edges.filter(|e| e.producer == s).map(|e| port(e.port, e.service.to_string(), e.ty)).collect(),
         ),
-        (None, Some(u)) => (pair(&u.spec.inputs), pair(&u.spec.outputs)),
+        (None, Some(u)) => (node(&u.spec.inputs), node(&u.spec.outputs)),
         (None, None) => (Vec::new(), Vec::new()),
     }
 }
