@@ -591,7 +591,7 @@ fn cabwipes_own_master_serves_rostopic() {
     let dir = scratch("bx-own-master");
     let m = root().join("launch/baxter_spiral.toml");
     let mut emu = Guard(
-        Command::new(env!("CARGO_BIN_EXE_cabwipe"))
+        cabwipe_command()
             .args(["emulate", "baxter", "--manifest", m.to_str().unwrap(), "--side", "left", "--duration", "30"])
             .env_remove("ROS_MASTER_URI")
             .stdout(Stdio::piped())

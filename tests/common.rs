@@ -86,7 +86,24 @@ pub const NO_MISSED_LIMIT: [&str; 2] = ["--set", "launch.max_missed_pct=100"];
 pub fn cabwipe(args: &[&str]) -> Output {
     let busy = args.contains(&"--lockstep") || matches!(args.first(), Some(&("sim" | "tune")));
     let _turn = if busy { busy_turn() } else { None };
-    Command::new(env!("CARGO_BIN_EXE_cabwipe")).args(args).current_dir(root()).output().expect("run cabwipe")
+    Command::new(env!("CARGO_BIN_EXE_cabwipe"))
+        .args(args)
+        .current_dir(root())
+        .env("CABWIPE_LOG_DIR", test_logs())
+        .output()
+        .expect("run cabwipe")
+}
+
+/// The built `cabwipe`, its launches' logs under [`test_logs`].
+pub fn cabwipe_command() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_cabwipe"));
+    c.env("CABWIPE_LOG_DIR", test_logs());
+    c
+}
+
+/// Where the tests' launches put their log folders (not the user's `~/.local/state`).
+pub fn test_logs() -> PathBuf {
+    root().join("target/test-logs")
 }
 
 pub fn stdout(o: &Output) -> String {
@@ -161,6 +178,7 @@ pub fn spawn_cabwipe<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> Child {
     Command::new(env!("CARGO_BIN_EXE_cabwipe"))
         .args(args)
         .current_dir(root())
+        .env("CABWIPE_LOG_DIR", test_logs())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()

@@ -2,7 +2,7 @@
 mod common;
 use common::*;
 use serde_json::Value;
-use std::process::{Command, Stdio};
+use std::process::Stdio;
 use std::time::{Duration, Instant};
 
 fn launch_json(args: &[&str]) -> (Value, std::process::Output) {
@@ -154,7 +154,7 @@ fn a_killed_stage_is_restarted_and_the_run_completes() {
 #[test]
 fn two_graphs_at_once_do_not_interfere() {
     let spawn = |seed: &str| {
-        Command::new(env!("CARGO_BIN_EXE_cabwipe"))
+        cabwipe_command()
             .args(["launch", "launch/baxter_spiral.toml", "--lockstep", "--json", "--quiet", "--seed", seed])
             .current_dir(root())
             .stdout(Stdio::piped())
@@ -187,7 +187,7 @@ fn two_graphs_at_once_do_not_interfere() {
 
 #[test]
 fn killing_the_launcher_leaves_no_process_behind() {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_cabwipe"))
+    let mut child = cabwipe_command()
         .args(["launch", "launch/baxter_spiral.toml", "--quiet"])
         .args(NO_MISSED_LIMIT)
         .current_dir(root())

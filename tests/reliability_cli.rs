@@ -187,7 +187,7 @@ fn a_registry_open_to_others_is_refused() {
     let reg = tmp.join(format!("cabwipe-{uid}"));
     std::fs::create_dir_all(&reg).unwrap();
     std::fs::set_permissions(&reg, std::fs::Permissions::from_mode(0o777)).unwrap();
-    let o = Command::new(env!("CARGO_BIN_EXE_cabwipe"))
+    let o = cabwipe_command()
         .args(["launch", "launch/baxter_spiral.toml", "--lockstep", "--quiet"])
         .current_dir(root())
         .env("TMPDIR", &tmp)
@@ -196,12 +196,8 @@ fn a_registry_open_to_others_is_refused() {
         .unwrap();
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("writable by others"), "{}", stderr(&o));
-    let o = Command::new(env!("CARGO_BIN_EXE_cabwipe"))
-        .args(["swap", "--list"])
-        .env("TMPDIR", &tmp)
-        .env_remove("XDG_RUNTIME_DIR")
-        .output()
-        .unwrap();
+    let o =
+        cabwipe_command().args(["swap", "--list"]).env("TMPDIR", &tmp).env_remove("XDG_RUNTIME_DIR").output().unwrap();
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
 }
 
@@ -356,7 +352,7 @@ fn mutated_manifests_never_panic_and_accepted_ones_finish() {
                         .and_then(|x| x.as_float())
                         .unwrap_or(600.0);
                     let t0 = Instant::now();
-                    let mut c = Command::new(env!("CARGO_BIN_EXE_cabwipe"))
+                    let mut c = cabwipe_command()
                         .args(["sim", m.to_str().unwrap(), "--json", "--quiet"])
                         .stdout(Stdio::null())
                         .stderr(Stdio::piped())

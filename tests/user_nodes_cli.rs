@@ -10,7 +10,7 @@ use std::process::Command;
 
 /// `cabwipe` with the test's Python packages (iceoryx2) on the path its Python nodes inherit.
 fn cabwipe_py(args: &[&str]) -> std::process::Output {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_cabwipe"));
+    let mut c = cabwipe_command();
     c.args(args).current_dir(root()).env("PYTHONPATH", pythonpath(&[]));
     c.output().expect("run cabwipe")
 }
@@ -337,7 +337,11 @@ fn run_json(args: &[&str]) -> (Value, std::process::Output) {
 fn a_node_that_exits_or_opens_the_wrong_type_fails_for_good_with_its_own_words() {
     let dir = scratch("bad-nodes");
     let cases = [
-        ("exits", "import sys\nsys.exit('notch: cannot load the filter coefficients')", "cannot load the filter coefficients"),
+        (
+            "exits",
+            "import sys\nprint('notch: loading the coefficients')\nsys.exit('notch: cannot load the filter coefficients')",
+            "cannot load the filter coefficients",
+        ),
         (
             "wrongtype",
             "inp = node.input('wrench', cw.RawWrench)\nout = node.output('wrench', cw.ContactState)\nnode.run(inp, lambda w: w, out)",
@@ -346,8 +350,31 @@ fn a_node_that_exits_or_opens_the_wrong_type_fails_for_good_with_its_own_words()
     ];
     for (name, body, words) in cases {
         let m = python_filter(&dir, name, body, "max_restarts = 2\nbackoff_ms = 10");
-        let (v, o) = run_json(&["launch", m.to_str().unwrap(), "--lockstep", "--quiet", "--json"]);
+        let logs = dir.join(format!("logs_{name}"));
+        let (v, o) = run_json(&[
+            "launch",
+            m.to_str().unwrap(),
+            "--lockstep",
+            "--quiet",
+            "--json",
+            "--log-dir",
+            logs.to_str().unwrap(),
+        ]);
         assert_eq!(o.status.code(), Some(1), "{name}: {v}");
+        // Its output is kept: the run's log folder under --log-dir, the node's file named in the
+        // error, every generation's stdout and stderr in it.
+        let folder = std::path::PathBuf::from(v["log_dir"].as_str().unwrap());
+        assert_eq!(folder.parent(), Some(logs.as_path()), "{name}: {v}");
+        let log = std::fs::read_to_string(folder.join("notch.log")).unwrap();
+        assert!(v["error"].as_str().unwrap().contains(&folder.join("notch.log").display().to_string()), "{v}");
+        for g in 0..3 {
+            assert!(log.contains(&format!("--- generation {g}, pid ")), "{name}: {log}");
+        }
+        assert!(log.contains(words), "{name}: {log}");
+        if name == "exits" {
+            assert_eq!(log.matches("notch: loading the coefficients").count(), 3, "{log}");
+        }
+        assert!(folder.join("sensor.log").is_file() && folder.join("sim.log").is_file(), "{name}");
         let c = component(&v, "notch");
         assert_eq!(c["state"], "failed", "{name}: {c}");
         assert_eq!(c["restarts"], 2, "{name}: {c}");
@@ -469,7 +496,7 @@ fn a_user_node_is_swapped_with_new_parameters_while_the_graph_runs() {
     let _turn = realtime_turn();
     let dir = scratch("user-swap");
     let rec = dir.join("run.mcap");
-    let mut c = Command::new(env!("CARGO_BIN_EXE_cabwipe"));
+    let mut c = cabwipe_command();
     c.args(["launch", "launch/examples/baxter_spiral_lowpass_py.toml", "--duration", "8", "--quiet", "--json"])
         .arg("--record")
         .arg(&rec)
@@ -532,7 +559,7 @@ fn a_python_node_without_iceoryx2_is_refused_before_anything_starts() {
     std::fs::set_permissions(&stand_in, std::fs::Permissions::from_mode(0o755)).unwrap();
     let path = format!("{}:{}", bin.display(), std::env::var("PATH").unwrap());
     let run = |args: &[&str], pythonpath: Option<std::ffi::OsString>| {
-        let mut c = Command::new(env!("CARGO_BIN_EXE_cabwipe"));
+        let mut c = cabwipe_command();
         c.args(args).current_dir(root()).env("PATH", &path).env_remove("PYTHONPATH");
         if let Some(p) = pythonpath {
             c.env("PYTHONPATH", p);
@@ -550,4 +577,27 @@ fn a_python_node_without_iceoryx2_is_refused_before_anything_starts() {
         assert!(e.contains("pip install iceoryx2==0.10.0"), "{e}");
         assert!(!e.contains("restart") && !e.contains("panicked"), "{e}");
     }
+    // `interpreter` names another Python (a virtual environment's, relative to the manifest),
+    // which has the package where PATH's python3 does not: validate passes and uses it.
+    let venv = dir.join("venv/bin");
+    std::fs::create_dir_all(&venv).unwrap();
+    let deps = root().join("target/pydeps");
+    let py = venv.join("python");
+    let script = format!("#!/bin/sh\nPYTHONPATH=\"$PYTHONPATH:{}\" exec {} \"$@\"\n", deps.display(), real.trim());
+    std::fs::write(&py, script).unwrap();
+    std::fs::set_permissions(&py, std::fs::Permissions::from_mode(0o755)).unwrap();
+    let text = std::fs::read_to_string(root().join(m)).unwrap();
+    let abs = |rel: &str| format!("{:?}", root().join(rel).display().to_string());
+    let text = text.replace("\"../../robots/baxter.urdf\"", &abs("robots/baxter.urdf")).replace(
+        "python = \"../../sdk/examples/python/lowpass.py\"",
+        &format!("python = {}\ninterpreter = \"venv/bin/python\"", abs("sdk/examples/python/lowpass.py")),
+    );
+    assert!(text.contains("interpreter = "), "the example's python line moved");
+    let with_venv = write(&dir, "venv.toml", &text);
+    let o = run(&["validate", with_venv.to_str().unwrap()], None);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let missing = write(&dir, "no_venv.toml", &text.replace("venv/bin/python", "nosuch/bin/python"));
+    let o = run(&["validate", missing.to_str().unwrap()], None);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("interpreter") && stderr(&o).contains("nosuch/bin/python"), "{}", stderr(&o));
 }

@@ -66,6 +66,13 @@ pub struct LaunchArgs {
     /// speed halved.
     #[arg(long)]
     first_contact: bool,
+    /// Where the run's log folder goes (each component's stdout and stderr; default
+    /// `$CABWIPE_LOG_DIR`, else `$XDG_STATE_HOME/cabwipe/log`, i.e. `~/.local/state/cabwipe/log`).
+    #[arg(long, value_name = "DIR")]
+    log_dir: Option<std::path::PathBuf>,
+    /// Also stream every component's output here, each line as `[component] line`.
+    #[arg(long, short = 'v')]
+    verbose: bool,
 }
 
 impl LaunchArgs {
@@ -87,6 +94,8 @@ impl LaunchArgs {
             sets: self.sets.clone(),
             yes: self.yes,
             first_contact: self.first_contact,
+            log_dir: self.log_dir.clone(),
+            verbose: self.verbose,
         }
     }
 }

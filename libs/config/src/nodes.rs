@@ -34,6 +34,10 @@ pub struct NodeParams {
     /// on its `PYTHONPATH`.
     #[serde(default)]
     pub python: Option<String>,
+    /// The interpreter that runs `python` (a virtual environment's `.venv/bin/python`, relative
+    /// to the manifest, or a program on PATH); default `python3` on the launcher's PATH.
+    #[serde(default)]
+    pub interpreter: Option<String>,
     /// Input name → `<producer>.<output>` (`sensor.wrench`, `notch.wrench`).
     #[serde(default)]
     pub inputs: BTreeMap<String, String>,
@@ -198,6 +202,9 @@ fn declared(path: &Path, text: &str, raw: &RawManifest) -> Result<Vec<UserNode>,
         if users.iter().any(|u| u.name() == n.name) {
             return Err(err(i, "name", format!("a second node named `{}`", n.name)));
         }
+        if n.interpreter.is_some() && n.python.is_none() {
+            return Err(err(i, "interpreter", "runs a `python` script: give `python`, or drop `interpreter`".into()));
+        }
         let (command, python) = match (&n.command, &n.python) {
             (Some(_), Some(_)) | (None, None) => {
                 return Err(err(i, "", format!("node `{}`: give exactly one of `command` and `python`", n.name)))
@@ -212,7 +219,11 @@ fn declared(path: &Path, text: &str, raw: &RawManifest) -> Result<Vec<UserNode>,
                 if !file.is_file() {
                     return Err(err(i, "python", format!("{} is not a file", file.display())));
                 }
-                let py = resolve_program(dir, "python3").map_err(|why| err(i, "python", why))?;
+                let (key, program) = match &n.interpreter {
+                    Some(p) => ("interpreter", p.as_str()),
+                    None => ("python", "python3"),
+                };
+                let py = resolve_program(dir, program).map_err(|why| err(i, key, why))?;
                 (vec![py.display().to_string(), file.display().to_string()], true)
             }
         };

@@ -13,6 +13,7 @@ use cabwipe_node::{payload, resume, stats, transport};
 
 pub mod launch;
 pub mod liveness;
+pub mod logs;
 pub mod process;
 pub mod registry;
 pub mod sdk;

@@ -5,7 +5,6 @@
 use anyhow::Result;
 use cabwipe_graph::Component;
 use cabwipe_runtime::Graph;
-use std::io::BufRead;
 use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -33,6 +32,9 @@ pub struct SpawnOptions<'a> {
     pub payload_bytes: usize,
     /// `launch --host`: the host whose share this is (the gateway's `CABWIPE_HOST`).
     pub host: Option<String>,
+    /// The launch's log folder, which each process's stdout and stderr go to (none: stdout
+    /// discarded, stderr's last line kept).
+    pub logs: Option<Arc<crate::logs::RunLogs>>,
 }
 
 impl SpawnOptions<'_> {
@@ -51,6 +53,7 @@ impl SpawnOptions<'_> {
             observers: self.observers,
             payload_bytes: self.payload_bytes,
             host: self.host.clone(),
+            logs: self.logs.clone(),
         }
     }
 }
@@ -72,6 +75,7 @@ impl<'a> SpawnOptions<'a> {
             observers: 0,
             payload_bytes: 0,
             host: None,
+            logs: None,
         }
     }
 }
@@ -106,25 +110,24 @@ pub fn spawn(
 ) -> Result<(Child, Arc<Mutex<String>>)> {
     let mut cmd = command(p, o, generation, resume)?;
     environment(&mut cmd, p, o, generation)?;
-    cmd.stdin(Stdio::null()).stdout(Stdio::null()).stderr(Stdio::piped());
+    let stdout = if o.logs.is_some() { Stdio::piped() } else { Stdio::null() };
+    cmd.stdin(Stdio::null()).stdout(stdout).stderr(Stdio::piped());
     schedule(&mut cmd, p, o);
     let mut child = cmd.spawn()?;
     let last = Arc::new(Mutex::new(String::new()));
-    if let Some(err) = child.stderr.take() {
-        let last2 = last.clone();
-        let name = p.name().to_string();
-        std::thread::spawn(move || {
-            for line in std::io::BufReader::new(err).lines().map_while(|l| l.ok()) {
-                if !line.trim().is_empty() {
-                    if let Ok(mut l) = last2.lock() {
-                        *l = line.trim().to_string();
-                    }
-                    if std::env::var_os("CABWIPE_VERBOSE").is_some() {
-                        eprintln!("[{name}] {line}");
-                    }
-                }
+    let (out, err) = (child.stdout.take(), child.stderr.take());
+    match &o.logs {
+        Some(logs) => {
+            let line: Vec<_> =
+                std::iter::once(cmd.get_program()).chain(cmd.get_args()).map(|a| a.to_string_lossy()).collect();
+            let header = format!("generation {generation}, pid {}: {}", child.id(), line.join(" "));
+            logs.follow(p.name(), &header, out, err, last.clone())?;
+        }
+        None => {
+            if let Some(err) = err {
+                crate::logs::keep_last(p.name(), err, last.clone());
             }
-        });
+        }
     }
     Ok((child, last))
 }

@@ -65,7 +65,9 @@ pub fn check_python_nodes<'a>(
             let why = err.lines().rev().find(|l| !l.trim().is_empty()).unwrap_or("it exited with an error");
             anyhow::bail!(
                 "{}: [[launch.node]] `{}` is a Python node, but {python} cannot import what it needs ({why}); \
-                 install it for that interpreter: {PYTHON_INSTALL}",
+                 install it for that interpreter: {PYTHON_INSTALL} (where pip refuses, PEP 668: \
+                 `python3 -m venv .venv && .venv/bin/pip install iceoryx2==0.10.0`, then \
+                 `interpreter = \".venv/bin/python\"` in the node's table)",
                 m.path.display(),
                 u.name()
             );

@@ -15,6 +15,7 @@ mod status;
 mod summary;
 mod supervisor;
 mod swap;
+use crate::logs::{verbose_env, RunLogs};
 use crate::manifest::{Manifest, Restart};
 use crate::metrics::{GraphMetrics, Metrics, Stats};
 pub use crate::process::{signal, spawn, Node, Planned, SpawnOptions};
@@ -74,6 +75,11 @@ pub struct LaunchOptions {
     pub yes: bool,
     /// Halve the tangential and the approach speed (a first run on a real cell).
     pub first_contact: bool,
+    /// Where the run's log folder goes (`crate::logs`; default `$CABWIPE_LOG_DIR`, else the
+    /// XDG state folder).
+    pub log_dir: Option<PathBuf>,
+    /// Stream every process's output to this one's stderr as `[name] line`, besides its log.
+    pub verbose: bool,
 }
 
 /// `cabwipe observe` × `n`, in the graph (not supervised: they are not in the data path).
@@ -82,6 +88,7 @@ fn spawn_observers(
     payload_bytes: usize,
     graph: &Graph,
     uds_dir: Option<&std::path::Path>,
+    logs: &RunLogs,
 ) -> Result<Vec<std::process::Child>> {
     (0..n)
         .map(|i| {
@@ -94,8 +101,12 @@ fn spawn_observers(
             crate::process::die_with_parent(&mut c);
             c.env(crate::payload::PAYLOAD_ENV, payload_bytes.to_string())
                 .stdin(std::process::Stdio::null())
-                .stdout(std::process::Stdio::null());
-            c.spawn().map_err(|e| anyhow::anyhow!("cannot start observer {i}: {e}"))
+                .stdout(std::process::Stdio::piped())
+                .stderr(std::process::Stdio::piped());
+            let mut child = c.spawn().map_err(|e| anyhow::anyhow!("cannot start observer {i}: {e}"))?;
+            let (out, err, last) = (child.stdout.take(), child.stderr.take(), Arc::new(Mutex::new(String::new())));
+            logs.follow(&format!("observer_{i}"), &format!("pid {}", child.id()), out, err, last)?;
+            Ok(child)
         })
         .collect()
 }
@@ -196,12 +207,13 @@ pub fn launch(a: &LaunchOptions, preflight: Preflight) -> Result<ExitCode> {
     let _announced = announce(&m, &graph)?;
     let mut procs: Vec<Proc> = Vec::new();
     let start = Instant::now();
-    let opts = spawn_options(a, &m, &planned, &graph, uds.as_ref());
+    let logs = Arc::new(RunLogs::create(&m.raw.run.name, a.log_dir.as_deref(), a.verbose || verbose_env())?);
+    let opts = spawn_options(a, &m, &planned, &graph, uds.as_ref(), &logs);
     let gm = GraphMetrics::new(&m, graph_has_sim)?;
-    let mut live = start_live(a, &m, &graph, uds.is_some())?;
-    let mut ros2_views = start_ros2_views(a, &m, &graph, uds.is_some())?;
+    let mut live = start_live(a, &m, &graph, uds.is_some(), &logs)?;
+    let mut ros2_views = start_ros2_views(a, &m, &graph, uds.is_some(), &logs)?;
     start_all(&planned, &opts, &graph, &node, a.lockstep, a.record.is_some(), &mut procs)?;
-    let mut observers = spawn_observers(a.observers, a.payload_bytes, &graph, opts.uds_dir.as_deref())?;
+    let mut observers = spawn_observers(a.observers, a.payload_bytes, &graph, opts.uds_dir.as_deref(), &logs)?;
 
     let ends = run::Ends { manifest: &m, args: a, opts: &opts, graph: &graph, start };
     let mut r = run::Run::new(&ends, gm, &procs);
@@ -240,6 +252,7 @@ pub fn launch(a: &LaunchOptions, preflight: Preflight) -> Result<ExitCode> {
         run::Ended { gm, lat, actuator, accounts, swaps, fatal, recorder_error, end_reason },
         stopped_cleanly,
         start,
+        &logs,
     )
 }
 
@@ -250,6 +263,7 @@ fn spawn_options<'a>(
     planned: &[Planned],
     graph: &'a Graph,
     uds: Option<&crate::tempdir::TempDir>,
+    logs: &Arc<RunLogs>,
 ) -> SpawnOptions<'a> {
     SpawnOptions {
         manifest: &m.path,
@@ -270,16 +284,23 @@ fn spawn_options<'a>(
         observers: a.observers,
         payload_bytes: a.payload_bytes,
         host: a.host.clone(),
+        logs: Some(logs.clone()),
     }
 }
 
 /// The live view (`--live`, or `[launch] live`), a child of its own beside the graph.
-fn start_live(a: &LaunchOptions, m: &Manifest, graph: &Graph, unix_sockets: bool) -> Result<Option<Child>> {
+fn start_live(
+    a: &LaunchOptions,
+    m: &Manifest,
+    graph: &Graph,
+    unix_sockets: bool,
+    logs: &RunLogs,
+) -> Result<Option<Child>> {
     let live_addr = a.live.clone().or_else(|| m.raw.launch.live.clone());
     Ok(match &live_addr {
         Some(_) if unix_sockets => bail!("--live watches the graph over iceoryx2: not with --unix-sockets"),
         Some(addr) => {
-            let (child, url) = spawn::start_live(addr, &m.path, graph)?;
+            let (child, url) = spawn::start_live(addr, &m.path, graph, logs)?;
             eprintln!(
                 "live view: {url} (Foxglove: Open connection → Foxglove WebSocket; layout docs/foxglove/cabwipe.json)"
             );
@@ -290,7 +311,13 @@ fn start_live(a: &LaunchOptions, m: &Manifest, graph: &Graph, unix_sockets: bool
 }
 
 /// The ROS 2 views on DDS (`--ros2 N`, or `[launch] ros2`), a child of its own beside the graph.
-fn start_ros2_views(a: &LaunchOptions, m: &Manifest, graph: &Graph, unix_sockets: bool) -> Result<Option<Child>> {
+fn start_ros2_views(
+    a: &LaunchOptions,
+    m: &Manifest,
+    graph: &Graph,
+    unix_sockets: bool,
+    logs: &RunLogs,
+) -> Result<Option<Child>> {
     let table = m.raw.launch.ros2.clone();
     let domain = a.ros2.or(table.as_ref().map(|t| t.domain_id));
     let Some(domain) = domain else { return Ok(None) };
@@ -299,7 +326,7 @@ fn start_ros2_views(a: &LaunchOptions, m: &Manifest, graph: &Graph, unix_sockets
     }
     let discovery = table.map_or_else(|| "localhost".to_string(), |t| t.discovery);
     let args = ["ros2-views", "--domain", &domain.to_string(), "--discovery", &discovery];
-    let (child, line) = spawn::start_extra(&args, &m.path, graph, "ros2 views: ", "the ROS 2 views")?;
+    let (child, line) = spawn::start_extra(&args, &m.path, graph, ("ros2 views: ", "the ROS 2 views"), logs)?;
     eprintln!("ros2 views: {line}");
     Ok(Some(child))
 }
@@ -369,6 +396,7 @@ fn report(
     ended: run::Ended,
     stopped_cleanly: bool,
     start: Instant,
+    logs: &RunLogs,
 ) -> Result<ExitCode> {
     let run::Ended { gm, mut lat, actuator, accounts, swaps, fatal, recorder_error, end_reason } = ended;
     let period = 1.0 / m.raw.run.rate_hz;
@@ -398,11 +426,13 @@ fn report(
         error: fatal.as_deref(),
         recording: a.record.as_ref().map(|path| recording_summary(path, recorder_error.as_deref())),
         swaps: &swaps.summaries,
+        log_dir: logs.dir(),
     })?;
     if a.json {
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
         print_summary(&v, &metrics);
+        println!("logs: {}", logs.dir().display());
     }
     if let Some(f) = fatal {
         eprintln!("error: {f}");

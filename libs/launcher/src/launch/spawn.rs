@@ -2,6 +2,7 @@
 //! (actuator bridge first). One process is started by `crate::process`.
 
 use super::*;
+use crate::logs::RunLogs;
 
 /// Starts the graph in order: the recorder first (it must be subscribed before anything is
 /// published), then everything but the plant, then the plant once the others are listening. In
@@ -159,38 +160,37 @@ pub(super) fn stop_one(p: &mut Proc, grace: Duration) -> bool {
 /// The live view (`launch --live`): `cabwipe live` in the graph, not supervised (it is not in the
 /// data path, and its death changes nothing for the robot). Returns once it listens, with the
 /// address it serves; a view that cannot listen (address in use) fails the launch by name.
-pub(super) fn start_live(addr: &str, manifest: &std::path::Path, graph: &Graph) -> Result<(Child, String)> {
-    let (child, line) = start_extra(&["live", "--addr", addr], manifest, graph, "live view: ", "the live view")?;
+pub(super) fn start_live(
+    addr: &str,
+    manifest: &std::path::Path,
+    graph: &Graph,
+    logs: &RunLogs,
+) -> Result<(Child, String)> {
+    let (child, line) =
+        start_extra(&["live", "--addr", addr], manifest, graph, ("live view: ", "the live view"), logs)?;
     Ok((child, line.split_whitespace().next().unwrap_or(&line).to_string()))
 }
 
 /// `cabwipe <args> --manifest M` beside the graph (the live view, the ROS 2 views), once it has
-/// printed its line starting with `ready` (returned without it); `what` names it in errors.
+/// printed its line starting with `ready` (returned without it); `what` names it in errors. Its
+/// output goes to the run's log folder as `<args[0]>.log`.
 pub(super) fn start_extra(
     args: &[&str],
     manifest: &std::path::Path,
     graph: &Graph,
-    ready: &str,
-    what: &str,
+    (ready, what): (&str, &str),
+    logs: &RunLogs,
 ) -> Result<(Child, String)> {
-    use std::io::BufRead;
     let mut c = std::process::Command::new(std::env::current_exe()?);
     c.args(args).arg("--manifest").arg(manifest);
     crate::process::graph_env(&mut c, graph);
     crate::process::die_with_parent(&mut c);
-    c.stdin(std::process::Stdio::null()).stdout(std::process::Stdio::null()).stderr(std::process::Stdio::piped());
+    c.stdin(std::process::Stdio::null()).stdout(std::process::Stdio::piped()).stderr(std::process::Stdio::piped());
     let mut child = c.spawn().map_err(|e| anyhow::anyhow!("cannot start {what}: {e}"))?;
-    let err = child.stderr.take().ok_or_else(|| anyhow::anyhow!("{what} has no stderr"))?;
+    let (out, err) = (child.stdout.take(), child.stderr.take());
     let (tx, rx) = std::sync::mpsc::channel::<String>();
-    let tag = args[0].to_string();
-    std::thread::spawn(move || {
-        for line in std::io::BufReader::new(err).lines().map_while(|l| l.ok()) {
-            if std::env::var_os("CABWIPE_VERBOSE").is_some() {
-                eprintln!("[{tag}] {line}");
-            }
-            let _ = tx.send(line);
-        }
-    });
+    let last = std::sync::Arc::new(std::sync::Mutex::new(String::new()));
+    logs.follow_forwarding(args[0], &format!("pid {}", child.id()), out, err, last, Some(tx))?;
     let mut last = String::new();
     let t0 = Instant::now();
     while t0.elapsed() < Duration::from_secs(10) {

@@ -192,6 +192,8 @@ pub(super) struct LaunchSummary<'a> {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub(super) recording: Option<serde_json::Value>,
     pub(super) swaps: &'a [serde_json::Value],
+    /// The run's log folder: each process's stdout and stderr (`crate::logs`).
+    pub(super) log_dir: &'a std::path::Path,
 }
 
 /// The last account of every (component, generation), as the components published them, and

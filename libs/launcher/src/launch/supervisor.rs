@@ -122,7 +122,13 @@ pub fn supervise(
                         // Losing the recording does not stop the robot's work.
                         out.recorder = Some(why);
                     } else {
-                        out.fatal = Some(format!("component `{}` failed for good ({status}): {why}", pr.plan.name()));
+                        let log =
+                            opts.logs.as_ref().map(|l| format!(" (its output: {})", l.file(pr.plan.name()).display()));
+                        out.fatal = Some(format!(
+                            "component `{}` failed for good ({status}): {why}{}",
+                            pr.plan.name(),
+                            log.unwrap_or_default()
+                        ));
                     }
                 }
             }
