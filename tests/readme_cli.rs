@@ -154,3 +154,45 @@ fn the_readme_ports_table_is_the_graphs_and_each_output_can_be_wired() {
         }
     }
 }
+
+/// `docs/manifest.md` is what `cabwipe manifest-reference` generates from the code on the
+/// shipped manifests (as its header says to run it): a key, default, doc or range changed in
+/// the code and not regenerated fails here.
+#[test]
+fn the_manifest_reference_is_generated_from_the_code() {
+    let mut args = vec!["manifest-reference".to_string()];
+    for dir in ["launch", "launch/*"] {
+        let mut v: Vec<String> = Vec::new();
+        let pattern_dirs: Vec<std::path::PathBuf> = if dir == "launch" {
+            vec![root().join("launch")]
+        } else {
+            let mut d: Vec<_> = std::fs::read_dir(root().join("launch"))
+                .unwrap()
+                .flatten()
+                .map(|e| e.path())
+                .filter(|p| p.is_dir())
+                .collect();
+            d.sort();
+            d
+        };
+        for d in pattern_dirs {
+            for e in std::fs::read_dir(&d).unwrap().flatten() {
+                let p = e.path();
+                if p.extension().is_some_and(|x| x == "toml") {
+                    v.push(p.strip_prefix(root()).unwrap().display().to_string());
+                }
+            }
+        }
+        // As the shell expands `launch/*.toml launch/*/*.toml`: each pattern's matches sorted.
+        v.sort();
+        args.extend(v);
+    }
+    let refs: Vec<&str> = args.iter().map(String::as_str).collect();
+    let o = cabwipe(&refs);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let want = std::fs::read_to_string(root().join("docs/manifest.md")).unwrap();
+    assert!(
+        stdout(&o) == want,
+        "docs/manifest.md differs from the code's reference: regenerate it with\n  cargo run --release -- manifest-reference launch/*.toml launch/*/*.toml > docs/manifest.md"
+    );
+}

@@ -7,6 +7,7 @@ mod graph;
 pub mod kin;
 pub mod launch;
 pub mod live;
+mod reference;
 pub mod replay;
 pub mod report;
 mod ros2_guard;
@@ -49,6 +50,9 @@ enum Command {
     Validate(validate::ValidateArgs),
     /// Show the graph: components, services, message types (`--dot` for Graphviz).
     Graph(graph::GraphArgs),
+    /// Every manifest key with its type, default, range and meaning, as Markdown (docs/manifest.md).
+    #[command(name = "manifest-reference")]
+    ManifestReference(reference::ReferenceArgs),
     /// Re-run one stage alone on a recording's inputs and compare its outputs with the recorded.
     Replay(replay::ReplayArgs),
     /// The Table I row and the paper's figures of a recorded run (PNG, SVG, Markdown).
@@ -91,6 +95,7 @@ pub fn main() -> ExitCode {
         Command::Launch(a) => launch::run(&a),
         Command::Validate(a) => validate::run(&a),
         Command::Graph(a) => graph::run(&a),
+        Command::ManifestReference(a) => reference::run(&a),
         Command::Replay(a) => replay::run(&a),
         Command::Report(a) => report::run(&a),
         Command::Swap(a) => swap::run(&a),

@@ -14,7 +14,7 @@ use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
 /// `[hosts.NAME]`.
-#[derive(Debug, Clone, Deserialize, Serialize, PartialEq, Default)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema, Serialize, PartialEq, Default)]
 #[serde(deny_unknown_fields)]
 pub struct HostParams {
     /// zenoh locators this host's gateway listens on (`tcp/192.168.1.10:7447`); the other hosts'
@@ -25,7 +25,7 @@ pub struct HostParams {
 }
 
 /// `[gateway]`: how the hosts' gateways carry the graph.
-#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema, Serialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct GatewayParams {
     /// The graph's name in the key expressions, `cabwipe/<graph>/<service>` (default: the

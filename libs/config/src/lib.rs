@@ -13,6 +13,7 @@ pub mod laws;
 pub mod manifest;
 pub mod nodes;
 pub mod plan;
+pub mod reference;
 pub mod sets;
 pub mod tempdir;
 mod validate;

@@ -18,20 +18,26 @@ use std::fmt;
 use std::path::{Path, PathBuf};
 
 /// Table I figures of the paper for this experiment, printed beside the run's.
-#[derive(Debug, Clone, Deserialize, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema, PartialEq, serde::Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Reference {
+    /// Mean tracking error μ_ε of the paper's row (mm).
     pub tracking_error_mean_mm: f64,
+    /// Its standard deviation s_ε (mm).
     pub tracking_error_std_mm: f64,
+    /// Mean normal force μ_fz of the paper's row (N; negative = pressing).
     pub force_z_mean_n: f64,
+    /// Its standard deviation s_fz (N).
     pub force_z_std_n: f64,
 }
 
 /// `[run]`: the whole graph's settings.
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct RunParams {
+    /// The run's name: in summaries, recordings, log folders, and for `--graph NAME`.
     pub name: String,
+    /// Free text, shown nowhere but in the file.
     #[serde(default)]
     pub description: String,
     /// Control rate (Hz): one F/T sample, one pass through the stages, one joint command.
@@ -54,7 +60,7 @@ fn default_max_duration() -> f64 {
 }
 
 /// Restart policy of a component.
-#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, Deserialize, schemars::JsonSchema, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Restart {
     Never,
@@ -62,7 +68,7 @@ pub enum Restart {
 }
 
 /// What a component sleeps on between messages (`launch.wakeup`).
-#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, Deserialize, schemars::JsonSchema, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum WakeupMode {
     /// A wait set (epoll) over one iceoryx2 listener per input (a Unix-datagram event each),
@@ -76,7 +82,7 @@ pub enum WakeupMode {
 }
 
 /// One component's entry under `[launch.components.<name>]`.
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct ComponentParams {
     /// Run this executable (and arguments) instead of the built-in stage; it must speak the
@@ -88,8 +94,10 @@ pub struct ComponentParams {
     pub enabled: bool,
     #[serde(default)]
     pub restart: Option<Restart>,
+    /// Restarts allowed before the component has failed for good (default `[launch] max_restarts`).
     #[serde(default)]
     pub max_restarts: Option<u32>,
+    /// First restart delay (ms), doubled at each restart (default `[launch] backoff_ms`).
     #[serde(default)]
     pub backoff_ms: Option<u64>,
     /// Inputs read from another producer than the built-in one: input name →
@@ -116,12 +124,13 @@ impl Default for ComponentParams {
 }
 
 /// `[launch]`: how `cabwipe launch` runs the graph.
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct LaunchParams {
     /// Default restart policy of the stages (the sim plant is never restarted: it is the robot).
     #[serde(default = "default_restart")]
     pub restart: Restart,
+    /// Restarts allowed per component before it has failed for good.
     #[serde(default = "default_max_restarts")]
     pub max_restarts: u32,
     /// First restart delay (ms), doubled at each further restart of the same component.
@@ -149,6 +158,7 @@ pub struct LaunchParams {
     /// never.
     #[serde(default = "default_max_missed_pct")]
     pub max_missed_pct: f64,
+    /// The window (s) over which `max_missed_pct` is judged.
     #[serde(default = "default_missed_window")]
     pub missed_window_s: f64,
     /// What the components sleep on: `inbox` or `wait-set`. Unset: inboxes, except in a graph
@@ -176,11 +186,13 @@ pub struct LaunchParams {
 }
 
 /// `[launch] ros2`: where the views go on DDS.
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct Ros2Views {
+    /// The DDS domain (`ROS_DOMAIN_ID`, 0–232).
     #[serde(default)]
     pub domain_id: u16,
+    /// `localhost` (this machine only, as `ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`) or `subnet`.
     #[serde(default = "default_discovery")]
     pub discovery: String,
 }
@@ -231,7 +243,7 @@ impl Default for LaunchParams {
 }
 
 /// The manifest as written.
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct RawManifest {
     pub run: RunParams,
@@ -257,6 +269,7 @@ pub struct RawManifest {
     /// `[law.<name>.<section>]`: the settings that go with a law (`crate::laws`), laid over the
     /// sections when the manifest is loaded — so empty in a loaded manifest.
     #[serde(default)]
+    #[schemars(with = "serde_json::Map<String, serde_json::Value>")]
     pub law: toml::Table,
 }
 

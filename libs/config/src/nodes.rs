@@ -23,9 +23,10 @@ pub use cabwipe_graph::MESSAGE_TYPES;
 pub use cabwipe_graph::names::NODE_ENV;
 
 /// One `[[launch.node]]` table as written.
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct NodeParams {
+    /// The node's name: lower-case letters, digits and `_`, unique, not a built-in component's.
     pub name: String,
     /// Program and arguments (relative paths against the manifest's folder).
     #[serde(default)]
@@ -46,11 +47,14 @@ pub struct NodeParams {
     pub outputs: BTreeMap<String, String>,
     /// Free parameters handed to the node (`NodeSpec::params`).
     #[serde(default)]
+    #[schemars(with = "serde_json::Map<String, serde_json::Value>")]
     pub params: toml::Table,
     #[serde(default)]
     pub restart: Option<Restart>,
+    /// Restarts allowed before the node has failed for good (default `[launch] max_restarts`).
     #[serde(default)]
     pub max_restarts: Option<u32>,
+    /// First restart delay (ms), doubled at each restart (default `[launch] backoff_ms`).
     #[serde(default)]
     pub backoff_ms: Option<u64>,
 }

@@ -29,6 +29,7 @@ impl At<'_> {
 
     /// A section's `(field, reason)` refusal, named.
     fn check(&self, section: &str, r: Result<(), (&'static str, String)>) -> Result<(), ManifestError> {
+        cabwipe_params::tag_recorded(section);
         r.map_err(|(f, why)| self.at(section, f, why))
     }
 }

@@ -5,11 +5,13 @@ use nalgebra::{Isometry3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use serde::Deserialize;
 
 /// A pose given as translation and URDF-style fixed-axis roll/pitch/yaw.
-#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, Deserialize, schemars::JsonSchema, PartialEq, Default)]
 #[serde(deny_unknown_fields)]
 pub struct PoseParams {
+    /// Translation (m).
     #[serde(default)]
     pub xyz: [f64; 3],
+    /// Rotation as roll, pitch, yaw about the fixed x, y, z axes (rad), as URDF writes it.
     #[serde(default)]
     pub rpy: [f64; 3],
 }
@@ -51,7 +53,7 @@ pub const MAX_TOOL_OFFSET: f64 = 2.0;
 pub const MAX_TOOL_MASS: f64 = 100.0;
 
 /// Tool geometry and mass (the manifest's `[tool]` section).
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct ToolParams {
     /// Pose of the sensor frame F in the flange frame N.
@@ -98,7 +100,7 @@ impl ToolParams {
 }
 
 /// The robot chain a manifest names (the `[robot]` section).
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct RobotParams {
     /// URDF file, relative to the manifest.

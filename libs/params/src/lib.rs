@@ -5,8 +5,68 @@
 /// The result of a parameter check: `Err((field, reason))`.
 pub type Check = Result<(), (&'static str, String)>;
 
+/// A range a check holds a field to, as recorded for the manifest reference ([`record_bounds`]):
+/// `field` relative to its section until the loader names the section ([`tag_recorded`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Bound {
+    pub field: String,
+    pub lo: f64,
+    pub hi: f64,
+    /// Whether `lo` itself is refused (`positive`: > 0).
+    pub lo_open: bool,
+    pub unit: String,
+    pub tagged: bool,
+}
+
+thread_local! {
+    static RECORDED: std::cell::RefCell<Option<Vec<Bound>>> = const { std::cell::RefCell::new(None) };
+}
+
+fn note(field: &str, lo: f64, hi: f64, lo_open: bool, unit: &str) {
+    RECORDED.with(|r| {
+        if let Some(v) = r.borrow_mut().as_mut() {
+            let b = Bound { field: field.into(), lo, hi, lo_open, unit: unit.into(), tagged: false };
+            v.push(b);
+        }
+    });
+}
+
+/// Runs `f` and returns, beside its result, every range the checks it made held a field to
+/// (on this thread) — the ranges `docs/manifest.md` shows are the code's own.
+pub fn record_bounds<R>(f: impl FnOnce() -> R) -> (R, Vec<Bound>) {
+    RECORDED.with(|r| *r.borrow_mut() = Some(Vec::new()));
+    let out = f();
+    let got = RECORDED.with(|r| r.borrow_mut().take()).unwrap_or_default();
+    (out, got)
+}
+
+/// Runs a nested table's checks (`pattern` in `[path_tracker]`): the fields they record are
+/// that table's (`pattern.pitch`), as their errors are named.
+pub fn scoped<R>(table: &str, f: impl FnOnce() -> R) -> R {
+    let start = RECORDED.with(|r| r.borrow().as_ref().map_or(0, Vec::len));
+    let out = f();
+    RECORDED.with(|r| {
+        for b in r.borrow_mut().iter_mut().flatten().skip(start).filter(|b| !b.tagged) {
+            b.field = format!("{table}.{}", b.field);
+        }
+    });
+    out
+}
+
+/// The fields recorded since the last call belong to `section` (`sensor`, `sim`): called where a
+/// section's checks are turned into the manifest's errors.
+pub fn tag_recorded(section: &str) {
+    RECORDED.with(|r| {
+        for b in r.borrow_mut().iter_mut().flatten().filter(|b| !b.tagged) {
+            b.field = if b.field.is_empty() { section.to_string() } else { format!("{section}.{}", b.field) };
+            b.tagged = true;
+        }
+    });
+}
+
 /// `v` must be finite and greater than zero.
 pub fn positive(name: &'static str, v: f64) -> Check {
+    note(name, 0.0, f64::INFINITY, true, "");
     if v > 0.0 && v.is_finite() {
         Ok(())
     } else {
@@ -16,6 +76,7 @@ pub fn positive(name: &'static str, v: f64) -> Check {
 
 /// `v` must be finite and zero or greater.
 pub fn non_negative(name: &'static str, v: f64) -> Check {
+    note(name, 0.0, f64::INFINITY, false, "");
     if v >= 0.0 && v.is_finite() {
         Ok(())
     } else {
@@ -25,6 +86,7 @@ pub fn non_negative(name: &'static str, v: f64) -> Check {
 
 /// `v` must be finite and in `[lo, hi]` (`unit` names its unit in the message).
 pub fn within(name: &'static str, v: f64, lo: f64, hi: f64, unit: &str) -> Check {
+    note(name, lo, hi, false, unit);
     if v.is_finite() && v >= lo && v <= hi {
         Ok(())
     } else {

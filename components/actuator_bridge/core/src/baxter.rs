@@ -5,7 +5,7 @@
 use serde::Deserialize;
 
 /// `[actuator_bridge.baxter]`.
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct BaxterParams {
     /// The ROS master (`http://host:11311`); empty: `ROS_MASTER_URI`. With `emulate`, empty

@@ -16,13 +16,14 @@ use cabwipe_kinematics::JointLimits;
 use serde::Deserialize;
 
 /// `[actuator_bridge.dynamixel]`.
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct DynamixelParams {
     /// The serial device (a U2D2 or similar USB adapter: `/dev/ttyUSB0`, or a stable
     /// `/dev/serial/by-id/...` name). Not used with `emulate`.
     #[serde(default)]
     pub port: String,
+    /// The bus's baud rate (bit/s), as the servos are set.
     #[serde(default = "default_baud")]
     pub baud: u32,
     /// 1 (AX-12) or 2 (X-series).
@@ -61,10 +62,12 @@ pub struct DynamixelParams {
 }
 
 /// One servo: `[[actuator_bridge.dynamixel.servos]]`.
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct ServoParams {
+    /// The servo's bus ID (0–252), in chain order.
     pub id: u8,
+    /// The servo's model (`AX-12A`, `XL430-W250`, …): its control table and units; checked against the servo's own model number at start.
     pub model: String,
     /// +1: the joint turns as the servo's CCW; −1 the other way.
     #[serde(default = "one")]
@@ -75,17 +78,22 @@ pub struct ServoParams {
 }
 
 /// `[actuator_bridge.dynamixel.faults]`: what the emulated bus does wrong (tests).
-#[derive(Debug, Clone, Default, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Default, Deserialize, schemars::JsonSchema, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct DynamixelFaults {
+    /// This servo stops answering (and acting) `silent_after_s` after the start (the bus's clock: the plant's time in lockstep, the first bytes on the line in real time).
     #[serde(default)]
     pub silent_id: Option<u8>,
+    /// When `silent_id` falls silent (s).
     #[serde(default)]
     pub silent_after_s: f64,
+    /// Every n-th status packet goes out with a wrong checksum (0: none).
     #[serde(default)]
     pub corrupt_every: u32,
+    /// This servo reports an overload `overload_after_s` after the start.
     #[serde(default)]
     pub overload_id: Option<u8>,
+    /// When `overload_id` overloads (s).
     #[serde(default)]
     pub overload_after_s: f64,
     /// The emulated servos are set to this baud rate instead of `baud`.

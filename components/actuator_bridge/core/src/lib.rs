@@ -25,7 +25,7 @@ use serde::Deserialize;
 pub use ur::UrParams;
 
 /// Parameters (the manifest's `[actuator_bridge]` section).
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct ActuatorParams {
     /// Robot backend: `sim` (the sim plant's joints over the graph), `dynamixel` (a

@@ -5,7 +5,7 @@
 use serde::Deserialize;
 
 /// `[actuator_bridge.ros2]`.
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct Ros2Params {
     /// The DDS domain (`ROS_DOMAIN_ID`, 0–232).

@@ -5,7 +5,7 @@
 use serde::Deserialize;
 
 /// `[actuator_bridge.ur_rtde]`.
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct UrParams {
     /// The controller's host name or address (its ports: RTDE 30004, secondary 30002, dashboard
@@ -44,7 +44,7 @@ pub struct UrParams {
 }
 
 /// `[actuator_bridge.ur_rtde.emulator]`: the emulated controller (`emulate`, `cabwipe emulate ur`).
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct UrEmulatorParams {
     /// Its software version: 5.x is an e-Series (500 Hz, wrist F/T sensor from 5.9), 3.x a CB3
@@ -71,15 +71,19 @@ impl Default for UrEmulatorParams {
 
 /// `[actuator_bridge.ur_rtde.faults]`: what the emulated controller does wrong (tests), times in
 /// the plant's seconds.
-#[derive(Debug, Clone, Default, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Default, Deserialize, schemars::JsonSchema, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct UrFaults {
+    /// The controller goes into a protective stop at this time (s).
     #[serde(default)]
     pub protective_stop_at_s: Option<f64>,
+    /// The controller closes every client connection at this time (s).
     #[serde(default)]
     pub drop_connections_at_s: Option<f64>,
+    /// The controller stops sending RTDE output at this time (s) …
     #[serde(default)]
     pub stall_at_s: Option<f64>,
+    /// … for this long (s).
     #[serde(default)]
     pub stall_for_s: f64,
 }

@@ -12,7 +12,7 @@ use cabwipe_params::within;
 use serde::Deserialize;
 
 /// The normal-force law (`admittance.law`).
-#[derive(Debug, Clone, Copy, Default, Deserialize, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, Default, Deserialize, schemars::JsonSchema, PartialEq, Eq)]
 #[serde(rename_all = "snake_case")]
 pub enum Law {
     /// Eq. 3 on every axis: `ẋ = K (f_d − f)`.
@@ -30,7 +30,7 @@ pub enum Law {
 }
 
 /// Parameters (the manifest's `[admittance]` section).
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct AdmittanceParams {
     /// Normal force gain K_z (m/(s·N)).

@@ -16,7 +16,7 @@ use nalgebra::{Isometry3, Vector3};
 use serde::Deserialize;
 
 /// Parameters (the manifest's `[frame_transform]` section).
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct FrameTransformParams {
     /// Number of out-of-contact samples averaged at start-up to estimate the sensor bias
@@ -80,7 +80,7 @@ pub fn wrench_f_to_s(s_t_f: &Isometry3<f64>, w_f: &[f64; 6]) -> [f64; 6] {
 }
 
 /// What a restarted frame_transform takes over from its predecessor: the bias it tared.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ResumeState {
     /// In F, `[fx, fy, fz, tx, ty, tz]`.

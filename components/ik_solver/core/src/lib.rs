@@ -24,7 +24,7 @@ use nalgebra::{DVector, Isometry3, Matrix6, Matrix6xX, Vector3, Vector6};
 use serde::Deserialize;
 
 /// Parameters (the manifest's `[ik_solver]` section).
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct IkParams {
     /// Maximum damping λ_max.

@@ -31,16 +31,19 @@ use pattern::{Pattern, PatternParams};
 use serde::Deserialize;
 
 /// The plane P: origin and two axes in G (made orthonormal by Gram–Schmidt on validation).
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct PlaneParams {
+    /// The plane's origin in G (m): the pattern's centre.
     pub origin: [f64; 3],
+    /// P's x axis in G (normalised).
     pub x_axis: [f64; 3],
+    /// P's y axis in G (made orthogonal to x; P's normal is x × y).
     pub y_axis: [f64; 3],
 }
 
 /// What a restarted tracker takes over from its predecessor (its last [`TrackingStatus`]).
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ResumeState {
     pub phase: u32,
@@ -56,7 +59,7 @@ impl ResumeState {
 }
 
 /// Parameters (the manifest's `[path_tracker]` section).
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct PathTrackerParams {
     pub pattern: PatternParams,
@@ -81,6 +84,7 @@ pub struct PathTrackerParams {
     /// below this value (N) for `contact_samples` consecutive samples.
     #[serde(default = "default_contact_force")]
     pub contact_force: f64,
+    /// Consecutive samples at or below `contact_force` that make a contact.
     #[serde(default = "default_contact_samples")]
     pub contact_samples: u32,
     /// After contact, the tool stays on its spot under force control (the normal force and the
@@ -95,6 +99,7 @@ pub struct PathTrackerParams {
     /// Retract speed (m/s) and distance (m) along the tool axis after the pattern.
     #[serde(default = "default_retract_speed")]
     pub retract_speed: f64,
+    /// Retract distance along the tool axis after the pattern (m).
     #[serde(default = "default_retract_distance")]
     pub retract_distance: f64,
     /// Half-width of the closest-point search window in arc length (m); by default a quarter of
@@ -134,6 +139,7 @@ pub struct PathTrackerParams {
     /// instead of pressing in place until the time limit.
     #[serde(default = "default_stall_distance")]
     pub stall_distance: f64,
+    /// The time (s) within which θ̂ must advance `stall_distance`.
     #[serde(default = "default_stall_timeout")]
     pub stall_timeout_s: f64,
 }
@@ -243,7 +249,7 @@ impl PathTrackerParams {
         if let Some(w) = self.search_window {
             positive("search_window", w)?;
         }
-        self.pattern.validate().map_err(|(f, why)| (pattern_field(f), why))?;
+        cabwipe_params::scoped("pattern", || self.pattern.validate()).map_err(|(f, why)| (pattern_field(f), why))?;
         Plane::new(&self.plane).map_err(|e| ("plane", e))?;
         Ok(())
     }

@@ -15,23 +15,38 @@ use std::f64::consts::PI;
 
 /// A pattern as the manifest gives it (`[path_tracker.pattern]`; written back by `cabwipe
 /// report --rewipe`).
-#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema, Serialize, PartialEq)]
 #[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
 pub enum PatternParams {
     /// Archimedean spiral about the plane's origin, from `inner_radius` out to `outer_radius`,
     /// `pitch` between turns, counter-clockwise.
     Spiral {
+        /// Distance between turns (m).
         pitch: f64,
+        /// Radius where the spiral ends (m).
         outer_radius: f64,
+        /// Radius where it starts (m; default: at the origin).
         #[serde(default, skip_serializing_if = "Option::is_none")]
         inner_radius: Option<f64>,
     },
     /// Raster scan: straight lines of length `width` along P's x axis, stacked along P's y axis
     /// `spacing` apart, joined by semicircular turns of diameter `spacing`, covering `height`.
     /// Centred on the plane's origin.
-    Raster { width: f64, height: f64, spacing: f64 },
+    Raster {
+        /// Length of each line along P's x axis (m).
+        width: f64,
+        /// Extent covered along P's y axis (m).
+        height: f64,
+        /// Distance between lines (m), the diameter of the turns.
+        spacing: f64,
+    },
     /// Polyline through `points` (P coordinates, m) with corners rounded to `corner_radius`.
-    Polyline { points: Vec<[f64; 2]>, corner_radius: f64 },
+    Polyline {
+        /// Corners in P (m), in the order wiped.
+        points: Vec<[f64; 2]>,
+        /// Radius of the arcs that round each corner (m).
+        corner_radius: f64,
+    },
 }
 
 impl PatternParams {

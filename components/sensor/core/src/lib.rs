@@ -28,7 +28,7 @@ use rand_distr::{Distribution, StandardNormal};
 use serde::Deserialize;
 
 /// Parameters (the manifest's `[sensor]` section).
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct SensorParams {
     /// Acquisition backend: `sim`, `replay`, `netft` (`[sensor.netft]`), `ur_rtde` (the UR
@@ -275,7 +275,7 @@ impl SimSensor {
 }
 
 /// What a restarted replay sensor takes over from its predecessor: how many samples it played.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ReplayResume {
     pub played: u64,

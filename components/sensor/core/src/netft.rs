@@ -5,7 +5,7 @@
 use serde::Deserialize;
 
 /// `[sensor.netft]`.
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct NetFtParams {
     /// The box: `host` or `host:port` (RDT port 49152 by default).
@@ -14,8 +14,10 @@ pub struct NetFtParams {
     /// box's `/netftcalapi.xml`, read over HTTP at start).
     #[serde(default = "default_calibration")]
     pub calibration: String,
+    /// Counts per newton of the box's calibration (`calibration = "manifest"`; its `/netftcalapi.xml` `cfgcpf`).
     #[serde(default = "default_counts")]
     pub counts_per_force: f64,
+    /// Counts per N·m of the box's calibration (`cfgcpt`).
     #[serde(default = "default_counts")]
     pub counts_per_torque: f64,
     /// The calibration page's `host:port` (default: the box's host, port 80).
@@ -48,25 +50,31 @@ pub struct NetFtParams {
 }
 
 /// `[sensor.netft.faults]`.
-#[derive(Debug, Clone, Default, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Default, Deserialize, schemars::JsonSchema, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct EmulatorFaults {
+    /// Datagrams not sent (%; their `rdt_sequence` is used up, as a lost packet's).
     #[serde(default)]
     pub loss_pct: f64,
+    /// Datagrams held back and sent after the next one (%).
     #[serde(default)]
     pub reorder_pct: f64,
+    /// Datagrams sent twice (%).
     #[serde(default)]
     pub duplicate_pct: f64,
     /// Status word of every record.
     #[serde(default)]
     pub status: u32,
+    /// From this time (s of the plant's clock) the box sends nothing for `silence_ms` (0 with `silence_ms = 0`: never).
     #[serde(default)]
     pub silence_at_s: f64,
+    /// How long the injected silence lasts (ms).
     #[serde(default)]
     pub silence_ms: f64,
     /// Counts per force the calibration page claims (0: the true ones).
     #[serde(default)]
     pub wrong_counts_per_force: f64,
+    /// Seed of the fault draws.
     #[serde(default)]
     pub seed: u64,
 }

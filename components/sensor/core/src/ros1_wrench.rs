@@ -7,7 +7,7 @@
 use serde::Deserialize;
 
 /// `[sensor.ros1_wrench]`.
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct Ros1WrenchParams {
     /// The ROS master (`http://host:11311`); empty: `ROS_MASTER_URI` (or, with `emulate`, the

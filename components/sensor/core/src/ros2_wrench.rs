@@ -8,7 +8,7 @@
 use serde::Deserialize;
 
 /// `[sensor.ros2_wrench]`.
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct Ros2WrenchParams {
     /// The DDS domain (`ROS_DOMAIN_ID`, 0–232).

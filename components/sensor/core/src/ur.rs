@@ -12,7 +12,7 @@
 use serde::Deserialize;
 
 /// `[sensor.ur_rtde]`.
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct UrSensorParams {
     /// The controller's address; empty: the one of `[actuator_bridge.ur_rtde]`.

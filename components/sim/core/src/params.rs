@@ -6,7 +6,7 @@ use cabwipe_params::positive;
 use serde::Deserialize;
 
 /// The compliant pad (the manifest's `[sim.pad]`).
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct PadParams {
     /// Radius of the pad's face (m).
@@ -93,9 +93,10 @@ fn default_points() -> u32 {
 }
 
 /// Parameters of the plant (the manifest's `[sim]` section).
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct SimParams {
+    /// Rate the plant integrates at (Hz): at least the control rate.
     #[serde(default = "default_physics_rate")]
     pub physics_rate_hz: f64,
     /// Joint velocity servo time constant (s).
@@ -110,6 +111,7 @@ pub struct SimParams {
     /// `[tool]` — a wrongly weighed tool, as on a real set-up before `cabwipe calibrate tool`.
     #[serde(default)]
     pub tool: SimToolParams,
+    /// Gravity in G (m/s²), for the tool's weight on the sensor.
     #[serde(default = "default_gravity")]
     pub gravity: [f64; 3],
     /// The robot controller's own watchdog, as industrial arms have: with no new set-point for
@@ -130,7 +132,7 @@ pub struct SimParams {
 }
 
 /// `[sim.tool]`: the plant's true tool; each key left out is the controller's `[tool]` value.
-#[derive(Debug, Clone, Default, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Default, Deserialize, schemars::JsonSchema, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct SimToolParams {
     /// kg
@@ -206,7 +208,7 @@ impl SimParams {
                 format!("must be finite, each within ±{} m", cabwipe_kinematics::tool::MAX_TOOL_OFFSET),
             ));
         }
-        self.surface.validate().map_err(|(f, why)| (surface_field(f), why))?;
+        cabwipe_params::scoped("surface", || self.surface.validate()).map_err(|(f, why)| (surface_field(f), why))?;
         if self.bumps.len() > MAX_BUMPS {
             return Err(("bumps", format!("{} bumps: at most {MAX_BUMPS}", self.bumps.len())));
         }

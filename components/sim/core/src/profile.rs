@@ -7,7 +7,7 @@
 use serde::Deserialize;
 
 /// Which robot the plant's defaults describe.
-#[derive(Debug, Clone, Copy, Default, Deserialize, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, Default, Deserialize, schemars::JsonSchema, PartialEq, Eq)]
 #[serde(rename_all = "snake_case")]
 pub enum Profile {
     /// Stiff joints, exact encoders, instant commands, an elastic pad with Coulomb friction.
@@ -21,7 +21,7 @@ pub enum Profile {
 }
 
 /// `[sim.joints]`: series-elastic joints (one value for all joints, or one per joint).
-#[derive(Debug, Clone, Default, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Default, Deserialize, schemars::JsonSchema, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct JointsParams {
     /// Spring stiffness (N·m/rad); 0 or absent in `ideal`: rigid joints.
@@ -33,7 +33,7 @@ pub struct JointsParams {
 }
 
 /// `[sim.encoder]`.
-#[derive(Debug, Clone, Default, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Default, Deserialize, schemars::JsonSchema, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct EncoderParams {
     /// Radians per count (0: exact).
@@ -43,7 +43,7 @@ pub struct EncoderParams {
 }
 
 /// `[sim.servo]`: how a joint command reaches the motors.
-#[derive(Debug, Clone, Default, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Default, Deserialize, schemars::JsonSchema, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct ServoParams {
     /// Transport delay of a command (s).
@@ -57,7 +57,7 @@ pub struct ServoParams {
 }
 
 /// `[sim.ft]`: the F/T sensor's own dynamics.
-#[derive(Debug, Clone, Default, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Default, Deserialize, schemars::JsonSchema, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct FtParams {
     /// First-order bandwidth (Hz; 0: instant).
@@ -69,7 +69,7 @@ pub struct FtParams {
 }
 
 /// `[sim.pad.patches]`: wet and dry patches.
-#[derive(Debug, Clone, Copy, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Copy, Deserialize, schemars::JsonSchema, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct PatchParams {
     /// Cell size (m).

@@ -8,19 +8,35 @@ use serde::Deserialize;
 
 /// A surface as the manifest gives it (`[sim.surface]`). Every surface has a `pose` in G; its
 /// shape is written in that local frame, with local +z the side the tool comes from.
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, schemars::JsonSchema, PartialEq)]
 #[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
 pub enum SurfaceParams {
     /// The plane z = 0 (tilt it with the pose's rpy).
     Plane { pose: PoseParams },
     /// Sphere of `radius` centred on the pose's origin, the tool outside.
-    Sphere { pose: PoseParams, radius: f64 },
+    Sphere {
+        pose: PoseParams,
+        /// The sphere's radius (m).
+        radius: f64,
+    },
     /// Cylinder of `radius` about the local x axis, the tool outside.
-    Cylinder { pose: PoseParams, radius: f64 },
+    Cylinder {
+        pose: PoseParams,
+        /// The cylinder's radius (m).
+        radius: f64,
+    },
     /// A smooth cab front: z = −x²/(2·nose_radius) − side_slope·side_width·ln cosh(y/side_width).
     /// Across y the inclination goes from −atan(side_slope) to +atan(side_slope) (asymptotically),
     /// flat in the middle; along x it curves gently with `nose_radius`.
-    CabFront { pose: PoseParams, nose_radius: f64, side_width: f64, side_slope: f64 },
+    CabFront {
+        pose: PoseParams,
+        /// Curvature radius along x (m).
+        nose_radius: f64,
+        /// Width of the flat middle across y (m).
+        side_width: f64,
+        /// The sides' asymptotic slope (dimensionless: tan of their inclination).
+        side_slope: f64,
+    },
 }
 
 impl SurfaceParams {
@@ -60,12 +76,16 @@ impl SurfaceParams {
 /// A raised feature on a plane or a cab front (`[[sim.bumps]]`): a plateau of `height` over a
 /// disk of `radius` about `centre` (the surface's local x, y), falling to the surface over `ramp`
 /// along a half cosine — a horn grille or a wiper's base, something the pad rides over.
-#[derive(Debug, Clone, Copy, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Copy, Deserialize, schemars::JsonSchema, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct BumpParams {
+    /// The feature's centre in the surface's local x, y (m).
     pub centre: [f64; 2],
+    /// Radius of its plateau (m).
     pub radius: f64,
+    /// Its height over the surface (m; negative: a recess).
     pub height: f64,
+    /// Width of the half-cosine ramp from the plateau to the surface (m).
     pub ramp: f64,
 }
 
