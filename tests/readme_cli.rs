@@ -196,3 +196,21 @@ fn the_manifest_reference_is_generated_from_the_code() {
         "docs/manifest.md differs from the code's reference: regenerate it with\n  cargo run --release -- manifest-reference launch/*.toml launch/*/*.toml > docs/manifest.md"
     );
 }
+
+/// `docs/cli.md` is every command's `--help` as the CLI renders it now.
+#[test]
+fn the_cli_reference_is_the_clis_own_help() {
+    let o = cabwipe(&["cli-reference"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let want = std::fs::read_to_string(root().join("docs/cli.md")).unwrap();
+    assert!(
+        stdout(&o) == want,
+        "docs/cli.md differs from the CLI's help: regenerate it with\n  cargo run --release -- cli-reference > docs/cli.md"
+    );
+    // Every subcommand the README's command summary shows has its section.
+    // (The words after a command may be a value: `sdk python`.)
+    for (words, _, line) in readme_commands() {
+        let has = (1..=words.len()).any(|n| want.contains(&format!("## `cabwipe {}`\n", words[..n].join(" "))));
+        assert!(has, "`{line}`: no section for it in docs/cli.md");
+    }
+}
