@@ -1,6 +1,6 @@
 #!/bin/sh
 # s_fz of the Baxter spiral (cabwipe sim, seed 1) at three sensor noise levels, with the sensor's
-# low-pass off and at 5, 10 and 20 Hz. Prints a Markdown table (README, "Signal conditioning").
+# low-pass off and at 5, 10 and 20 Hz. Prints a Markdown table (docs/hardware.md, "Signal conditioning").
 # Usage: scripts/lowpass_table.sh [path/to/cabwipe]
 set -e
 B=${1:-target/release/cabwipe}

@@ -6,9 +6,21 @@ mod common;
 use common::*;
 use std::collections::BTreeMap;
 
-/// (subcommand words, flags) of every `cabwipe …` command in the README's `sh` blocks.
+/// (subcommand words, flags) of every `cabwipe …` command in the `sh` blocks of the README and
+/// of the pages under docs/.
 fn readme_commands() -> Vec<(Vec<String>, Vec<String>, String)> {
-    let text = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let mut text = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let mut pages: Vec<_> = std::fs::read_dir(root().join("docs"))
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|x| x == "md"))
+        .collect();
+    pages.sort();
+    for p in pages {
+        text.push('\n');
+        text.push_str(&std::fs::read_to_string(p).unwrap());
+    }
     let mut out = Vec::new();
     let mut in_sh = false;
     for line in text.lines() {
@@ -213,4 +225,116 @@ fn the_cli_reference_is_the_clis_own_help() {
         let has = (1..=words.len()).any(|n| want.contains(&format!("## `cabwipe {}`\n", words[..n].join(" "))));
         assert!(has, "`{line}`: no section for it in docs/cli.md");
     }
+}
+
+/// Every file of the repository a cross-reference may sit in (messages, manifests, docs).
+fn referring_files() -> Vec<std::path::PathBuf> {
+    fn walk(d: &std::path::Path, out: &mut Vec<std::path::PathBuf>) {
+        for e in std::fs::read_dir(d).unwrap().flatten() {
+            let p = e.path();
+            let name = p.file_name().unwrap().to_string_lossy().to_string();
+            if p.is_dir() && !name.starts_with('.') && name != "target" {
+                walk(&p, out);
+            } else if ["rs", "toml", "md", "py", "sh"].iter().any(|x| name.ends_with(&format!(".{x}"))) {
+                out.push(p);
+            }
+        }
+    }
+    let mut v = Vec::new();
+    walk(&root(), &mut v);
+    v
+}
+
+/// The headings of a Markdown file, as written and as GitHub's anchors.
+fn headings(file: &str) -> Vec<(String, String)> {
+    let text = std::fs::read_to_string(root().join(file)).unwrap_or_else(|e| panic!("{file}: {e}"));
+    let mut in_code = false;
+    let mut out = Vec::new();
+    for l in text.lines() {
+        if l.starts_with("```") {
+            in_code = !in_code;
+        }
+        if in_code || !l.starts_with('#') {
+            continue;
+        }
+        let h = l.trim_start_matches('#').trim().to_string();
+        let anchor: String = h
+            .to_lowercase()
+            .chars()
+            .filter(|c| c.is_alphanumeric() || *c == ' ' || *c == '-' || *c == '_')
+            .map(|c| if c == ' ' { '-' } else { c })
+            .collect();
+        out.push((h, anchor));
+    }
+    out
+}
+
+/// A reference to a section by name (`README, "Connecting hardware"`, `docs/hardware.md:
+/// "Connecting a Baxter"`) or by link (`docs/hardware.md#connecting-a-baxter`) names a heading
+/// that exists: moving a chapter without mending what points to it fails here.
+#[test]
+fn every_reference_to_a_section_finds_it() {
+    let mut wrong = Vec::new();
+    let mut seen = 0;
+    for f in referring_files() {
+        let text = std::fs::read_to_string(&f).unwrap_or_default();
+        let here = f.strip_prefix(root()).unwrap().display().to_string();
+        let dir = std::path::Path::new(&here).parent().unwrap().to_path_buf();
+        for (i, line) in text.lines().enumerate() {
+            // By name: README or docs/<page>.md, then `,`/`:`/`'s`, then the quoted heading.
+            for doc in ["README", "docs/"] {
+                let mut rest = line;
+                while let Some(k) = rest.find(doc) {
+                    let after = &rest[k..];
+                    rest = &rest[k + doc.len()..];
+                    let (file, tail) = match doc {
+                        "README" => {
+                            ("README.md".to_string(), after.trim_start_matches("README").trim_start_matches(".md"))
+                        }
+                        _ => {
+                            let end = after.find(".md").map(|e| e + 3).unwrap_or(0);
+                            if end == 0 || after[..end].contains(' ') {
+                                continue;
+                            }
+                            (after[..end].to_string(), &after[end..])
+                        }
+                    };
+                    let tail = tail.trim_start_matches([',', ':']).trim_start_matches("'s").trim_start();
+                    let tail = tail.strip_prefix('\\').unwrap_or(tail);
+                    let Some(q) = tail.strip_prefix('"') else { continue };
+                    let name: String = q.chars().take_while(|c| *c != '"' && *c != '\\').collect();
+                    if name.is_empty() || name.ends_with(' ') || !name.chars().next().unwrap().is_uppercase() {
+                        continue;
+                    }
+                    seen += 1;
+                    if !headings(&file).iter().any(|(h, _)| h.starts_with(&name)) {
+                        wrong.push(format!("{here}:{}: {file} has no section \"{name}\"", i + 1));
+                    }
+                }
+            }
+            // By link, in Markdown: ](path.md#anchor), relative to the file.
+            let mut rest = if here.ends_with(".md") { line } else { "" };
+            while let Some(k) = rest.find("](") {
+                rest = &rest[k + 2..];
+                let target: String = rest.chars().take_while(|c| *c != ')').collect();
+                if target.starts_with("http") || target.starts_with('#') || target.contains(' ') {
+                    continue;
+                }
+                let file_part = target.split('#').next().unwrap_or("");
+                if !root().join(&dir).join(file_part).exists() {
+                    wrong.push(format!("{here}:{}: the link's file {file_part} does not exist", i + 1));
+                    continue;
+                }
+                let Some((path, anchor)) = target.split_once(".md#") else { continue };
+                let file = dir.join(format!("{path}.md"));
+                let file = file.display().to_string().replace("docs/../", "");
+                seen += 1;
+                if !headings(&file).iter().any(|(_, a)| a == anchor) {
+                    wrong.push(format!("{here}:{}: {file} has no anchor #{anchor}", i + 1));
+                }
+            }
+        }
+    }
+    assert!(seen > 30, "only {seen} references found: the scan is broken");
+    assert!(wrong.is_empty(), "references to sections that do not exist:\n{}", wrong.join("\n"));
 }

@@ -38,7 +38,7 @@ fn master_uri(p: &BaxterParams, graph: Option<&Graph>) -> Result<String> {
         return cabwipe_node::rendezvous::wait_for_uri(g, RENDEZVOUS, "Baxter");
     }
     cabwipe_ros1::master_uri_or_env(&p.master_uri).ok_or_else(|| {
-        anyhow!("no ROS master: set [actuator_bridge.baxter] master_uri or ROS_MASTER_URI (README: \"Connecting a Baxter\")")
+        anyhow!("no ROS master: set [actuator_bridge.baxter] master_uri or ROS_MASTER_URI (docs/hardware.md: \"Connecting a Baxter\")")
     })
 }
 

@@ -107,7 +107,7 @@ fn command_topic(c: &mut Connected, p: &Ros2Params, qos: Qos) -> Result<Publishe
             let controller = topic.trim_start_matches('/').split('/').next().unwrap_or("forward_velocity_controller");
             bail!(
                 "nothing subscribes {topic} after {:.1} s: activate the velocity controller, e.g. `ros2 control \
-                 switch_controllers --activate {controller} --deactivate scaled_joint_trajectory_controller` (README: \
+                 switch_controllers --activate {controller} --deactivate scaled_joint_trajectory_controller` (docs/hardware.md: \
                  \"Connecting a ROS 2 arm\")",
                 c.timeout.as_secs_f64()
             );

@@ -73,7 +73,7 @@ fn addresses(p: &UrParams, graph: Option<&Graph>) -> Result<Addresses> {
 fn connect_error(at: &str, e: ClientError) -> anyhow::Error {
     match e {
         ClientError::Connect { .. } => anyhow!(
-            "{e}: is the controller on, at this address, and reachable (README: \"Connecting a Universal Robots arm\")?"
+            "{e}: is the controller on, at this address, and reachable (docs/hardware.md: \"Connecting a Universal Robots arm\")?"
         ),
         ClientError::Field { name, why } if why == "IN_USE" => anyhow!(
             "RTDE input `{name}` is written by another client of {at} (an external-control URCap, or another \
