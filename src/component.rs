@@ -60,7 +60,8 @@ fn run_stage(a: &ComponentArgs, m: &Manifest, graph: &Graph) -> Result<ExitCode>
             return Ok(ExitCode::SUCCESS);
         }
         Component::FrameTransform => {
-            cabwipe_frame_transform_process::run(&mut k, m.chain.clone(), &r.tool, &r.frame_transform)?
+            let check = cabwipe_config::hardware::weight_check(r);
+            cabwipe_frame_transform_process::run(&mut k, m.chain.clone(), &r.tool, &r.frame_transform, check)?
         }
         Component::Admittance => cabwipe_admittance_process::run(&mut k, &r.admittance)?,
         Component::PathTracker => cabwipe_path_tracker_process::run(&mut k, &r.path_tracker)?,

@@ -263,3 +263,70 @@ fn the_box_can_pace_the_sensor_itself() {
     let records = d["records"].as_f64().unwrap();
     assert!((records / published - 10.0).abs() < 0.5, "{records} records for {published} samples");
 }
+
+/// The start-up sign check on a real box: `launch/baxter_netft.toml` (the arm simulated, the
+/// sensor read over RDT) against a standalone `cabwipe emulate netft` serving a constant wrench.
+/// The 0.3 kg tool hangs below the sensor, the tool pointing down: its weight reads +2.94 N along
+/// z_F (gravity, seen in F, points along the tool). Served that way the stage tares and the run
+/// goes on; served turned over (−2.94 N, a sensor mounted upside down) frame_transform stops
+/// with the check's words, the arm is never driven on it, and `weight_check = false` overrides.
+#[test]
+fn a_sensor_that_reads_the_tools_weight_against_gravity_is_refused_at_start() {
+    let _rt = realtime_turn();
+    let dir = scratch("nf-sign");
+    let text = std::fs::read_to_string(root().join("launch/baxter_netft.toml"))
+        .unwrap()
+        .replace("\"../robots/", &format!("\"{}/", root().join("robots").display()));
+    let run = |fz: f64, extra: &str| {
+        let (rdt, http) = (free_port(), free_port());
+        let mut emu = spawn_cabwipe(&[
+            "emulate",
+            "netft",
+            "--rdt",
+            &format!("127.0.0.1:{rdt}"),
+            "--http",
+            &format!("127.0.0.1:{http}"),
+            "--wrench",
+            &format!("0,0,{fz},0,0,0"),
+            "--duration",
+            "30",
+        ]);
+        std::thread::sleep(Duration::from_millis(300));
+        let local = text
+            .replace(
+                "address = \"192.168.1.1\"",
+                &format!("address = \"127.0.0.1:{rdt}\"\nhttp = \"127.0.0.1:{http}\""),
+            )
+            .replace("[frame_transform]", &format!("[frame_transform]\n{extra}"));
+        let m = write(&dir, &format!("m{fz}.toml"), &local);
+        let o = cabwipe(&[
+            "launch",
+            m.to_str().unwrap(),
+            "--duration",
+            "4",
+            "--quiet",
+            "--json",
+            "--set",
+            "launch.max_restarts=1",
+            NO_MISSED_LIMIT[0],
+            NO_MISSED_LIMIT[1],
+        ]);
+        let v: Value = serde_json::from_slice(&o.stdout).unwrap_or_else(|_| panic!("{}", stderr(&o)));
+        let _ = emu.kill();
+        let _ = emu.wait();
+        (v, o)
+    };
+    let state = |v: &Value| component(v, "frame_transform")["state"].as_str().unwrap().to_string();
+    let (v, _) = run(2.94, "");
+    assert_ne!(state(&v), "failed", "the weight along gravity passes: {v}");
+    assert!(v["error"].is_null(), "{v}");
+    let (v, o) = run(-2.94, "");
+    assert_eq!(state(&v), "failed", "{v}");
+    let e = v["error"].as_str().unwrap_or("");
+    assert!(e.contains("frame_transform") && e.contains("reads against gravity") && e.contains("-2.94 N along"), "{e}");
+    assert_eq!(o.status.code(), Some(1), "{v}");
+    // The arm was never driven on an untared wrench: no command reached the bridge beyond zero.
+    assert_eq!(v["stopped_cleanly"], true, "{v}");
+    let (v, _) = run(-2.94, "weight_check = false");
+    assert_ne!(state(&v), "failed", "the override: {v}");
+}

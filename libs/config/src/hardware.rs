@@ -344,6 +344,19 @@ pub fn confirm(m: &crate::manifest::Manifest, lockstep: bool, yes: bool, local_b
     }
 }
 
+/// The tolerance of frame_transform's start-up sign check, when it runs (`[frame_transform]
+/// weight_check`; unset: on for the real-device backends whose readings carry the tool's weight —
+/// a Net F/T box that does not zero itself, a ROS wrench topic — off for the simulation, a
+/// replay and a UR's wrist sensor, whose controller takes the payload out).
+pub fn weight_check(raw: &RawManifest) -> Option<f64> {
+    let on = raw.frame_transform.weight_check.unwrap_or_else(|| match raw.sensor.backend.as_str() {
+        "netft" => !raw.sensor.netft.as_ref().is_some_and(|n| n.box_bias),
+        "ros1_wrench" | "ros2_wrench" => true,
+        _ => false,
+    });
+    on.then_some(raw.frame_transform.weight_check_tolerance)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -365,6 +378,29 @@ mod tests {
         .unwrap();
         assert!(base.contains(from), "{from}");
         toml::from_str(&base.replacen(from, to, 1)).unwrap()
+    }
+
+    #[test]
+    fn the_sign_check_runs_where_the_reading_carries_the_tools_weight() {
+        let mut r = raw("");
+        assert_eq!(weight_check(&r), None, "the simulated sensor");
+        r.sensor.backend = "ur_rtde".into();
+        assert_eq!(weight_check(&r), None, "a UR's wrist sensor: the controller takes the payload out");
+        for b in ["ros1_wrench", "ros2_wrench"] {
+            r.sensor.backend = b.into();
+            assert_eq!(weight_check(&r), Some(1.0), "{b}");
+        }
+        r.sensor.backend = "netft".into();
+        r.sensor.netft = Some(toml::from_str("address = \"192.168.1.1\"").unwrap());
+        assert_eq!(weight_check(&r), Some(1.0));
+        r.sensor.netft = Some(toml::from_str("address = \"192.168.1.1\"\nbox_bias = true").unwrap());
+        assert_eq!(weight_check(&r), None, "a box that zeroes itself, the weight with it");
+        r.frame_transform.weight_check = Some(true);
+        r.frame_transform.weight_check_tolerance = 0.5;
+        assert_eq!(weight_check(&r), Some(0.5), "asked for");
+        r.sensor.netft = None;
+        r.frame_transform.weight_check = Some(false);
+        assert_eq!(weight_check(&r), None, "the override");
     }
 
     #[test]

@@ -32,7 +32,28 @@ pub struct FrameTransformParams {
     /// Compensate the tool's weight (mass and centre of mass from `[tool]`).
     #[serde(default = "default_true")]
     pub compensate_weight: bool,
+    /// The start-up sign check: over the tare, the tool's weight must read along gravity — the
+    /// mean measured force along the predicted weight at least (1 − `weight_check_tolerance`) ×
+    /// its size — or the stage stops with a named error before publishing a tared sample (a
+    /// sensor frame turned over would reverse the force loop). Unset: on for the real-device
+    /// sensor backends whose readings carry the tool's weight (`netft` without `box_bias`,
+    /// `ros1_wrench`, `ros2_wrench`), off for `sim`, `replay` and `ur_rtde` (the controller takes
+    /// the payload out). Needs a tool of at least 0.05 kg; `false` is the override.
+    #[serde(default)]
+    pub weight_check: Option<bool>,
+    /// How much of the tool's weight the reading may lack along gravity (0–2; 1: any positive
+    /// reading along it passes, the default, for a sensor whose zero offset is not known).
+    #[serde(default = "default_weight_tolerance")]
+    pub weight_check_tolerance: f64,
 }
+
+fn default_weight_tolerance() -> f64 {
+    1.0
+}
+
+/// The lightest tool whose weight the start-up sign check judges (kg): below it a sensor's
+/// offset decides.
+pub const WEIGHT_CHECK_MIN_MASS: f64 = 0.05;
 
 fn default_tare_samples() -> u32 {
     50
@@ -51,6 +72,8 @@ impl Default for FrameTransformParams {
             bias: [0.0; 6],
             gravity: default_gravity(),
             compensate_weight: true,
+            weight_check: None,
+            weight_check_tolerance: default_weight_tolerance(),
         }
     }
 }
@@ -63,6 +86,7 @@ impl FrameTransformParams {
         if !self.gravity.iter().all(|v| v.is_finite()) {
             return Err(("gravity", "must be finite".into()));
         }
+        cabwipe_params::within("weight_check_tolerance", self.weight_check_tolerance, 0.0, 2.0, "")?;
         Ok(())
     }
 }
@@ -101,6 +125,12 @@ pub struct FrameTransform {
     tare_target: u32,
     tare_count: u32,
     tare_sum: [f64; 6],
+    /// The predicted weight (F) summed over the tare, for the sign check.
+    tare_weight: Vector3<f64>,
+    /// The sign check's tolerance when it runs.
+    weight_check: Option<f64>,
+    /// Why the start-up sign check failed (the stage stops on it).
+    pub sign_fault: Option<String>,
     bias: [f64; 6],
     last_joints: Option<JointState>,
     seq: u64,
@@ -110,6 +140,30 @@ pub struct FrameTransform {
 }
 
 impl FrameTransform {
+    /// The sign check over the tare just done: why it fails, if it does.
+    fn sign_check(&self, tolerance: f64) -> Option<String> {
+        let n = self.tare_target as f64;
+        let w = self.tare_weight / n;
+        // The mean reading: the tared bias is the mean of reading − predicted weight.
+        let reading = Vector3::new(self.bias[0], self.bias[1], self.bias[2]) + w;
+        let along = reading.dot(&w.normalize());
+        let need = (1.0 - tolerance) * w.norm();
+        (along < need).then(|| {
+            format!(
+                "the tool's weight reads against gravity: over the tare the sensor measured {along:.2} N along the \
+                 tool's predicted weight ({:.2} N for {} kg, in F: [{:.2}, {:.2}, {:.2}] N), at least {need:.2} N \
+                 needed — the sensor's frame ([tool] sensor rpy) or its sign is wrong, which would reverse the \
+                 force loop (docs/frames.md); check the mounting and the frame, or set [frame_transform] \
+                 weight_check = false to skip this check",
+                w.norm(),
+                self.tool.mass,
+                w.x,
+                w.y,
+                w.z
+            )
+        })
+    }
+
     pub fn new(chain: Chain, tool: &ToolParams, p: &FrameTransformParams, generation: u32) -> Self {
         let n_t_f = tool.n_t_f();
         let n_t_s = tool.n_t_s();
@@ -125,12 +179,24 @@ impl FrameTransform {
             tare_target: p.tare_samples,
             tare_count: 0,
             tare_sum: [0.0; 6],
+            tare_weight: Vector3::zeros(),
+            weight_check: None,
+            sign_fault: None,
             bias: if p.tare_samples == 0 { p.bias } else { [0.0; 6] },
             last_joints: None,
             seq: 0,
             generation,
             rejected: 0,
         }
+    }
+
+    /// Runs the start-up sign check with this tolerance (see `weight_check`) at the end of the
+    /// tare, when the tool is heavy enough to judge and its weight is compensated.
+    pub fn with_weight_check(mut self, tolerance: f64) -> Self {
+        if self.compensate_weight && self.tool.mass >= WEIGHT_CHECK_MIN_MASS && self.tare_target > 0 {
+            self.weight_check = Some(tolerance);
+        }
+        self
     }
 
     /// Resumes with a known bias (from the last tared contact state of a previous instance):
@@ -183,9 +249,19 @@ impl FrameTransform {
                 *s += u;
             }
             self.tare_count += 1;
+            self.tare_weight += Vector3::new(weight[0], weight[1], weight[2]);
             if self.tared() {
                 for (b, s) in self.bias.iter_mut().zip(self.tare_sum.iter()) {
                     *b = s / self.tare_target as f64;
+                }
+                if let Some(why) = self.weight_check.and_then(|tol| self.sign_check(tol)) {
+                    // Never tared: nothing is published as measured, and a restarted stage
+                    // tares (and checks) again instead of resuming this bias.
+                    self.sign_fault = Some(why);
+                    self.tare_count = 0;
+                    self.tare_sum = [0.0; 6];
+                    self.tare_weight = Vector3::zeros();
+                    self.bias = [0.0; 6];
                 }
             }
         }

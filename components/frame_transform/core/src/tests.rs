@@ -152,3 +152,43 @@ fn non_finite_and_mismatched_inputs_are_rejected() {
     assert!(ft.step(&wrench([f64::NAN, 0.0, 0.0, 0.0, 0.0, 0.0])).is_none());
     assert_eq!(ft.rejected, 2);
 }
+
+/// The start-up sign check against readings written by hand: a 0.5 kg tool under a sensor
+/// whose F is G's frame at q = 0 weighs (0, 0, −4.905) N in F. Read that way (with an offset) the
+/// tare completes; read turned over (+4.905 N) the check fails with its words and nothing is
+/// published as tared — and a tolerance of 2 lets even that through (the override's degree).
+#[test]
+fn the_tools_weight_must_read_along_gravity_over_the_tare() {
+    let tool = ToolParams { sensor: PoseParams::default(), contact: PoseParams::default(), mass: 0.5, com: [0.0; 3] };
+    let p = FrameTransformParams { tare_samples: 5, ..Default::default() };
+    let run = |fz: f64, tol: f64| {
+        let mut ft = FrameTransform::new(one_joint_chain(), &tool, &p, 0).with_weight_check(tol);
+        ft.on_joint_state(&joints(0.0));
+        let mut fault = None;
+        for _ in 0..5 {
+            let c = ft.step(&wrench([0.4, -0.2, fz, 0.0, 0.0, 0.0])).unwrap();
+            fault = fault.or(ft.sign_fault.take());
+            if fault.is_some() {
+                assert_eq!(c.flags & CONTACT_FLAG_TARED, 0, "a failed check publishes nothing as tared");
+                assert!(!ft.tared() && ft.bias() == [0.0; 6]);
+            }
+        }
+        fault
+    };
+    // Along gravity, with a 1.5 N offset against it: 3.4 N of 4.9 along the weight.
+    assert_eq!(run(-4.905 + 1.5, 1.0), None);
+    assert_eq!(run(-4.905 + 1.5, 0.5), None, "3.4 N ≥ 0.5 × 4.9");
+    assert!(run(-4.905 + 3.0, 0.5).is_some(), "1.9 N < 0.5 × 4.9");
+    let why = run(4.905, 1.0).expect("the weight turned over is refused");
+    assert!(why.contains("reads against gravity") && why.contains("weight_check = false"), "{why}");
+    assert!(why.contains("measured -4.9"), "the measured component named: {why}");
+    assert_eq!(run(4.905, 2.0), None);
+    // Not judged: a tool too light, or its weight not compensated.
+    let light = ToolParams { mass: 0.01, ..tool.clone() };
+    let mut ft = FrameTransform::new(one_joint_chain(), &light, &p, 0).with_weight_check(1.0);
+    ft.on_joint_state(&joints(0.0));
+    for _ in 0..5 {
+        ft.step(&wrench([0.0, 0.0, 1.0, 0.0, 0.0, 0.0]));
+    }
+    assert!(ft.tared() && ft.sign_fault.is_none());
+}

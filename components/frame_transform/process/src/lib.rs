@@ -13,7 +13,14 @@ use cabwipe_node::stats::InputTally;
 use cabwipe_node::transport::{In, Out};
 use cabwipe_runtime::{periods, Wake};
 
-pub fn run(k: &mut Ctx, chain: Chain, tool: &ToolParams, params: &FrameTransformParams) -> Result<()> {
+/// `weight_check`: the start-up sign check's tolerance, when it runs (the manifest decides).
+pub fn run(
+    k: &mut Ctx,
+    chain: Chain,
+    tool: &ToolParams,
+    params: &FrameTransformParams,
+    weight_check: Option<f64>,
+) -> Result<()> {
     let generation = k.generation;
     let rate = k.rate;
     let Ctx { ports, stats, skips, .. } = k;
@@ -22,6 +29,9 @@ pub fn run(k: &mut Ctx, chain: Chain, tool: &ToolParams, params: &FrameTransform
     let w_in = In::<RawWrench>::open(ports, RAW_WRENCH)?;
     let out = Out::<ContactState>::open(ports, CONTACT_STATE)?;
     let mut ft = FrameTransform::new(chain, tool, params, generation);
+    if let Some(tol) = weight_check {
+        ft = ft.with_weight_check(tol);
+    }
     if let Some(Resume::FrameTransform(r)) = k.resume.take() {
         ft.resume(&r);
     }
@@ -31,7 +41,11 @@ pub fn run(k: &mut Ctx, chain: Chain, tool: &ToolParams, params: &FrameTransform
     let (mut fresh_js, mut fresh_w) = (InputTally::default(), InputTally::default());
     let mut latest_js: Option<JointState> = None;
     let emit = |ft: &mut FrameTransform, w: &RawWrench| -> Result<()> {
-        match ft.step(w) {
+        let c = ft.step(w);
+        if let Some(why) = ft.sign_fault.take() {
+            anyhow::bail!("{why}");
+        }
+        match c {
             Some(c) => out.send(c),
             None => skips.skip(&w.header),
         }
