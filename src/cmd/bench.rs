@@ -4,7 +4,6 @@
 //! (`cabwipe_bench`).
 
 use anyhow::Result;
-use serde_json::Value;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -60,112 +59,7 @@ pub fn run(a: &BenchArgs) -> Result<ExitCode> {
     if a.json {
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
-        print_table(&v);
+        print!("{}", cabwipe_bench::table::text(&v));
     }
     Ok(ExitCode::SUCCESS)
-}
-
-fn num(x: &Value, digits: usize) -> String {
-    x.as_f64().map_or("–".to_string(), |x| format!("{x:.digits$}"))
-}
-
-/// "median [min–max]" of a summary's figure.
-fn cell(s: &Value, key: &str, digits: usize) -> String {
-    let sp = &s["spread"][key];
-    format!("{} [{}–{}]", num(&s["median"][key], digits), num(&sp[0], digits), num(&sp[1], digits))
-}
-
-fn print_table(v: &Value) {
-    println!(
-        "{} Hz, {} s per run, {} repeats in rotated order: medians over the repeats [min–max]",
-        v["rate_hz"], v["seconds"], v["repeat"]
-    );
-    let t = &v["timer_floor"];
-    println!(
-        "the machine's timer floor: {} % of slots overrun; worst wake-up {} µs late",
-        cell(t, "overrun_pct", 3),
-        cell(t, "worst_late_us", 0)
-    );
-    let fx = &v["futex_floor"];
-    println!(
-        "one futex wake-up between two processes: p50 {} µs, p99 {} µs",
-        cell(fx, "p50_us", 1),
-        cell(fx, "p99_us", 1)
-    );
-    println!(
-        "{:<27} {:>17} {:>17} {:>17} {:>19} {:>17}",
-        "", "p50 µs", "p99 µs", "p99.9 µs", "missed %", "CPU µs/cycle"
-    );
-    for (name, k) in [
-        ("in one process", "in_process"),
-        ("iceoryx2, wait sets", "iceoryx2_graph"),
-        ("iceoryx2, futex inboxes", "iceoryx2_inbox_graph"),
-        ("Unix-socket process graph", "unix_socket_graph"),
-    ] {
-        let s = &v[k];
-        println!(
-            "{:<27} {:>17} {:>17} {:>17} {:>19} {:>17}",
-            name,
-            cell(s, "p50_us", 0),
-            cell(s, "p99_us", 0),
-            cell(s, "p999_us", 0),
-            cell(s, "missed_cycles_pct", 2),
-            cell(s, "cpu_us_per_cycle", 0)
-        );
-        for h in s["hops_median"].as_array().into_iter().flatten() {
-            println!(
-                "    {:<23} {:>17} {:>17}",
-                h["hop"].as_str().unwrap_or(""),
-                num(&h["p50_us"], 0),
-                num(&h["p99_us"], 0)
-            );
-        }
-    }
-    println!("best iceoryx2 variant (lower median p99): {}", v["best"].as_str().unwrap_or("–"));
-    println!("ratios: median, bootstrap 95 % interval over the repeats, resolved when it excludes 1");
-    if let Some(r) = v["ratios"].as_object() {
-        for (name, x) in r {
-            println!("  {name:<28} {}", ratio(x));
-        }
-    }
-    print_sweep(v["sweep"].as_array().map_or(&[], |a| a.as_slice()));
-    for p in v["plots"].as_array().into_iter().flatten() {
-        println!("plot: {}", p.as_str().unwrap_or(""));
-    }
-}
-
-fn ratio(x: &Value) -> String {
-    if x.is_null() {
-        return "– (undefined)".into();
-    }
-    format!(
-        "×{} [{}–{}] {}",
-        num(&x["median"], 2),
-        num(&x["ci95"][0], 2),
-        num(&x["ci95"][1], 2),
-        if x["resolved"] == true { "resolved" } else { "not resolved" }
-    )
-}
-
-/// The growth sweep's table (`--observers`, `--payload-bytes`).
-fn print_sweep(sweep: &[Value]) {
-    if sweep.is_empty() {
-        return;
-    }
-    println!("growth over the runs without load (p99, CPU per cycle):");
-    for r in sweep {
-        let g = &r["growth_over_base"];
-        println!("  {} observers, {} B/cycle", r["observers"], r["payload_bytes"]);
-        for (name, k, s) in
-            [("iceoryx2", "iceoryx2", "iceoryx2_graph"), ("Unix sockets", "unix_sockets", "unix_socket_graph")]
-        {
-            println!(
-                "    {name:<13} p99 {} µs {}; CPU {} µs {}",
-                num(&r[s]["median"]["p99_us"], 0),
-                ratio(&g[k]["p99"]),
-                num(&r[s]["median"]["cpu_us_per_cycle"], 0),
-                ratio(&g[k]["cpu"])
-            );
-        }
-    }
 }

@@ -64,7 +64,7 @@ pub fn run(a: &SimArgs) -> Result<ExitCode> {
         Some(p) => {
             let f = std::fs::File::create(p).with_context(|| format!("cannot create {}", p.display()))?;
             let mut w = std::io::BufWriter::new(f);
-            writeln!(w, "t,phase,theta,tracking_error,px,py,closest_x,closest_y,fx,fy,fz,tx,ty,tz,x,y,z,true_normal_force,alignment_deg")
+            writeln!(w, "{}", cabwipe_lockstep::report::TRACE_HEADER)
                 .with_context(|| format!("cannot write {}", p.display()))?;
             Some(w)
         }
@@ -90,32 +90,8 @@ pub fn run(a: &SimArgs) -> Result<ExitCode> {
             bar.set_message(format!("{} t={:.1}s", cabwipe_interfaces::phase_name(r.phase), r.t));
         }
         if let Some(w) = csv.as_mut() {
-            let s = &r.status;
-            let c = &r.contact;
-            writeln!(
-                w,
-                "{:.4},{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.4},{:.4},{:.4},{:.5},{:.5},{:.5},{:.6},{:.6},{:.6},{:.4},{:.3}",
-                r.t,
-                cabwipe_interfaces::phase_name(r.phase),
-                s.theta_hat,
-                s.tracking_error,
-                s.projected[0],
-                s.projected[1],
-                s.closest[0],
-                s.closest[1],
-                c.wrench_s[0],
-                c.wrench_s[1],
-                c.wrench_s[2],
-                c.wrench_s[3],
-                c.wrench_s[4],
-                c.wrench_s[5],
-                c.position_g[0],
-                c.position_g[1],
-                c.position_g[2],
-                r.true_normal_force,
-                r.alignment_error_deg
-            )
-            .with_context(|| format!("cannot write {}", a.csv.as_deref().unwrap_or(Path::new("")).display()))?;
+            cabwipe_lockstep::report::write_trace_row(w, &r)
+                .with_context(|| format!("cannot write {}", a.csv.as_deref().unwrap_or(Path::new("")).display()))?;
         }
     }
     bar.finish_and_clear();
@@ -141,70 +117,7 @@ pub fn run(a: &SimArgs) -> Result<ExitCode> {
     Ok(if s.completed { ExitCode::SUCCESS } else { ExitCode::from(1) })
 }
 
+/// The summary table (`cabwipe_lockstep::report`), printed.
 pub fn print_table(m: &Manifest, seed: u64, s: &Metrics, paper_law: Option<&Metrics>) {
-    let r = &m.raw;
-    let outcome = if s.completed {
-        "pattern completed".to_string()
-    } else if s.fault != "none" {
-        format!("NOT completed: abandoned, {}", s.fault)
-    } else {
-        "NOT completed".to_string()
-    };
-    println!("{} (seed {seed}): {outcome}", r.run.name);
-    println!(
-        "  final phase {}, {:.1} s simulated ({} cycles at {} Hz), {:.1} s in contact",
-        s.final_phase, s.duration_s, s.steps, r.run.rate_hz, s.contact_duration_s
-    );
-    println!();
-    println!("  {:<22} {:>8} {:>8} {:>9} {:>8} {:>11}", "", "μ_ε mm", "s_ε mm", "μ_fz N", "s_fz N", "alignment °");
-    let row = |name: &str, s: &Metrics| {
-        println!(
-            "  {:<22} {:>8.2} {:>8.2} {:>9.2} {:>8.2} {:>11.2}{}",
-            name,
-            s.tracking_error_mm.mean,
-            s.tracking_error_mm.std,
-            s.force_z_n.mean,
-            s.force_z_n.std,
-            s.alignment_error_deg.mean,
-            if s.completed { "" } else { "   (not completed)" }
-        )
-    };
-    let law = format!("{:?} law", r.admittance.law).to_lowercase();
-    row(&format!("this run ({law})"), s);
-    if let Some(p) = paper_law {
-        row("paper's law", p);
-    }
-    if let Some(p) = &r.run.reference {
-        println!(
-            "  {:<22} {:>8.2} {:>8.2} {:>9.2} {:>8.2}",
-            "paper Table I", p.tracking_error_mean_mm, p.tracking_error_std_mm, p.force_z_mean_n, p.force_z_std_n
-        );
-    }
-    println!(
-        "  (F_z set-point {:.1} N; plant profile {}{})",
-        r.admittance.fz,
-        format!("{:?}", r.sim.profile).to_lowercase(),
-        if paper_law.is_some() { ", both laws on it with the same seed" } else { "" }
-    );
-    println!();
-    println!("  simulation truth:");
-    println!("    tracking error max     {:>7.2} mm", s.tracking_error_mm.max);
-    println!(
-        "    alignment error        {:>7.2}° mean, {:.2}° max",
-        s.alignment_error_deg.mean, s.alignment_error_deg.max
-    );
-    println!(
-        "    true normal force      {:>7.2} N mean, {:.2} N std",
-        s.true_normal_force_n.mean, s.true_normal_force_n.std
-    );
-    println!("    coverage               {:>7.1} % of the planned area", s.coverage_pct);
-    println!(
-        "    joint limit hits       {:>7}   (max |q̇|/limit {:.2})",
-        s.joint_limit_hits, s.max_joint_velocity_ratio
-    );
-    println!(
-        "    rejected inputs        {:>7}   commands limited by the solver: {}",
-        s.rejected_inputs, s.limited_commands
-    );
-    println!("    force-limit pauses     {:>7}", s.force_limit_pauses);
+    print!("{}", cabwipe_lockstep::report::summary_table(m, seed, s, paper_law));
 }

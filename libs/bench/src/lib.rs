@@ -31,6 +31,7 @@ pub mod growth;
 pub mod plot;
 pub mod runs;
 pub mod stats;
+pub mod table;
 
 use growth::Load;
 use stats::{median, pick, ratio_of_medians, spread};

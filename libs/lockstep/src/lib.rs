@@ -2,6 +2,8 @@
 //! step function in the order the process graph runs them. Deterministic: same manifest and seed,
 //! same result, bit for bit.
 
+pub mod report;
+
 use cabwipe_actuator_bridge::ActuatorBridge;
 use cabwipe_admittance::Admittance;
 use cabwipe_config::manifest::Manifest;

@@ -6,6 +6,7 @@
 pub mod baxter;
 pub mod dynamixel;
 pub mod netft;
+pub mod netft_box;
 pub mod ros1_wrench;
 pub mod ros2;
 pub mod ros2_wrench;
