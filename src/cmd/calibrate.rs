@@ -2,7 +2,7 @@
 //! static wrist poses (`cabwipe_calibrate`).
 
 use anyhow::Result;
-use cabwipe_calibrate::{poses::PlanParams, session::MoveParams, ToolOptions, ToolReport};
+use cabwipe_calibrate::{poses::PlanParams, session::MoveParams, ToolOptions};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -70,7 +70,7 @@ pub fn run(a: &CalibrateArgs) -> Result<ExitCode> {
     if t.json {
         println!("{}", serde_json::to_string_pretty(&r)?);
     } else {
-        print(&r);
+        print!("{r}");
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -78,30 +78,4 @@ pub fn run(a: &CalibrateArgs) -> Result<ExitCode> {
 /// The devices' own checks, as `launch` makes them (both the sensor and the bridge run here).
 fn preflight(m: &cabwipe_config::manifest::Manifest) -> Result<()> {
     crate::cmd::launch::preflight(m, cabwipe_launcher::launch::Here { sensor: true, bridge: true })
-}
-
-fn print(r: &ToolReport) {
-    let id = &r.identified;
-    let mm = |c: [f64; 3]| format!("[{:.1}, {:.1}, {:.1}] mm", c[0] * 1e3, c[1] * 1e3, c[2] * 1e3);
-    println!("{}: {} poses", r.manifest, r.poses);
-    println!("  mass   {:.4} kg   (manifest: {:.4} kg)", id.mass, r.believed_mass);
-    println!("  com    {}   (manifest: {})", mm(id.com), mm(r.believed_com));
-    println!(
-        "  bias   [{:.3}, {:.3}, {:.3}] N, [{:.4}, {:.4}, {:.4}] N·m",
-        id.bias[0], id.bias[1], id.bias[2], id.bias[3], id.bias[4], id.bias[5]
-    );
-    println!(
-        "  fit    residual {:.3} N, {:.4} N·m rms; condition {:.1} (force), {:.1} (torque)",
-        id.residual_force_rms, id.residual_torque_rms, id.condition_force, id.condition_torque
-    );
-    if let Some(t) = &r.truth {
-        println!(
-            "  sim    true mass {:.4} kg, com {}: mass off by {:.2} %, com by {:.2} mm",
-            t.mass,
-            mm(t.com),
-            t.mass_error_pct,
-            t.com_error_mm
-        );
-    }
-    println!("  wrote  {}", r.out);
 }

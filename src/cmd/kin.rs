@@ -3,7 +3,6 @@
 
 use anyhow::{bail, Context, Result};
 use cabwipe_kinematics::Chain;
-use nalgebra::Vector3;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -26,25 +25,7 @@ pub struct KinArgs {
     q: String,
 }
 
-/// Parses a comma-separated list of finite numbers; `what` names the argument in errors.
-pub fn parse_list(s: &str, what: &str) -> Result<Vec<f64>> {
-    if s.trim().is_empty() {
-        return Ok(Vec::new());
-    }
-    s.split(',')
-        .enumerate()
-        .map(|(i, v)| {
-            let x: f64 = v
-                .trim()
-                .parse()
-                .with_context(|| format!("{what}: value {} (`{}`) is not a number", i + 1, v.trim()))?;
-            if !x.is_finite() {
-                bail!("{what}: value {} (`{}`) is not finite", i + 1, v.trim());
-            }
-            Ok(x)
-        })
-        .collect()
-}
+pub use cabwipe_config::sets::number_list as parse_list;
 
 pub fn run(a: &KinArgs) -> Result<ExitCode> {
     let chain = Chain::from_urdf_file(&a.urdf, &a.base, &a.tip)?;
@@ -63,22 +44,8 @@ pub fn run(a: &KinArgs) -> Result<ExitCode> {
     let point = parse_list(&a.point, "--point")?;
     let point: [f64; 3] =
         point.try_into().map_err(|v: Vec<f64>| anyhow::anyhow!("--point needs 3 values x,y,z, got {}", v.len()))?;
-    let mut ws = chain.workspace();
-    let tip = chain.forward(&q, &mut ws).context("forward kinematics")?;
-    let mut jac = chain.jacobian_buffer();
-    let p = chain.jacobian(&ws, &Vector3::from(point), &mut jac).context("jacobian")?;
-    let r = tip.rotation.to_rotation_matrix();
-    let out = serde_json::json!({
-        "urdf": a.urdf.display().to_string(),
-        "base": a.base,
-        "tip": a.tip,
-        "joint_names": chain.joint_names().collect::<Vec<_>>(),
-        "q": q,
-        "point": point,
-        "position": [p.x, p.y, p.z],
-        "rotation": (0..3).map(|i| (0..3).map(|k| r[(i, k)]).collect::<Vec<_>>()).collect::<Vec<_>>(),
-        "jacobian": (0..6).map(|i| (0..chain.dof()).map(|k| jac[(i, k)]).collect::<Vec<_>>()).collect::<Vec<_>>(),
-    });
+    let mut out = cabwipe_kinematics::point_report(&chain, &q, point).context("forward kinematics")?;
+    (out.urdf, out.base, out.tip) = (a.urdf.display().to_string(), a.base.clone(), a.tip.clone());
     println!("{}", serde_json::to_string_pretty(&out)?);
     Ok(ExitCode::SUCCESS)
 }

@@ -54,19 +54,7 @@ pub fn run(a: &SwapArgs) -> Result<ExitCode> {
     let r = request(&target.graph, &component, a.backend.as_deref().unwrap_or(""), &a.sets, a.timeout)
         .with_context(|| format!("launch {} (pid {})", target.graph, target.pid))?;
     let message = field_text(&r.message);
-    let v = serde_json::json!({
-        "graph": target.graph,
-        "component": component,
-        "ok": r.ok == 1,
-        "old_generation": r.old_generation,
-        "new_generation": r.new_generation,
-        "old_pid": r.old_pid,
-        "new_pid": r.new_pid,
-        "gap_cycles": r.gap_cycles,
-        "duration_ms": r.duration_us as f64 / 1e3,
-        "message": message,
-        "refused": r.refused == 1,
-    });
+    let v = response_json(&target.graph, &component, &r);
     if a.json {
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else if r.ok == 1 {

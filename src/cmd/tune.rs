@@ -2,7 +2,7 @@
 //! (`cabwipe_tune`).
 
 use anyhow::{bail, Result};
-use cabwipe_tune::{TuneOptions, TuneReport};
+use cabwipe_tune::TuneOptions;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -46,25 +46,12 @@ pub struct TuneArgs {
     quiet: bool,
 }
 
-/// `1-5` or `1,3,4`.
-fn seeds(flag: &str, s: &str) -> Result<Vec<u64>> {
-    let bad = || anyhow::anyhow!("{flag} {s}: give seeds as `1-5` or `1,3,4`");
-    if let Some((a, b)) = s.split_once('-') {
-        let (a, b): (u64, u64) = (a.trim().parse().map_err(|_| bad())?, b.trim().parse().map_err(|_| bad())?);
-        if a > b || b - a > 100 {
-            return Err(bad());
-        }
-        return Ok((a..=b).collect());
-    }
-    s.split(',').map(|x| x.trim().parse().map_err(|_| bad())).collect()
-}
-
 pub fn run(a: &TuneArgs) -> Result<ExitCode> {
     let o = TuneOptions {
         manifest: a.manifest.clone(),
         sets: a.sets.clone(),
-        seeds: seeds("--seeds", &a.seeds)?,
-        check_seeds: seeds("--check-seeds", &a.check_seeds)?,
+        seeds: cabwipe_tune::seeds("--seeds", &a.seeds)?,
+        check_seeds: cabwipe_tune::seeds("--check-seeds", &a.check_seeds)?,
         budget: a.budget,
         params: a.params.clone(),
         robust: a.robust.clone(),
@@ -80,36 +67,7 @@ pub fn run(a: &TuneArgs) -> Result<ExitCode> {
     if a.json {
         println!("{}", serde_json::to_string_pretty(&r)?);
     } else {
-        print(&r);
+        print!("{r}");
     }
     Ok(ExitCode::SUCCESS)
-}
-
-fn print(r: &TuneReport) {
-    println!("{}: {} candidates, objective {:.4} → {:.4}", r.manifest, r.evaluations, r.cost_before, r.cost_after);
-    for (p, v) in r.params.iter().zip(&r.tuned) {
-        println!("  {:28} {:>12.6} → {:>12.6}", p.key, p.start, v);
-    }
-    println!("  checked on seeds {:?} (tuned on {:?}):", r.check_seeds, r.seeds);
-    println!(
-        "  {:14} {:>5}  {:>16} {:>16} {:>16} {:>14} {:>10}",
-        "plant", "seed", "μ_ε mm", "μ_fz N", "s_fz N", "alignment °", "coverage %"
-    );
-    for (b, a) in r.before.iter().zip(&r.after) {
-        let pair = |x: f64, y: f64, d: usize| format!("{x:.d$} → {y:.d$}");
-        println!(
-            "  {:14} {:>5}  {:>16} {:>16} {:>16} {:>14} {:>10}{}",
-            b.plant,
-            b.seed,
-            pair(b.tracking_error_mean_mm, a.tracking_error_mean_mm, 2),
-            pair(b.force_z_mean_n, a.force_z_mean_n, 2),
-            pair(b.force_z_std_n, a.force_z_std_n, 2),
-            pair(b.alignment_mean_deg, a.alignment_mean_deg, 2),
-            pair(b.coverage_pct, a.coverage_pct, 0),
-            if a.broken.is_empty() { String::new() } else { format!("  after: {}", a.broken.join(", ")) }
-        );
-    }
-    println!("  wrote  {}", r.out);
-    println!("  plot   {}", r.plot.join(", "));
-    println!("  state  {} (a stopped tuning resumes from it)", r.state);
 }

@@ -111,3 +111,37 @@ pub fn tool(o: &ToolOptions, preflight: Preflight) -> Result<ToolReport> {
         identified,
     })
 }
+
+/// What `cabwipe calibrate tool` prints (`--json` gives the same as JSON).
+impl std::fmt::Display for ToolReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let r = self;
+        let id = &r.identified;
+        let mm = |c: [f64; 3]| format!("[{:.1}, {:.1}, {:.1}] mm", c[0] * 1e3, c[1] * 1e3, c[2] * 1e3);
+        writeln!(f, "{}: {} poses", r.manifest, r.poses)?;
+        writeln!(f, "  mass   {:.4} kg   (manifest: {:.4} kg)", id.mass, r.believed_mass)?;
+        writeln!(f, "  com    {}   (manifest: {})", mm(id.com), mm(r.believed_com))?;
+        writeln!(
+            f,
+            "  bias   [{:.3}, {:.3}, {:.3}] N, [{:.4}, {:.4}, {:.4}] N·m",
+            id.bias[0], id.bias[1], id.bias[2], id.bias[3], id.bias[4], id.bias[5]
+        )?;
+        writeln!(
+            f,
+            "  fit    residual {:.3} N, {:.4} N·m rms; condition {:.1} (force), {:.1} (torque)",
+            id.residual_force_rms, id.residual_torque_rms, id.condition_force, id.condition_torque
+        )?;
+        if let Some(t) = &r.truth {
+            writeln!(
+                f,
+                "  sim    true mass {:.4} kg, com {}: mass off by {:.2} %, com by {:.2} mm",
+                t.mass,
+                mm(t.com),
+                t.mass_error_pct,
+                t.com_error_mm
+            )?;
+        }
+        writeln!(f, "  wrote  {}", r.out)?;
+        Ok(())
+    }
+}

@@ -1,7 +1,7 @@
 //! `--set key=value` overrides of a manifest (replay, report, swap): parsed as TOML values and
 //! applied to the manifest's table before it is loaded and checked like any manifest.
 
-use anyhow::{bail, Result};
+use anyhow::{bail, Context, Result};
 
 /// `key=value` → (dotted key, TOML value). Values are TOML (`-0.05`, `true`, `[1, 2]`, `"x"`);
 /// anything that is not valid TOML is taken as a string.
@@ -37,6 +37,26 @@ pub fn apply_sets(table: &mut toml::Table, sets: &[String]) -> Result<()> {
         t.insert(path[path.len() - 1].clone(), value);
     }
     Ok(())
+}
+
+/// Parses a comma-separated list of finite numbers; `what` names the argument in errors.
+pub fn number_list(s: &str, what: &str) -> Result<Vec<f64>> {
+    if s.trim().is_empty() {
+        return Ok(Vec::new());
+    }
+    s.split(',')
+        .enumerate()
+        .map(|(i, v)| {
+            let x: f64 = v
+                .trim()
+                .parse()
+                .with_context(|| format!("{what}: value {} (`{}`) is not a number", i + 1, v.trim()))?;
+            if !x.is_finite() {
+                bail!("{what}: value {} (`{}`) is not finite", i + 1, v.trim());
+            }
+            Ok(x)
+        })
+        .collect()
 }
 
 #[cfg(test)]

@@ -407,5 +407,41 @@ fn joint_motion(j: &ChainJoint, q: f64) -> Isometry3<f64> {
     }
 }
 
+/// `cabwipe kin`'s answer: the chain's joint names, the joints, the point fixed on the tip (in
+/// tip coordinates) and its position in the base, the tip's rotation, and the point Jacobian
+/// (6 × n, linear rows first); `urdf`, `base`, `tip` as the caller names them.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct PointReport {
+    pub urdf: String,
+    pub base: String,
+    pub tip: String,
+    pub joint_names: Vec<String>,
+    pub q: Vec<f64>,
+    pub point: [f64; 3],
+    pub position: [f64; 3],
+    pub rotation: [[f64; 3]; 3],
+    pub jacobian: Vec<Vec<f64>>,
+}
+
+/// The [`PointReport`] at `q`; `None` when `q` does not fit the chain.
+pub fn point_report(chain: &Chain, q: &[f64], point: [f64; 3]) -> Option<PointReport> {
+    let mut ws = chain.workspace();
+    let tip = chain.forward(q, &mut ws)?;
+    let mut jac = chain.jacobian_buffer();
+    let p = chain.jacobian(&ws, &Vector3::from(point), &mut jac)?;
+    let r = tip.rotation.to_rotation_matrix();
+    Some(PointReport {
+        urdf: String::new(),
+        base: String::new(),
+        tip: String::new(),
+        joint_names: chain.joint_names().map(String::from).collect(),
+        q: q.to_vec(),
+        point,
+        position: [p.x, p.y, p.z],
+        rotation: std::array::from_fn(|i| std::array::from_fn(|k| r[(i, k)])),
+        jacobian: (0..6).map(|i| (0..chain.dof()).map(|k| jac[(i, k)]).collect()).collect(),
+    })
+}
+
 #[cfg(test)]
 mod tests;

@@ -179,6 +179,23 @@ pub fn request(graph: &str, component: &str, backend: &str, sets: &[String], tim
     Ok(cabwipe_runtime::control_call(&graph, req, Duration::from_secs_f64(timeout + 10.0))?)
 }
 
+/// A swap's answer as `cabwipe swap --json` prints it.
+pub fn response_json(graph: &str, component: &str, r: &SwapResponse) -> serde_json::Value {
+    serde_json::json!({
+        "graph": graph,
+        "component": component,
+        "ok": r.ok == 1,
+        "old_generation": r.old_generation,
+        "new_generation": r.new_generation,
+        "old_pid": r.old_pid,
+        "new_pid": r.new_pid,
+        "gap_cycles": r.gap_cycles,
+        "duration_ms": r.duration_us as f64 / 1e3,
+        "message": cabwipe_interfaces::field_text(&r.message),
+        "refused": r.refused == 1,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

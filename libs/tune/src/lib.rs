@@ -293,6 +293,59 @@ fn short(v: f64) -> f64 {
     format!("{v:.5e}").parse().unwrap_or(v)
 }
 
+/// A list of seeds as a flag gives it: `1-5` or `1,3,4` (`flag` names it in the error).
+pub fn seeds(flag: &str, s: &str) -> Result<Vec<u64>> {
+    let bad = || anyhow::anyhow!("{flag} {s}: give seeds as `1-5` or `1,3,4`");
+    if let Some((a, b)) = s.split_once('-') {
+        let (a, b): (u64, u64) = (a.trim().parse().map_err(|_| bad())?, b.trim().parse().map_err(|_| bad())?);
+        if a > b || b - a > 100 {
+            return Err(bad());
+        }
+        return Ok((a..=b).collect());
+    }
+    s.split(',').map(|x| x.trim().parse().map_err(|_| bad())).collect()
+}
+
+/// What `cabwipe tune` prints (`--json` gives the same as JSON).
+impl std::fmt::Display for TuneReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let r = self;
+        writeln!(
+            f,
+            "{}: {} candidates, objective {:.4} → {:.4}",
+            r.manifest, r.evaluations, r.cost_before, r.cost_after
+        )?;
+        for (p, v) in r.params.iter().zip(&r.tuned) {
+            writeln!(f, "  {:28} {:>12.6} → {:>12.6}", p.key, p.start, v)?;
+        }
+        writeln!(f, "  checked on seeds {:?} (tuned on {:?}):", r.check_seeds, r.seeds)?;
+        writeln!(
+            f,
+            "  {:14} {:>5}  {:>16} {:>16} {:>16} {:>14} {:>10}",
+            "plant", "seed", "μ_ε mm", "μ_fz N", "s_fz N", "alignment °", "coverage %"
+        )?;
+        for (b, a) in r.before.iter().zip(&r.after) {
+            let pair = |x: f64, y: f64, d: usize| format!("{x:.d$} → {y:.d$}");
+            writeln!(
+                f,
+                "  {:14} {:>5}  {:>16} {:>16} {:>16} {:>14} {:>10}{}",
+                b.plant,
+                b.seed,
+                pair(b.tracking_error_mean_mm, a.tracking_error_mean_mm, 2),
+                pair(b.force_z_mean_n, a.force_z_mean_n, 2),
+                pair(b.force_z_std_n, a.force_z_std_n, 2),
+                pair(b.alignment_mean_deg, a.alignment_mean_deg, 2),
+                pair(b.coverage_pct, a.coverage_pct, 0),
+                if a.broken.is_empty() { String::new() } else { format!("  after: {}", a.broken.join(", ")) }
+            )?;
+        }
+        writeln!(f, "  wrote  {}", r.out)?;
+        writeln!(f, "  plot   {}", r.plot.join(", "))?;
+        writeln!(f, "  state  {} (a stopped tuning resumes from it)", r.state)?;
+        Ok(())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     #[test]

@@ -11,10 +11,9 @@ use crate::manifest::Manifest;
 use anyhow::{bail, Result};
 use cabwipe_interfaces::BAXTER_EMULATOR_COUNTERS;
 use cabwipe_sim::Plant;
-use cabwipe_sim_process::topic_arm::ArmHost;
+use cabwipe_sim_process::topic_arm::{run_real_time, ArmHost};
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::time::{Duration, Instant};
 
 #[derive(clap::Args)]
 pub struct BaxterArgs {
@@ -76,30 +75,12 @@ pub fn run(a: &BaxterArgs) -> Result<ExitCode> {
     ArmHost::take_over(&mut plant);
     eprintln!("emulate baxter: Ctrl-C to stop");
     super::stop_on_signals();
-    let t0 = Instant::now();
-    let mut k = 1u64;
-    // The joints of the last 10 ms: the velocities reported are their mean over that window
-    // (a 1 ms difference of 14-bit encoder counts is ±0.38 rad/s of noise).
-    let mut window: std::collections::VecDeque<Vec<f64>> = std::collections::VecDeque::new();
-    while !super::stopped() && a.duration.is_none_or(|d| t0.elapsed().as_secs_f64() < d) {
-        plant.advance_to(k * CYCLE_NS);
+    let (n, mut window) = (m.chain.dof(), cabwipe_sim_process::baxter::VelocityWindow::default());
+    run_real_time(&mut plant, CYCLE_NS, a.duration, super::stopped, |plant| {
         let mut js = plant.joint_state();
-        let n = m.chain.dof();
-        window.push_back(js.position[..n].to_vec());
-        if window.len() > 11 {
-            window.pop_front();
-        }
-        let span_s = (window.len() - 1) as f64 * CYCLE_NS as f64 * 1e-9;
-        let qd: Vec<f64> = match (window.front(), span_s > 0.0) {
-            (Some(old), true) => js.position[..n].iter().zip(old).map(|(q, o)| (q - o) / span_s).collect(),
-            _ => vec![0.0; n],
-        };
-        js.velocity[..n].copy_from_slice(&qd);
-        host.on_sample(&mut plant, &js);
-        k += 1;
-        let due = t0 + Duration::from_nanos(k * CYCLE_NS);
-        std::thread::sleep(due.saturating_duration_since(Instant::now()));
-    }
+        window.apply(&mut js, n, CYCLE_NS);
+        host.on_sample(plant, &js);
+    });
     let c = host.finish();
     super::print_counters("baxter", &BAXTER_EMULATOR_COUNTERS, &c, a.json);
     Ok(ExitCode::SUCCESS)

@@ -12,10 +12,8 @@ use cabwipe_actuator_bridge::DynamixelParams;
 use cabwipe_sim::Plant;
 use cabwipe_sim_process::dynamixel::DxlHost;
 use std::io::Write;
-use std::os::fd::AsRawFd;
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::time::Instant;
 
 #[derive(clap::Args)]
 pub struct DynamixelArgs {
@@ -72,7 +70,7 @@ pub fn run(a: &DynamixelArgs) -> Result<ExitCode> {
     let (p, joints) = bus_of(a, &m)?;
     let r = &m.raw;
     let mut plant = Plant::new(m.chain.clone(), &r.tool, &r.sim, &r.robot.q0).map_err(anyhow::Error::msg)?;
-    let mut host = DxlHost::serve_at(&p, joints.clone(), a.link.clone(), false)?;
+    let host = DxlHost::serve_at(&p, joints.clone(), a.link.clone(), false)?;
     println!("{}", host.path().display());
     std::io::stdout().flush()?;
     let ids: Vec<String> = joints.iter().map(|j| j.id.to_string()).collect();
@@ -88,27 +86,8 @@ pub fn run(a: &DynamixelArgs) -> Result<ExitCode> {
         a.link.as_ref().map(|l| format!(" (linked at {})", l.display())).unwrap_or_default(),
     );
     super::stop_on_signals();
-    let t0 = Instant::now();
-    let fd = host.pty().as_raw_fd();
-    while !super::stopped() {
-        let t = t0.elapsed();
-        if a.duration.is_some_and(|d| t.as_secs_f64() >= d) {
-            break;
-        }
-        plant.advance_to(t.as_nanos() as u64);
-        host.on_sample(&mut plant);
-        // Wait up to 1 ms for the client's bytes (the plant's clock advances at least that often).
-        let mut pfd = libc::pollfd { fd, events: libc::POLLIN, revents: 0 };
-        // SAFETY: one valid pollfd on the pty's master, which the host owns.
-        if unsafe { libc::poll(&mut pfd, 1, 1) } > 0 {
-            plant.advance_to(t0.elapsed().as_nanos() as u64);
-            host.serve(&mut plant)?;
-        }
-    }
-    let slowest = host.watchdog_stop_after_s();
-    let c = host.finish();
+    let values = cabwipe_sim_process::dynamixel::serve_standalone(host, &mut plant, a.duration, super::stopped)?;
     let names = cabwipe_interfaces::DYNAMIXEL_EMULATOR_COUNTERS;
-    let values = cabwipe_sim_process::dynamixel::counters(&c, slowest);
     if a.json {
         let o: serde_json::Map<String, serde_json::Value> =
             names.iter().zip(values).map(|(k, v)| (k.to_string(), v.into())).collect();

@@ -15,10 +15,9 @@ use anyhow::{bail, Result};
 use cabwipe_actuator_bridge::Ros2Params;
 use cabwipe_interfaces::ROS2_EMULATOR_COUNTERS;
 use cabwipe_sim::Plant;
-use cabwipe_sim_process::topic_arm::ArmHost;
+use cabwipe_sim_process::topic_arm::{run_real_time, ArmHost};
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::time::{Duration, Instant};
 
 #[derive(clap::Args)]
 pub struct Ros2Args {
@@ -76,20 +75,14 @@ pub fn run(a: &Ros2Args) -> Result<ExitCode> {
     eprintln!("emulate ros2: Ctrl-C to stop");
     super::stop_on_signals();
     let period_ns = (1e9 / r.run.rate_hz).round() as u64;
-    let t0 = Instant::now();
-    let mut k = 1u64;
-    while !super::stopped() && a.duration.is_none_or(|d| t0.elapsed().as_secs_f64() < d) {
-        plant.advance_to(k * period_ns);
+    run_real_time(&mut plant, period_ns, a.duration, super::stopped, |plant| {
         let js = plant.joint_state();
-        host.on_sample(&mut plant, &js);
+        host.on_sample(plant, &js);
         if let Some(f) = ft.as_mut() {
             let w = plant.true_wrench();
             f.on_sample(&w.wrench, w.header.source_stamp_ns);
         }
-        k += 1;
-        let due = t0 + Duration::from_nanos(k * period_ns);
-        std::thread::sleep(due.saturating_duration_since(Instant::now()));
-    }
+    });
     let c = host.finish();
     super::print_counters("ros2", &ROS2_EMULATOR_COUNTERS, &c, a.json);
     Ok(ExitCode::SUCCESS)

@@ -118,3 +118,29 @@ impl EmulatedArm for Baxter {
         Some(&self.master_uri)
     }
 }
+
+/// The joint velocities a Baxter reports: the mean over the last 10 cycles of its joint angles
+/// (a 1 ms difference of 14-bit encoder counts would be ±0.38 rad/s of noise).
+#[derive(Debug, Default)]
+pub struct VelocityWindow {
+    window: std::collections::VecDeque<Vec<f64>>,
+}
+
+impl VelocityWindow {
+    /// Sets `js`'s first `n` velocities from its positions and the window's, `cycle_ns` apart.
+    pub fn apply(&mut self, js: &mut cabwipe_interfaces::JointState, n: usize, cycle_ns: u64) {
+        self.window.push_back(js.position[..n].to_vec());
+        if self.window.len() > 11 {
+            self.window.pop_front();
+        }
+        let span_s = (self.window.len() - 1) as f64 * cycle_ns as f64 * 1e-9;
+        match (self.window.front(), span_s > 0.0) {
+            (Some(old), true) => {
+                for (v, (q, o)) in js.velocity[..n].iter_mut().zip(js.position[..n].iter().zip(old)) {
+                    *v = (q - o) / span_s;
+                }
+            }
+            _ => js.velocity[..n].fill(0.0),
+        }
+    }
+}

@@ -155,3 +155,34 @@ pub fn counters(c: &Counters, watchdog_stop_after_s: f64) -> [u64; cabwipe_inter
         (watchdog_stop_after_s * 1e6) as u64,
     ]
 }
+
+/// `cabwipe emulate dynamixel`: the bus served on its pty with the plant in real time behind it,
+/// until `stopped()` or `duration` seconds; the counters at the end.
+pub fn serve_standalone(
+    mut host: DxlHost,
+    plant: &mut Plant,
+    duration: Option<f64>,
+    stopped: impl Fn() -> bool,
+) -> Result<[u64; cabwipe_interfaces::DEVICE_COUNTERS]> {
+    use std::os::fd::AsRawFd;
+    let t0 = Instant::now();
+    let fd = host.pty().as_raw_fd();
+    while !stopped() {
+        let t = t0.elapsed();
+        if duration.is_some_and(|d| t.as_secs_f64() >= d) {
+            break;
+        }
+        plant.advance_to(t.as_nanos() as u64);
+        host.on_sample(plant);
+        // Wait up to 1 ms for the client's bytes (the plant's clock advances at least that often).
+        let mut pfd = libc::pollfd { fd, events: libc::POLLIN, revents: 0 };
+        // SAFETY: one valid pollfd on the pty's master, which the host owns.
+        if unsafe { libc::poll(&mut pfd, 1, 1) } > 0 {
+            plant.advance_to(t0.elapsed().as_nanos() as u64);
+            host.serve(plant)?;
+        }
+    }
+    let slowest = host.watchdog_stop_after_s();
+    let c = host.finish();
+    Ok(counters(&c, slowest))
+}

@@ -130,3 +130,23 @@ impl ArmHost {
         self.dev.finish()
     }
 }
+
+/// `cabwipe emulate baxter|ros2`: the plant in real time, one `cycle` every `period_ns` (it
+/// samples the plant and serves the hosts), until `stopped()` or `duration` seconds.
+pub fn run_real_time(
+    plant: &mut Plant,
+    period_ns: u64,
+    duration: Option<f64>,
+    stopped: impl Fn() -> bool,
+    mut cycle: impl FnMut(&mut Plant),
+) {
+    let t0 = std::time::Instant::now();
+    let mut k = 1u64;
+    while !stopped() && duration.is_none_or(|d| t0.elapsed().as_secs_f64() < d) {
+        plant.advance_to(k * period_ns);
+        cycle(plant);
+        k += 1;
+        let due = t0 + std::time::Duration::from_nanos(k * period_ns);
+        std::thread::sleep(due.saturating_duration_since(std::time::Instant::now()));
+    }
+}
