@@ -69,22 +69,10 @@ impl RunLogs {
     }
 
     /// Copies a started process's `stdout` and `stderr` into its log (after a header naming the
-    /// generation and pid), keeping its last non-empty stderr line in `last` and streaming
+    /// generation and pid), keeping its last non-empty stderr line in `last`, sending each stderr
+    /// line to `forward` if given (a view's start-up waits for its `ready` line) and streaming
     /// each line to this process's stderr when verbose. Reader threads end with the pipes.
     pub fn follow(
-        &self,
-        name: &str,
-        header: &str,
-        stdout: Option<impl std::io::Read + Send + 'static>,
-        stderr: Option<impl std::io::Read + Send + 'static>,
-        last: Arc<Mutex<String>>,
-    ) -> Result<()> {
-        self.follow_forwarding(name, header, stdout, stderr, last, None)
-    }
-
-    /// [`RunLogs::follow`], each stderr line also sent to `forward` (a view's start-up, which
-    /// waits for its `ready` line).
-    pub fn follow_forwarding(
         &self,
         name: &str,
         header: &str,
@@ -222,7 +210,8 @@ mod tests {
             .stderr(std::process::Stdio::piped())
             .spawn()
             .unwrap();
-        logs.follow("node", "generation 0, pid 1", child.stdout.take(), child.stderr.take(), last.clone()).unwrap();
+        logs.follow("node", "generation 0, pid 1", child.stdout.take(), child.stderr.take(), last.clone(), None)
+            .unwrap();
         child.wait().unwrap();
         let text = (0..200)
             .map(|_| {

@@ -121,7 +121,7 @@ pub fn spawn(
             let line: Vec<_> =
                 std::iter::once(cmd.get_program()).chain(cmd.get_args()).map(|a| a.to_string_lossy()).collect();
             let header = format!("generation {generation}, pid {}: {}", child.id(), line.join(" "));
-            logs.follow(p.name(), &header, out, err, last.clone())?;
+            logs.follow(p.name(), &header, out, err, last.clone(), None)?;
         }
         None => {
             if let Some(err) = err {

@@ -105,7 +105,7 @@ fn spawn_observers(
                 .stderr(std::process::Stdio::piped());
             let mut child = c.spawn().map_err(|e| anyhow::anyhow!("cannot start observer {i}: {e}"))?;
             let (out, err, last) = (child.stdout.take(), child.stderr.take(), Arc::new(Mutex::new(String::new())));
-            logs.follow(&format!("observer_{i}"), &format!("pid {}", child.id()), out, err, last)?;
+            logs.follow(&format!("observer_{i}"), &format!("pid {}", child.id()), out, err, last, None)?;
             Ok(child)
         })
         .collect()

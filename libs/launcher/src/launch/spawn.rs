@@ -190,7 +190,7 @@ pub(super) fn start_extra(
     let (out, err) = (child.stdout.take(), child.stderr.take());
     let (tx, rx) = std::sync::mpsc::channel::<String>();
     let last = std::sync::Arc::new(std::sync::Mutex::new(String::new()));
-    logs.follow_forwarding(args[0], &format!("pid {}", child.id()), out, err, last, Some(tx))?;
+    logs.follow(args[0], &format!("pid {}", child.id()), out, err, last, Some(tx))?;
     let mut last = String::new();
     let t0 = Instant::now();
     while t0.elapsed() < Duration::from_secs(10) {
