@@ -1,4 +1,4 @@
-//! A launch's log folder: every process it starts (components, user nodes, observers, the live
+//! A launch's log folder: every process it starts (components, user nodes, the live
 //! and ROS 2 views) writes its stdout and stderr, line by line, to `<name>.log` there, each
 //! generation after a header line — so a user node's prints and a component's warnings are
 //! kept, and the launcher still knows each one's last stderr line for its errors. `--verbose`

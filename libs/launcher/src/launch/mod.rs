@@ -88,7 +88,6 @@ fn spawn_observers(
     payload_bytes: usize,
     graph: &Graph,
     uds_dir: Option<&std::path::Path>,
-    logs: &RunLogs,
 ) -> Result<Vec<std::process::Child>> {
     (0..n)
         .map(|i| {
@@ -99,14 +98,11 @@ fn spawn_observers(
             }
             crate::process::graph_env(&mut c, graph);
             crate::process::die_with_parent(&mut c);
+            // Their counts at exit are the bench's figures: stderr stays the launcher's.
             c.env(crate::payload::PAYLOAD_ENV, payload_bytes.to_string())
                 .stdin(std::process::Stdio::null())
-                .stdout(std::process::Stdio::piped())
-                .stderr(std::process::Stdio::piped());
-            let mut child = c.spawn().map_err(|e| anyhow::anyhow!("cannot start observer {i}: {e}"))?;
-            let (out, err, last) = (child.stdout.take(), child.stderr.take(), Arc::new(Mutex::new(String::new())));
-            logs.follow(&format!("observer_{i}"), &format!("pid {}", child.id()), out, err, last, None)?;
-            Ok(child)
+                .stdout(std::process::Stdio::null());
+            c.spawn().map_err(|e| anyhow::anyhow!("cannot start observer {i}: {e}"))
         })
         .collect()
 }
@@ -213,7 +209,7 @@ pub fn launch(a: &LaunchOptions, preflight: Preflight) -> Result<ExitCode> {
     let mut live = start_live(a, &m, &graph, uds.is_some(), &logs)?;
     let mut ros2_views = start_ros2_views(a, &m, &graph, uds.is_some(), &logs)?;
     start_all(&planned, &opts, &graph, &node, a.lockstep, a.record.is_some(), &mut procs)?;
-    let mut observers = spawn_observers(a.observers, a.payload_bytes, &graph, opts.uds_dir.as_deref(), &logs)?;
+    let mut observers = spawn_observers(a.observers, a.payload_bytes, &graph, opts.uds_dir.as_deref())?;
 
     let ends = run::Ends { manifest: &m, args: a, opts: &opts, graph: &graph, start };
     let mut r = run::Run::new(&ends, gm, &procs);
