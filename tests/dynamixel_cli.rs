@@ -147,9 +147,15 @@ fn a_bridge_held_up_finds_its_servos_stopped_and_clears_their_watchdogs() {
     let v = json(&o);
     assert_eq!(v["end"], "duration reached", "{v}");
     assert!(component(&v, "actuator_bridge")["restarts"].as_u64().unwrap() <= 1, "{v}");
+    // Every one of the six servos stopped by its watchdog during the 200 ms hold-up, and the
+    // bridge clearing them. On this VM a second stall past the 60 ms watchdog (a restart of the
+    // bridge, which the line above allows, or the hypervisor taking the core) trips servos again
+    // (7 and 12 were seen); a restarted bridge counts its clears from 0 — so at least six of each,
+    // and never a clear without a trip.
     let (b, e) = (device(&v, "actuator_bridge"), device(&v, "sim"));
-    assert_eq!(n(e, "watchdog_trips"), 6, "{e}");
-    assert_eq!(n(b, "watchdog_clears"), 6, "{b}");
+    let (trips, clears) = (n(e, "watchdog_trips"), n(b, "watchdog_clears"));
+    assert!(trips >= 6, "every servo's watchdog trips during the hold-up: {e}");
+    assert!((6..=trips).contains(&clears), "the bridge clears every stopped servo: {b} {e}");
     // Said, and kept as the bridge's last word in the summary.
     let said = component(&v, "actuator_bridge")["last_error"].as_str().unwrap().to_string();
     assert!(said.contains("was stopped by its Bus Watchdog"), "{said}");
