@@ -33,6 +33,23 @@ fn netft_manifest(row: &str, name: &str, backend: &str, extra: &str) -> PathBuf 
     write(&dir, "m.toml", &text)
 }
 
+/// `cabwipe emulate netft` on free loopback ports (RDT, HTTP) serving `wrench`, with `extra` flags.
+fn standalone_box(wrench: &str, extra: &[&str]) -> (std::process::Child, u16, u16) {
+    let (rdt, http) = (free_port(), free_port());
+    let (rdt_at, http_at) = (format!("127.0.0.1:{rdt}"), format!("127.0.0.1:{http}"));
+    let mut args = vec!["emulate", "netft", "--rdt", &rdt_at, "--http", &http_at, "--wrench", wrench];
+    args.extend_from_slice(extra);
+    (spawn_cabwipe(&args), rdt, http)
+}
+
+/// `launch/baxter_netft.toml` (the real box at 192.168.1.1: tests point it at loopback) with
+/// its URDF path absolute.
+fn baxter_netft_text() -> String {
+    std::fs::read_to_string(root().join("launch/baxter_netft.toml"))
+        .unwrap()
+        .replace("\"../robots/", &format!("\"{}/", root().join("robots").display()))
+}
+
 const ROWS: [(&str, f64); 5] = [
     ("baxter_spiral", -10.0),
     ("baxter_raster_3cm", -10.0),
@@ -139,9 +156,7 @@ fn the_sensor_is_swapped_from_sim_to_the_emulated_box() {
 #[test]
 fn a_box_that_is_not_there_or_a_bad_table_is_a_clear_error() {
     let dir = scratch("nf-bad");
-    let text = std::fs::read_to_string(root().join("launch/baxter_netft.toml"))
-        .unwrap()
-        .replace("\"../robots/", &format!("\"{}/", root().join("robots").display()));
+    let text = baxter_netft_text();
     let port = free_port();
     let local = text.replace("address = \"192.168.1.1\"", &format!("address = \"127.0.0.1:{port}\""));
     let local = local.replace("calibration = \"fetch\"", "calibration = \"manifest\"");
@@ -186,24 +201,10 @@ fn the_real_set_up_manifests_validate() {
 /// `NetFT` package from PyPI, unchanged, read `cabwipe emulate netft`.
 #[test]
 fn an_independent_python_client_reads_the_standalone_emulator() {
-    let (rdt, http) = (free_port(), free_port());
-    let emu = spawn_cabwipe(&[
-        "emulate",
-        "netft",
-        "--rdt",
-        &format!("127.0.0.1:{rdt}"),
-        "--http",
-        &format!("127.0.0.1:{http}"),
-        "--wrench",
+    let (emu, rdt, http) = standalone_box(
         "1.5,-2,10,0.1,-0.05,0.002",
-        "--counts-per-force",
-        "1000000",
-        "--counts-per-torque",
-        "1000",
-        "--duration",
-        "8",
-        "--json",
-    ]);
+        &["--counts-per-force", "1000000", "--counts-per-torque", "1000", "--duration", "8", "--json"],
+    );
     std::thread::sleep(Duration::from_millis(300));
     let o = python()
         .arg(root().join("tests/reference/netft_client.py"))
@@ -274,23 +275,9 @@ fn the_box_can_pace_the_sensor_itself() {
 fn a_sensor_that_reads_the_tools_weight_against_gravity_is_refused_at_start() {
     let _rt = realtime_turn();
     let dir = scratch("nf-sign");
-    let text = std::fs::read_to_string(root().join("launch/baxter_netft.toml"))
-        .unwrap()
-        .replace("\"../robots/", &format!("\"{}/", root().join("robots").display()));
+    let text = baxter_netft_text();
     let run = |fz: f64, extra: &str| {
-        let (rdt, http) = (free_port(), free_port());
-        let mut emu = spawn_cabwipe(&[
-            "emulate",
-            "netft",
-            "--rdt",
-            &format!("127.0.0.1:{rdt}"),
-            "--http",
-            &format!("127.0.0.1:{http}"),
-            "--wrench",
-            &format!("0,0,{fz},0,0,0"),
-            "--duration",
-            "30",
-        ]);
+        let (mut emu, rdt, http) = standalone_box(&format!("0,0,{fz},0,0,0"), &["--duration", "30"]);
         std::thread::sleep(Duration::from_millis(300));
         let local = text
             .replace(
