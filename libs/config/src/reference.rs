@@ -152,17 +152,10 @@ impl Walk {
             return;
         }
         // A table per name (`[hosts.<name>]`) or an array of tables (`[[launch.node]]`).
-        if let Some(inner) = p.get("additionalProperties").filter(|a| a.is_object()).map(|a| self.resolve(a)) {
+        for (holds, suffix) in [("additionalProperties", ".<name>"), ("items", "[]")] {
+            let Some(inner) = p.get(holds).filter(|a| a.is_object()).map(|a| self.resolve(a)) else { continue };
             if is_table(&inner) {
-                let named = format!("{path}.<name>");
-                self.note_table(&named, doc(p));
-                self.table(&inner, &named);
-                return;
-            }
-        }
-        if let Some(inner) = p.get("items").filter(|a| a.is_object()).map(|a| self.resolve(a)) {
-            if is_table(&inner) {
-                let each = format!("{path}[]");
+                let each = format!("{path}{suffix}");
                 self.note_table(&each, doc(p));
                 self.table(&inner, &each);
                 return;
