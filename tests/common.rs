@@ -106,6 +106,20 @@ pub fn test_logs() -> PathBuf {
     root().join("target/test-logs")
 }
 
+/// The example Rust node (`sdk/examples/lowpass_node`), built as a user would (`cargo build
+/// --release -p ...`): `cargo test` builds only the tested package's binaries, and a manifest
+/// naming the node's binary (`launch/examples/baxter_spiral_lowpass.toml`) validates only once it
+/// exists.
+pub fn build_example_node() {
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let s = Command::new(cargo)
+        .args(["build", "--release", "--quiet", "-p", "cabwipe-lowpass-node"])
+        .current_dir(root())
+        .status()
+        .expect("run cargo");
+    assert!(s.success(), "building the example node failed");
+}
+
 pub fn stdout(o: &Output) -> String {
     String::from_utf8_lossy(&o.stdout).into_owned()
 }

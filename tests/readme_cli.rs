@@ -172,6 +172,8 @@ fn the_readme_ports_table_is_the_graphs_and_each_output_can_be_wired() {
 /// the code and not regenerated fails here.
 #[test]
 fn the_manifest_reference_is_generated_from_the_code() {
+    // The shipped manifests must validate, and one names the example node's binary.
+    build_example_node();
     let mut args = vec!["manifest-reference".to_string()];
     for dir in ["launch", "launch/*"] {
         let mut v: Vec<String> = Vec::new();

@@ -15,17 +15,6 @@ fn cabwipe_py(args: &[&str]) -> std::process::Output {
     c.output().expect("run cabwipe")
 }
 
-/// The example Rust node, built as a user would (`cargo build --release -p ...`).
-fn build_rust_example() {
-    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    let s = Command::new(cargo)
-        .args(["build", "--release", "--quiet", "-p", "cabwipe-lowpass-node"])
-        .current_dir(root())
-        .status()
-        .expect("run cargo");
-    assert!(s.success(), "building the example node failed");
-}
-
 fn lockstep_json(manifest: &str) -> Value {
     let o = cabwipe_py(&["launch", manifest, "--lockstep", "--quiet", "--json"]);
     assert!(o.status.success(), "{manifest}: {}\n{}", stdout(&o), stderr(&o));
@@ -34,7 +23,7 @@ fn lockstep_json(manifest: &str) -> Value {
 
 #[test]
 fn rust_and_python_filter_nodes_wipe_the_spiral_within_table_i() {
-    build_rust_example();
+    build_example_node();
     let plain = json(&cabwipe(&["sim", "launch/baxter_spiral.toml", "--json"]));
     let rust = lockstep_json("launch/examples/baxter_spiral_lowpass.toml");
     let py = lockstep_json("launch/examples/baxter_spiral_lowpass_py.toml");
