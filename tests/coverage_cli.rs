@@ -131,7 +131,8 @@ fn bad_report_arguments_are_clear_errors() {
 /// An obstacle region: a recess 12 cm across and 5 cm deep in the middle of the 3 cm raster, with
 /// walls a few millimetres wide. The pad falls in and hits its walls, the tracker gives up
 /// (tracking error over its limit) and the rest of the area is left: the measured map says how
-/// much: 2.0 points under the truth (70.5 against 72.5 %), the step rounded off by the fit.
+/// much: within about two points of the truth (34.4 against 33.2 % now), the step rounded off by
+/// the fit.
 #[test]
 fn a_run_stopped_by_an_obstacle_is_mapped_within_about_two_points() {
     let dir = scratch("coverage-obstacle");
@@ -151,4 +152,49 @@ fn a_run_stopped_by_an_obstacle_is_mapped_within_about_two_points() {
     assert!((m - t).abs() <= 2.1, "measured {m:.2} % vs truth {t:.2} %");
     // The step is where the estimate is poor: say so, do not hide it.
     assert!(f(&v, &["surface_error_rms_mm"]) > 2.0, "{v}");
+}
+
+/// A wet patch that makes the force drop: a disk 14 cm across in the middle of the 6 cm raster,
+/// laid on a plane, where a film of water leaves the contact a quarter of its stiffness and
+/// half its friction (`[[sim.wet_patches]]`). The pad must sink three times as deep there to
+/// press as hard; with a force loop ten times slower than the shipped one (kz / 10) at five
+/// times the speed (the paper's law, the ideal plant) it does not keep up where the pad crosses
+/// the patch's edge — under-pressed going in, over-pressed coming out. The measured map must
+/// say so as the truth does (measured 90.0 %, truth 88.3 % within the band), and the same run
+/// without the patch stays in the band (99.9 %): the patch is what the map sees.
+#[test]
+fn a_wet_patch_that_makes_the_force_drop_is_mapped_within_two_points() {
+    let dir = scratch("coverage-wet");
+    let text = std::fs::read_to_string(root().join("launch/baxter_raster_6cm.toml"))
+        .unwrap()
+        .replace("\"../robots/", &format!("\"{}/robots/", root().display()));
+    let cab = "surface = { type = \"cab_front\", pose = { xyz = [0.555, 0.45, 0.17] }, nose_radius = 0.6, side_width = 0.1, side_slope = 1.2 }";
+    assert_eq!(text.matches(cab).count(), 1, "the 6 cm raster's surface line");
+    let plane = text.replace(cab, "surface = { type = \"plane\", pose = { xyz = [0.555, 0.45, 0.17] } }");
+    let dry = write(&dir, "dry.toml", &plane);
+    let wet = write(
+        &dir,
+        "wet.toml",
+        &format!(
+            "{plane}\n[[sim.wet_patches]]\ncentre = [0.0, 0.0]\nradius = 0.07\nstiffness = 0.25\nfriction = 0.5\n"
+        ),
+    );
+    let sets = [PAPER_IDEAL[0], PAPER_IDEAL[1], "path_tracker.cv=0.1", "admittance.kz=-0.003"];
+    std::thread::scope(|s| {
+        let control = s.spawn(|| {
+            let file = record(&dir, "dry", dry.to_str().unwrap(), &sets);
+            report(&[&file], &dir.join("dry_report"), &[])
+        });
+        let file = record(&dir, "wet", wet.to_str().unwrap(), &sets);
+        let v = report(&[&file], &dir.join("wet_report"), &[]);
+        assert_eq!(v["completed"], true, "{v}");
+        assert_agrees(&v, "wet patch");
+        let t = f(&v, &["truth_force_band_coverage_pct"]);
+        assert!(t < 95.0, "the patch must push the force out of its band, or this proves nothing: {t} %");
+        assert!(f(&v, &["measured_coverage_pct"]) >= 99.0, "wiped, if not within the band: {v}");
+        assert!(!v["missed_regions"].as_array().unwrap().is_empty(), "{v}");
+        let c = control.join().unwrap();
+        assert_agrees(&c, "the same run without the patch");
+        assert!(f(&c, &["force_band_coverage_pct"]) >= 99.0, "without the patch: {c}");
+    });
 }

@@ -86,6 +86,7 @@ fn contact_model(c: &mut Criterion) {
             side_slope: 1.2,
         },
         bumps: Vec::new(),
+        wet_patches: Vec::new(),
         pad: PadParams {
             radius: 0.05,
             thickness: 0.04,

@@ -55,6 +55,26 @@ pub fn footprint(
     Some(SurfacePoint { uv: uv0, h: height(&uv0) + t, grad: even.grad })
 }
 
+/// The footprint of a cycle pressing too lightly to count as touching ([`Sample::touching`])
+/// while wiping: the face points within the compression that threshold stands for
+/// (`CONTACT_SHARE`·|set-point| / k) of the surface `field` — the pad skimming the surface with
+/// next to no force, as over a patch where the contact gave way, not lifted off it. Pushes those
+/// points' positions in P onto `points`; none where the field does not reach or the surface is
+/// too steep.
+pub fn light(s: &Sample, pad: &Pad, frame: &Frame, field: &HeightField, points: &mut Vec<Vector2<f64>>) {
+    let z = s.rotation * Vector3::z();
+    if frame.slope(&-z).is_none() {
+        return;
+    }
+    let reach = crate::CONTACT_SHARE * s.set_point.abs() / pad.stiffness;
+    for &(x, y) in &pad.layout {
+        let (uv, w) = frame.to_p(&(s.position_g + s.rotation * Vector3::new(x, y, pad.face_offset)));
+        if field.height(&uv).is_some_and(|h| h - w > -reach) {
+            points.push(uv);
+        }
+    }
+}
+
 /// The offset t with Σ max(0, gapᵢ + t) = `total` (> 0): the deepest points press first.
 fn offset(mut gaps: Vec<f64>, total: f64) -> Option<f64> {
     if total.is_nan() || total <= 0.0 || gaps.is_empty() {

@@ -164,6 +164,10 @@ pub struct Measured {
     /// Of the cycles used, those with the pad not square on the surface ([`Sample::aligned`]):
     /// in the maps, not in the surface estimate.
     pub tilted: usize,
+    /// Cycles that pressed too
+    /// lightly to count as touching but skimmed the surface ([`footprint::light`]): in the maps as
+    /// time under the pad outside the force band, not in the surface estimate.
+    pub light: usize,
 }
 
 /// Times the surface is refitted from the footprints on the previous fit before the maps are
@@ -171,8 +175,9 @@ pub struct Measured {
 /// tenth of a millimetre on a 12 cm sphere).
 pub const REFINE: usize = 2;
 
-/// The maps and the surface of `samples` (every run's, in order; those not touching are
-/// skipped) on `coverage`'s grid, with the force band `band` (a share of the set-point).
+/// The maps and the surface of `samples` (every run's wiping cycles, in order) on `coverage`'s
+/// grid, with the force band `band` (a share of the set-point). The surface comes from the
+/// cycles touching the surface; the maps also count those skimming it ([`footprint::light`]).
 pub fn measure(samples: &[Sample], pad: &Pad, frame: &Frame, coverage: &grid::Coverage, band: f64) -> Measured {
     let touching = || samples.iter().filter(|s| s.touching());
     // Where the surface is: from the cycles with the pad square on it.
@@ -201,14 +206,31 @@ pub fn measure(samples: &[Sample], pad: &Pad, frame: &Frame, coverage: &grid::Co
         used: 0,
         steep: 0,
         tilted: 0,
+        light: 0,
     };
     let (mut travelled, mut last) = (0.0, None::<&Sample>);
-    for s in touching() {
+    for s in samples {
         if let Some(l) = last.filter(|l| l.run == s.run) {
             travelled += (s.position_g - l.position_g).norm();
         }
         last = Some(s);
         points.clear();
+        if !s.touching() {
+            footprint::light(s, pad, frame, &field, &mut points);
+            if !points.is_empty() {
+                out.light += 1;
+                let cycle = maps::Cycle {
+                    run: s.run,
+                    travelled,
+                    dt: s.dt,
+                    force: s.pressing(),
+                    in_band: s.in_band(band),
+                    points: &points,
+                };
+                out.maps.stamp(&cycle);
+            }
+            continue;
+        }
         let Some(p) = footprint::footprint(s, pad, frame, &field, &mut points) else {
             out.steep += 1;
             continue;

@@ -209,3 +209,44 @@ fn the_missed_rectangle_becomes_one_region_and_its_raster() {
         other => panic!("one region, one raster: {other:?}"),
     }
 }
+
+#[test]
+fn a_pad_skimming_the_surface_counts_as_wiped_outside_the_band_and_a_lifted_one_not_at_all() {
+    // The plane z = −0.02: two lines pressed 1 cm (10 N), then a line at y = 2 cm pressed 1 mm
+    // (1 N: under the touching threshold, 2 N) or held 5 mm above the surface (0 N).
+    let s = |p: &Vector3<f64>| (p.z + 0.02, Vector3::z());
+    let height = |_: f64, _: f64| -0.02;
+    let line = |y: f64, depth: f64, t0: f64| -> Vec<Sample> {
+        (0..=100)
+            .map(|i| {
+                let x = -0.05 + i as f64 * 1e-3;
+                pressed(&s, &pad(), Vector3::new(x, y, height(x, y)), depth, t0 + i as f64 * 0.01).0
+            })
+            .collect()
+    };
+    let mut base = line(-0.03, 0.01, 0.0);
+    base.extend(line(0.0, 0.01, 1.01));
+    let frame = Frame::facing(plane_p(), &(base[0].rotation * Vector3::z()));
+    let cov = coverage(0.1, 0.12, 0.03);
+    let run = |last: Vec<Sample>| {
+        let mut all = base.clone();
+        all.extend(last);
+        measure(&all, &pad(), &frame, &cov, 0.3)
+    };
+    let light = line(0.02, 0.001, 2.02);
+    assert!(!light[0].touching() && light[0].pressing() > 0.5, "{}", light[0].fz);
+    let (pressed_cell, skimmed_cell) = (Vector2::new(0.0, 0.0), Vector2::new(0.0, 0.055));
+    let m = run(light);
+    let at = |m: &Measured, p: &Vector2<f64>| m.maps.grid.cell_at(p).unwrap();
+    assert_eq!(m.light, 101);
+    assert!(m.maps.covered(at(&m, &pressed_cell)) && m.maps.in_band(at(&m, &pressed_cell)));
+    // Only the light line reaches 5.5 cm (the pressed one at y = 0 reaches 5): under the pad,
+    // with its 1 N, and outside the band.
+    let i = at(&m, &skimmed_cell);
+    assert!(m.maps.covered(i) && !m.maps.in_band(i), "{}", m.maps.time[i]);
+    assert!((m.maps.mean_force(i) - 1.0).abs() < 0.05, "{}", m.maps.mean_force(i));
+    // The pad lifted off: nothing.
+    let m = run(line(0.02, -0.005, 2.02));
+    assert_eq!(m.light, 0);
+    assert!(!m.maps.covered(at(&m, &skimmed_cell)));
+}

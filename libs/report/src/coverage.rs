@@ -162,6 +162,7 @@ pub fn json(c: &Cleaned) -> serde_json::Value {
         "cycles_mapped": c.measured.used,
         "cycles_too_steep": c.measured.steep,
         "cycles_tilted": c.measured.tilted,
+        "cycles_light": c.measured.light,
         "missed_regions": regions,
     })
 }

@@ -345,10 +345,12 @@ impl Plant {
             }
             in_contact += 1;
             let e = &self.real.effects;
+            let (wet_k, wet_mu) = self.surface.wetness(&face);
+            let (kw, cw) = (k * wet_k, c * wet_k);
             let mut f_n = if e.relaxation > 0.0 {
-                self.real.relax[j].force(k, k * e.relaxation, e.relaxation_time, pen, self.dt) + c * pen_rate
+                self.real.relax[j].force(kw, kw * e.relaxation, e.relaxation_time, pen, self.dt) + cw * pen_rate
             } else {
-                k * pen + c * pen_rate
+                kw * pen + cw * pen_rate
             };
             if e.ripple > 0.0 {
                 f_n *= 1.0 + e.ripple * (2.0 * std::f64::consts::PI * e.ripple_hz * self.t_ns as f64 * 1e-9).sin();
@@ -370,6 +372,7 @@ impl Plant {
             } else {
                 self.pad.friction
             };
+            let mu = mu * wet_mu;
             let f_t = -v_t * (mu * f_n / (v_t.norm_squared() + self.pad.friction_velocity.powi(2)).sqrt());
             self.contact_points.push(point);
             let f = n * f_n + f_t;

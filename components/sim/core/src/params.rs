@@ -1,7 +1,7 @@
 //! The plant's settings as the manifest gives them (`[sim]`, `[sim.pad]`), and their checks.
 
 use crate::profile;
-use crate::surface::{BumpParams, SurfaceParams, MAX_BUMPS};
+use crate::surface::{BumpParams, SurfaceParams, WetPatchParams, MAX_BUMPS, MAX_WET_PATCHES};
 use cabwipe_params::positive;
 use serde::Deserialize;
 
@@ -106,6 +106,9 @@ pub struct SimParams {
     /// Raised features on the surface (a plane or a cab front only).
     #[serde(default)]
     pub bumps: Vec<BumpParams>,
+    /// Wet patches on the surface, where the contact is softer and slipperier.
+    #[serde(default)]
+    pub wet_patches: Vec<WetPatchParams>,
     pub pad: PadParams,
     /// The tool as it really is (`[sim.tool]`), where it differs from the controller's belief
     /// `[tool]` — a wrongly weighed tool, as on a real set-up before `cabwipe calibrate tool`.
@@ -217,12 +220,16 @@ impl SimParams {
         {
             return Err(("bumps", "bumps go on a plane or a cab front surface only".into()));
         }
-        self.bumps.iter().try_for_each(|b| b.validate())
+        self.bumps.iter().try_for_each(|b| b.validate())?;
+        if self.wet_patches.len() > MAX_WET_PATCHES {
+            return Err(("wet_patches", format!("{} wet patches: at most {MAX_WET_PATCHES}", self.wet_patches.len())));
+        }
+        self.wet_patches.iter().try_for_each(|w| w.validate())
     }
 
-    /// The surface with its bumps.
+    /// The surface with its bumps and wet patches.
     pub fn surface(&self) -> crate::surface::Surface {
-        crate::surface::Surface::new(&self.surface).with_bumps(&self.bumps)
+        crate::surface::Surface::new(&self.surface).with_bumps(&self.bumps).with_wet_patches(&self.wet_patches)
     }
 }
 

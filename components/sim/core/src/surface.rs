@@ -124,6 +124,45 @@ impl BumpParams {
     }
 }
 
+/// A wet patch on the surface (`[[sim.wet_patches]]`): a disk of `radius` about `centre` (the
+/// surface's local x, y) where a film of water and soap lies under the sponge, softening the
+/// contact (its stiffness and damping × `stiffness`) and lowering its friction (× `friction`). The
+/// pad, pressed to the set-point on the dry surface, sinks further in before it presses as hard,
+/// so the force drops as it enters and comes back at the force loop's pace — the run an operator
+/// must see on the force map. The edge is a step: the film has no ramp.
+#[derive(Debug, Clone, Copy, Deserialize, schemars::JsonSchema, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct WetPatchParams {
+    /// The patch's centre in the surface's local x, y (m).
+    pub centre: [f64; 2],
+    /// Its radius (m).
+    pub radius: f64,
+    /// The contact's stiffness and damping on it, as a share of the dry surface's.
+    pub stiffness: f64,
+    /// The friction on it, as a share of the dry surface's.
+    #[serde(default = "one")]
+    pub friction: f64,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+/// The most wet patches a surface may carry.
+pub const MAX_WET_PATCHES: usize = 8;
+
+impl WetPatchParams {
+    pub fn validate(&self) -> Result<(), (&'static str, String)> {
+        if !self.centre.iter().all(|v| v.is_finite() && v.abs() <= 10.0) {
+            return Err(("wet_patches.centre", "must be finite, within ±10 m".into()));
+        }
+        within("wet_patches.radius", self.radius, 0.0, 1.0, "m")?;
+        within("wet_patches.stiffness", self.stiffness, 0.01, 1.0, "(share of the dry contact's)")?;
+        within("wet_patches.friction", self.friction, 0.0, 1.0, "(share of the dry contact's)")?;
+        Ok(())
+    }
+}
+
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Shape {
     Plane,
@@ -139,6 +178,7 @@ pub struct Surface {
     inv: Isometry3<f64>,
     shape: Shape,
     bumps: [Option<BumpParams>; MAX_BUMPS],
+    wet: [Option<WetPatchParams>; MAX_WET_PATCHES],
 }
 
 impl Surface {
@@ -152,7 +192,7 @@ impl Surface {
             }
         };
         let iso = pose.isometry();
-        Surface { pose: iso, inv: iso.inverse(), shape, bumps: [None; MAX_BUMPS] }
+        Surface { pose: iso, inv: iso.inverse(), shape, bumps: [None; MAX_BUMPS], wet: [None; MAX_WET_PATCHES] }
     }
 
     /// The same surface with `bumps` on it (at most [`MAX_BUMPS`]; a plane or a cab front: the
@@ -162,6 +202,28 @@ impl Surface {
             *slot = Some(*b);
         }
         self
+    }
+
+    /// The same surface with `patches` of water on it (at most [`MAX_WET_PATCHES`]).
+    pub fn with_wet_patches(mut self, patches: &[WetPatchParams]) -> Surface {
+        for (slot, w) in self.wet.iter_mut().zip(patches) {
+            *slot = Some(*w);
+        }
+        self
+    }
+
+    /// The contact's (stiffness, friction) shares at a G point: those of the first wet patch
+    /// under it, else (1, 1).
+    pub fn wetness(&self, p_g: &Point3<f64>) -> (f64, f64) {
+        if self.wet[0].is_none() {
+            return (1.0, 1.0);
+        }
+        let p = self.inv * p_g;
+        self.wet
+            .iter()
+            .flatten()
+            .find(|w| (p.x - w.centre[0]).hypot(p.y - w.centre[1]) <= w.radius)
+            .map_or((1.0, 1.0), |w| (w.stiffness, w.friction))
     }
 
     /// The bumps' height and gradient at local (x, y).

@@ -1,5 +1,5 @@
 use super::*;
-use crate::surface::SurfaceParams;
+use crate::surface::{SurfaceParams, WetPatchParams};
 use cabwipe_kinematics::tool::PoseParams;
 use cabwipe_kinematics::{ChainJoint, JointKind};
 use nalgebra::{Translation3, Unit, UnitQuaternion};
@@ -39,6 +39,7 @@ fn params(pad: PadParams) -> SimParams {
         servo_time_constant: 0.02,
         surface: SurfaceParams::Plane { pose: PoseParams::default() },
         bumps: Vec::new(),
+        wet_patches: Vec::new(),
         pad,
         tool: Default::default(),
         gravity: [0.0, 0.0, -9.81],
@@ -129,6 +130,39 @@ fn sliding_pad_drags_with_coulomb_friction() {
     let expect = 0.4 * fn_ * v / (v * v + 1e-6).sqrt();
     // Moving +G x; F's x axis is G's x (rotation about x), so the drag reads −x in F.
     assert!((w[0] + expect).abs() < 1e-3, "{} vs {}", w[0], -expect);
+}
+
+#[test]
+fn on_a_wet_patch_the_pad_presses_and_drags_by_the_patchs_shares() {
+    let mut pp = pad();
+    pp.friction = 0.4;
+    let delta = 0.005;
+    let wet = |centre: [f64; 2]| {
+        let mut sp = params(pp.clone());
+        sp.wet_patches = vec![WetPatchParams { centre, radius: 0.2, stiffness: 0.25, friction: 0.5 }];
+        sp.validate().unwrap();
+        Plant::new(chain_at(down_pose(-delta, 0.0)), &tool(), &sp, &[0.0]).unwrap()
+    };
+    // The pad (4 cm) well inside the patch: k·s·δ, and μ·f·N.
+    let mut p = wet([0.0, 0.0]);
+    p.set_command(&[0.05]);
+    p.advance_to(300_000_000);
+    let w = p.true_wrench().wrench;
+    let fn_ = 1000.0 * 0.25 * delta;
+    assert!((w[2] + fn_).abs() < 1e-9, "{w:?}");
+    assert!((p.truth().normal_force - fn_).abs() < 1e-9);
+    let v = 0.05 * (1.0 - (-0.3f64 / 0.02).exp());
+    let expect = 0.4 * 0.5 * fn_ * v / (v * v + 1e-6).sqrt();
+    assert!((w[0] + expect).abs() < 1e-3, "{} vs {}", w[0], -expect);
+    // A patch beside the pad (its edge 1 cm off the pad's rim) changes nothing.
+    let mut p = wet([0.25, 0.0]);
+    assert!((p.true_wrench().wrench[2] + 1000.0 * delta).abs() < 1e-9);
+    // More than the surface carries, or shares outside (0, 1], are refused by name.
+    let mut sp = params(pp.clone());
+    sp.wet_patches = vec![WetPatchParams { centre: [0.0; 2], radius: 0.1, stiffness: 0.0, friction: 1.0 }];
+    assert_eq!(sp.validate().unwrap_err().0, "wet_patches.stiffness");
+    sp.wet_patches = vec![WetPatchParams { centre: [0.0; 2], radius: 0.1, stiffness: 0.5, friction: 1.0 }; 9];
+    assert_eq!(sp.validate().unwrap_err().0, "wet_patches");
 }
 
 #[test]
