@@ -34,6 +34,13 @@ fn report(files: &[&Path], out: &Path, more: &[&str]) -> Value {
     json(&o)
 }
 
+/// A shipped Table I manifest's text, its URDF path made absolute (to be written elsewhere).
+fn shipped_text(name: &str) -> String {
+    std::fs::read_to_string(root().join(format!("launch/{name}.toml")))
+        .unwrap()
+        .replace("\"../robots/", &format!("\"{}/robots/", root().display()))
+}
+
 /// The measured figures agree with the truth's within 2 percentage points.
 fn assert_agrees(v: &Value, what: &str) {
     let (m, t) = (f(v, &["measured_coverage_pct"]), f(v, &["truth_coverage_pct"]));
@@ -136,9 +143,7 @@ fn bad_report_arguments_are_clear_errors() {
 #[test]
 fn a_run_stopped_by_an_obstacle_is_mapped_within_about_two_points() {
     let dir = scratch("coverage-obstacle");
-    let text = std::fs::read_to_string(root().join("launch/baxter_raster_3cm.toml"))
-        .unwrap()
-        .replace("\"../robots/", &format!("\"{}/robots/", root().display()));
+    let text = shipped_text("baxter_raster_3cm");
     let m = write(
         &dir,
         "recess.toml",
@@ -165,9 +170,7 @@ fn a_run_stopped_by_an_obstacle_is_mapped_within_about_two_points() {
 #[test]
 fn a_wet_patch_that_makes_the_force_drop_is_mapped_within_two_points() {
     let dir = scratch("coverage-wet");
-    let text = std::fs::read_to_string(root().join("launch/baxter_raster_6cm.toml"))
-        .unwrap()
-        .replace("\"../robots/", &format!("\"{}/robots/", root().display()));
+    let text = shipped_text("baxter_raster_6cm");
     let cab = "surface = { type = \"cab_front\", pose = { xyz = [0.555, 0.45, 0.17] }, nose_radius = 0.6, side_width = 0.1, side_slope = 1.2 }";
     assert_eq!(text.matches(cab).count(), 1, "the 6 cm raster's surface line");
     let plane = text.replace(cab, "surface = { type = \"plane\", pose = { xyz = [0.555, 0.45, 0.17] } }");

@@ -215,31 +215,23 @@ pub fn measure(samples: &[Sample], pad: &Pad, frame: &Frame, coverage: &grid::Co
         }
         last = Some(s);
         points.clear();
-        if !s.touching() {
-            footprint::light(s, pad, frame, &field, &mut points);
-            if !points.is_empty() {
-                out.light += 1;
-                let cycle = maps::Cycle {
-                    run: s.run,
-                    travelled,
-                    dt: s.dt,
-                    force: s.pressing(),
-                    in_band: s.in_band(band),
-                    points: &points,
-                };
-                out.maps.stamp(&cycle);
+        if s.touching() {
+            let Some(p) = footprint::footprint(s, pad, frame, &field, &mut points) else {
+                out.steep += 1;
+                continue;
+            };
+            out.used += 1;
+            if s.aligned() {
+                out.surface.push(p.uv, p.h, p.grad);
+            } else {
+                out.tilted += 1;
             }
-            continue;
-        }
-        let Some(p) = footprint::footprint(s, pad, frame, &field, &mut points) else {
-            out.steep += 1;
-            continue;
-        };
-        out.used += 1;
-        if s.aligned() {
-            out.surface.push(p.uv, p.h, p.grad);
         } else {
-            out.tilted += 1;
+            footprint::light(s, pad, frame, &field, &mut points);
+            if points.is_empty() {
+                continue;
+            }
+            out.light += 1;
         }
         out.maps.stamp(&maps::Cycle {
             run: s.run,
