@@ -15,7 +15,7 @@ pub struct TuneArgs {
     /// Seeds the result is checked on, not tuned on.
     #[arg(long, default_value = "6-7")]
     check_seeds: String,
-    /// Nelder–Mead iterations (each one or two candidates; a shrink one per parameter).
+    /// Nelder–Mead iterations in all, run in two legs (each one or two candidates; a shrink one per parameter).
     #[arg(long, default_value_t = 40)]
     budget: u64,
     /// Keys to tune, comma-separated (default: the law's force and tilt gains, its filter

@@ -183,19 +183,35 @@ impl CostFunction for Search<'_, '_> {
     }
 }
 
-/// Runs the search for `iterations` Nelder–Mead iterations (or until the simplex's costs agree
-/// within 1e-3); the best candidate found.
+/// Runs the search for `iterations` Nelder–Mead iterations in all, in legs of at most half of
+/// them; the best candidate found. Each leg after the first starts from a full-size simplex about
+/// the best point so far (Nelder–Mead is local, and a simplex that has shrunk stalls on a ridge
+/// it could leave with steps of the first size); a leg also ends when its simplex's costs agree
+/// within 1e-3. The search ends when a leg finds nothing better than the point it started from.
 pub fn search(problem: &Problem, iterations: u64) -> Result<Vec<f64>> {
-    let x0: Vec<f64> = problem.params.iter().map(Param::x0).collect();
-    let mut simplex = vec![x0.clone()];
-    for i in 0..x0.len() {
-        let mut x = x0.clone();
-        x[i] += problem.params[i].step();
-        simplex.push(x);
+    let mut best: Vec<f64> = problem.params.iter().map(Param::x0).collect();
+    let mut best_cost = problem.evaluate(&best)?.cost;
+    let mut left = iterations;
+    let leg = iterations.div_ceil(2).max(1);
+    while left > 0 {
+        let mut simplex = vec![best.clone()];
+        for i in 0..best.len() {
+            let mut x = best.clone();
+            x[i] += problem.params[i].step();
+            simplex.push(x);
+        }
+        let solver = NelderMead::new(simplex).with_sd_tolerance(1e-3)?;
+        let res = Executor::new(Search(problem), solver).configure(|s| s.max_iters(left.min(leg))).run()?;
+        let state = res.state();
+        left = left.saturating_sub(state.get_iter().max(1));
+        let Some(x) = state.get_best_param() else { break };
+        let cost = state.get_best_cost();
+        if cost.is_nan() || cost >= best_cost - 1e-3 {
+            break;
+        }
+        (best, best_cost) = (x.clone(), cost);
     }
-    let solver = NelderMead::new(simplex).with_sd_tolerance(1e-3)?;
-    let res = Executor::new(Search(problem), solver).configure(|s| s.max_iters(iterations)).run()?;
-    Ok(res.state().get_best_param().cloned().unwrap_or(x0))
+    Ok(best)
 }
 
 #[cfg(test)]
