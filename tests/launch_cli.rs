@@ -545,10 +545,13 @@ fn observers_read_every_service_in_both_transports() {
         let (v, o) = launch_json(&args);
         let steps = f(&v, &["steps"]);
         let e = stderr(&o);
-        let taken: Vec<f64> = e
+        // "observerK: N messages taken from S of 12 services".
+        let taken: Vec<(f64, String)> = e
             .lines()
-            .filter_map(|l| l.strip_prefix("observer")?.split_once(": ")?.1.strip_suffix(" messages taken"))
-            .map(|n| n.parse().unwrap())
+            .filter_map(|l| {
+                let (n, from) = l.strip_prefix("observer")?.split_once(": ")?.1.split_once(" messages taken from ")?;
+                Some((n.parse().unwrap(), from.to_string()))
+            })
             .collect();
         assert_eq!(taken.len(), n, "{transport:?}: {e}");
         let frames: Vec<f64> = e
@@ -559,8 +562,13 @@ fn observers_read_every_service_in_both_transports() {
         // Over iceoryx2 a reader that polls every 10 ms may find its 4-frame buffer overwritten
         // (it wants the newest frame); at 100 Hz it is not.
         assert!(frames.len() == 1 && frames[0] > 0.5 * steps, "{transport:?}: {frames:?} frames for {steps} cycles");
-        for t in taken {
-            assert!((t / steps - 12.0).abs() < 1.0, "{transport:?}: {t} messages for {steps} cycles");
+        // Every service read; never more than was published (12 a cycle, give or take the
+        // start and the end). In real time a reader polling every 10 ms on a shared 2-core
+        // machine may find a queue overwritten when it is late (10.9 a cycle on a clean CI clone):
+        // at least three quarters taken, not a count real time cannot promise.
+        for (t, from) in taken {
+            assert_eq!(from, "12 of 12 services", "{transport:?}: {e}");
+            assert!(t / steps < 13.0 && t / steps >= 9.0, "{transport:?}: {t} messages for {steps} cycles");
         }
     }
     let o = cabwipe(&["launch", "launch/baxter_spiral.toml", "--observers", "17", "--quiet"]);

@@ -4,7 +4,7 @@
 //! subscriber per service and polls them every 10 ms (no listener: the loop's publishers do not
 //! wake it; each delivers one more pointer into its queue). Over Unix sockets every publisher
 //! sends it one more datagram per message (`cabwipe_node::transport`), which it reads on the same
-//! schedule. It counts what it took and says so on exit.
+//! schedule. It counts what it took, and from how many services, and says so on exit.
 
 use anyhow::{bail, Result};
 use cabwipe_node::transport::{In, Ports, Transport};
@@ -64,16 +64,20 @@ pub fn run(a: &ObserveArgs) -> Result<ExitCode> {
     let payload =
         if a.index == 0 { cabwipe_node::payload::PayloadIn::open(&node, &graph, a.uds_dir.as_deref())? } else { None };
     let (mut taken, mut frames) = (0usize, 0u64);
+    let mut seen = vec![false; inputs.len()];
     cabwipe_node::kit::serve(&graph, &[], Some(Duration::from_millis(10)), |_| {
-        for i in &inputs {
-            taken += i.drain_all()?;
+        for (i, seen) in inputs.iter().zip(seen.iter_mut()) {
+            let n = i.drain_all()?;
+            taken += n;
+            *seen |= n > 0;
         }
         if let Some(p) = &payload {
             frames = p.frames()?;
         }
         Ok(true)
     })?;
-    eprintln!("{me}: {taken} messages taken");
+    let from = seen.iter().filter(|s| **s).count();
+    eprintln!("{me}: {taken} messages taken from {from} of {} services", seen.len());
     if payload.is_some() {
         eprintln!("{me}: {frames} frames taken");
     }
