@@ -164,9 +164,9 @@ pub struct Measured {
     /// Of the cycles used, those with the pad not square on the surface ([`Sample::aligned`]):
     /// in the maps, not in the surface estimate.
     pub tilted: usize,
-    /// Cycles that pressed too
-    /// lightly to count as touching but skimmed the surface ([`footprint::light`]): in the maps as
-    /// time under the pad outside the force band, not in the surface estimate.
+    /// Cycles that pressed too lightly to count as touching but skimmed the surface
+    /// ([`footprint::light`]): in the maps as time under the pad (outside the force band for a
+    /// band under ±80 %), not in the surface estimate.
     pub light: usize,
 }
 

@@ -64,6 +64,11 @@ pub fn tag_recorded(section: &str) {
     });
 }
 
+/// 1.0: the serde default of a key that is a factor or a share (`#[serde(default = "cabwipe_params::one")]`).
+pub fn one() -> f64 {
+    1.0
+}
+
 /// `v` must be finite and greater than zero.
 pub fn positive(name: &'static str, v: f64) -> Check {
     note(name, 0.0, f64::INFINITY, true, "");

@@ -70,7 +70,7 @@ pub struct ServoParams {
     /// The servo's model (`AX-12A`, `XL430-W250`, …): its control table and units; checked against the servo's own model number at start.
     pub model: String,
     /// +1: the joint turns as the servo's CCW; −1 the other way.
-    #[serde(default = "one")]
+    #[serde(default = "cabwipe_params::one")]
     pub direction: f64,
     /// The joint angle (rad) at the servo's centre position.
     #[serde(default)]
@@ -118,9 +118,6 @@ fn default_missed() -> u32 {
 }
 fn default_pace() -> String {
     "graph".into()
-}
-fn one() -> f64 {
-    1.0
 }
 
 type Invalid = (&'static str, String);

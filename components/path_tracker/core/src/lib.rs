@@ -67,7 +67,7 @@ pub struct PathTrackerParams {
     /// Tangential speed C_v (m/s), eq. 15.
     pub cv: f64,
     /// K_D of eq. 14 (dimensionless: dp/dθ is a unit vector).
-    #[serde(default = "one")]
+    #[serde(default = "cabwipe_params::one")]
     pub kd: f64,
     /// K_P of eq. 14 (1/s).
     pub kp: f64,
@@ -111,7 +111,7 @@ pub struct PathTrackerParams {
     /// paper's ω_z = 0 the heading drifts as the tool tilts around a curved surface (the
     /// rotations do not commute), and a long pattern can wind the wrist into its limits.
     /// 0 restores the paper's behaviour.
-    #[serde(default = "one")]
+    #[serde(default = "cabwipe_params::one")]
     pub heading_gain: f64,
     /// Safety: a pressing force above this (N, magnitude of f_z) pauses the pattern and backs the
     /// tool off along its axis...
@@ -144,9 +144,6 @@ pub struct PathTrackerParams {
     pub stall_timeout_s: f64,
 }
 
-fn one() -> f64 {
-    1.0
-}
 fn default_approach_speed() -> f64 {
     0.01
 }

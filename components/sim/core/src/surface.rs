@@ -89,14 +89,22 @@ pub struct BumpParams {
     pub ramp: f64,
 }
 
+/// A feature's centre on the surface (its local x, y) must be finite and within 10 m of the
+/// surface's origin.
+fn centre_within(name: &'static str, centre: &[f64; 2]) -> Result<(), (&'static str, String)> {
+    if centre.iter().all(|v| v.is_finite() && v.abs() <= 10.0) {
+        Ok(())
+    } else {
+        Err((name, "must be finite, within ±10 m".into()))
+    }
+}
+
 /// The most bumps a surface may carry.
 pub const MAX_BUMPS: usize = 8;
 
 impl BumpParams {
     pub fn validate(&self) -> Result<(), (&'static str, String)> {
-        if !self.centre.iter().all(|v| v.is_finite() && v.abs() <= 10.0) {
-            return Err(("bumps.centre", "must be finite, within ±10 m".into()));
-        }
+        centre_within("bumps.centre", &self.centre)?;
         if !(self.radius >= 0.0 && self.radius <= 1.0) {
             return Err(("bumps.radius", format!("must be in [0, 1] m, got {}", self.radius)));
         }
@@ -140,12 +148,8 @@ pub struct WetPatchParams {
     /// The contact's stiffness and damping on it, as a share of the dry surface's.
     pub stiffness: f64,
     /// The friction on it, as a share of the dry surface's.
-    #[serde(default = "one")]
+    #[serde(default = "cabwipe_params::one")]
     pub friction: f64,
-}
-
-fn one() -> f64 {
-    1.0
 }
 
 /// The most wet patches a surface may carry.
@@ -153,9 +157,7 @@ pub const MAX_WET_PATCHES: usize = 8;
 
 impl WetPatchParams {
     pub fn validate(&self) -> Result<(), (&'static str, String)> {
-        if !self.centre.iter().all(|v| v.is_finite() && v.abs() <= 10.0) {
-            return Err(("wet_patches.centre", "must be finite, within ±10 m".into()));
-        }
+        centre_within("wet_patches.centre", &self.centre)?;
         within("wet_patches.radius", self.radius, 0.0, 1.0, "m")?;
         within("wet_patches.stiffness", self.stiffness, 0.01, 1.0, "(share of the dry contact's)")?;
         within("wet_patches.friction", self.friction, 0.0, 1.0, "(share of the dry contact's)")?;
