@@ -5,7 +5,7 @@
   python3 scripts/results_tables.py --check   exit 1 if README.md's table differs (a test runs this)
   python3 scripts/results_tables.py --write   put the table into README.md
 
-The snapshots are written by `CABWIPE_BLESS=1 cargo test --release --test golden_cli`.
+The snapshots are written by `CABWIPE_BLESS=1 cargo test --release --test e2e golden_cli::`.
 """
 import json
 import pathlib

@@ -6,8 +6,7 @@
 //! to `cabwipe sim` field by field) and in real time; the faults: a killed bridge, a master that
 //! disappears, a command subscriber of another type.
 
-mod common;
-use common::*;
+use crate::common::*;
 use serde_json::Value;
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
@@ -236,6 +235,7 @@ fn the_bridge_drives_a_rospy_stand_in_baxter_as_the_sdk_documents() {
 
 #[test]
 fn bad_set_ups_are_one_named_error_before_anything_moves() {
+    let _turn = busy_turn();
     let dir = scratch("bx-bad");
     let (master, _m) = rosmaster(&dir);
     // A robot whose command subscriber is of another type.
@@ -309,16 +309,19 @@ fn paper_ratios(v: &Value) -> [f64; 3] {
 /// about one busy).
 #[test]
 fn the_baxter_spiral_over_tcpros_in_lockstep_equals_the_simulation() {
+    let _turn = busy_turn();
     over_tcpros_in_lockstep_equals_the_simulation(ROWS[0]);
 }
 
 #[test]
 fn the_baxter_raster_3cm_over_tcpros_in_lockstep_equals_the_simulation() {
+    let _turn = busy_turn();
     over_tcpros_in_lockstep_equals_the_simulation(ROWS[1]);
 }
 
 #[test]
 fn the_baxter_raster_6cm_over_tcpros_in_lockstep_equals_the_simulation() {
+    let _turn = busy_turn();
     over_tcpros_in_lockstep_equals_the_simulation(ROWS[2]);
 }
 
@@ -387,7 +390,7 @@ fn the_shipped_set_up_wipes_in_real_time() {
 
 /// The three rows whole, in real time, as shipped (Baxter + Net F/T, both emulated) on the
 /// realistic plant: each completes, no worse than 2× Table I. Four minutes of real time, so not
-/// in the default suite: `cargo test --release --test baxter_cli -- --ignored` (figures in
+/// in the default suite: `cargo test --release --test e2e baxter_cli:: -- --ignored` (figures in
 /// BENCHMARKS.md, "The Baxter path over TCPROS").
 #[test]
 #[ignore = "long: the three rows whole in real time (~4 min); run with -- --ignored"]
@@ -454,6 +457,7 @@ fn a_killed_bridge_or_a_lost_master_leaves_the_arm_held() {
 /// drove the Baxter is refused by name.
 #[test]
 fn a_recording_over_the_baxter_replays_its_stages() {
+    let _turn = busy_turn();
     let dir = scratch("bx-rec");
     let m = baxter_ros1("bx-rec-m", NO_MISSED_LIMIT);
     let rec = dir.join("run.mcap");

@@ -4,8 +4,7 @@
 //! gets wrong by 50 %), with the Baxter profile's sensor noise, drift and joint elasticity on;
 //! and through the emulated Baxter (TCPROS) and Net F/T (RDT) unchanged.
 
-mod common;
-use common::*;
+use crate::common::*;
 use serde_json::Value;
 use std::path::Path;
 
@@ -45,7 +44,7 @@ fn a_tool_weighed_wrong_by_half_is_identified_on_the_realistic_plant() {
     assert_ne!(wrong, text, "the [tool] lines");
     std::fs::write(&m, &wrong).unwrap();
     let (v, _) =
-        calibrate(&m, &["--poses", "8", "--samples", "60", "--speed", "0.5", "--set", "sim.profile=\"baxter\""]);
+        calibrate(&m, &["--poses", "8", "--samples", "60", "--speed", "1.0", "--set", "sim.profile=\"baxter\""]);
     assert_identified(&v, 0.3, [0.0, 0.0, 0.05], "baxter profile");
     // The sensor's bias as the plant's sensor has it ([sensor] bias, plus its drift: within 0.3 N).
     let bias = [1.2, -0.8, 2.5, 0.03, -0.02, 0.01];
@@ -77,6 +76,7 @@ fn the_emulated_baxter_and_net_ft_are_driven_unchanged() {
 
 #[test]
 fn bad_requests_are_named_before_anything_moves() {
+    let _turn = busy_turn();
     let (dir, m) = manifest_copy("calibrate_bad", "launch/baxter_spiral.toml", "");
     let other = scratch("calibrate_elsewhere").join("x.toml");
     let cases: Vec<(Vec<String>, &str)> = vec![

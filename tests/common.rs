@@ -17,23 +17,34 @@ pub fn root() -> PathBuf {
 /// [`cabwipe`]) share a turn with each other, never with a real-time test. A reader–writer lock
 /// orders the threads of one binary; a lock on one file in the temporary folder (released by the
 /// kernel when the holder exits, even killed) orders the processes. Hold the guard for the whole
-/// test. A thread that a real-time test starts must not call `cabwipe` with a lockstep launch
-/// (it would wait for its own test's turn).
+/// test. A thread that a test holding a turn starts must not call `cabwipe` with a lockstep
+/// launch (it would wait for its own test's turn); a test that starts such threads takes no turn
+/// itself ([`timed`]) and lets each call take its own.
+///
+/// All tests are one binary (`tests/e2e.rs`), so the turns order every test of the suite: each
+/// takes [`realtime_turn`], [`busy_turn`] (also the real-time tests that are robust to a second
+/// graph beside them) or [`timed`] as its first line. Each guard also times its test from when the
+/// turn is held (not while it waits) and, when dropped, appends the seconds and the test's name to
+/// `target/test-times.txt`, from which `.ci/run` lists the slowest tests.
 pub struct Turn {
-    file: std::fs::File,
+    file: Option<std::fs::File>,
     thread: TurnGuard,
+    since: Instant,
+    timed: bool,
 }
 
 enum TurnGuard {
     Alone(std::sync::RwLockWriteGuard<'static, ()>),
     Shared(std::sync::RwLockReadGuard<'static, ()>),
+    None,
 }
 
 static TURNS: std::sync::RwLock<()> = std::sync::RwLock::new(());
 
 thread_local! {
-    /// This thread holds the real-time turn (its own busy calls need no other).
-    static ALONE: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+    /// This thread holds a turn: 1 shared, 2 alone (its own busy calls need no other, and taking
+    /// the shared lock again behind a waiting writer would deadlock).
+    static HELD: std::cell::Cell<u8> = const { std::cell::Cell::new(0) };
 }
 
 fn turn_file() -> std::fs::File {
@@ -47,30 +58,58 @@ fn turn_file() -> std::fs::File {
 }
 
 pub fn realtime_turn() -> Turn {
+    assert_eq!(HELD.with(|h| h.get()), 0, "a test takes one turn, as its first line");
     let thread = TURNS.write().unwrap_or_else(|e| e.into_inner());
     let file = turn_file();
     file.lock().unwrap_or_else(|e| panic!("cannot take the real-time tests' lock: {e}"));
-    ALONE.with(|a| a.set(true));
-    Turn { file, thread: TurnGuard::Alone(thread) }
+    HELD.with(|h| h.set(2));
+    Turn { file: Some(file), thread: TurnGuard::Alone(thread), since: Instant::now(), timed: true }
 }
 
-/// A turn shared with other busy calls, none while a real-time test runs; `None` on the thread
-/// of a real-time test (it holds the machine already).
+/// A turn shared with other busy calls, none while a real-time test runs; `None` on a thread that
+/// holds a turn already (a real-time test holds the machine; a busy one shares it).
 pub fn busy_turn() -> Option<Turn> {
-    if ALONE.with(|a| a.get()) {
+    if HELD.with(|h| h.get()) != 0 {
         return None;
     }
     let thread = TURNS.read().unwrap_or_else(|e| e.into_inner());
     let file = turn_file();
     file.lock_shared().unwrap_or_else(|e| panic!("cannot share the real-time tests' lock: {e}"));
-    Some(Turn { file, thread: TurnGuard::Shared(thread) })
+    HELD.with(|h| h.set(1));
+    Some(Turn { file: Some(file), thread: TurnGuard::Shared(thread), since: Instant::now(), timed: true })
+}
+
+impl Turn {
+    /// The same turn, its time not written: a call's turn inside a test, not a test's.
+    fn untimed(mut self) -> Turn {
+        self.timed = false;
+        self
+    }
+}
+
+/// No turn, only the timing: for a test whose threads take their own turns, and for the quick
+/// ones that run nothing in real time.
+pub fn timed() -> Turn {
+    Turn { file: None, thread: TurnGuard::None, since: Instant::now(), timed: true }
 }
 
 impl Drop for Turn {
     fn drop(&mut self) {
-        if matches!(self.thread, TurnGuard::Alone(_)) {
-            ALONE.with(|a| a.set(false));
+        if matches!(self.thread, TurnGuard::Alone(_) | TurnGuard::Shared(_)) {
+            HELD.with(|h| h.set(0));
         }
+        if self.timed {
+            let name = std::thread::current().name().unwrap_or("?").to_string();
+            let line = format!("{:.1} {name}\n", self.since.elapsed().as_secs_f64());
+            let path = root().join("target/test-times.txt");
+            // One write of one line to a file opened to append: lines of tests ending at once
+            // do not interleave.
+            if let Ok(mut f) = std::fs::OpenOptions::new().create(true).append(true).open(path) {
+                let _ = std::io::Write::write_all(&mut f, line.as_bytes());
+            }
+        }
+        // The locks go with the fields, after the line is written.
+        drop(self.file.take());
     }
 }
 
@@ -85,7 +124,7 @@ pub const NO_MISSED_LIMIT: [&str; 2] = ["--set", "launch.max_missed_pct=100"];
 /// clock (a `--lockstep` launch, `sim`, `tune`) waits while a real-time test runs ([`busy_turn`]).
 pub fn cabwipe(args: &[&str]) -> Output {
     let busy = args.contains(&"--lockstep") || matches!(args.first(), Some(&("sim" | "tune")));
-    let _turn = if busy { busy_turn() } else { None };
+    let _turn = if busy { busy_turn().map(Turn::untimed) } else { None };
     Command::new(env!("CARGO_BIN_EXE_cabwipe"))
         .args(args)
         .current_dir(root())
@@ -106,18 +145,39 @@ pub fn test_logs() -> PathBuf {
     root().join("target/test-logs")
 }
 
-/// The example Rust node (`sdk/examples/lowpass_node`), built as a user would (`cargo build
-/// --release -p ...`): `cargo test` builds only the tested package's binaries, and a manifest
-/// naming the node's binary (`launch/examples/baxter_spiral_lowpass.toml`) validates only once it
-/// exists.
+/// The example Rust node (`sdk/examples/lowpass_node`), which manifests name by its path
+/// (`launch/examples/baxter_spiral_lowpass.toml` validates only once it exists). `cargo test
+/// --workspace` builds it before any test runs (its package has a test of its own); a test run
+/// of this package alone builds it as a user would (`cargo build --release -p ...`) when it is
+/// missing or older than the sources it is built from.
 pub fn build_example_node() {
-    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    let s = Command::new(cargo)
-        .args(["build", "--release", "--quiet", "-p", "cabwipe-lowpass-node"])
-        .current_dir(root())
-        .status()
-        .expect("run cargo");
-    assert!(s.success(), "building the example node failed");
+    static BUILT: std::sync::Once = std::sync::Once::new();
+    BUILT.call_once(|| {
+        let exe = root().join("target/release/cabwipe-lowpass-node");
+        let built = std::fs::metadata(&exe).and_then(|m| m.modified()).ok();
+        let sources = ["sdk", "interfaces/src"].iter().filter_map(|d| newest(&root().join(d))).max();
+        if built.is_some_and(|b| sources.is_none_or(|s| s <= b)) {
+            return;
+        }
+        let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+        let s = Command::new(cargo)
+            .args(["build", "--release", "--quiet", "-p", "cabwipe-lowpass-node"])
+            .current_dir(root())
+            .status()
+            .expect("run cargo");
+        assert!(s.success(), "building the example node failed");
+    });
+}
+
+/// The newest modification time of a file under `dir`.
+fn newest(dir: &Path) -> Option<std::time::SystemTime> {
+    let mut best = None;
+    for e in std::fs::read_dir(dir).ok()?.flatten() {
+        let p = e.path();
+        let t = if p.is_dir() { newest(&p) } else { e.metadata().and_then(|m| m.modified()).ok() };
+        best = best.max(t);
+    }
+    best
 }
 
 pub fn stdout(o: &Output) -> String {

@@ -1,8 +1,7 @@
 //! `cabwipe report`'s maps of what was cleaned, from the measured contact alone, against the
 //! simulation's truth (true contact points, true surface) on recorded lockstep runs: the five
 //! Table I experiments, a run cut short, and its re-wipe.
-mod common;
-use common::*;
+use crate::common::*;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 
@@ -51,6 +50,7 @@ fn assert_agrees(v: &Value, what: &str) {
 
 #[test]
 fn on_the_table_i_runs_the_measured_maps_agree_with_the_truth() {
+    let _turn = timed();
     let dir = scratch("coverage-table-i");
     let runs =
         ["baxter_spiral", "baxter_raster_3cm", "baxter_raster_6cm", "prototype_raster_1p5cm", "prototype_raster_3cm"];
@@ -88,6 +88,7 @@ fn on_the_table_i_runs_the_measured_maps_agree_with_the_truth() {
 
 #[test]
 fn a_run_cut_short_is_mapped_as_such_and_its_rewipe_completes_the_area() {
+    let _turn = busy_turn();
     let dir = scratch("coverage-rewipe");
     // The 3 cm raster stopped at 50 s of its 92: about the first two thirds wiped.
     let cut = record(&dir, "cut", "launch/baxter_raster_3cm.toml", &["run.max_duration_s=50"]);
@@ -122,6 +123,7 @@ fn a_run_cut_short_is_mapped_as_such_and_its_rewipe_completes_the_area() {
 
 #[test]
 fn bad_report_arguments_are_clear_errors() {
+    let _turn = busy_turn();
     let dir = scratch("coverage-bad");
     for band in ["0", "100", "-5", "nan"] {
         let o = cabwipe(&["report", "nonexistent.mcap", &format!("--force-band={band}")]);
@@ -142,6 +144,7 @@ fn bad_report_arguments_are_clear_errors() {
 /// the fit.
 #[test]
 fn a_run_stopped_by_an_obstacle_is_mapped_within_about_two_points() {
+    let _turn = busy_turn();
     let dir = scratch("coverage-obstacle");
     let text = shipped_text("baxter_raster_3cm");
     let m = write(
@@ -169,6 +172,7 @@ fn a_run_stopped_by_an_obstacle_is_mapped_within_about_two_points() {
 /// without the patch stays in the band (99.9 %): the patch is what the map sees.
 #[test]
 fn a_wet_patch_that_makes_the_force_drop_is_mapped_within_two_points() {
+    let _turn = timed();
     let dir = scratch("coverage-wet");
     let text = shipped_text("baxter_raster_6cm");
     let cab = "surface = { type = \"cab_front\", pose = { xyz = [0.555, 0.45, 0.17] }, nose_radius = 0.6, side_width = 0.1, side_slope = 1.2 }";

@@ -4,8 +4,7 @@
 //! the bus, a port that is not there, a graph without the plant, and ROBOTIS' own DynamixelSDK
 //! (Python, unchanged) against `cabwipe emulate dynamixel`.
 
-mod common;
-use common::*;
+use crate::common::*;
 use serde_json::Value;
 use std::path::PathBuf;
 use std::time::Duration;
@@ -62,10 +61,11 @@ fn assert_clean_bus(v: &Value, what: &str, realtime: bool) {
 
 /// The paper's prototype rows on an AX-12 bus (Protocol 1.0) and the 3 cm row on an X-series bus
 /// (Protocol 2.0), in lockstep (twice: the same run): within the `sim` backend's acceptance
-/// bounds, with the quantisation of the servos' units in the loop; and 15 s in real time.
+/// bounds, with the quantisation of the servos' units in the loop. (15 s of it in real time: the
+/// next test.)
 #[test]
 fn the_prototype_rasters_over_an_emulated_bus_meet_the_table_i_bounds() {
-    let _turn = realtime_turn();
+    let _turn = busy_turn();
     for (row, protocol) in [("prototype_raster_1p5cm", 1), ("prototype_raster_3cm", 1), ("prototype_raster_3cm", 2)] {
         let m = dxl_manifest(row, &format!("dx-ls-{row}-{protocol}"), protocol, "");
         let o = cabwipe(&["launch", m.to_str().unwrap(), "--lockstep", "--json", "--quiet"]);
@@ -84,8 +84,14 @@ fn the_prototype_rasters_over_an_emulated_bus_meet_the_table_i_bounds() {
     let v = json(&cabwipe(&["launch", "launch/examples/prototype_dynamixel.toml", "--lockstep", "--json", "--quiet"]));
     assert_table_i_bounds(&v, "launch/examples/prototype_dynamixel.toml", -4.0);
     assert_clean_bus(&v, "the example", false);
-    // In real time, alone, 15 s of it (10 s of approach; the bounds are the lockstep runs'): the
-    // bus stays clean, and the wiping is under way at its force.
+}
+
+/// The 3 cm row on an X-series bus in real time, alone, 15 s of it (10 s of approach; the bounds
+/// are the lockstep runs' of the test before): the bus stays clean, and the wiping is under way
+/// at its force.
+#[test]
+fn the_prototype_raster_wipes_over_an_emulated_bus_in_real_time() {
+    let _turn = realtime_turn();
     let realtime = dxl_manifest("prototype_raster_3cm", "dx-rt", 2, "");
     let v = json(&cabwipe(&["launch", realtime.to_str().unwrap(), "--duration", "15", "--json", "--quiet"]));
     assert_eq!(v["end"], "duration reached", "{v}");

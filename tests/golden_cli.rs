@@ -6,11 +6,10 @@
 //! equals it (`launch_cli`), so these pin the launched graph too.
 //!
 //! After a change that is meant to move the results, review the new figures and write them:
-//! `CABWIPE_BLESS=1 cargo test --release --test golden_cli`, then `python3
+//! `CABWIPE_BLESS=1 cargo test --release --test e2e golden_cli::`, then `python3
 //! scripts/results_tables.py --write` puts them into README's results table.
 
-mod common;
-use common::*;
+use crate::common::*;
 use serde_json::Value;
 use std::path::PathBuf;
 
@@ -80,6 +79,7 @@ fn differences(want: &Value, got: &Value, at: &str, out: &mut Vec<String>) {
 
 #[test]
 fn every_shipped_experiment_matches_its_reviewed_summary() {
+    let _turn = busy_turn();
     let bless = std::env::var_os("CABWIPE_BLESS").is_some_and(|v| v == "1");
     let all = runs();
     assert_eq!(all.len(), 15);
@@ -131,6 +131,7 @@ fn every_shipped_experiment_matches_its_reviewed_summary() {
 /// README's results table is the one `scripts/results_tables.py` makes from the snapshots.
 #[test]
 fn readme_results_table_is_made_from_the_snapshots() {
+    let _turn = busy_turn();
     let o = python().arg(root().join("scripts/results_tables.py")).arg("--check").current_dir(root()).output().unwrap();
     assert!(o.status.success(), "{}{}", stdout(&o), stderr(&o));
 }
@@ -138,6 +139,7 @@ fn readme_results_table_is_made_from_the_snapshots() {
 /// The comparison itself can fail: a 1 % change of one figure, a renamed field, a new one.
 #[test]
 fn the_comparison_names_what_moved() {
+    let _turn = busy_turn();
     let want: Value = serde_json::json!({"a": {"mean": 1.0, "n": 3}, "end": "done"});
     let mut d = Vec::new();
     differences(&want, &serde_json::json!({"a": {"mean": 1.01, "n": 3}, "end": "done"}), "x", &mut d);

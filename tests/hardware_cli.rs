@@ -4,8 +4,7 @@
 //! `cabwipe emulate` on this machine, is launched instead, and drives the emulated arm and reads
 //! the emulated sensor on the devices' own clocks, with no sim plant in the graph.
 
-mod common;
-use common::*;
+use crate::common::*;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -66,6 +65,7 @@ fn stop(children: Vec<std::process::Child>) {
 
 #[test]
 fn every_hardware_manifest_validates_as_shipped_and_names_its_devices() {
+    let _turn = busy_turn();
     for name in HARDWARE {
         let m = format!("launch/hardware/{name}.toml");
         let o = cabwipe(&["validate", &m]);
@@ -188,6 +188,7 @@ fn the_prototype_cell_runs_against_the_emulated_bus_and_box() {
 /// gains and set-points of the wrong sign. `--set` reaches `validate` and `launch` alike.
 #[test]
 fn a_real_arm_on_simulated_forces_and_wrong_signs_are_refused() {
+    let _turn = busy_turn();
     let dir = scratch("hw-refuse");
     let mixed = ur_example_manifest_text().replacen("\nemulate = true\n", "\naddress = \"127.0.0.2\"\n", 1);
     let m = write(&dir, "mixed.toml", &mixed);

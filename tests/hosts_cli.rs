@@ -2,8 +2,7 @@
 //! hosts simulated on this machine: two launches, each its own iceoryx2 graph, joined only over
 //! zenoh on loopback — and, where the test may create them, in two network namespaces joined by a
 //! veth pair.
-mod common;
-use common::*;
+use crate::common::*;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command};
@@ -76,6 +75,7 @@ fn assert_clock_within_its_bound(v: &Value, what: &str) {
 
 #[test]
 fn manifest_errors_name_the_host_and_the_component() {
+    let _turn = busy_turn();
     let dir = scratch("hosts-errors");
     let good = std::fs::read_to_string(split_manifest(&dir, "errs", "tcp/127.0.0.1:1", "tcp/127.0.0.1:2")).unwrap();
     let cases: [(&str, &str, &[&str]); 5] = [

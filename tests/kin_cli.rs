@@ -1,9 +1,9 @@
 //! `cabwipe kin` as a user runs it.
-mod common;
-use common::*;
+use crate::common::*;
 
 #[test]
 fn kin_prints_fk_and_jacobian_matching_the_independent_reference() {
+    let _turn = busy_turn();
     // First UR5 case of the independent Python reference (q = 0), point (0.013, −0.021, 0.087).
     let refs: serde_json::Value = serde_json::from_str(
         &std::fs::read_to_string(root().join("libs/kinematics/tests/reference/fk_reference.json")).unwrap(),
@@ -47,6 +47,7 @@ fn kin_prints_fk_and_jacobian_matching_the_independent_reference() {
 
 #[test]
 fn kin_negative_joint_values_parse() {
+    let _turn = busy_turn();
     let o = cabwipe(&[
         "kin",
         "--urdf",
@@ -74,6 +75,7 @@ fn assert_user_error(args: &[&str], must_contain: &[&str]) {
 
 #[test]
 fn kin_bad_input_is_one_clear_error_with_exit_code_2() {
+    let _turn = busy_turn();
     let dir = scratch("kin-bad");
     let bad = write(&dir, "bad.urdf", "<robot name='x'><link name='a'/>");
     let bad_s = bad.display().to_string();

@@ -1,6 +1,5 @@
 //! `cabwipe launch` end to end: real process graphs over iceoryx2.
-mod common;
-use common::*;
+use crate::common::*;
 use serde_json::Value;
 use std::process::Stdio;
 use std::time::{Duration, Instant};
@@ -45,6 +44,7 @@ fn close(a: f64, b: f64, rel: f64, abs: f64) -> bool {
 /// metric of the summary is equal (the contact time to rounding: the launcher sums the periods).
 #[test]
 fn launched_graph_reproduces_the_single_process_run() {
+    let _turn = busy_turn();
     let rows =
         ["baxter_spiral", "baxter_raster_3cm", "baxter_raster_6cm", "prototype_raster_1p5cm", "prototype_raster_3cm"];
     let mut spiral = Value::Null;
@@ -101,6 +101,7 @@ fn launched_graph_reproduces_the_single_process_run() {
 
 #[test]
 fn a_killed_stage_is_restarted_and_the_run_completes() {
+    let _turn = busy_turn();
     for stage in ["sensor", "frame_transform", "admittance", "path_tracker", "ik_solver", "actuator_bridge"] {
         let rec = scratch(&format!("kill-{stage}")).join("run.mcap");
         let rec_arg = rec.to_str().unwrap();
@@ -153,6 +154,7 @@ fn a_killed_stage_is_restarted_and_the_run_completes() {
 
 #[test]
 fn two_graphs_at_once_do_not_interfere() {
+    let _turn = busy_turn();
     let spawn = |seed: &str| {
         cabwipe_command()
             .args(["launch", "launch/baxter_spiral.toml", "--lockstep", "--json", "--quiet", "--seed", seed])
@@ -187,6 +189,7 @@ fn two_graphs_at_once_do_not_interfere() {
 
 #[test]
 fn killing_the_launcher_leaves_no_process_behind() {
+    let _turn = busy_turn();
     let mut child = cabwipe_command()
         .args(["launch", "launch/baxter_spiral.toml", "--quiet"])
         .args(NO_MISSED_LIMIT)
@@ -210,6 +213,7 @@ fn killing_the_launcher_leaves_no_process_behind() {
 
 #[test]
 fn invalid_graphs_are_rejected_before_anything_starts() {
+    let _turn = busy_turn();
     let dir = scratch("bad-graph");
     let good = example_manifest_text();
     let cases = [
@@ -259,6 +263,7 @@ fn invalid_graphs_are_rejected_before_anything_starts() {
 
 #[test]
 fn real_time_run_reports_cycles_latency_and_stops_at_the_duration() {
+    let _turn = busy_turn();
     let (v, o) = launch_json(&["launch/baxter_spiral.toml", "--duration", "2"]);
     assert_eq!(o.status.code(), Some(1), "not completed in 2 s → exit code 1");
     assert_eq!(v["end"], "duration reached");
@@ -274,6 +279,7 @@ fn real_time_run_reports_cycles_latency_and_stops_at_the_duration() {
 
 #[test]
 fn a_user_executable_can_stand_in_for_a_stage() {
+    let _turn = busy_turn();
     // The manifest names an executable for the admittance stage — here cabwipe itself, run as a
     // user's program would be: it only has to speak the same services.
     let dir = scratch("custom-exe");
@@ -305,6 +311,7 @@ fn a_user_executable_can_stand_in_for_a_stage() {
 
 #[test]
 fn a_stage_that_keeps_crashing_stops_the_graph_with_its_error() {
+    let _turn = busy_turn();
     let dir = scratch("crash-loop");
     let m = dir.join("m.toml");
     let text = format!(
@@ -328,6 +335,7 @@ fn a_stage_that_keeps_crashing_stops_the_graph_with_its_error() {
 /// time, the stage comes back and commands resume.
 #[test]
 fn a_killed_stage_in_real_time_leaves_the_robot_stopped_until_it_is_back() {
+    let _turn = busy_turn();
     let rec = scratch("kill-realtime").join("run.mcap");
     let r = rec.to_str().unwrap();
     let (spiral, limit) = ("launch/baxter_spiral.toml", NO_MISSED_LIMIT);
@@ -350,6 +358,7 @@ fn a_killed_stage_in_real_time_leaves_the_robot_stopped_until_it_is_back() {
 /// inbox word of the graph is left in /dev/shm.
 #[test]
 fn futex_inboxes_give_the_same_run_and_keep_the_watchdog() {
+    let _turn = busy_turn();
     let text = std::fs::read_to_string(root().join("launch/baxter_spiral.toml"))
         .unwrap()
         .replace("\"../robots/", &format!("\"{}/", root().join("robots").display()));
@@ -412,6 +421,7 @@ fn median_of(v: &[f64]) -> f64 {
 /// 27 resamples of three repeats enumerated by nested loops).
 #[test]
 fn bench_repeats_every_variant_and_its_ratios_follow_from_the_repeats() {
+    let _turn = busy_turn();
     let plots = scratch("bench-plots");
     let o = cabwipe(&[
         "bench",
@@ -535,6 +545,7 @@ fn bench_repeats_every_variant_and_its_ratios_follow_from_the_repeats() {
 /// without its reader, or in lockstep, refused.
 #[test]
 fn observers_read_every_service_in_both_transports() {
+    let _turn = busy_turn();
     // Six over iceoryx2: more than the services' own subscriber capacity leaves room for, so
     // the graph's services must have been made with room for them.
     for (transport, n) in [(None, 6), (Some("--unix-sockets"), 2)] {
@@ -591,6 +602,7 @@ fn observers_read_every_service_in_both_transports() {
 /// wrench or was rejected.
 #[test]
 fn rejected_inputs_are_counted_in_the_summary() {
+    let _turn = busy_turn();
     let dir = scratch("rejected");
     let text = std::fs::read_to_string(root().join("launch/baxter_spiral.toml"))
         .unwrap()

@@ -3,8 +3,7 @@
 //! the server crate's own client), decoding with Foxglove's ROS 2 decoder from the advertised
 //! schemas.
 
-mod common;
-use common::*;
+use crate::common::*;
 use serde_json::Value;
 
 fn client(args: &[&str]) -> std::process::Output {
@@ -19,6 +18,7 @@ fn client_json(args: &[&str]) -> Value {
 
 #[test]
 fn a_live_client_sees_the_recorded_messages_of_a_lockstep_run() {
+    let _turn = busy_turn();
     let dir = scratch("live_lockstep");
     let (rec, seen) = (dir.join("run.mcap"), dir.join("seen.json"));
     let url = format!("127.0.0.1:{}", free_port());
@@ -149,6 +149,7 @@ fn a_client_that_stops_reading_does_not_slow_the_loop() {
 
 #[test]
 fn a_bad_live_address_is_named() {
+    let _turn = busy_turn();
     let o = cabwipe(&["launch", "launch/baxter_spiral.toml", "--live", "127.0.0.1:99999", "--duration", "1"]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("127.0.0.1:99999"), "{}", stderr(&o));

@@ -3,8 +3,7 @@
 //! and in lockstep, faults on the wire, a silent box, a swap from the simulated sensor, a box
 //! that is not there, an independent Python client against `cabwipe emulate netft`.
 
-mod common;
-use common::*;
+use crate::common::*;
 use serde_json::Value;
 use std::path::PathBuf;
 use std::time::Duration;
@@ -58,13 +57,12 @@ const ROWS: [(&str, f64); 5] = [
     ("prototype_raster_3cm", -4.0),
 ];
 
-/// All five Table I experiments with the sensor read over RDT at 1 kHz (ten records per
-/// control period, averaged), in lockstep: each within the `sim` backend's acceptance bounds;
-/// and 10 s of the spiral in real time, alone: nothing lost on the wire, every record received.
-/// (The whole rows in real time, three graphs at once, took four minutes and measured this
-/// machine's scheduling more than the wire.)
+/// 10 s of the spiral with the sensor read over RDT at 1 kHz (ten records per control period,
+/// averaged) in real time, alone: nothing lost on the wire, every record received. (The whole
+/// rows in real time, three graphs at once, took four minutes and measured this machine's
+/// scheduling more than the wire; the rows are the next test's, in lockstep.)
 #[test]
-fn the_five_table_i_rows_over_the_emulated_box() {
+fn the_spiral_over_the_emulated_box_in_real_time_loses_nothing() {
     let _turn = realtime_turn();
     let m = netft_manifest("baxter_spiral", "nf-rt", "netft", "");
     let v = json(&cabwipe(&["launch", m.to_str().unwrap(), "--duration", "10", "--json", "--quiet"]));
@@ -77,6 +75,13 @@ fn the_five_table_i_rows_over_the_emulated_box() {
     let records = d["records"].as_u64().unwrap() as f64;
     assert!(records > 9.0 * f(&v, &["steps"]), "{d} for {} steps", v["steps"]);
     assert!(e["sent"].as_u64().unwrap() as f64 >= records, "{e} {d}");
+}
+
+/// All five Table I experiments with the sensor read over RDT at 1 kHz, in lockstep: each within
+/// the `sim` backend's acceptance bounds.
+#[test]
+fn the_five_table_i_rows_over_the_emulated_box() {
+    let _turn = busy_turn();
     for (row, fz) in ROWS {
         let m = netft_manifest(row, &format!("nf-ls-{row}"), "netft", "");
         let o = cabwipe(&["launch", m.to_str().unwrap(), "--lockstep", "--json", "--quiet"]);
@@ -155,6 +160,7 @@ fn the_sensor_is_swapped_from_sim_to_the_emulated_box() {
 /// Bad set-ups are known before start: one `error:` line naming the box, exit 2.
 #[test]
 fn a_box_that_is_not_there_or_a_bad_table_is_a_clear_error() {
+    let _turn = busy_turn();
     let dir = scratch("nf-bad");
     let text = baxter_netft_text();
     let port = free_port();
@@ -190,6 +196,7 @@ fn a_box_that_is_not_there_or_a_bad_table_is_a_clear_error() {
 /// Both real set-ups of the paper validate.
 #[test]
 fn the_real_set_up_manifests_validate() {
+    let _turn = busy_turn();
     for m in ["launch/baxter_netft.toml", "launch/prototype_onrobot.toml"] {
         let o = cabwipe(&["validate", m]);
         assert!(o.status.success(), "{m}: {}", stderr(&o));
@@ -201,6 +208,7 @@ fn the_real_set_up_manifests_validate() {
 /// `NetFT` package from PyPI, unchanged, read `cabwipe emulate netft`.
 #[test]
 fn an_independent_python_client_reads_the_standalone_emulator() {
+    let _turn = busy_turn();
     let (emu, rdt, http) = standalone_box(
         "1.5,-2,10,0.1,-0.05,0.002",
         &["--counts-per-force", "1000000", "--counts-per-torque", "1000", "--duration", "8", "--json"],
@@ -239,6 +247,7 @@ fn an_independent_python_client_reads_the_standalone_emulator() {
 /// half the force, and presses twice as hard — the page is what the forces are scaled by.
 #[test]
 fn the_fetched_calibration_scales_the_forces() {
+    let _turn = busy_turn();
     let faults = "[sensor.netft.faults]\nwrong_counts_per_force = 2000000.0";
     let m = netft_manifest("prototype_raster_3cm", "nf-wrong-cal", "netft", faults);
     let v = json(&cabwipe(&["launch", m.to_str().unwrap(), "--lockstep", "--json", "--quiet"]));

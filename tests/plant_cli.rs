@@ -3,8 +3,7 @@
 //! for, telling whether gains that pass in simulation would work on the arm. The ideal plant
 //! stays what it was.
 
-mod common;
-use common::*;
+use crate::common::*;
 use serde_json::Value;
 
 fn sim(manifest: &str, sets: &[&str]) -> Value {
@@ -19,6 +18,7 @@ fn sim(manifest: &str, sets: &[&str]) -> Value {
 
 #[test]
 fn the_realistic_profiles_put_the_five_experiments_in_the_papers_range() {
+    let _turn = busy_turn();
     let runs = [
         ("launch/baxter_spiral.toml", "baxter"),
         ("launch/baxter_raster_3cm.toml", "baxter"),
@@ -54,6 +54,7 @@ fn the_realistic_profiles_put_the_five_experiments_in_the_papers_range() {
 
 #[test]
 fn bad_effect_settings_are_named() {
+    let _turn = busy_turn();
     let dir = scratch("bad-effects");
     let base = std::fs::read_to_string(root().join("launch/baxter_spiral.toml"))
         .unwrap()
@@ -81,6 +82,7 @@ fn bad_effect_settings_are_named() {
 /// misses them (so the check can fail).
 #[test]
 fn the_tuned_damped_law_meets_the_targets_on_the_realistic_plant_where_the_papers_does_not() {
+    let _turn = busy_turn();
     let run = |law: &str| {
         std::process::Command::new("bash")
             .arg(root().join("scripts/beyond_paper.sh"))

@@ -2,8 +2,7 @@
 //! CLI has and only flags that subcommand accepts — read from the CLI's own `--help`, so a flag
 //! renamed in the code and not in the README (or the other way round) fails here.
 
-mod common;
-use common::*;
+use crate::common::*;
 use std::collections::BTreeMap;
 
 /// (subcommand words, flags) of every `cabwipe …` command in the `sh` blocks of the README and
@@ -68,6 +67,7 @@ fn readme_commands() -> Vec<(Vec<String>, Vec<String>, String)> {
 
 #[test]
 fn every_command_and_flag_the_readme_shows_is_accepted() {
+    let _turn = busy_turn();
     let commands = readme_commands();
     assert!(commands.len() >= 14, "the README's command summary was not found: {commands:?}");
     let mut help: BTreeMap<Vec<String>, String> = BTreeMap::new();
@@ -130,6 +130,7 @@ fn readme_ports() -> Vec<(String, String, String, String, String)> {
 /// output it names is accepted as a node's input by the manifest's wiring check.
 #[test]
 fn the_readme_ports_table_is_the_graphs_and_each_output_can_be_wired() {
+    let _turn = busy_turn();
     let o = cabwipe(&["graph", "--json", "launch/baxter_spiral.toml"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
@@ -172,6 +173,7 @@ fn the_readme_ports_table_is_the_graphs_and_each_output_can_be_wired() {
 /// the code and not regenerated fails here.
 #[test]
 fn the_manifest_reference_is_generated_from_the_code() {
+    let _turn = busy_turn();
     // The shipped manifests must validate, and one names the example node's binary.
     build_example_node();
     let mut args = vec!["manifest-reference".to_string()];
@@ -214,6 +216,7 @@ fn the_manifest_reference_is_generated_from_the_code() {
 /// `docs/cli.md` is every command's `--help` as the CLI renders it now.
 #[test]
 fn the_cli_reference_is_the_clis_own_help() {
+    let _turn = busy_turn();
     let o = cabwipe(&["cli-reference"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let want = std::fs::read_to_string(root().join("docs/cli.md")).unwrap();
@@ -276,6 +279,7 @@ fn headings(file: &str) -> Vec<(String, String)> {
 /// that exists: moving a chapter without mending what points to it fails here.
 #[test]
 fn every_reference_to_a_section_finds_it() {
+    let _turn = busy_turn();
     let mut wrong = Vec::new();
     let mut seen = 0;
     for f in referring_files() {

@@ -1,8 +1,7 @@
 //! `launch --record`, `replay` and `report` end to end.
-mod common;
+use crate::common::*;
 use cabwipe_interfaces::{ForceTwist, JointVelocityCommand, COMMAND_WATCHDOG_STOP};
 use cabwipe_recording::Recording;
-use common::*;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
@@ -36,6 +35,7 @@ fn recording() -> &'static (PathBuf, Value) {
 
 #[test]
 fn every_message_is_recorded_and_the_launch_summary_says_so() {
+    let _turn = busy_turn();
     let (file, v) = recording();
     let rec = &v["recording"];
     assert_eq!(rec["closed_cleanly"], true, "{rec}");
@@ -66,6 +66,7 @@ fn every_message_is_recorded_and_the_launch_summary_says_so() {
 /// same values, and the TF tree putting S where the contact state says it is.
 #[test]
 fn the_ros2_tooling_decodes_every_channel_without_cabwipe() {
+    let _turn = busy_turn();
     let (file, _) = recording();
     let o = python().arg(root().join("tests/reference/decode_mcap.py")).arg(file).output().expect("python3");
     assert!(
@@ -160,6 +161,7 @@ fn replay(args: &[&str]) -> (Value, std::process::Output) {
 
 #[test]
 fn each_stage_replayed_alone_reproduces_its_recorded_outputs_bit_for_bit() {
+    let _turn = busy_turn();
     for stage in ["sensor", "frame_transform", "admittance", "path_tracker", "ik_solver", "actuator_bridge"] {
         let (v, o) = replay(&["--component", stage, "--fast"]);
         assert!(o.status.success(), "{stage}: {v}");
@@ -176,6 +178,7 @@ fn each_stage_replayed_alone_reproduces_its_recorded_outputs_bit_for_bit() {
 /// where neither was saturated; the other axes are untouched.
 #[test]
 fn a_gain_change_on_recorded_data_changes_exactly_what_the_law_says() {
+    let _turn = busy_turn();
     let dir = scratch("gain");
     let out = dir.join("kz.mcap");
     let (v, o) = replay(&[
@@ -213,6 +216,7 @@ fn a_gain_change_on_recorded_data_changes_exactly_what_the_law_says() {
 
 #[test]
 fn a_report_gives_the_table_row_and_the_figures_from_the_recording_alone() {
+    let _turn = busy_turn();
     let (file, launched) = recording();
     // Only the recording: copy it where no manifest or URDF is.
     let dir = scratch("report");
@@ -248,6 +252,7 @@ fn expect_error(args: &[&str], needles: &[&str]) {
 
 #[test]
 fn bad_recordings_and_arguments_are_clear_errors() {
+    let _turn = busy_turn();
     let (file, _) = recording();
     let f = file.to_str().unwrap();
     let dir = scratch("bad-recordings");
@@ -296,6 +301,7 @@ fn write_bytes(dir: &Path, name: &str, b: &[u8]) -> PathBuf {
 /// the file keeps every message up to its last complete chunk, and cabwipe reads it, saying so.
 #[test]
 fn a_killed_recorder_leaves_a_readable_file_and_the_run_goes_on() {
+    let _turn = busy_turn();
     let dir = scratch("killed-recorder");
     let file = dir.join("cut.mcap");
     let child = spawn_cabwipe(&[

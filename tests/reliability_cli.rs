@@ -2,8 +2,7 @@
 //! owner-only files, the launch registry, files left behind, and values that validate but used
 //! to hang, panic or exhaust memory.
 
-mod common;
-use common::*;
+use crate::common::*;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -32,6 +31,7 @@ impl Drop for Load {
 /// completes within its Table I bounds.
 #[test]
 fn stopped_and_continued_processes_carry_on_where_they_were() {
+    let _turn = busy_turn();
     let _load = Load::new();
     let m = "launch/baxter_spiral.toml";
     let child = spawn_cabwipe(&["launch", m, "--lockstep", "--json", "--quiet"]);
@@ -96,6 +96,7 @@ fn assert_equals_sim(m: &str, v: &serde_json::Value) {
 /// recorder instead of overwriting what it has not read.
 #[test]
 fn lockstep_under_load_records_everything() {
+    let _turn = busy_turn();
     let _load = Load::new();
     let m = "launch/baxter_spiral.toml";
     let rec = scratch("loaded").join("r.mcap");
@@ -139,6 +140,7 @@ fn graph_files(prefix: &str) -> Vec<String> {
 /// a named fault, not "duration reached".
 #[test]
 fn a_hung_stage_is_found_named_and_restarted() {
+    let _turn = busy_turn();
     let dir = scratch("hung");
     let text = format!("{}\n[launch]\nstall_timeout_s = 1.0\n", example_manifest_text());
     let m = write(&dir, "m.toml", &text);
@@ -181,6 +183,7 @@ fn a_hung_stage_is_found_named_and_restarted() {
 /// A launch registry another user could write to is refused with a clear error.
 #[test]
 fn a_registry_open_to_others_is_refused() {
+    let _turn = busy_turn();
     use std::os::unix::fs::PermissionsExt;
     let tmp = scratch("registry");
     let uid = unsafe { libc::getuid() };
@@ -205,6 +208,7 @@ fn a_registry_open_to_others_is_refused() {
 /// one `file:line: field` error with exit 2.
 #[test]
 fn values_that_cannot_run_are_refused_by_validate() {
+    let _turn = busy_turn();
     let dir = scratch("ranges");
     let spiral = std::fs::read_to_string(root().join("launch/baxter_spiral.toml")).unwrap().replace(
         "\"../robots/baxter.urdf\"",
@@ -292,6 +296,7 @@ fn values_that_cannot_run_are_refused_by_validate() {
 /// proportional to its simulated time limit.
 #[test]
 fn mutated_manifests_never_panic_and_accepted_ones_finish() {
+    let _turn = busy_turn();
     let dir = scratch("fuzz");
     let values = ["nan", "inf", "-inf", "0", "-1", "1e308", "-1e308", "1e-308"];
     let mut rng: u64 = 0x5eed_cab1;
@@ -390,6 +395,7 @@ fn mutated_manifests_never_panic_and_accepted_ones_finish() {
 /// memory behind; and a truncated recording's cut-off outputs are not replayable, not missing.
 #[test]
 fn replay_refuses_what_it_cannot_do_and_leaves_nothing() {
+    let _turn = busy_turn();
     let dir = scratch("replay-rel");
     let rec = dir.join("r.mcap");
     let o = cabwipe(&[
@@ -460,6 +466,7 @@ fn replay_refuses_what_it_cannot_do_and_leaves_nothing() {
 /// summary, and the exit status says the recording is incomplete.
 #[test]
 fn a_recording_that_fails_mid_run_is_reported() {
+    let _turn = busy_turn();
     let o = cabwipe(&["launch", "launch/prototype_raster_3cm.toml", "--lockstep", "--quiet", "--record", "/dev/full"]);
     let (out, err) = (stdout(&o), stderr(&o));
     // Either the recorder fails before the graph starts (exit 2, nothing runs) or during the run

@@ -7,8 +7,7 @@
 //! real time; the faults: a killed bridge, a missing controller, a command subscriber of another
 //! type, a joint missing from /joint_states.
 
-mod common;
-use common::*;
+use crate::common::*;
 use serde_json::Value;
 use std::io::{BufRead, BufReader};
 use std::path::Path;

@@ -1,7 +1,6 @@
 //! `cabwipe sim` end to end: the paper's five experiments against their acceptance bounds,
 //! reproducibility, a short pattern on an analytic surface, and bad manifests.
-mod common;
-use common::*;
+use crate::common::*;
 use serde_json::Value;
 
 fn sim_json(manifest: &str, extra: &[&str]) -> (Value, std::process::Output) {
@@ -28,27 +27,33 @@ fn check_table_i_row(manifest: &str, fz_setpoint: f64) {
 
 #[test]
 fn table_i_baxter_spiral() {
+    let _turn = busy_turn();
     check_table_i_row("launch/baxter_spiral.toml", -10.0);
 }
 #[test]
 fn table_i_baxter_raster_3cm() {
+    let _turn = busy_turn();
     check_table_i_row("launch/baxter_raster_3cm.toml", -10.0);
 }
 #[test]
 fn table_i_baxter_raster_6cm() {
+    let _turn = busy_turn();
     check_table_i_row("launch/baxter_raster_6cm.toml", -10.0);
 }
 #[test]
 fn table_i_prototype_raster_1p5cm() {
+    let _turn = busy_turn();
     check_table_i_row("launch/prototype_raster_1p5cm.toml", -4.0);
 }
 #[test]
 fn table_i_prototype_raster_3cm() {
+    let _turn = busy_turn();
     check_table_i_row("launch/prototype_raster_3cm.toml", -4.0);
 }
 
 #[test]
 fn short_pattern_on_a_tilted_plane_aligns_the_tool_and_is_reproducible() {
+    let _turn = busy_turn();
     let m = "launch/examples/ur5_tilted_plane.toml";
     let (a, o) = sim_json(m, &["--seed", "7"]);
     assert!(o.status.success(), "{a}");
@@ -76,6 +81,7 @@ fn baxter_6cm_with_pad_radius(r: &str, name: &str) -> std::path::PathBuf {
 
 #[test]
 fn coverage_drops_when_the_pad_is_narrower_than_the_line_spacing() {
+    let _turn = busy_turn();
     // 4 lines 6 cm apart wiped by a 5 cm pad leave strips between the lines unwiped.
     let p = baxter_6cm_with_pad_radius("0.025", "narrow-pad");
     let (v, _) = sim_json(p.to_str().unwrap(), &IDEAL);
@@ -86,6 +92,7 @@ fn coverage_drops_when_the_pad_is_narrower_than_the_line_spacing() {
 
 #[test]
 fn a_pad_too_small_to_align_is_abandoned_safely() {
+    let _turn = busy_turn();
     // A 2.4 cm pad meets the 34°-tilted first corner on its rim and cannot align: the tracker
     // must give up, retract and stop rather than push on.
     let p = baxter_6cm_with_pad_radius("0.012", "tiny-pad");
@@ -99,6 +106,7 @@ fn a_pad_too_small_to_align_is_abandoned_safely() {
 
 #[test]
 fn a_tight_force_limit_pauses_the_pattern_which_still_completes() {
+    let _turn = busy_turn();
     // 11 N against a 10 N set-point with 0.35 N of noise: the limit is crossed now and then; each
     // time the tool backs off, then wiping carries on from where it was.
     let text = std::fs::read_to_string(root().join("launch/baxter_spiral.toml"))
@@ -117,6 +125,7 @@ fn a_tight_force_limit_pauses_the_pattern_which_still_completes() {
 
 #[test]
 fn human_output_shows_the_table_i_row_beside_the_paper() {
+    let _turn = busy_turn();
     let o = cabwipe(&["sim", "launch/baxter_spiral.toml", "--quiet"]);
     let s = stdout(&o);
     assert!(o.status.success());
@@ -150,6 +159,7 @@ fn assert_manifest_error(name: &str, text: &str, must_contain: &[&str]) {
 
 #[test]
 fn bad_manifests_name_file_line_and_field() {
+    let _turn = busy_turn();
     let good = example_manifest_text();
     let line_of = |needle: &str| good.lines().position(|l| l.contains(needle)).unwrap() + 1;
     let cases: Vec<(&str, String, Vec<String>)> = vec![
@@ -220,6 +230,7 @@ fn bad_manifests_name_file_line_and_field() {
 /// value is one clear error.
 #[test]
 fn set_overrides_a_value_like_editing_the_manifest() {
+    let _turn = busy_turn();
     let text = std::fs::read_to_string(root().join("launch/baxter_spiral.toml")).unwrap().replace(
         "\"../robots/baxter.urdf\"",
         &format!("{:?}", root().join("robots/baxter.urdf").display().to_string()),

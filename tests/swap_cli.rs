@@ -1,8 +1,7 @@
 //! `cabwipe swap` end to end: make-before-break replacement of components of a running launch.
-mod common;
+use crate::common::*;
 use cabwipe_interfaces::{ContactState, RawWrench};
 use cabwipe_recording::Recording;
-use common::*;
 use serde_json::Value;
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -21,7 +20,7 @@ fn start_launch(args: &[&str], record: &Path) -> Child {
 
 /// Waits until the launch is announced (its control service is up) and its sensor publishes.
 fn graph_of(launcher: u32) -> String {
-    let g = common::graph_of(launcher);
+    let g = crate::common::graph_of(launcher);
     std::thread::sleep(Duration::from_millis(300));
     g
 }
@@ -44,6 +43,7 @@ fn finish(child: Child) -> Value {
 /// one that generation was given; the run meets the Table I acceptance bounds.
 #[test]
 fn twenty_sensor_swaps_during_a_run_keep_every_guarantee() {
+    let _turn = busy_turn();
     let dir = scratch("twenty-swaps");
     let rec = dir.join("run.mcap");
     // The paper's law on the ideal plant: the samples as the sensor made them (the shipped
@@ -140,6 +140,7 @@ fn twenty_sensor_swaps_during_a_run_keep_every_guarantee() {
 /// backend playing a recorded F/T stream, and the wiping goes on.
 #[test]
 fn failed_replacements_are_abandoned_and_the_sensor_can_become_a_replay() {
+    let _turn = busy_turn();
     let dir = scratch("failed-swaps");
     // A short recording to replay: 3 s of the spiral.
     let first = dir.join("first.mcap");
@@ -206,6 +207,7 @@ fn failed_replacements_are_abandoned_and_the_sensor_can_become_a_replay() {
 
 #[test]
 fn swap_errors_are_clear() {
+    let _turn = busy_turn();
     let o = cabwipe(&["swap", "sensor", "--graph", "cwnosuchgraph_"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("no such launch"), "{}", stderr(&o));
@@ -219,6 +221,7 @@ fn swap_errors_are_clear() {
 /// goes on.
 #[test]
 fn a_component_that_dies_during_a_failing_swap_is_restarted_after_it() {
+    let _turn = busy_turn();
     let dir = scratch("die-during-swap");
     let rec = dir.join("run.mcap");
     let child = start_launch(&["launch/baxter_spiral.toml", "--duration", "7"], &rec);

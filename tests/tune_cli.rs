@@ -4,8 +4,7 @@
 //! `cabwipe sim` gives for the written manifest; a search restarted on its state file ends where
 //! it ended without running a candidate again; bad requests are named.
 
-mod common;
-use common::*;
+use crate::common::*;
 use serde_json::Value;
 use std::path::Path;
 
@@ -42,6 +41,7 @@ const PLANT: &str = "sim.profile=\"baxter\"";
 
 #[test]
 fn a_force_gain_ten_times_too_low_is_tuned_up_and_the_tuned_manifest_runs_better() {
+    let _turn = busy_turn();
     // The damped law on the realistic plant with its force gain 10× too low: slow to press,
     // the mean force and the tracking error suffer.
     let (dir, m) = manifest_copy("tune_kz", "launch/baxter_spiral.toml", "");
@@ -101,6 +101,7 @@ fn a_force_gain_ten_times_too_low_is_tuned_up_and_the_tuned_manifest_runs_better
 
 #[test]
 fn bad_requests_are_named() {
+    let _turn = busy_turn();
     let (_dir, m) = manifest_copy("tune_bad", "launch/baxter_spiral.toml", "");
     let m = m.to_str().unwrap();
     for (args, want) in [

@@ -5,8 +5,7 @@
 //! connection, a stalled stream, bad set-ups; and the open-source `ur_rtde` Python client,
 //! unchanged, against `cabwipe emulate ur`.
 
-mod common;
-use common::*;
+use crate::common::*;
 use serde_json::Value;
 use std::path::PathBuf;
 use std::time::Duration;
@@ -47,6 +46,7 @@ fn assert_example_bounds(v: &Value, what: &str) {
 
 #[test]
 fn the_ur5_example_over_rtde_meets_the_sim_backends_bounds() {
+    let _turn = busy_turn();
     let (v, o) = lockstep(&root().join("launch/examples/ur5_tilted_plane.toml"));
     assert!(o.status.success(), "{}", stderr(&o));
     assert_example_bounds(&v, "UR5 over RTDE");
@@ -90,6 +90,7 @@ fn the_ur5_example_over_rtde_meets_the_sim_backends_bounds() {
 
 #[test]
 fn the_wrist_sensor_as_the_sensor_backend() {
+    let _turn = busy_turn();
     let (v, o) = lockstep(&root().join("launch/examples/ur5_wrist_sensor.toml"));
     assert!(o.status.success(), "{}", stderr(&o));
     assert_example_bounds(&v, "UR5 with its wrist sensor");
@@ -101,6 +102,7 @@ fn the_wrist_sensor_as_the_sensor_backend() {
 
 #[test]
 fn a_ur10_over_rtde_meets_the_same_bounds() {
+    let _turn = busy_turn();
     let (v, o) = lockstep(&root().join("launch/examples/ur10_tilted_plane.toml"));
     assert!(o.status.success(), "{}", stderr(&o));
     assert_example_bounds(&v, "UR10 over RTDE");
@@ -109,6 +111,7 @@ fn a_ur10_over_rtde_meets_the_same_bounds() {
 
 #[test]
 fn a_protective_stop_mid_run_ends_the_run_named() {
+    let _turn = busy_turn();
     let (v, o) = lockstep(&ur_manifest("ur-pstop", "[actuator_bridge.ur_rtde.faults]\nprotective_stop_at_s = 3.0"));
     assert!(!o.status.success());
     assert_eq!(v["completed"], false, "{v}");
@@ -121,6 +124,7 @@ fn a_protective_stop_mid_run_ends_the_run_named() {
 
 #[test]
 fn a_dropped_connection_stops_the_arm_and_is_named() {
+    let _turn = busy_turn();
     let (v, o) = lockstep(&ur_manifest("ur-drop", "[actuator_bridge.ur_rtde.faults]\ndrop_connections_at_s = 3.0"));
     assert!(!o.status.success());
     let b = component(&v, "actuator_bridge");
@@ -131,6 +135,7 @@ fn a_dropped_connection_stops_the_arm_and_is_named() {
 
 #[test]
 fn a_stalled_stream_stops_the_arm_and_is_named() {
+    let _turn = busy_turn();
     let (v, o) =
         lockstep(&ur_manifest("ur-stall", "[actuator_bridge.ur_rtde.faults]\nstall_at_s = 3.0\nstall_for_s = 1.0"));
     assert!(!o.status.success());
@@ -159,6 +164,7 @@ fn a_killed_bridge_leaves_the_arm_stopped_by_the_programs_watchdog() {
 
 #[test]
 fn bad_set_ups_are_one_clear_error_before_anything_moves() {
+    let _turn = busy_turn();
     // No robot at the address: the preflight says so, exit 2. (127.0.0.2: loopback, and no
     // `cabwipe emulate ur` of another test listens there.)
     let m = ur_manifest("ur-refused", "");

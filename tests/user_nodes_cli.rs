@@ -3,8 +3,7 @@
 //! smoother than without them); the Python SDK's ctypes layouts round-trip every message type
 //! with the Rust structs; bad wiring is named before anything starts; bad nodes are named faults.
 
-mod common;
-use common::*;
+use crate::common::*;
 use serde_json::Value;
 use std::process::Command;
 
@@ -23,6 +22,7 @@ fn lockstep_json(manifest: &str) -> Value {
 
 #[test]
 fn rust_and_python_filter_nodes_wipe_the_spiral_within_table_i() {
+    let _turn = busy_turn();
     build_example_node();
     let plain = json(&cabwipe(&["sim", "launch/baxter_spiral.toml", "--json"]));
     let rust = lockstep_json("launch/examples/baxter_spiral_lowpass.toml");
@@ -52,6 +52,7 @@ fn rust_and_python_filter_nodes_wipe_the_spiral_within_table_i() {
 
 #[test]
 fn cabwipe_graph_draws_the_user_node_in_the_chain() {
+    let _turn = busy_turn();
     let o = cabwipe(&["graph", "--dot", "launch/examples/baxter_spiral_lowpass_py.toml"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let dot = stdout(&o);
@@ -80,6 +81,7 @@ const FILTER: &str = "[[launch.node]]\nname = \"notch\"\ncommand = [\"sh\", \"-c
 
 #[test]
 fn bad_wiring_is_named_with_file_line_and_field_before_anything_starts() {
+    let _turn = busy_turn();
     let dir = scratch("bad-wiring");
     let remap = "[launch.components.frame_transform]\ninputs = { wrench = \"notch.wrench\" }\n";
     let cases: Vec<(String, &str, &str)> = vec![
@@ -181,6 +183,7 @@ fn bytes_of<T: Copy>(m: &T) -> &[u8] {
 
 #[test]
 fn the_python_sdk_layouts_round_trip_every_message_type_with_the_rust_structs() {
+    let _turn = busy_turn();
     use cabwipe::nodes::{NodePort, NodeSpec};
     use cabwipe_interfaces::*;
     use cabwipe_recording::Message;
@@ -324,6 +327,7 @@ fn run_json(args: &[&str]) -> (Value, std::process::Output) {
 
 #[test]
 fn a_node_that_exits_or_opens_the_wrong_type_fails_for_good_with_its_own_words() {
+    let _turn = busy_turn();
     let dir = scratch("bad-nodes");
     let cases = [
         (
@@ -423,6 +427,7 @@ fn a_node_that_never_publishes_or_publishes_nan_is_found_hung_and_the_arm_stoppe
 
 #[test]
 fn a_user_nodes_output_is_recorded_with_its_schema_and_replays_bit_identical() {
+    let _turn = busy_turn();
     let dir = scratch("user-record");
     let rec = dir.join("run.mcap");
     let o = cabwipe_py(&[
@@ -537,6 +542,7 @@ fn a_user_node_is_swapped_with_new_parameters_while_the_graph_runs() {
 /// that runs the real one without site-packages, so the package is surely absent.)
 #[test]
 fn a_python_node_without_iceoryx2_is_refused_before_anything_starts() {
+    let _turn = busy_turn();
     let dir = scratch("no_iceoryx2");
     let real = Command::new("python3").args(["-c", "import sys; print(sys.executable)"]).output().unwrap();
     let real = String::from_utf8(real.stdout).unwrap();
