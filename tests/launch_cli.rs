@@ -52,7 +52,8 @@ fn launched_graph_reproduces_the_single_process_run() {
         let m = format!("launch/{row}.toml");
         let (g, o) = launch_json(&[&m, "--lockstep"]);
         assert!(o.status.success(), "{g}\n{}", stderr(&o));
-        let s: Value = serde_json::from_str(&stdout(&cabwipe(&["sim", &m, "--json", "--quiet"]))).unwrap();
+        let s: Value =
+            serde_json::from_str(&stdout(&cabwipe(&["sim", &m, "--json", "--quiet", "--no-compare"]))).unwrap();
         assert_eq!(g["completed"], true, "{row}");
         for k in [
             "tracking_error_mm",

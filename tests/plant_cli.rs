@@ -7,7 +7,7 @@ use crate::common::*;
 use serde_json::Value;
 
 fn sim(manifest: &str, sets: &[&str]) -> Value {
-    let mut args = vec!["sim", manifest, "--json", "--quiet"];
+    let mut args = vec!["sim", manifest, "--json", "--quiet", "--no-compare"];
     for s in sets {
         args.extend(["--set", s]);
     }

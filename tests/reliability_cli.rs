@@ -81,7 +81,7 @@ fn stopped_and_continued_processes_carry_on_where_they_were() {
 /// The Table I figures of a lockstep launch are those of `cabwipe sim` on the same manifest,
 /// exactly, and no cycle was missed.
 fn assert_equals_sim(m: &str, v: &serde_json::Value) {
-    let s = json(&cabwipe(&["sim", m, "--json"]));
+    let s = json(&cabwipe(&["sim", m, "--json", "--no-compare"]));
     for key in ["tracking_error_mm", "force_z_n", "alignment_error_deg", "true_normal_force_n"] {
         for stat in ["mean", "std", "max"] {
             assert_eq!(f(v, &[key, stat]), f(&s, &[key, stat]), "{key}.{stat}: launch {v} sim {s}");
@@ -358,7 +358,7 @@ fn mutated_manifests_never_panic_and_accepted_ones_finish() {
                         .unwrap_or(600.0);
                     let t0 = Instant::now();
                     let mut c = cabwipe_command()
-                        .args(["sim", m.to_str().unwrap(), "--json", "--quiet"])
+                        .args(["sim", m.to_str().unwrap(), "--json", "--quiet", "--no-compare"])
                         .stdout(Stdio::null())
                         .stderr(Stdio::piped())
                         .spawn()

@@ -24,7 +24,7 @@ fn lockstep_json(manifest: &str) -> Value {
 fn rust_and_python_filter_nodes_wipe_the_spiral_within_table_i() {
     let _turn = busy_turn();
     build_example_node();
-    let plain = json(&cabwipe(&["sim", "launch/baxter_spiral.toml", "--json"]));
+    let plain = json(&cabwipe(&["sim", "launch/baxter_spiral.toml", "--json", "--no-compare"]));
     let rust = lockstep_json("launch/examples/baxter_spiral_lowpass.toml");
     let py = lockstep_json("launch/examples/baxter_spiral_lowpass_py.toml");
     for (v, what) in [(&rust, "Rust node"), (&py, "Python node")] {
