@@ -312,12 +312,32 @@ pub fn device<'a>(v: &'a Value, name: &str) -> &'a Value {
     &component(v, name)["device"]
 }
 
-/// A loopback port nothing listens on now (UDP and TCP).
+/// A loopback port nothing listens on now (UDP and TCP), outside the kernel's ephemeral range.
+/// A port from that range (what `bind(…:0)` hands out) is free again once released, and any
+/// outgoing connection may take it as its source port before the server binds it: zenoh's
+/// listener was refused "Address already in use" so, under two busy loops, once in eight runs of
+/// the two-host test. Below the range no connection takes a port by itself; each call hands out
+/// the next port of a sequence that starts where this process's id puts it (two `cargo test`
+/// runs at once start apart), skipping ports in use, and never the UR controller's fixed
+/// 29999–30004.
 pub fn free_port() -> u16 {
+    static NEXT: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
+    let (low, high) = std::fs::read_to_string("/proc/sys/net/ipv4/ip_local_port_range")
+        .ok()
+        .and_then(|t| {
+            let mut it = t.split_whitespace().map(|x| x.parse::<u32>().ok());
+            Some((it.next()??, it.next()??))
+        })
+        .unwrap_or((32768, 60999));
+    // The span below the range (from 10000, under the UR ports), else the one above it.
+    let (from, to) = if low >= 12000 { (10000, low.min(29999)) } else { (high + 1, 65536) };
+    assert!(to > from + 1000, "no loopback ports outside the ephemeral range {low}–{high} for the tests");
+    let start = std::process::id().wrapping_mul(7919);
     loop {
-        let u = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
-        let p = u.local_addr().unwrap().port();
-        if std::net::TcpListener::bind(("127.0.0.1", p)).is_ok() {
+        let k = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let p = (from + start.wrapping_add(k) % (to - from)) as u16;
+        if std::net::UdpSocket::bind(("127.0.0.1", p)).is_ok() && std::net::TcpListener::bind(("127.0.0.1", p)).is_ok()
+        {
             return p;
         }
     }

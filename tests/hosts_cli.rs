@@ -46,7 +46,8 @@ fn launch_host_in(wrapper: &[&str], manifest: &Path, host: &str, extra: &[&str])
         }
         None => Command::new(bin),
     };
-    c.arg("launch")
+    c.env("CABWIPE_LOG_DIR", test_logs())
+        .arg("launch")
         .arg(manifest)
         .args(["--host", host, "--json", "--quiet"])
         .args(NO_MISSED_LIMIT)
@@ -172,9 +173,14 @@ fn the_spiral_split_over_two_hosts_meets_table_i_and_a_python_zenoh_client_reads
     let c: Value = serde_json::from_str(&stdout(&o)).unwrap();
     // Exported by the arm (recorded as sent), and imported from the pc (recorded restamped) —
     // but for what the arm's gateway dropped on import (before the pc's clock was measured, or
-    // too old), which the client, subscribed to the pc directly, still saw.
+    // too old), and what zenoh dropped on the way to the arm (the pc's gateway puts express and
+    // never blocks: a sample meeting a full queue to one peer is dropped for that peer only —
+    // seen under two busy loops, 12 of ~760 commands), which the client, subscribed to the pc
+    // directly, still saw. The arm's recording numbers the second as lost before the recorder
+    // (gaps in the ik_solver's numbering), so every sample the client saw is accounted for.
     let g = &component(&a, "gateway")["gateway"];
     let dropped = f(g, &["dropped_unsynced"]) + f(g, &["dropped_stale"]) + f(g, &["dropped_overrun"]);
+    let channels = &a["recording"]["channels"];
     for (topic, own) in
         [("/wrench/raw", true), ("/joint/state", true), ("/contact/state", false), ("/joint/command", false)]
     {
@@ -182,8 +188,13 @@ fn the_spiral_split_over_two_hosts_meets_table_i_and_a_python_zenoh_client_reads
         let n = f(t, &["captured"]);
         assert!(n > 300.0, "{topic}: {c}");
         assert_eq!(f(t, &["undecodable"]) + f(t, &["different"]), 0.0, "{topic}: {t}");
-        let (same, excused) =
-            if own { (f(t, &["matched"]), 0.0) } else { (f(t, &["matched"]) + f(t, &["restamped"]), dropped) };
+        let on_the_way = f(&channels[topic], &["lost_before_recorder"]);
+        eprintln!("split: {topic}: client {t}; lost before the arm's recorder {on_the_way}");
+        let (same, excused) = if own {
+            (f(t, &["matched"]), 0.0)
+        } else {
+            (f(t, &["matched"]) + f(t, &["restamped"]), dropped + on_the_way)
+        };
         // What matched the recording in value matched the independent encoder's bytes too.
         if f(t, &["matched"]) > 0.0 {
             assert_eq!(f(t, &["bytes_identical"]), f(t, &["matched"]), "{topic}: {t}");
@@ -193,7 +204,10 @@ fn the_spiral_split_over_two_hosts_meets_table_i_and_a_python_zenoh_client_reads
         // most of what the client saw must have been compared.
         let outside = t["missing_outside_recording"].as_f64().unwrap_or(0.0);
         assert!(same > n / 2.0, "{topic}: {t}");
-        assert!(same >= n - outside - 2.0 - excused, "{topic}: {t}; the arm's gateway dropped {dropped}");
+        assert!(
+            same >= n - outside - 2.0 - excused,
+            "{topic}: {t}; the arm's gateway dropped {dropped}, its recording numbers {on_the_way} as lost before it"
+        );
     }
     // What `ros2 topic echo` over rmw_zenoh would subscribe to: the keys with the type names and
     // REP 2011 hashes computed by the client, a publisher token per topic, payloads that decode
