@@ -23,7 +23,8 @@ pub fn root() -> PathBuf {
 ///
 /// All tests are one binary (`tests/e2e.rs`), so the turns order every test of the suite: each
 /// takes [`realtime_turn`], [`busy_turn`] (also the real-time tests that are robust to a second
-/// graph beside them) or [`timed`] as its first line. Each guard also times its test from when the
+/// graph beside them) or [`timed`] at its start (one ROS 2 test runs its `sim` references first,
+/// each call in a shared turn of its own, then takes its turn). Each guard also times its test from when the
 /// turn is held (not while it waits) and, when dropped, appends the seconds and the test's name to
 /// `target/test-times.txt`, from which `.ci/run` lists the slowest tests.
 pub struct Turn {
@@ -155,7 +156,9 @@ pub fn build_example_node() {
     BUILT.call_once(|| {
         let exe = root().join("target/release/cabwipe-lowpass-node");
         let built = std::fs::metadata(&exe).and_then(|m| m.modified()).ok();
-        let sources = ["sdk", "interfaces/src"].iter().filter_map(|d| newest(&root().join(d))).max();
+        // The node's crate, the SDK and what the SDK builds on (`sdk/rust/Cargo.toml`).
+        let sources =
+            ["sdk", "interfaces/src", "libs/runtime/src"].iter().filter_map(|d| newest(&root().join(d))).max();
         if built.is_some_and(|b| sources.is_none_or(|s| s <= b)) {
             return;
         }
